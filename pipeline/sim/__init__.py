@@ -1,0 +1,18 @@
+"""Batched NumPy re-implementation of the Voxelyze soft-voxel model
+(thesis S3, chapter 2; Hiller & Lipson 2014; PHYSICS.md).
+
+Public API::
+
+    from pipeline.sim import load_environment, simulate
+    results = simulate(designs, load_environment("water"))
+
+``simulate`` takes many designs at once and returns one :class:`SimResult`
+per design, in input order.
+"""
+
+from pipeline.sim.environment import (Drag, Environment, EnvironmentError_, LAND, PRESETS, WATER,
+                                      load_environment, environment_from_dict)
+from pipeline.sim.api import SimResult, Trajectory, simulate
+
+__all__ = ["Drag", "Environment", "EnvironmentError_", "LAND", "PRESETS", "WATER",
+           "load_environment", "environment_from_dict", "SimResult", "Trajectory", "simulate"]

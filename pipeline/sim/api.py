@@ -1,0 +1,137 @@
+"""Run many designs through the simulator and measure what the stages need
+(thesis S5.2 performance, S6 floor contact; PHYSICS.md).
+
+Observables per design:
+
+``com_initial``      centre of mass before step 0
+``com_start``        centre of mass at the end of settling (before the first
+                     evaluation step); the reference point of S5.2
+``com_end``          centre of mass after the last step
+``displacement``     planar distance |com_end - com_start|_xy (m), S5.2
+``contact_fraction`` share of samples (``contact_sample_rate`` Hz, 100 by
+                     default, over the evaluation period) at which any voxel
+                     touches the floor, S6
+``stable``           False when the run diverged (NaN, runaway energy, voxel
+                     through the floor, strain > 100); such a design scores
+                     displacement 0 and never poisons the rest of the batch
+
+Trajectories (``record=RATE``) are sampled at RATE Hz from t = 0 through the
+end (settling included): ``t`` (T,), ``com`` (T, 3), ``pos`` (T, N, 3) for
+the design's voxels in body order (C order over ``body[x][y][z]``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from pipeline.design import Design
+from pipeline.sim.environment import Environment, load_environment
+
+#: designs are simulated in chunks of about this many voxels: big enough to
+#: amortise NumPy call overhead, small enough that the working set of a step
+#: stays in cache (see bench/bench_sim.py)
+DEFAULT_CHUNK_VOXELS = 4096
+
+
+@dataclass
+class Trajectory:
+    t: np.ndarray      # (T,)
+    com: np.ndarray    # (T, 3)
+    pos: np.ndarray    # (T, N, 3)
+
+    def save(self, path) -> None:
+        from pipeline.io import atomic_path
+        with atomic_path(path, suffix=".npz") as tmp:
+            np.savez_compressed(tmp, t=self.t, com=self.com, pos=self.pos.astype(np.float32))
+
+
+@dataclass
+class SimResult:
+    id: str
+    displacement: float
+    displacement_xy: tuple[float, float]
+    com_initial: tuple[float, float, float]
+    com_start: tuple[float, float, float]
+    com_end: tuple[float, float, float]
+    contact_fraction: float
+    steps: int
+    settle_steps: int
+    dt: float
+    stable: bool
+    n_voxels: int
+    error: str | None = None
+    trajectory: Trajectory | None = field(default=None, repr=False)
+
+    def to_dict(self) -> dict:
+        d = {
+            "id": self.id,
+            "displacement": self.displacement,
+            "displacement_xy": list(self.displacement_xy),
+            "com_initial": list(self.com_initial),
+            "com_start": list(self.com_start),
+            "com_end": list(self.com_end),
+            "contact_fraction": self.contact_fraction,
+            "steps": self.steps,
+            "settle_steps": self.settle_steps,
+            "dt": self.dt,
+            "stable": self.stable,
+            "n_voxels": self.n_voxels,
+        }
+        if self.error:
+            d["error"] = self.error
+        return d
+
+
+def _chunks(designs: Sequence[Design], chunk_voxels: int) -> list[list[int]]:
+    out: list[list[int]] = []
+    cur: list[int] = []
+    n = 0
+    for i, d in enumerate(designs):
+        v = d.n_voxels
+        if cur and n + v > chunk_voxels:
+            out.append(cur)
+            cur, n = [], 0
+        cur.append(i)
+        n += v
+    if cur:
+        out.append(cur)
+    return out
+
+
+def simulate(designs: Sequence[Design] | Design, env: Environment | str | None = None, *,
+             seconds: float | None = None, settle: float | None = None,
+             record: float | None = None, chunk_voxels: int = DEFAULT_CHUNK_VOXELS,
+             progress: bool = False) -> list[SimResult]:
+    """Simulate designs as one batch (thesis S3, S5.2; PHYSICS.md).
+
+    Parameters
+    ----------
+    designs : sequence of Design (or one Design)
+    env : Environment, preset name or environment file (default ``water``)
+    seconds : evaluation time override (s)
+    settle : settle time override (s)
+    record : trajectory sample rate in Hz, or None for no trajectory
+    chunk_voxels : voxels per simulated chunk (performance only; results do
+        not depend on it: a design gives the same numbers alone or in a batch)
+
+    Returns
+    -------
+    list of SimResult, in input order.
+    """
+    from pipeline.sim.engine import run_batch
+
+    if isinstance(designs, Design):
+        designs = [designs]
+    env = load_environment(env)
+    if seconds is not None:
+        env = env.with_(eval_time=float(seconds))
+    if settle is not None:
+        env = env.with_(settle_time=float(settle))
+    results: list[SimResult | None] = [None] * len(designs)
+    for idx in _chunks(designs, chunk_voxels):
+        for i, r in zip(idx, run_batch([designs[i] for i in idx], env, record=record)):
+            results[i] = r
+    return results  # type: ignore[return-value]

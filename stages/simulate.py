@@ -1,0 +1,68 @@
+"""``xenoloop simulate``: run design files through the simulator (S3, S5.2).
+
+Several design files in one call are simulated as one batch; one JSON object
+per design is printed per line, in input order. A file that fails to load
+prints an object with ``"error"`` and ``"stable": false`` and the rest are
+still simulated; the exit status is then 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from pipeline.design import DesignError, load_design
+from pipeline.sim import load_environment, simulate
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("simulate", help="simulate design files (batched) and print JSON results",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("designs", nargs="+", type=Path, help="*.design.json files")
+    p.add_argument("--env", default="water", help="land | water | ENV.yaml/json (default water)")
+    p.add_argument("--seconds", type=float, default=None, help="evaluation time (s)")
+    p.add_argument("--settle", type=float, default=None, help="settle time (s)")
+    p.add_argument("--trajectory", type=Path, default=None,
+                   help="write t, com, pos to this .npz (one design; with several designs "
+                        "a {id} placeholder or a directory is required)")
+    p.add_argument("--trajectory-rate", type=float, default=50.0,
+                   help="trajectory sample rate in Hz (default 50)")
+    p.set_defaults(func=main)
+
+
+def _traj_path(template: Path, design_id: str, n: int) -> Path:
+    s = str(template)
+    if "{id}" in s:
+        return Path(s.replace("{id}", design_id))
+    if n == 1 and template.suffix == ".npz":
+        return template
+    return template / f"{design_id}.trajectory.npz"
+
+
+def main(args: argparse.Namespace) -> int:
+    env = load_environment(args.env)
+    designs, slots, errors = [], [], {}
+    for i, path in enumerate(args.designs):
+        try:
+            designs.append(load_design(path))
+            slots.append(i)
+        except DesignError as exc:
+            errors[i] = str(exc)
+    rate = args.trajectory_rate if args.trajectory else None
+    results = simulate(designs, env, seconds=args.seconds, settle=args.settle, record=rate) if designs else []
+    by_slot = dict(zip(slots, results))
+    for i, path in enumerate(args.designs):
+        if i in errors:
+            print(json.dumps({"file": str(path), "stable": False, "error": errors[i]}))
+            continue
+        r = by_slot[i]
+        out = {"file": str(path), **r.to_dict()}
+        if args.trajectory and r.trajectory is not None:
+            tp = _traj_path(args.trajectory, r.id, len(args.designs))
+            r.trajectory.save(tp)
+            out["trajectory"] = str(tp)
+        print(json.dumps(out))
+    sys.stdout.flush()
+    return 1 if errors else 0
