@@ -1,0 +1,27 @@
+# xenoloop workflow entry point (thesis ch. 7, Fig. 7.1 / S1).
+# Thin: config, validation and helpers live in workflow/rules/common.smk;
+# each stage's rules live in workflow/rules/<stage>.smk.
+from pathlib import Path
+
+from snakemake.utils import min_version
+
+min_version("9.0")
+
+
+configfile: "config/config.yaml"
+
+
+include: "workflow/rules/common.smk"
+
+
+# stage modules, included in loop order when present
+for _smk in STAGE_RULE_FILES:
+    if Path(workflow.basedir, _smk).exists():
+
+        include: _smk
+
+
+rule all:
+    default_target: True
+    input:
+        final_outputs(),

@@ -1,0 +1,18 @@
+rule simulate_example:
+    """Simulate a shipped example design (S3)."""
+    input:
+        design="examples/designs/{name}.design.json",
+    output:
+        f"{WS}/examples/{{name}}.sim.json",
+    log:
+        "logs/simulate_example/{name}.log",
+    benchmark:
+        "benchmarks/simulate_example/{name}.tsv"
+    params:
+        env=config.get("environment", "water"),
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
+    shell:
+        "xenoloop simulate {input.design} --env {params.env} > {output} 2> {log}"
