@@ -1,0 +1,189 @@
+"""``xenoloop build-filter``: the build filter (thesis S7.2, Fig. S4B).
+
+    xenoloop build-filter DESIGN.json|DIR ... --out build_filter.csv
+        [--selected-dir DIR] [--select K] [--robustness robustness.csv]
+
+Designs are judged in the given order -- or, with ``--robustness``, in the
+rank order of that table (matched by design id, else by file) -- by the three
+conditionals B1 contiguous tissue regions, B2 stable geometry and B3 mostly
+passive (rules: :mod:`pipeline.filters.build_filter`). The first ``K``
+designs (default 1) that pass all three are selected; each is written,
+turned into its build orientation (body and phase rotated together, the
+rotation recorded in the design's ``build`` field), to ``--selected-dir``.
+
+Writes
+  --out          one row per design: id, run, rank, B1, B2, B3 (pass/fail,
+                 'error' when the file could not be judged), failed, reason,
+                 b1_rotation (JSON 3x3, cells move by x' = R x), build_up
+                 (which original axis points up), selected (yes/no),
+                 passive_fraction, min_gap_voxels, file, error
+  --details      the same plus every narrow/enclosed cell (JSON); default
+                 OUT with .json
+  --figure/--markdown  the Fig. S4 table (default fig_s4.png / fig_s4.md
+                 beside OUT)
+
+A design that fails to load or is empty gets an error row and the rest are
+judged. Exit status 0 (also when nothing passes: that is a result, logged as
+a warning); 1 only when no design could be read.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import re
+import shutil
+import tempfile
+from dataclasses import asdict
+from pathlib import Path
+
+from pipeline.design import Design
+from pipeline.filters.build_filter import BuildFilterConfig, GAP_RULES, judge, orient_for_build, select
+from pipeline.filters.inputs import (DesignSlot, design_run, load_slots, order_by_robustness,
+                                     read_robustness_order)
+from pipeline.io import write_csv_atomic, write_json_atomic
+
+log = logging.getLogger("xenoloop.build_filter")
+
+COLUMNS = ["id", "run", "rank", "B1", "B2", "B3", "failed", "reason", "b1_rotation", "build_up",
+           "selected", "passive_fraction", "min_gap_voxels", "file", "error"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("build-filter", help="build filter B1-B3 and selection for build (S7.2, Fig. S4)",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("designs", nargs="+", type=Path,
+                   help="*.design.json files or directories holding them (judged in this order)")
+    p.add_argument("--out", type=Path, required=True, help="build filter CSV to write")
+    p.add_argument("--robustness", type=Path, default=None,
+                   help="robustness CSV: judge designs in its rank order and report its rank")
+    p.add_argument("--selected-dir", type=Path, default=None,
+                   help="write the selected designs here, in build orientation")
+    p.add_argument("--select", type=int, default=1, help="how many passing designs to select (1)")
+    p.add_argument("--details", type=Path, default=None, help="details JSON (default OUT.json)")
+    p.add_argument("--figure", type=Path, default=None, help="Fig. S4 PNG (default fig_s4.png beside OUT)")
+    p.add_argument("--markdown", type=Path, default=None, help="Fig. S4 Markdown (default fig_s4.md)")
+    p.add_argument("--min-gap-um", type=float, default=100.0, help="smallest stable concavity (100 um)")
+    p.add_argument("--body-length-um", type=float, default=850.0, help="organism length (850 um)")
+    p.add_argument("--min-gap-voxels", type=int, default=None,
+                   help="fixed minimal gap width in voxels (overrides the um computation)")
+    p.add_argument("--gap-rule", choices=GAP_RULES, default="box",
+                   help="box: every empty cell fits an empty w-cube (default); axis: axis runs only")
+    p.add_argument("--enclosed-cavities", action=argparse.BooleanOptionalAction, default=True,
+                   help="enclosed cavities fail B2 (default on)")
+    p.add_argument("--passive-threshold", type=float, default=0.5,
+                   help="B3: passive fraction must be strictly above this (0.5)")
+    p.set_defaults(func=main)
+
+
+def _safe_name(design_id: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", design_id).strip("._") or "design"
+
+
+def write_selected(directory: Path, designs: list[Design]) -> list[Path]:
+    """Write the selected designs into ``directory`` so that it ends up
+    holding exactly them: built in a temp directory, then swapped in. If the
+    directory holds anything but ``*.design.json`` files it is not swapped;
+    the files are moved in one by one and nothing else is touched."""
+    directory = Path(directory)
+    directory.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
+    names = []
+    try:
+        for d in designs:
+            name = f"{_safe_name(d.id)}.design.json"
+            d.save(tmp / name)
+            names.append(name)
+        if not directory.exists():
+            os.replace(tmp, directory)
+        elif all(p.is_file() and p.name.endswith(".design.json") for p in directory.iterdir()):
+            old = Path(tempfile.mkdtemp(prefix=f".{directory.name}.old.", dir=directory.parent))
+            os.replace(directory, old / "d")
+            os.replace(tmp, directory)
+            shutil.rmtree(old)
+        else:
+            log.warning("%s holds other files; writing the selected designs beside them", directory)
+            for name in names:
+                os.replace(tmp / name, directory / name)
+            shutil.rmtree(tmp)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    return [directory / n for n in names]
+
+
+def main(args: argparse.Namespace) -> int:
+    from pipeline.filters.figures import render_fig_s4
+
+    cfg = BuildFilterConfig(min_gap_um=args.min_gap_um, body_length_um=args.body_length_um,
+                            min_gap_voxels=args.min_gap_voxels, gap_rule=args.gap_rule,
+                            enclosed_cavities=args.enclosed_cavities,
+                            passive_threshold=args.passive_threshold)
+    slots = load_slots(args.designs)
+    if args.robustness is not None:
+        ordered = order_by_robustness(slots, read_robustness_order(args.robustness))
+    else:
+        ordered = [(s, str(i)) for i, s in enumerate(slots, start=1)]
+
+    verdicts, rows, details = [], [], []
+    for slot, rank in ordered:
+        v, err = None, slot.error
+        if slot.ok:
+            try:
+                v = judge(slot.design, cfg)
+            except Exception as exc:  # noqa: BLE001 - one bad design never stops the others
+                err = f"{slot.path}: {type(exc).__name__}: {exc}"
+        verdicts.append(v)
+        rows.append(_row(slot, rank, v, err))
+        details.append(_details(slot, rank, v, err))
+        log.info("judged %s: %s", slot.path, err or (", ".join(v.failed) or "passes B1-B3"))
+
+    chosen = select(verdicts, args.select)
+    selected_designs = []
+    for i in chosen:
+        rows[i]["selected"] = details[i]["selected"] = "yes"
+        slot = ordered[i][0]
+        selected_designs.append(orient_for_build(slot.design, verdicts[i].rotation))
+    if args.select > 0 and len(chosen) < args.select:
+        log.warning("only %d of the %d requested designs pass B1-B3", len(chosen), args.select)
+
+    write_csv_atomic(args.out, COLUMNS, rows)
+    write_json_atomic(args.details or args.out.with_suffix(".json"),
+                      {"config": asdict(cfg), "designs": details}, indent=1)
+    render_fig_s4(rows, args.figure or args.out.with_name("fig_s4.png"),
+                  args.markdown or args.out.with_name("fig_s4.md"))
+    if args.selected_dir is not None:
+        for p in write_selected(args.selected_dir, selected_designs):
+            log.info("selected for build: %s", p)
+    n_ok = sum(v is not None for v in verdicts)
+    log.info("wrote %s (%d judged, %d errors, %d selected)", args.out, n_ok, len(rows) - n_ok,
+             len(chosen))
+    return 0 if n_ok or not rows else 1
+
+
+def _row(slot: DesignSlot, rank: str, v, err: str | None) -> dict:
+    run = design_run(slot.design, slot.id)
+    base = {"id": slot.id, "run": run, "rank": rank, "file": str(slot.path), "selected": "no"}
+    if v is None:
+        return {**base, "B1": "error", "B2": "error", "B3": "error", "failed": "", "reason": err,
+                "error": err}
+    rot = v.rotation
+    return {**base,
+            "B1": "pass" if v.b1.passed else "fail",
+            "B2": "pass" if v.b2.passed else "fail",
+            "B3": "pass" if v.b3.passed else "fail",
+            "failed": ", ".join(v.failed), "reason": v.reason,
+            "b1_rotation": json.dumps(rot.tolist(), separators=(",", ":")) if rot is not None else "",
+            "build_up": (v.b1.details.get("up") or "") if v.b1.passed else "",
+            "passive_fraction": repr(v.b3.details["passive_fraction"]),
+            "min_gap_voxels": v.b2.details["min_width"], "error": ""}
+
+
+def _details(slot: DesignSlot, rank: str, v, err: str | None) -> dict:
+    out = {"id": slot.id, "file": str(slot.path), "rank": rank, "selected": "no", "error": err}
+    if v is not None:
+        for c in v.conditionals:
+            out[c.name] = {"passed": c.passed, "reason": c.reason, **c.details}
+    return out

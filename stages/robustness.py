@@ -1,0 +1,123 @@
+"""``xenoloop robustness``: the robustness filter (thesis S7.1, Fig. S4A).
+
+    xenoloop robustness DESIGN.json|DIR ... --out robustness.csv
+        [--copies 20] [--sigma 0.4pi] [--env water] [--seconds S]
+
+Each design gets ``--copies`` noisy copies (seeds 1..copies) whose
+contractile voxels' phase offsets get N(0, sigma^2) noise (clipped to
+[-pi/2, pi/2]); all copies of all designs and each design without noise run
+as one simulator batch. Designs are ranked by the median noisy displacement
+(see :mod:`pipeline.filters.robustness` for the seeding rule).
+
+Writes
+  --out        one row per design, rank order (errors last): id, run, rank,
+               median, mean, std, min, max, noise_free (metres of planar
+               displacement, S5.2), stable_copies, copies, sigma, seed_mode,
+               seconds, file, error
+  --plot       score distribution per design (Fig. 7.2I style); default: the
+               --out path with .png
+  --copies-out every noisy copy's score (id, seed, displacement, stable);
+               default: <out stem>_copies.csv
+
+A design file that fails to load gets a row with ``error`` (file and field)
+and no rank; the others are still ranked. Exit status 0 when at least one
+design was ranked, 1 when none could be.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+from pathlib import Path
+
+from pipeline.filters.inputs import design_run, load_slots
+from pipeline.filters.robustness import (DEFAULT_COPIES, SEED_MODES, RobustnessConfig,
+                                         evaluate_robustness, parse_angle, parse_sigma)
+from pipeline.io import write_csv_atomic
+
+log = logging.getLogger("xenoloop.robustness")
+
+COLUMNS = ["id", "run", "rank", "median", "mean", "std", "min", "max", "noise_free",
+           "stable_copies", "copies", "sigma", "seed_mode", "seconds", "file", "error"]
+COPY_COLUMNS = ["id", "run", "rank", "seed", "displacement", "stable"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("robustness", help="robustness filter: rank designs under phase noise (S7.1)",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("designs", nargs="+", type=Path,
+                   help="*.design.json files or directories holding them")
+    p.add_argument("--out", type=Path, required=True, help="robustness CSV to write")
+    p.add_argument("--plot", type=Path, default=None, help="score distribution PNG (default: OUT.png)")
+    p.add_argument("--copies-out", type=Path, default=None,
+                   help="per-copy scores CSV (default: OUT_copies.csv)")
+    p.add_argument("--copies", type=int, default=DEFAULT_COPIES, help="noisy copies per design (20)")
+    p.add_argument("--sigma", default="0.4pi",
+                   help="noise standard deviation in rad: a number or e.g. 0.4pi, pi/4 (0.4pi)")
+    p.add_argument("--seed-mode", choices=SEED_MODES, default="common",
+                   help="common: copy k uses seed k for every design (paper); design: seed from (k, id)")
+    p.add_argument("--first-seed", type=int, default=1, help="seed of the first copy (1)")
+    p.add_argument("--clip", action=argparse.BooleanOptionalAction, default=True,
+                   help="clip noisy phases to the phase range (default on)")
+    p.add_argument("--phase-min", default="-pi/2",
+                   help="lower bound of valid phase offsets, rad (default -pi/2; write --phase-min=-X)")
+    p.add_argument("--phase-max", default="pi/2", help="upper bound of valid phase offsets, rad (pi/2)")
+    p.add_argument("--env", default="water", help="land | water | ENV.yaml/json (default water)")
+    p.add_argument("--seconds", type=float, default=None, help="evaluation time (s; env default)")
+    p.add_argument("--settle", type=float, default=None, help="settle time (s; env default)")
+    p.set_defaults(func=main)
+
+
+def _fmt(v: float) -> str:
+    return repr(float(v))
+
+
+def main(args: argparse.Namespace) -> int:
+    from pipeline.sim import load_environment
+
+    cfg = RobustnessConfig(copies=args.copies, sigma=parse_sigma(args.sigma), seed_mode=args.seed_mode,
+                           clip=args.clip,
+                           phase_range=(parse_angle(args.phase_min), parse_angle(args.phase_max)),
+                           first_seed=args.first_seed)
+    env = load_environment(args.env)
+    seconds = args.seconds if args.seconds is not None else env.eval_time
+    slots = load_slots(args.designs)
+    for s in slots:
+        log.info("read %s%s", s.path, "" if s.ok else f" (error: {s.error})")
+    good = [s for s in slots if s.ok]
+    scores = evaluate_robustness([s.design for s in good], cfg, env,
+                                 seconds=args.seconds, settle=args.settle)
+    by_slot = {id(s): sc for s, sc in zip(good, scores)}
+
+    rows, copy_rows = [], []
+    ranked = sorted(good, key=lambda s: by_slot[id(s)].rank)
+    for s in ranked:
+        sc = by_slot[id(s)]
+        run = design_run(s.design)
+        rows.append({"id": sc.id, "run": run, "rank": sc.rank, "median": _fmt(sc.median),
+                     "mean": _fmt(sc.mean), "std": _fmt(sc.std), "min": _fmt(sc.min),
+                     "max": _fmt(sc.max), "noise_free": _fmt(sc.noise_free),
+                     "stable_copies": sc.stable_copies, "copies": cfg.copies,
+                     "sigma": _fmt(cfg.sigma), "seed_mode": cfg.seed_mode,
+                     "seconds": _fmt(seconds), "file": str(s.path), "error": ""})
+        for seed, v, st in zip(sc.seeds, sc.scores, sc.stable):
+            copy_rows.append({"id": sc.id, "run": run, "rank": sc.rank, "seed": seed,
+                              "displacement": _fmt(v), "stable": str(st).lower()})
+    for s in slots:
+        if not s.ok:
+            rows.append({"id": s.id, "run": design_run(None, s.id), "rank": "", "copies": cfg.copies,
+                         "sigma": _fmt(cfg.sigma), "seed_mode": cfg.seed_mode,
+                         "seconds": _fmt(seconds), "file": str(s.path), "error": s.error})
+
+    write_csv_atomic(args.out, COLUMNS, rows)
+    copies_out = args.copies_out or args.out.with_name(args.out.stem + "_copies.csv")
+    write_csv_atomic(copies_out, COPY_COLUMNS, copy_rows)
+    plot = args.plot or args.out.with_suffix(".png")
+    from pipeline.filters.figures import plot_robustness
+    plot_robustness([(s.design, by_slot[id(s)]) for s in ranked], plot,
+                    sigma=cfg.sigma, copies=cfg.copies, seconds=seconds)
+    log.info("wrote %s, %s, %s (%d ranked, %d errors; sigma = %.4f rad = %.3f pi)",
+             args.out, copies_out, plot, len(good), len(slots) - len(good), cfg.sigma,
+             cfg.sigma / math.pi)
+    return 0 if good else 1
