@@ -1,0 +1,265 @@
+"""Structural error of a built organism against a design (thesis S9.1,
+Fig. S8).
+
+For one picture and one design:
+
+1. autocrop the picture to a 50x50 frame (:mod:`autocrop`);
+2. classify its pixels with k-means, k = 3 (:mod:`segment`);
+3. render the design over a grid of perspectives (elevation -40..60 deg,
+   azimuth -120..-60 deg, in-plane rotation 0..30 deg, 10 deg steps), each
+   silhouette stretched onto the same 50x50 frame as the crop;
+4. per perspective, match the clusters to none/passive/contractile by the
+   largest overlap, and measure per tissue the Hausdorff distance between
+   the silico and vivo pixel sets in micrometres;
+5. structural error = max over the two tissues; keep the perspective with
+   the smallest error.
+
+Reported beyond the paper: 2-D IoU per tissue at the best perspective, and
+the ranking of several candidate designs for the same picture ("which one
+was built?").
+
+Micrometres: a frame pixel spans ``bbox_w * um_per_px / 50`` along x and
+``bbox_h * um_per_px / 50`` along y of the original picture. Without a
+picture scale the organism's largest diameter is taken to be the design's
+body length (``body_length_um``, 850 um in S7.2, the 8-voxel lattice side).
+A tissue present in one picture but not the other has an infinite
+Hausdorff distance; it is scored as the frame diagonal (the largest
+possible distance) and flagged, so it can never win the grid search.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from pipeline.design import Design
+from pipeline.imaging.autocrop import DEFAULT_SIZE, DEFAULT_THRESHOLD, Crop, autocrop
+from pipeline.imaging.hausdorff import Hausdorff, hausdorff, pixel_points
+from pipeline.imaging.render import exposed_faces, projected_extent, render
+from pipeline.imaging.segment import (CONTRACTILE, PASSIVE, allowed_permutations, colour_roles,
+                                      kmeans_clusters, match_labels)
+
+TISSUES = {PASSIVE: "passive", CONTRACTILE: "contractile"}
+
+
+@dataclass(frozen=True)
+class PoseGrid:
+    """Perspectives searched (S9.1), degrees, inclusive ranges."""
+
+    elevation: tuple[float, float] = (-40.0, 60.0)
+    azimuth: tuple[float, float] = (-120.0, -60.0)
+    rotation: tuple[float, float] = (0.0, 30.0)
+    step: float = 10.0
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> "PoseGrid":
+        d = dict(d or {})
+        kw = {}
+        for k in ("elevation", "azimuth", "rotation"):
+            if k in d:
+                v = d[k]
+                if not (isinstance(v, (list, tuple)) and len(v) == 2):
+                    raise ValueError(f"pose grid: '{k}' must be [low, high] in degrees, got {v!r}")
+                kw[k] = (float(v[0]), float(v[1]))
+        if "step" in d:
+            if float(d["step"]) <= 0:
+                raise ValueError(f"pose grid: 'step' must be > 0, got {d['step']!r}")
+            kw["step"] = float(d["step"])
+        return cls(**kw)
+
+    def _range(self, lo_hi: tuple[float, float]) -> np.ndarray:
+        lo, hi = lo_hi
+        n = int(math.floor((hi - lo) / self.step + 1e-9)) + 1
+        return lo + self.step * np.arange(max(n, 1))
+
+    def poses(self) -> list[tuple[float, float, float]]:
+        return [(float(e), float(a), float(r)) for e in self._range(self.elevation)
+                for a in self._range(self.azimuth) for r in self._range(self.rotation)]
+
+
+@dataclass
+class DesignViews:
+    """A design rendered at every perspective of a grid, 50x50 each."""
+
+    design_id: str
+    poses: list[tuple[float, float, float]]
+    labels: np.ndarray           # (P, size, size) int8
+    length_voxels: float         # body length in voxels
+
+
+def render_views(design: Design, grid: PoseGrid = PoseGrid(), size: int = DEFAULT_SIZE) -> DesignViews:
+    """Render ``design`` at every pose of ``grid`` (bbox-fitted frames)."""
+    faces = exposed_faces(design.body)
+    poses = grid.poses()
+    labels = np.stack([render(design.body, e, a, r, size=(size, size), fit="bbox", faces=faces).labels
+                       for e, a, r in poses])
+    return DesignViews(design.id, poses, labels, projected_extent(design.body))
+
+
+@dataclass
+class VivoPicture:
+    """A photographed organism, cropped and classified once for all designs."""
+
+    crop: Crop
+    clusters: np.ndarray         # (size, size) arbitrary k-means ids
+    allowed: list[tuple[int, ...]] | None = None   # mappings the colours allow
+
+
+def prepare_picture(image: np.ndarray, *, threshold: float = DEFAULT_THRESHOLD,
+                    size: int = DEFAULT_SIZE, seed: int = 0, use_colour: bool = True) -> VivoPicture:
+    """Autocrop + k-means once per picture; ``use_colour`` applies the
+    composite's channel convention to the label matching (segment.py)."""
+    crop = autocrop(image, threshold=threshold, size=size)
+    clusters = kmeans_clusters(crop.rgb, crop.mask, k=3, seed=seed)
+    allowed = allowed_permutations(colour_roles(crop.rgb, clusters, crop.mask)) if use_colour else None
+    return VivoPicture(crop, clusters, allowed)
+
+
+@dataclass
+class StructureScore:
+    """Best perspective of one design for one picture (S9.1)."""
+
+    design: str
+    structural_error_um: float
+    error_fraction: float
+    pose: dict[str, float]
+    hausdorff_um: dict[str, float]
+    iou: dict[str, float]
+    missing_tissue: list[str]
+    um_per_px: float
+    scale_source: str
+    diameter_um: float
+    # for the overlay picture
+    vivo_labels: np.ndarray = field(repr=False, default=None)   # type: ignore[assignment]
+    silico_labels: np.ndarray = field(repr=False, default=None)  # type: ignore[assignment]
+    worst: dict[str, tuple] = field(repr=False, default_factory=dict)
+    frame_um_per_px: tuple[float, float] = (1.0, 1.0)
+
+    def to_dict(self) -> dict:
+        return {"design": self.design, "structural_error_um": round(self.structural_error_um, 3),
+                "error_fraction": round(self.error_fraction, 5), "pose": self.pose,
+                "hausdorff_um": {k: round(v, 3) for k, v in self.hausdorff_um.items()},
+                "iou": {k: round(v, 5) for k, v in self.iou.items()},
+                "missing_tissue": self.missing_tissue, "um_per_px": round(self.um_per_px, 6),
+                "scale_source": self.scale_source, "diameter_um": round(self.diameter_um, 3)}
+
+
+def score_views(pic: VivoPicture, views: DesignViews, *, um_per_px: float | None = None,
+                body_length_um: float = 850.0) -> StructureScore:
+    """Grid search for the perspective with the smallest structural error."""
+    crop = pic.crop
+    size = crop.mask.shape[0]
+    _, _, bw, bh = crop.bbox
+    if um_per_px is not None and um_per_px > 0:
+        scale, source = float(um_per_px), "picture"
+    else:
+        # organism diameter (px) ~ design body length (um)
+        scale, source = body_length_um / max(crop.feret_px, 1e-9), "design body length"
+    sx, sy = bw * scale / size, bh * scale / size
+    diag = math.hypot(size * sx, size * sy)
+    best: tuple | None = None
+    for p, sil in enumerate(views.labels):
+        vivo, _ = match_labels(pic.clusters, sil, pic.allowed)
+        hd: dict[int, Hausdorff] = {}
+        err = 0.0
+        for t in TISSUES:
+            v = pixel_points(vivo == t, (sx, sy))
+            s = pixel_points(sil == t, (sx, sy))
+            h = hausdorff(s, v)
+            hd[t] = h
+            err = max(err, min(h.distance, diag))
+        if best is None or err < best[0] - 1e-9:
+            best = (err, p, vivo, hd)
+    assert best is not None
+    err, p, vivo, hd = best
+    sil = views.labels[p]
+    iou = {}
+    for t, name in TISSUES.items():
+        a, b = vivo == t, sil == t
+        u = np.count_nonzero(a | b)
+        iou[name] = float(np.count_nonzero(a & b) / u) if u else 1.0
+    e, a, r = views.poses[p]
+    diameter = crop.feret_px * scale
+    return StructureScore(
+        design=views.design_id, structural_error_um=float(err),
+        error_fraction=float(err / diameter) if diameter > 0 else math.nan,
+        pose={"elevation": e, "azimuth": a, "rotation": r},
+        hausdorff_um={TISSUES[t]: float(min(h.distance, diag)) for t, h in hd.items()},
+        iou=iou, missing_tissue=[TISSUES[t] for t, h in hd.items() if math.isinf(h.distance)],
+        um_per_px=scale, scale_source=source, diameter_um=float(diameter),
+        vivo_labels=vivo, silico_labels=sil,
+        worst={TISSUES[t]: h.worst for t, h in hd.items() if h.worst is not None},
+        frame_um_per_px=(sx, sy))
+
+
+def score_picture(image: np.ndarray, designs: Sequence[Design], *, um_per_px: float | None = None,
+                  grid: PoseGrid = PoseGrid(), body_length_um: float = 850.0,
+                  threshold: float = DEFAULT_THRESHOLD, size: int = DEFAULT_SIZE, seed: int = 0,
+                  use_colour: bool = True, cache: dict | None = None) -> tuple[VivoPicture, list[StructureScore]]:
+    """Score one picture against candidate designs, best (smallest error)
+    first. ``cache`` (dict) keeps rendered views between pictures."""
+    pic = prepare_picture(image, threshold=threshold, size=size, seed=seed, use_colour=use_colour)
+    scores = []
+    for d in designs:
+        key = (d.id, d.body.tobytes(), d.body.shape, grid, size)
+        views = cache.get(key) if cache is not None else None
+        if views is None:
+            views = render_views(d, grid, size)
+            if cache is not None:
+                cache[key] = views
+        scores.append(score_views(pic, views, um_per_px=um_per_px, body_length_um=body_length_um))
+    scores.sort(key=lambda s: (s.structural_error_um, s.design))
+    return pic, scores
+
+
+# -- overlay picture (DESIGN.md: "image overlays with the Hausdorff worst points")
+_TISSUE_RGB = np.array([[0, 0, 0], [0.15, 0.85, 0.3], [0.9, 0.15, 0.15]])
+
+
+def save_overlay(path, pic: VivoPicture, score: StructureScore, title: str = "") -> None:
+    """Three panels: the crop, the vivo classification with the silico
+    outline, the silico render; the worst-matching pair per tissue (the
+    points that set its Hausdorff distance) is marked in each panel."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from scipy import ndimage
+
+    from pipeline.io import atomic_path
+
+    sx, sy = score.frame_um_per_px
+    fig, axes = plt.subplots(1, 3, figsize=(9, 3.4), dpi=100)
+    panels = [(np.clip(pic.crop.rgb / max(float(pic.crop.rgb.max()), 1e-6), 0, 1), "vivo (autocropped)"),
+              (_TISSUE_RGB[score.vivo_labels], "vivo k-means (matched)"),
+              (_TISSUE_RGB[score.silico_labels], "silico, best pose")]
+    edge = (score.silico_labels > 0) & ~ndimage.binary_erosion(score.silico_labels > 0)
+    for ax, (img, name) in zip(axes, panels):
+        ax.imshow(img, interpolation="nearest")
+        ax.set_title(name, fontsize=9)
+        ax.set_xticks([]), ax.set_yticks([])
+    yy, xx = np.nonzero(edge)
+    axes[1].plot(xx, yy, ",", color="white")
+    for tname, pair in score.worst.items():
+        (s_x, s_y), (v_x, v_y) = pair
+        col = "yellow" if tname == "passive" else "cyan"
+        px = [s_x / sx - 0.5, v_x / sx - 0.5]
+        py = [s_y / sy - 0.5, v_y / sy - 0.5]
+        for ax in axes:
+            ax.plot(px, py, "-", color=col, lw=1.2)
+            ax.plot(px[0], py[0], "s", mfc="none", mec=col, ms=7)
+            ax.plot(px[1], py[1], "o", mfc="none", mec=col, ms=7)
+        axes[2].text(1, 3 if tname == "passive" else 7,
+                     f"{tname}: {score.hausdorff_um[tname]:.0f} um", color=col, fontsize=7)
+    pose = score.pose
+    fig.suptitle((title + "\n" if title else "") +
+                 f"design {score.design}: structural error {score.structural_error_um:.0f} um "
+                 f"({100 * score.error_fraction:.0f}% of diameter), pose e={pose['elevation']:.0f} "
+                 f"a={pose['azimuth']:.0f} r={pose['rotation']:.0f}  (square = silico, circle = vivo)",
+                 fontsize=8)
+    fig.tight_layout()
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, format="png", metadata={"Software": None})
+    plt.close(fig)
