@@ -1,0 +1,288 @@
+"""A whole genotype: body CPPN plus phase offsets, and the encoding that
+creates, mutates and expresses it for the generator (thesis S4.1, S5.1, S6).
+
+:class:`CPPNEncoding` is what AFPO (``pipeline.evolve.afpo``) talks to; the
+algorithm check uses :class:`DirectEncoding` (one gene per cell, S5.4)
+through the same three calls ``random``, ``mutate`` and ``express``.
+
+Serialised genotypes (``xenoloop.genome/1``) live in the design file's extra
+field ``genome``::
+
+    {"format": "xenoloop.genome/1", "encoding": "cppn", "lattice": [8, 8, 7],
+     "phase_mode": "random" | "cppn", "phase_range": [-1.5708, 1.5708],
+     "body": {xenoloop.cppn/1}, "phase_genome": {xenoloop.cppn/1} | null,
+     "phase": [[[...]]] | null}
+
+In ``random`` mode the per-cell offsets are stored in ``phase`` (identical to
+the design's ``phase`` field); re-expression and upscaling need nothing else.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pipeline.design import CONTRACTILE, EMPTY, Design, make_design
+from pipeline.encoding import cppn
+from pipeline.encoding.cppn import Genome, GenomeError
+from pipeline.encoding.phases import (PHASE_HIGH, PHASE_LOW, PHASE_MODES, PHASE_OUTPUTS,
+                                      phases_from_cppn, random_phases, upscale_phases)
+from pipeline.lattice import largest_component
+
+GENOME_FORMAT = "xenoloop.genome/1"
+
+
+@dataclass(frozen=True)
+class Validity:
+    """Which designs are simulated at all (SPEC: published-code validity).
+
+    ``min_fill``: share of the lattice's cells that the design (largest
+    component) must fill (0.5 pass 2, 0.25 pass 1); ``min_contractile``:
+    at least this many contractile voxels."""
+
+    min_fill: float = 0.5
+    min_contractile: int = 1
+
+    def check(self, body: np.ndarray) -> str | None:
+        """None if valid, else the reason."""
+        n = int(np.count_nonzero(body))
+        need = self.min_fill * body.size
+        if n == 0 or n < need:
+            return f"fill {n}/{body.size} < {self.min_fill:g}"
+        if int(np.count_nonzero(body == CONTRACTILE)) < self.min_contractile:
+            return f"fewer than {self.min_contractile} contractile voxels"
+        return None
+
+
+@dataclass
+class Genotype:
+    """Body CPPN + phase offsets (random per cell, or a phase CPPN)."""
+
+    body: Any                         # cppn.Genome, or int8 cells for the direct encoding
+    phase: np.ndarray | None = None   # random mode: (X, Y, Z) radians
+    phase_genome: Genome | None = None
+
+    def copy(self) -> "Genotype":
+        b = self.body.copy()
+        return Genotype(b, None if self.phase is None else self.phase,  # offsets are shared, never mutated
+                        None if self.phase_genome is None else self.phase_genome.copy())
+
+
+@dataclass(frozen=True)
+class Phenotype:
+    """What the simulator sees: body and phases on the lattice."""
+
+    body: np.ndarray
+    phase: np.ndarray
+
+    def key(self) -> bytes:
+        """Identity for neutrality tests: body, plus phases where it matters
+        (contractile cells)."""
+        ph = np.where(self.body == CONTRACTILE, self.phase, 0.0)
+        return self.body.tobytes() + ph.tobytes()
+
+
+@dataclass
+class CPPNEncoding:
+    """The generator's encoding (S4.1) with its phase mode (S6).
+
+    Parameters mirror ``generator:`` config keys (see
+    ``pipeline.evolve.config``)."""
+
+    lattice: tuple[int, int, int] = (8, 8, 7)
+    phase_mode: str = "random"
+    phase_range: tuple[float, float] = (PHASE_LOW, PHASE_HIGH)
+    style: str = "thesis"
+    max_tries: int = cppn.MAX_NEUTRAL_TRIES
+    mutation_mode: str = "accumulate"
+    retry_invalid: bool = True
+    max_random_tries: int = 1000
+    validity: Validity = field(default_factory=Validity)
+    name: str = "cppn"
+
+    def __post_init__(self) -> None:
+        if self.phase_mode not in PHASE_MODES:
+            raise ValueError(f"phase_mode must be one of {PHASE_MODES}, got {self.phase_mode!r}")
+        self.lattice = tuple(int(s) for s in self.lattice)  # type: ignore[assignment]
+
+    # -- expression ----------------------------------------------------------
+    def express(self, g: Genotype, upscale: int = 1) -> Phenotype:
+        body = cppn.express_body(g.body, self.lattice, upscale)
+        if self.phase_mode == "random":
+            phase = g.phase if upscale == 1 else upscale_phases(g.phase, upscale)
+        else:
+            lo, hi = self.phase_range
+            phase = phases_from_cppn(g.phase_genome, self.lattice, upscale, lo, hi)
+        return Phenotype(body, np.asarray(phase, float))
+
+    def invalid_reason(self, ph: Phenotype) -> str | None:
+        return self.validity.check(ph.body)
+
+    # -- variation -----------------------------------------------------------
+    def random(self, rng: np.random.Generator) -> Genotype:
+        """A new random individual (S4.1 initialisation). It is redrawn up to
+        ``max_random_tries`` times until valid (as the published code does),
+        else the last draw is returned (and scored invalid)."""
+        g = None
+        for _ in range(max(1, self.max_random_tries)):
+            body = cppn.random_genome(rng, cppn.BODY_OUTPUTS, self.style)
+            if self.phase_mode == "random":
+                lo, hi = self.phase_range
+                g = Genotype(body, random_phases(self.lattice, rng, lo, hi), None)
+            else:
+                g = Genotype(body, None, cppn.random_genome(rng, PHASE_OUTPUTS, self.style))
+            if self.invalid_reason(self.express(g)) is None:
+                return g
+        return g  # type: ignore[return-value]
+
+    def mutate(self, g: Genotype, rng: np.random.Generator) -> Genotype:
+        """S4.1 mutation with neutral retries. In ``cppn`` phase mode each of
+        the two networks is chosen with probability 1/2 (one at random if
+        neither was), as the published code chooses networks."""
+        child = g.copy()
+        nets = ["body"] if self.phase_mode == "random" else ["body", "phase_genome"]
+        if len(nets) > 1:
+            pick = rng.random(len(nets)) < 1.0 / len(nets)
+            if not pick.any():
+                pick[int(rng.integers(len(nets)))] = True
+            nets = [n for n, p in zip(nets, pick) if p]
+        for net in nets:
+            def phen(genome: Genome, _net: str = net) -> tuple[bytes, bool]:
+                # (phenotype bytes, valid?): equal keys imply equal validity
+                trial = Genotype(genome if _net == "body" else child.body, child.phase,
+                                 genome if _net == "phase_genome" else child.phase_genome)
+                ph = self.express(trial)
+                return ph.key(), self.invalid_reason(ph) is None
+
+            new, _ = cppn.mutate(getattr(child, net), rng, phenotype=phen,
+                                 accept=(lambda k: k[1]) if self.retry_invalid else None,
+                                 max_tries=self.max_tries, mode=self.mutation_mode)
+            setattr(child, net, new)
+        return child
+
+    # -- serialisation -------------------------------------------------------
+    def to_dict(self, g: Genotype) -> dict[str, Any]:
+        return {
+            "format": GENOME_FORMAT, "encoding": "cppn", "lattice": list(self.lattice),
+            "phase_mode": self.phase_mode, "phase_range": [float(v) for v in self.phase_range],
+            "body": g.body.to_dict(),
+            "phase_genome": None if g.phase_genome is None else g.phase_genome.to_dict(),
+            "phase": None if g.phase is None else np.asarray(g.phase, float).tolist(),
+        }
+
+
+def genotype_from_dict(data: Any, source: str | None = None) -> tuple[CPPNEncoding, Genotype]:
+    """Rebuild encoding settings and genotype from a design's ``genome`` field."""
+    if not isinstance(data, dict) or data.get("format") != GENOME_FORMAT:
+        raise GenomeError(source, "genome.format", f"expected {GENOME_FORMAT!r}")
+    if data.get("encoding") != "cppn":
+        raise GenomeError(source, "genome.encoding", f"expected 'cppn', got {data.get('encoding')!r}")
+    try:
+        lattice = tuple(int(v) for v in data["lattice"])
+        assert len(lattice) == 3 and min(lattice) >= 1
+    except (KeyError, TypeError, ValueError, AssertionError):
+        raise GenomeError(source, "genome.lattice", "must be three positive integers") from None
+    mode = data.get("phase_mode")
+    if mode not in PHASE_MODES:
+        raise GenomeError(source, "genome.phase_mode", f"must be one of {PHASE_MODES}, got {mode!r}")
+    pr = data.get("phase_range", [PHASE_LOW, PHASE_HIGH])
+    body = Genome.from_dict(data.get("body"), source=f"{source or '<genome>'}: genome.body")
+    enc = CPPNEncoding(lattice=lattice, phase_mode=mode, phase_range=(float(pr[0]), float(pr[1])),
+                       style=body.style)
+    if mode == "random":
+        ph = data.get("phase")
+        try:
+            phase = np.array(ph, dtype=float)
+        except (TypeError, ValueError):
+            raise GenomeError(source, "genome.phase", "must be a nested list of numbers") from None
+        if phase.shape != lattice:
+            raise GenomeError(source, "genome.phase", f"shape {phase.shape} != lattice {lattice}")
+        return enc, Genotype(body, phase, None)
+    pg = Genome.from_dict(data.get("phase_genome"), source=f"{source or '<genome>'}: genome.phase_genome")
+    return enc, Genotype(body, None, pg)
+
+
+def design_from_genotype(enc: CPPNEncoding, g: Genotype, id: str, provenance: dict | None = None,
+                         upscale: int = 1) -> Design:
+    """The design a genotype expresses, with the genome in ``extra``."""
+    ph = enc.express(g, upscale)
+    d = make_design(ph.body, ph.phase, id=id, provenance=provenance or {})
+    d.extra["genome"] = enc.to_dict(g)
+    if upscale != 1:
+        d.extra["upscale"] = int(upscale)
+    return d
+
+
+def upscale_design(design: Design, k: int, id: str | None = None) -> Design:
+    """Re-express a design's genome on a k-times finer lattice (Fig. S18)."""
+    if "genome" not in design.extra:
+        raise GenomeError(design.source, "genome", "design has no genome to upscale")
+    enc, g = genotype_from_dict(design.extra["genome"], design.source)
+    out = design_from_genotype(enc, g, id or f"{design.id}-x{k}", dict(design.provenance), upscale=k)
+    return out
+
+
+# ---------------------------------------------------------------------------
+# direct encoding (algorithm check, S5.4)
+# ---------------------------------------------------------------------------
+@dataclass
+class DirectEncoding:
+    """One gene per cell, values {0, 1, 2}; fixed per-cell phases (S5.4).
+
+    Mutation: every cell is redrawn from {0, 1, 2} with probability
+    1/n_cells (the published DirectEncoding); rounds repeat until the design
+    (largest component) changes and is valid, up to ``max_tries``."""
+
+    phase: np.ndarray
+    validity: Validity = field(default_factory=lambda: Validity(min_fill=0.0, min_contractile=1))
+    max_tries: int = cppn.MAX_NEUTRAL_TRIES
+    max_random_tries: int = 1000
+    name: str = "direct"
+
+    @property
+    def lattice(self) -> tuple[int, int, int]:
+        return tuple(int(s) for s in self.phase.shape)  # type: ignore[return-value]
+
+    def express(self, g: Genotype, upscale: int = 1) -> Phenotype:
+        cells = np.asarray(g.body, np.int8)
+        body = cells.copy()
+        if (cells > 0).any():
+            body[~largest_component(cells > 0)] = EMPTY
+        return Phenotype(body, self.phase)
+
+    def invalid_reason(self, ph: Phenotype) -> str | None:
+        return self.validity.check(ph.body)
+
+    def random(self, rng: np.random.Generator) -> Genotype:
+        g = None
+        for _ in range(max(1, self.max_random_tries)):
+            g = Genotype(rng.integers(0, 3, size=self.lattice).astype(np.int8))
+            if self.invalid_reason(self.express(g)) is None:
+                return g
+        return g  # type: ignore[return-value]
+
+    def mutate(self, g: Genotype, rng: np.random.Generator) -> Genotype:
+        parent = self.express(g).key()
+        n = int(np.prod(self.lattice))
+        cells = np.asarray(g.body, np.int8)
+        for _ in range(self.max_tries):
+            sel = rng.random(self.lattice) < 1.0 / n
+            change = rng.integers(0, 3, size=self.lattice).astype(np.int8)
+            trial = np.where(sel, change, cells).astype(np.int8)
+            ph = self.express(Genotype(trial))
+            if ph.key() != parent and self.invalid_reason(ph) is None:
+                return Genotype(trial)
+        return Genotype(cells.copy())
+
+    def to_dict(self, g: Genotype) -> dict[str, Any]:
+        return {"format": GENOME_FORMAT, "encoding": "direct", "cells": np.asarray(g.body).tolist()}
+
+
+def body_key(body: np.ndarray) -> bytes:
+    return np.asarray(body, np.int8).tobytes()
+
+
+__all__ = ["CPPNEncoding", "DirectEncoding", "Genotype", "Phenotype", "Validity", "GENOME_FORMAT",
+           "genotype_from_dict", "design_from_genotype", "upscale_design", "body_key"]

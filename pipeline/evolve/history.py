@@ -1,0 +1,65 @@
+"""Per-generation history of a run and its fitness curve (DESIGN.md: run
+results). Columns ``wall_seconds``, ``sim_seconds`` and ``evals_per_second``
+are timings; every other column is a deterministic function of the seed and
+the configuration."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+from pipeline.io import atomic_path, write_csv_atomic
+
+COLUMNS = ["generation", "best_performance", "median_performance", "champion_performance",
+           "champion_id", "evaluations", "evaluations_generation", "invalid", "unstable",
+           "n_fronts", "front_sizes", "mean_age", "wall_seconds", "sim_seconds", "evals_per_second"]
+TIMING_COLUMNS = ("wall_seconds", "sim_seconds", "evals_per_second")
+
+
+def history_row(metrics: dict, wall: float, sim: float) -> dict:
+    n = metrics["evaluations_generation"]
+    return {
+        "generation": metrics["generation"],
+        "best_performance": metrics["best_performance"],
+        "median_performance": metrics["median_performance"],
+        "champion_performance": metrics["champion_performance"],
+        "champion_id": metrics["champion_id"],
+        "evaluations": metrics["evaluations"],
+        "evaluations_generation": n,
+        "invalid": metrics["invalid"],
+        "unstable": metrics["unstable"],
+        "n_fronts": len(metrics["front_sizes"]),
+        "front_sizes": ";".join(str(s) for s in metrics["front_sizes"]),
+        "mean_age": round(metrics["mean_age"], 6),
+        "wall_seconds": round(wall, 4),
+        "sim_seconds": round(sim, 4),
+        "evals_per_second": round(n / sim, 3) if sim > 0 else 0.0,
+    }
+
+
+def write_history(path: str | Path, rows: Sequence[dict]) -> Path:
+    return write_csv_atomic(path, COLUMNS, rows)
+
+
+def plot_fitness(path: str | Path, rows: Sequence[dict], title: str = "") -> Path:
+    """Champion (best so far), population best and median performance per
+    generation (thesis Fig. 7.2A-C style)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    g = [r["generation"] for r in rows]
+    fig, ax = plt.subplots(figsize=(6, 3.6), dpi=100)
+    ax.plot(g, [r["champion_performance"] for r in rows], color="tab:red", lw=2, label="champion (best so far)")
+    ax.plot(g, [r["best_performance"] for r in rows], color="tab:blue", lw=1, label="population best")
+    ax.plot(g, [r["median_performance"] for r in rows], color="tab:gray", lw=1, ls="--", label="population median")
+    ax.set_xlabel("generation")
+    ax.set_ylabel("displacement (m)")
+    ax.set_title(title or "AFPO fitness (S5.1)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, format="png")
+    plt.close(fig)
+    return Path(path)

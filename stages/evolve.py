@@ -1,0 +1,134 @@
+"""``xenoloop evolve``: one independent evolutionary trial (thesis S4, S5.1),
+and ``xenoloop champions``: gather run champions for the robustness filter.
+
+``xenoloop evolve --seed N --out DIR [--config FILE] [--generations G]
+[--population P] [--env land|water|ENV.yaml] [--seconds S] [--cycle C]
+[--constraints constraints.yaml]`` evolves CPPN genomes with AFPO and writes
+``DIR/champion.design.json`` (genome in ``extra.genome``; provenance cycle,
+run = seed, seed, generation, fitness, config), ``DIR/history.csv``,
+``DIR/fitness.png`` and ``DIR/checkpoint/checkpoint.json`` (every
+``checkpoint_every`` generations). Killed and started again with the same
+arguments it resumes; started with a larger ``--generations`` it continues;
+either way the result equals an uninterrupted run.
+
+Precedence: built-in paper defaults < ``--config`` file (its ``generator:``
+section and top-level ``environment``) < ``--config-json`` < constraints
+(``--constraints`` or ``generator.constraints``) < command-line flags.
+
+``xenoloop champions --cycle N --out DIR RUN_DIR...`` copies each run's
+champion to ``DIR/designs/{id}.design.json`` and writes ``DIR/champions.csv``.
+A run whose champion is missing or malformed is reported and skipped; the
+exit status is then 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+from dataclasses import replace
+from pathlib import Path
+
+from pipeline.design import DesignError, load_design
+from pipeline.evolve.config import ConfigError, apply_constraints, generator_config, load_config
+from pipeline.evolve.run import run_evolution
+from pipeline.io import write_csv_atomic
+from pipeline.sim import load_environment
+
+log = logging.getLogger("xenoloop.evolve")
+
+CHAMPION_COLUMNS = ["id", "cycle", "run", "seed", "generation", "fitness", "n_voxels", "n_passive",
+                    "n_contractile", "passive_fraction", "design", "source"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("evolve", help="run one AFPO trial over CPPN genomes (S4, S5.1)",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--seed", type=int, required=True, help="run number = random seed (S5.1)")
+    p.add_argument("--out", type=Path, required=True, help="run directory")
+    p.add_argument("--config", type=Path, default=None, help="workflow config YAML (generator: section)")
+    p.add_argument("--config-json", default=None, help="generator settings as a JSON object (Snakemake)")
+    p.add_argument("--generations", type=int, default=None)
+    p.add_argument("--population", type=int, default=None)
+    p.add_argument("--env", default=None, help="land | water | ENV.yaml")
+    p.add_argument("--seconds", type=float, default=None, help="evaluation time (s)")
+    p.add_argument("--cycle", type=int, default=None, help="design-manufacture cycle (provenance)")
+    p.add_argument("--constraints", type=Path, default=None, help="constraints.yaml from the transfer stage")
+    p.set_defaults(func=main)
+
+    c = sub.add_parser("champions", help="gather run champions into champions.csv + designs/",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    c.add_argument("runs", nargs="+", type=Path, help="run directories (or champion.design.json files)")
+    c.add_argument("--out", type=Path, required=True, help="champions directory")
+    c.add_argument("--cycle", type=int, default=None)
+    c.set_defaults(func=main_champions)
+
+
+def resolve_config(args: argparse.Namespace):
+    cfg = load_config(args.config) if args.config else load_config(None)
+    if args.config_json:
+        try:
+            data = json.loads(args.config_json)
+        except json.JSONDecodeError as exc:
+            raise ConfigError("--config-json", "<json>", f"invalid JSON: {exc}") from None
+        if isinstance(data, dict) and "generator" in data:
+            gen = dict(data.get("generator") or {})
+            if "environment" in data and "environment" not in gen:
+                gen["environment"] = data["environment"]
+            data = gen
+        cfg = generator_config(data, "--config-json", base=cfg)
+    applied = []
+    cpath = args.constraints or (Path(cfg.constraints) if cfg.constraints else None)
+    if cpath is not None:
+        cfg, applied = apply_constraints(cfg, cpath)
+        for a in applied:
+            log.info("constraint %s (%s = %r): %s%s", a.id, a.key, a.value,
+                     "applied" if a.applied else "not applied: ", "" if a.applied else a.why)
+        cfg = replace(cfg, constraints=str(cpath))
+    flags = {"generations": args.generations, "population": args.population, "environment": args.env,
+             "seconds": args.seconds, "cycle": args.cycle}
+    cfg = generator_config({k: v for k, v in flags.items() if v is not None}, "command line", base=cfg,
+                           prefix="--")
+    return cfg, applied
+
+
+def main(args: argparse.Namespace) -> int:
+    cfg, applied = resolve_config(args)
+    env = load_environment(cfg.environment)
+    log.info("evolve seed %d -> %s: %d generations x population %d, env %s, %.2f s evaluation",
+             args.seed, args.out, cfg.generations, cfg.population, env.name, cfg.seconds)
+    extra = {}
+    if applied:
+        extra["constraints"] = [{"id": a.id, "key": a.key, "value": a.value, "applied": a.applied}
+                                for a in applied]
+    res = run_evolution(cfg, args.seed, args.out, env=env, provenance_extra=extra)
+    log.info("seed %d: champion %s fitness %.5f (generation %d) -> %s", args.seed, res.champion.id,
+             res.champion.provenance["fitness"], res.champion.provenance["generation"],
+             Path(args.out) / "champion.design.json")
+    return 0
+
+
+def main_champions(args: argparse.Namespace) -> int:
+    rows, failed = [], 0
+    out = Path(args.out)
+    for r in args.runs:
+        path = r / "champion.design.json" if r.is_dir() or r.suffix != ".json" else r
+        try:
+            d = load_design(path)
+        except DesignError as exc:
+            log.error("%s", exc)
+            failed += 1
+            continue
+        prov = d.provenance
+        cycle = args.cycle if args.cycle is not None else prov.get("cycle", 1)
+        dest = out / "designs" / f"{d.id}.design.json"
+        d.save(dest)
+        rows.append({"id": d.id, "cycle": cycle, "run": prov.get("run"), "seed": prov.get("seed"),
+                     "generation": prov.get("generation"), "fitness": prov.get("fitness"),
+                     "n_voxels": d.n_voxels, "n_passive": d.n_passive, "n_contractile": d.n_contractile,
+                     "passive_fraction": round(d.passive_fraction, 6), "design": str(dest),
+                     "source": str(path)})
+    rows.sort(key=lambda r: (r["run"] if isinstance(r["run"], int) else 10**9, r["id"]))
+    write_csv_atomic(out / "champions.csv", CHAMPION_COLUMNS, rows)
+    log.info("gathered %d champion(s) into %s (%d failed)", len(rows), out / "champions.csv", failed)
+    return 1 if failed else 0
