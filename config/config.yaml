@@ -18,15 +18,24 @@ generator:                  # thesis S4, S5 (stages/evolve.py)
   settle: 1.0
 
 robustness:                 # thesis S7.1 (stages/robustness.py)
-  copies: 20
-  sigma: 1.2566370614359172 # 0.4 pi rad
-  seconds: 10.0
+  copies: 20                # noisy copies per design, seeds first_seed..first_seed+copies-1
+  first_seed: 1
+  sigma: 0.4pi              # phase noise s.d. (rad): a number or an expression like 0.4pi
+  seed_mode: common         # common: copy k uses seed k for every design (paper) | design: seed from (k, id)
+  clip: true                # clip noisy phases to [phase_min, phase_max]
+  phase_min: -pi/2
+  phase_max: pi/2
+  seconds: 10.0             # evaluation time (s) of every copy; paper 10
+  settle: null              # settle time (s); null = environment default (1 s)
 
 build_filter:               # thesis S7.2 (stages/build_filter.py)
-  min_gap_um: 100.0
-  body_length_um: 850.0
-  passive_threshold: 0.5
-  select: 1
+  min_gap_um: 100.0         # B2: smallest stable concavity (Fig. S7)
+  body_length_um: 850.0     # B2: organism length after 4 days, over the design's longest axis
+  min_gap_voxels: null      # B2: fixed minimal gap width (voxels); null = from the two lengths (2 for 8 voxels)
+  gap_rule: box             # B2: box (every empty cell fits an empty w-cube) | axis (axis runs only)
+  enclosed_cavities: true   # B2: enclosed cavities fail
+  passive_threshold: 0.5    # B3: passive fraction must be strictly above this
+  select: 1                 # how many passing designs to select for build (first in robustness order)
 
 protocol: {}                # thesis 7.4, S8 (stages/protocol.py); lab constants in protocols/
 

@@ -77,8 +77,8 @@ def plot_robustness(items: Sequence[tuple], path: str | os.PathLike, *, sigma: f
         ax.set_ylabel(f"displacement in {seconds:g} s (cm)")
         ax.legend(loc="upper right", fontsize=8, frameon=False)
         ax.grid(axis="y", alpha=0.3)
-    ax.set_title(f"Robustness filter (S7.1): {copies} copies per design, phase noise "
-                 f"sigma = {sigma / math.pi:.2f} pi rad; ranked by median", fontsize=9)
+    ax.set_title(f"Robustness filter (S7.1)\n{copies} noisy copies per design, phase noise "
+                 f"\u03c3 = {sigma / math.pi:.2f}\u03c0 rad; ranked by median", fontsize=9)
     fig.tight_layout()
     _save(fig, path)
     plt.close(fig)
