@@ -33,7 +33,9 @@ edge_amplitude         linear edge-length amplitude (0.144714 = +-14.47 %)
 gravity                m/s^2, negative = down
 floor                  floor plane on/off
 collisions             self-collision on/off
-dt                     fixed time step (s); null = dt_frac x recommended
+dt                     fixed time step (s); null = dt_frac x recommended.
+                       A file that changes dt_frac, voxel_size, E, density
+                       or poisson without giving dt gets dt = null
 dt_frac                fraction of the recommended stable step
 settle_time            seconds under gravity before evaluation
 eval_time              seconds of evaluation
@@ -230,6 +232,10 @@ def environment_from_dict(data: dict[str, Any], source: str | None = None,
         if v is None and k in ("settle_time", "eval_time"):
             continue  # reference files leave these open: keep the preset's
         changes[k] = _coerce(k, v, getattr(env, k), source)
+    # a fixed dt inherited from the base preset is meaningless once the stable
+    # step changes: fall back to dt_frac x recommended unless dt is given
+    if "dt" not in data and any(k in data for k in ("dt_frac", "voxel_size", "E", "density", "poisson")):
+        changes["dt"] = None
     if "name" not in changes and source:
         changes["name"] = Path(source).stem
     env = replace(env, **changes)

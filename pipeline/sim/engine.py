@@ -1,0 +1,488 @@
+"""The time step: Voxelyze 0.9.92's soft-voxel model, batched over designs
+(thesis S3 and chapter 2; Hiller & Lipson 2014; PHYSICS.md sections 2.1-2.11).
+
+Every voxel is a point mass with rotational inertia and an orientation
+quaternion; every face-adjacent pair is joined by an Euler-Bernoulli beam.
+One step (PHYSICS.md 2.6) is:
+
+1. link forces for all links from the current state (Jacobi order),
+2. self-collision forces from start-of-step positions (2.9),
+3. per voxel: loads -> drag (2.11) -> floor contact and Coulomb friction
+   (2.5) -> semi-implicit Euler update of momentum, position, angular
+   momentum and orientation.
+
+All arrays are structure-of-arrays over the flat voxel / link lists of the
+whole batch (see :mod:`pipeline.sim.topology`); nothing loops over voxels,
+links or designs in Python inside a step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pipeline.design import Design
+from pipeline.sim.api import SimResult, Trajectory
+from pipeline.sim.environment import Environment
+from pipeline.sim.quaternion import (angle_to_pos_x, from_rotation_vector, qmul, rotate,
+                                     rotate_inv, to_rotation_vector)
+from pipeline.sim.topology import Topology, build_topology
+
+#: small-angle hysteresis of a link (PHYSICS.md 2.2 step 4)
+SA_BOND_BEND_RAD = 0.05
+SA_BOND_EXT_PERC = 0.50
+HYSTERESIS_FACTOR = 1.2
+#: Voxelyze reports divergence above this axial strain
+MAX_STRAIN = 100.0
+#: stability checks every this many steps (per design)
+CHECK_EVERY = 16
+_TOTAL = False
+
+
+class Constants:
+    """Per-material constants (PHYSICS.md 1, 2.1), all from E, rho, nu, L."""
+
+    def __init__(self, env: Environment):
+        L, E, rho, nu = env.voxel_size, env.E, env.density, env.poisson
+        self.L = L
+        self.E = E
+        self.nu = nu
+        self.m = rho * L ** 3
+        self.I = self.m * L * L / 6.0
+        self.cM = 2.0 * math.sqrt(self.m * E * L)
+        self.cI = 2.0 * math.sqrt(self.I * E * L ** 3)
+        self.a1 = E * L
+        self.a2 = E * L ** 3 / (12.0 * (1.0 + nu))
+        self.b1 = E * L
+        self.b2 = E * L * L / 2.0
+        self.b3 = E * L ** 3 / 6.0
+        self.sA1 = math.sqrt(self.a1)
+        self.sB1 = math.sqrt(self.b1)
+        self.sB2 = math.sqrt(self.b2 * L / 2.0)
+        self.sA2 = math.sqrt(self.a2 * L * L / 6.0)
+        self.sB3 = math.sqrt(self.b3 * L * L / 6.0)
+        self.k_floor = 2.0 * E * L
+        self.k_collision = 2.0 * E * L           # harmonic mean of equal 2EL values
+        self.c_collision = env.zeta_collision * self.cM
+        self.E_hat = E / ((1.0 - 2.0 * nu) * (1.0 + nu)) if nu else E
+
+
+class BatchState:
+    """Voxel and link state of one batch, plus preallocated buffers."""
+
+    def __init__(self, topo: Topology, env: Environment):
+        self.topo = topo
+        self.env = env
+        self.c = Constants(env)
+        N, Lk = topo.n_voxels, len(topo.neg)
+        L = env.voxel_size
+        self.pos0 = (topo.lattice.T.astype(np.float64) * L).copy()    # (3, N)
+        self.x = self.pos0.copy()
+        self.p = np.zeros((3, N))
+        self.q = np.zeros((4, N))
+        self.q[0] = 1.0
+        self.h = np.zeros((3, N))
+        self.static = np.ones(N, bool)      # the flag starts true at reset
+        self.s = np.full(N, L)              # current rest edge per voxel
+        # link state
+        self.small = np.ones(Lk, bool)
+        self.u_prev = np.zeros((3, Lk))
+        self.t1_prev = np.zeros((3, Lk))
+        self.t2_prev = np.zeros((3, Lk))
+        self.first = True
+        self.strain = np.zeros(Lk)
+        # flattened gather indices with the axis relabelling folded in:
+        # Y: (x, y, z) -> (y, -x, z); Z: (x, y, z) -> (z, y, -x)
+        perm = np.zeros((3, Lk), np.int64)
+        xs, ys, zs = topo.axis_slices
+        perm[0, xs], perm[1, xs], perm[2, xs] = 0, 1, 2
+        perm[0, ys], perm[1, ys], perm[2, ys] = 1, 0, 2
+        perm[0, zs], perm[1, zs], perm[2, zs] = 2, 1, 0
+        self.gv_neg = perm * N + topo.neg[None, :]
+        self.gv_pos = perm * N + topo.pos[None, :]
+        self.gq_neg = np.vstack([topo.neg[None, :], (perm + 1) * N + topo.neg[None, :]])
+        self.gq_pos = np.vstack([topo.pos[None, :], (perm + 1) * N + topo.pos[None, :]])
+        self.neg_sign = np.ones((3, Lk))
+        self.neg_sign[1, ys] = -1.0
+        self.neg_sign[2, zs] = -1.0
+        self.ys, self.zs = ys, zs
+        import scipy.sparse as sp
+        self.scatter = sp.hstack([topo.scatter_neg, topo.scatter_pos], format="csr")
+        self.scatter.sort_indices()
+        self.loads = np.zeros((6, 2 * Lk))
+        self.unstable = np.zeros(topo.n_designs, bool)
+        self.unstable_reason: list[str | None] = [None] * topo.n_designs
+        self.frozen = np.zeros(N, bool)
+
+    # ------------------------------------------------------------------
+    def link_forces(self, dt_prev: float):
+        """PHYSICS.md 2.2-2.3: body-frame loads of every link end."""
+        c = self.c
+        topo = self.topo
+        N = topo.n_voxels
+        xf = self.x.ravel()
+        qf = self.q.ravel()
+        d = np.take(xf, self.gv_pos) - np.take(xf, self.gv_neg)        # (3, L) relabelled
+        d *= self.neg_sign
+        q1 = np.take(qf, self.gq_neg)                                    # (4, L)
+        q2 = np.take(qf, self.gq_pos)
+        q1[1:] *= self.neg_sign
+        q2[1:] *= self.neg_sign
+        ql = (q1[0], -q1[1], -q1[2], -q1[3])                            # conj(q~1)
+        px, py, pz = rotate(ql, (d[0], d[1], d[2]))
+        a2 = qmul(ql, (q2[0], q2[1], q2[2], q2[3]))
+        # rest length: mean of the two ends' current rest edges
+        l0 = 0.5 * (self.s[topo.neg] + self.s[topo.pos])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            turn = (np.abs(pz) + np.abs(py)) / px
+        stretch = np.abs(1.0 - px / l0)
+        small = self.small
+        enter = ~small & (turn < SA_BOND_BEND_RAD) & (stretch < SA_BOND_EXT_PERC)
+        leave = small & ((turn > HYSTERESIS_FACTOR * SA_BOND_BEND_RAD)
+                         | (stretch > HYSTERESIS_FACTOR * SA_BOND_EXT_PERC))
+        switched = enter | leave
+        small = (small | enter) & ~leave
+        self.small = small
+        ux = px - l0
+        uy = py.copy()
+        uz = pz.copy()
+        t1x = np.zeros_like(px)
+        t1y = np.zeros_like(px)
+        t1z = np.zeros_like(px)
+        large = np.flatnonzero(~small)
+        a2w, a2x, a2y, a2z = a2
+        qa = None
+        if large.size:
+            vx, vy, vz = px[large], py[large], pz[large]
+            qa = angle_to_pos_x((vx, vy, vz))
+            na = qmul(qa, (a2w[large], a2x[large], a2y[large], a2z[large]))
+            a2w = a2w.copy(); a2x = a2x.copy(); a2y = a2y.copy(); a2z = a2z.copy()
+            a2w[large], a2x[large], a2y[large], a2z[large] = na
+            r1 = to_rotation_vector(qa)
+            t1x[large], t1y[large], t1z[large] = r1
+            ux[large] = np.sqrt(vx * vx + vy * vy + vz * vz) - l0[large]
+            uy[large] = 0.0
+            uz[large] = 0.0
+        t2x, t2y, t2z = to_rotation_vector((a2w, a2x, a2y, a2z))
+        strain = ux / l0
+        self.strain = strain  # divergence test (> 100) at check steps
+        stress = c.E * strain
+        A = c.L * c.L
+        b1, b2, b3, a2c = c.b1, c.b2, c.b3, c.a2
+        f1x = stress * A
+        f1y = b1 * uy - b2 * (t1z + t2z)
+        f1z = b1 * uz + b2 * (t1y + t2y)
+        m1x = a2c * (t2x - t1x)
+        m1y = -b2 * uz - b3 * (2 * t1y + t2y)
+        m1z = b2 * uy - b3 * (2 * t1z + t2z)
+        m2x = -m1x
+        m2y = -b2 * uz - b3 * (t1y + 2 * t2y)
+        m2z = b2 * uy - b3 * (t1z + 2 * t2z)
+        if not self.first:
+            D = 2.0 * math.sqrt(c.m) * self.env.zeta_internal / dt_prev
+            damp = ~switched
+            dux = 0.5 * (ux - self.u_prev[0])
+            duy = 0.5 * (uy - self.u_prev[1])
+            duz = 0.5 * (uz - self.u_prev[2])
+            d1x = 0.5 * (t1x - self.t1_prev[0])
+            d1y = 0.5 * (t1y - self.t1_prev[1])
+            d1z = 0.5 * (t1z - self.t1_prev[2])
+            d2x = 0.5 * (t2x - self.t2_prev[0])
+            d2y = 0.5 * (t2y - self.t2_prev[1])
+            d2z = 0.5 * (t2z - self.t2_prev[2])
+            Dm = np.where(damp, D, 0.0)
+            sA1, sB1, sB2, sA2, sB3 = c.sA1, c.sB1, c.sB2, c.sA2, c.sB3
+            f1x = f1x + Dm * (sA1 * dux)
+            f1y = f1y + Dm * (sB1 * duy - sB2 * (d1z + d2z))
+            f1z = f1z + Dm * (sB1 * duz + sB2 * (d1y + d2y))
+            hD = 0.5 * Dm
+            tors = sA2 * (d2x - d1x)
+            m1x = m1x - hD * (-tors)
+            m1y = m1y - hD * (sB2 * duz + sB3 * (2 * d1y + d2y))
+            m1z = m1z - hD * (-sB2 * duy + sB3 * (2 * d1z + d2z))
+            m2x = m2x - hD * tors
+            m2y = m2y - hD * (sB2 * duz + sB3 * (d1y + 2 * d2y))
+            m2z = m2z - hD * (-sB2 * duy + sB3 * (d1z + 2 * d2z))
+        self.first = False
+        self.u_prev[0], self.u_prev[1], self.u_prev[2] = ux, uy, uz
+        self.t1_prev[0], self.t1_prev[1], self.t1_prev[2] = t1x, t1y, t1z
+        self.t2_prev[0], self.t2_prev[1], self.t2_prev[2] = t2x, t2y, t2z
+        # back to each voxel's body frame (PHYSICS.md 2.3 "Back-transform");
+        # F2 = -F1 in the link frame, so take it before F1 is rotated
+        a2f = (a2w, a2x, a2y, a2z)
+        f2x, f2y, f2z = rotate_inv(a2f, (-f1x, -f1y, -f1z))
+        m2x, m2y, m2z = rotate_inv(a2f, (m2x, m2y, m2z))
+        if large.size:
+            qa_ = qa
+            f1l = rotate_inv(qa_, (f1x[large], f1y[large], f1z[large]))
+            m1l = rotate_inv(qa_, (m1x[large], m1y[large], m1z[large]))
+            f1x = f1x.copy(); f1y = f1y.copy(); f1z = f1z.copy()
+            m1x = m1x.copy(); m1y = m1y.copy(); m1z = m1z.copy()
+            f1x[large], f1y[large], f1z[large] = f1l
+            m1x[large], m1y[large], m1z[large] = m1l
+        Lk = len(topo.neg)
+        ld = self.loads
+        # undo the axis relabelling: Y: (x,y,z)->(-y,x,z); Z: (x,y,z)->(-z,y,x)
+        for row, (vx, vy, vz) in ((0, (f1x, f1y, f1z)), (3, (m1x, m1y, m1z))):
+            _unrelabel(ld[row:row + 3, :Lk], vx, vy, vz, self.ys, self.zs)
+        for row, (vx, vy, vz) in ((0, (f2x, f2y, f2z)), (3, (m2x, m2y, m2z))):
+            _unrelabel(ld[row:row + 3, Lk:], vx, vy, vz, self.ys, self.zs)
+        S = self.scatter
+        return [S @ ld[k] for k in range(6)]
+
+
+def _unrelabel(out: np.ndarray, vx, vy, vz, ys: slice, zs: slice) -> None:
+    out[0] = vx
+    out[1] = vy
+    out[2] = vz
+    out[0, ys] = -vy[ys]
+    out[1, ys] = vx[ys]
+    out[0, zs] = -vz[zs]
+    out[2, zs] = vx[zs]
+
+
+def _voxel_update(st: BatchState, loads: list[np.ndarray], dt: float,
+                  extra_force: np.ndarray | None) -> np.ndarray:
+    """PHYSICS.md 2.4-2.6 for every voxel. Returns the start-of-step floor
+    contact mask (penetration >= 0)."""
+    c, env = st.c, st.env
+    q = (st.q[0], st.q[1], st.q[2], st.q[3])
+    Fx, Fy, Fz = rotate(q, (loads[0], loads[1], loads[2]))
+    Mx, My, Mz = rotate(q, (loads[3], loads[4], loads[5]))
+    m, I = c.m, c.I
+    vx, vy, vz = st.p[0] / m, st.p[1] / m, st.p[2] / m
+    zg = env.zeta_global
+    if zg:
+        k = zg * c.cM
+        Fx = Fx - k * vx
+        Fy = Fy - k * vy
+        Fz = Fz - k * vz
+        kr = zg * c.cI / I
+        Mx = Mx - kr * st.h[0]
+        My = My - kr * st.h[1]
+        Mz = Mz - kr * st.h[2]
+    Fz = Fz + m * env.gravity
+    if extra_force is not None:          # self-collision and drag
+        Fx = Fx + extra_force[0]
+        Fy = Fy + extra_force[1]
+        Fz = Fz + extra_force[2]
+    # floor contact and Coulomb friction (PHYSICS.md 2.5)
+    if env.floor:
+        pen = 0.5 * (st.s - c.L) - st.x[2]
+        contact = pen >= 0.0
+        Nf = np.where(contact, c.k_floor * pen, 0.0)
+        Fz = Fz + np.where(contact, Nf - env.zeta_collision * c.cM * vz, 0.0)
+        was_static = st.static & contact
+        mu_s_N = env.mu_static * Nf
+        breakout = was_static & (Fx * Fx + Fy * Fy > mu_s_N * mu_s_N)
+        kinetic = contact & ~st.static
+        vh = np.sqrt(vx * vx + vy * vy)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fk = np.where(kinetic & (vh > 0), env.mu_kinetic * Nf / vh, 0.0)
+        ffx = -fk * vx
+        ffy = -fk * vy
+        Fx = Fx + ffx
+        Fy = Fy + ffy
+        static = (st.static & ~breakout) & contact
+    else:
+        contact = np.zeros(st.topo.n_voxels, bool)
+        static = contact
+    px = st.p[0] + Fx * dt
+    py = st.p[1] + Fy * dt
+    pz = st.p[2] + Fz * dt
+    f = dt / m
+    dx, dy, dz = px * f, py * f, pz * f
+    if env.floor:
+        # work-energy stop test with the friction force only
+        stop = contact & (0.5 * (px * px + py * py) / m + (Fx if _TOTAL else ffx) * dx + (Fy if _TOTAL else ffy) * dy <= 0.0)
+        static = static | stop
+        px = np.where(static, 0.0, px)
+        py = np.where(static, 0.0, py)
+        dx = np.where(static, 0.0, dx)
+        dy = np.where(static, 0.0, dy)
+    st.static = static
+    st.p[0], st.p[1], st.p[2] = px, py, pz
+    st.x[0] += dx
+    st.x[1] += dy
+    st.x[2] += dz
+    st.h[0] += Mx * dt
+    st.h[1] += My * dt
+    st.h[2] += Mz * dt
+    r = dt / I
+    dq = from_rotation_vector((st.h[0] * r, st.h[1] * r, st.h[2] * r))
+    nq = qmul(dq, q)
+    st.q[0], st.q[1], st.q[2], st.q[3] = nq
+    hold = st.topo.fixed | st.frozen
+    if hold.any():
+        st.x[:, hold] = st.pos0[:, hold]
+        st.p[:, hold] = 0.0
+        st.h[:, hold] = 0.0
+        st.q[:, hold] = np.array([[1.0], [0.0], [0.0], [0.0]])
+    return contact
+
+
+def _drag_force(st: BatchState, out: np.ndarray) -> None:
+    """Quadratic drag on every exposed face (PHYSICS.md 2.11, per-face form):
+    F -= C A (v.n)^2 n where v.n > 0, A = s^2, n = q (+-e_axis) q*."""
+    C = st.env.drag.coefficient
+    m = st.c.m
+    q = (st.q[0], st.q[1], st.q[2], st.q[3])
+    vx, vy, vz = st.p[0] / m, st.p[1] / m, st.p[2] / m
+    A = st.s * st.s
+    ex = st.topo.exposed
+    one = np.ones_like(vx)
+    zero = np.zeros_like(vx)
+    for a, basis in enumerate(((one, zero, zero), (zero, one, zero), (zero, zero, one))):
+        nx, ny, nz = rotate(q, basis)
+        vn = vx * nx + vy * ny + vz * nz
+        # +face acts where vn > 0 (pushes -n), -face where vn < 0 (pushes +n)
+        coef = np.where(ex[2 * a] & (vn > 0), -1.0, 0.0) + np.where(ex[2 * a + 1] & (vn < 0), 1.0, 0.0)
+        mag = coef * C * A * vn * vn
+        out[0] += mag * nx
+        out[1] += mag * ny
+        out[2] += mag * nz
+
+
+def _per_design_any(flags: np.ndarray, offsets: np.ndarray, n: int) -> np.ndarray:
+    out = np.zeros(n, bool)
+    nonempty = np.diff(offsets) > 0
+    if flags.size:
+        red = np.logical_or.reduceat(flags, offsets[:-1][nonempty])
+        out[nonempty] = red
+    return out
+
+
+def _com(st: BatchState) -> np.ndarray:
+    """(B, 3) centre of mass (plain mean of voxel centres: equal masses)."""
+    topo = st.topo
+    n = np.diff(topo.offsets).astype(float)
+    return np.stack([np.bincount(topo.design_of, weights=st.x[k], minlength=topo.n_designs) / n
+                     for k in range(3)], axis=1)
+
+
+def _check_stability(st: BatchState, dt: float) -> None:
+    """Mark designs that diverged (NaN, runaway speed, through the floor,
+    strain > 100) and freeze them so they never score (PHYSICS.md 2.2, 5)."""
+    topo = st.topo
+    L = st.c.L
+    speed_lim = 0.5 * L / dt                    # half a voxel per step
+    finite = np.isfinite(st.x).all(0) & np.isfinite(st.p).all(0) & np.isfinite(st.q).all(0)
+    v2 = (st.p * st.p).sum(0) / (st.c.m * st.c.m)
+    bad_v = ~finite | (v2 > speed_lim * speed_lim)
+    through = st.x[2] < -1.5 * L if st.env.floor else np.zeros(topo.n_voxels, bool)
+    bad = _per_design_any(bad_v, topo.offsets, topo.n_designs)
+    bad_floor = _per_design_any(through, topo.offsets, topo.n_designs)
+    s = st.strain
+    bad_strain = np.zeros(topo.n_designs, bool)
+    if s.size:
+        sb = ~np.isfinite(s) | (s > MAX_STRAIN)
+        if sb.any():
+            bad_strain = np.bincount(topo.link_design[sb], minlength=topo.n_designs) > 0
+    new = (bad | bad_floor | bad_strain) & ~st.unstable
+    if not new.any():
+        return
+    for b in np.flatnonzero(new):
+        why = ("non-finite state or runaway speed" if bad[b] else
+               "voxel passed through the floor" if bad_floor[b] else "axial strain > 100")
+        st.unstable_reason[b] = why
+    st.unstable |= new
+    vox = new[topo.design_of]
+    st.frozen |= vox
+    st.x[:, vox] = st.pos0[:, vox]
+    st.p[:, vox] = 0.0
+    st.h[:, vox] = 0.0
+    st.q[:, vox] = np.array([[1.0], [0.0], [0.0], [0.0]])
+    lk = new[topo.link_design]
+    st.u_prev[:, lk] = 0.0
+    st.t1_prev[:, lk] = 0.0
+    st.t2_prev[:, lk] = 0.0
+    st.small[lk] = True
+
+
+def run_batch(designs: list[Design], env: Environment, record: float | None = None,
+              observer=None) -> list[SimResult]:
+    """Simulate designs together for settle + evaluation steps (S5.2)."""
+    topo = build_topology(designs)
+    st = BatchState(topo, env)
+    dt = env.time_step
+    n_settle, n_eval = env.settle_steps, env.eval_steps
+    total = n_settle + n_eval
+    B = topo.n_designs
+    from pipeline.sim.collisions import Collider
+    collider = Collider(st) if env.collisions else None
+    use_extra = collider is not None or env.drag.enabled
+    extra = np.zeros((3, topo.n_voxels)) if use_extra else None
+    # floor-contact samples at contact_sample_rate over the evaluation period
+    n_samples = int(math.floor(env.eval_time * env.contact_sample_rate + 1e-9))
+    sample_steps = {n_settle + int(round(j / env.contact_sample_rate / dt)) for j in range(n_samples)}
+    sample_steps = {k for k in sample_steps if k < total}
+    contact_hits = np.zeros(B)
+    n_contact_samples = 0
+    rec_steps: list[int] = []
+    if record:
+        every = 1.0 / (record * dt)
+        rec_steps = sorted({int(round(j * every)) for j in range(int(total / every) + 1)
+                            if int(round(j * every)) <= total})
+    rec_set = set(rec_steps)
+    rec_pos: list[np.ndarray] = []
+    act = topo.actuated
+    ph = topo.phase_cycles[act]
+    amp = env.edge_amplitude
+    L = env.voxel_size
+    com_initial = _com(st)
+    com_start = com_initial.copy()
+    dt_prev = dt
+    with np.errstate(all="ignore"):
+        for k in range(total + 1):
+            if k in rec_set:
+                rec_pos.append(st.x.T.copy())
+            if observer is not None:
+                observer(k, st)
+            if k == n_settle:
+                com_start = _com(st)
+            if k == total:
+                break
+            t = k * dt
+            # volumetric actuation: s = L (1 + A sin(2 pi (f t + phi)))  (2.8)
+            if env.actuation_from_t0 or k >= n_settle:
+                if act.any():
+                    st.s[act] = L * (1.0 + amp * np.sin(2.0 * np.pi * (env.freq * t + ph)))
+            if k in sample_steps and env.floor:
+                pen = 0.5 * (st.s - L) - st.x[2]
+                contact_hits += _per_design_any(pen >= 0.0, topo.offsets, B)
+                n_contact_samples += 1
+            loads = st.link_forces(dt_prev)
+            if extra is not None:
+                extra.fill(0.0)
+                if collider is not None:
+                    collider.add_forces(extra)
+                if env.drag.enabled:
+                    _drag_force(st, extra)
+            _voxel_update(st, loads, dt, extra)
+            dt_prev = dt
+            if k % CHECK_EVERY == CHECK_EVERY - 1 or k == total - 1:
+                _check_stability(st, dt)
+    com_end = _com(st)
+    results = []
+    for b, d in enumerate(designs):
+        ok = not st.unstable[b]
+        dxy = (com_end[b, :2] - com_start[b, :2]) if ok else np.zeros(2)
+        traj = None
+        if record:
+            sl = slice(topo.offsets[b], topo.offsets[b + 1])
+            pos = np.stack([p[sl] for p in rec_pos]) if rec_pos else np.zeros((0, d.n_voxels, 3))
+            traj = Trajectory(t=np.asarray(rec_steps[:len(rec_pos)], float) * dt,
+                              com=pos.mean(axis=1), pos=pos)
+        results.append(SimResult(
+            id=d.id,
+            displacement=float(np.hypot(dxy[0], dxy[1])),
+            displacement_xy=(float(dxy[0]), float(dxy[1])),
+            com_initial=tuple(float(v) for v in com_initial[b]),
+            com_start=tuple(float(v) for v in com_start[b]),
+            com_end=tuple(float(v) for v in com_end[b]),
+            contact_fraction=(float(contact_hits[b] / n_contact_samples) if n_contact_samples else 0.0),
+            steps=total, settle_steps=n_settle, dt=dt, stable=ok, n_voxels=d.n_voxels,
+            error=None if ok else f"unstable: {st.unstable_reason[b]}",
+            trajectory=traj))
+    return results

@@ -1,0 +1,115 @@
+"""Quaternion algebra on structure-of-arrays (PHYSICS.md 2.2, 2.6).
+
+A quaternion batch is a tuple ``(w, x, y, z)`` of equal-length float64 arrays,
+a vector batch a tuple ``(x, y, z)``. The formulas are Voxelyze's own (Quat3D
+in 0.9.92): rotations use ``q v q*`` expanded *without* dividing by |q|^2,
+because Voxelyze never renormalises its orientations and its results depend
+on that (tiny) drift.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+Vec = tuple[np.ndarray, np.ndarray, np.ndarray]
+Quat = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+#: Quat3D.h thresholds
+SLTHRESH_ACOS2SQRT = 2.4e-3   # below: acos(w) ~ sqrt(2 - 2w)
+SMALL_ANGLE_RAD = 1.732e-7    # FromAngleToPosX small-angle intercept
+DISCARD_ANGLE_RAD = 1e-7      # FromAngleToPosX: ~180 deg -> identity
+DBL_EPSILONx24 = 5.328e-15    # FromRotationVector Taylor switch
+
+
+def qmul(a: Quat, b: Quat) -> Quat:
+    """Hamilton product a*b."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw)
+
+
+def conj(q: Quat) -> Quat:
+    return (q[0], -q[1], -q[2], -q[3])
+
+
+def rotate(q: Quat, v: Vec) -> Vec:
+    """Voxelyze Quat3D::RotateVec3D: q (0, v) q* for (near-)unit q."""
+    w, x, y, z = q
+    fx, fy, fz = v
+    tw = fx * x + fy * y + fz * z
+    tx = fx * w - fy * z + fz * y
+    ty = fx * z + fy * w - fz * x
+    tz = -fx * y + fy * x + fz * w
+    return (w * tx + x * tw + y * tz - z * ty,
+            w * ty - x * tz + y * tw + z * tx,
+            w * tz + x * ty - y * tx + z * tw)
+
+
+def rotate_inv(q: Quat, v: Vec) -> Vec:
+    """Voxelyze Quat3D::RotateVec3DInv: q* (0, v) q."""
+    w, x, y, z = q
+    fx, fy, fz = v
+    tw = x * fx + y * fy + z * fz
+    tx = w * fx - y * fz + z * fy
+    ty = w * fy + x * fz - z * fx
+    tz = w * fz - x * fy + y * fx
+    return (tw * x + tx * w + ty * z - tz * y,
+            tw * y - tx * z + ty * w + tz * x,
+            tw * z + tx * y - ty * x + tz * w)
+
+
+def to_rotation_vector(q: Quat) -> Vec:
+    """Quat3D::ToRotationVector (PHYSICS.md 2.2 step 5)."""
+    w, x, y, z = q
+    S = 1.0 - w * w
+    with np.errstate(divide="ignore", invalid="ignore"):
+        small = S < SLTHRESH_ACOS2SQRT
+        f = np.where(small,
+                     2.0 * np.sqrt(np.maximum(2.0 - 2.0 * w, 0.0) / S),
+                     2.0 * np.arccos(np.clip(w, -1.0, 1.0)) / np.sqrt(S))
+        f = np.where((w >= 1.0) | (w <= -1.0), 0.0, f)
+    return (x * f, y * f, z * f)
+
+
+def from_rotation_vector(r: Vec) -> Quat:
+    """Quat3D::FromRotationVector: quaternion of rotation vector r."""
+    tx, ty, tz = r[0] * 0.5, r[1] * 0.5, r[2] * 0.5
+    m2 = tx * tx + ty * ty + tz * tz
+    taylor = m2 * m2 < DBL_EPSILONx24
+    m = np.sqrt(m2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = np.where(taylor, 1.0 - 0.5 * m2, np.cos(m))
+        s = np.where(taylor, 1.0 - m2 / 6.0, np.sin(m) / m)
+    return (w, tx * s, ty * s, tz * s)
+
+
+def angle_to_pos_x(v: Vec) -> Quat:
+    """Quat3D::FromAngleToPosX: shortest rotation taking v onto +X."""
+    vx, vy, vz = v
+    with np.errstate(divide="ignore", invalid="ignore"):
+        yx = vy / vx
+        zx = vz / vx
+        small = (np.abs(yx) < SMALL_ANGLE_RAD) & (np.abs(zx) < SMALL_ANGLE_RAD)
+        n = np.sqrt(vx * vx + vy * vy + vz * vz)
+        nx, ny, nz = vx / n, vy / n, vz / n
+        theta = np.arccos(np.clip(nx, -1.0, 1.0))
+        axis_inv = 1.0 / np.sqrt(nz * nz + ny * ny)
+        a = 0.5 * theta
+        s = np.sin(a)
+        w = np.cos(a)
+        y = nz * axis_inv * s
+        z = -ny * axis_inv * s
+        sy, sz = 0.5 * zx, -0.5 * yx
+        sw = 1.0 + 0.5 * (-sy * sy - sz * sz)
+        flip = theta > (np.pi - DISCARD_ANGLE_RAD)
+        zero = n == 0
+        w = np.where(small, sw, np.where(flip, 1.0, w))
+        y = np.where(small, sy, np.where(flip, 0.0, y))
+        z = np.where(small, sz, np.where(flip, 0.0, z))
+        w = np.where(zero, 1.0, w)
+        y = np.where(zero, 0.0, y)
+        z = np.where(zero, 0.0, z)
+    return (w, np.zeros_like(w), y, z)
