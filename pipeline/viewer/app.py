@@ -1,0 +1,654 @@
+"""The viser web viewer for candidate designs (DESIGN.md "Look and feel";
+thesis Fig. 7.1-7.2: researchers choose what to build by looking).
+
+:class:`ViewerApp` wires a :class:`~pipeline.viewer.catalog.Catalog` to a
+``viser.ViserServer``: a filterable candidate list with the filters'
+verdicts (S7.1, S7.2 / Fig. S4), the design as a coloured surface mesh
+(passive cyan, contractile red), a replay of its simulated trajectories
+(upright, inverted, the noisy transfer runs of S9.1) with the floor and the
+centre-of-mass trace, a phase-offset colour map, build layers (S7.2 B1, S8),
+side-by-side comparison, lab tracks and structural error (S9), and GLB/STL
+export. All geometry comes from :mod:`pipeline.viewer.scene`.
+
+Scene units are voxels (see scene module doc). The server binds 127.0.0.1
+unless told otherwise.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.design import CONTRACTILE, PASSIVE, Design
+from pipeline.viewer import scene as S
+from pipeline.viewer.catalog import VERDICTS, Candidate, Catalog
+
+log = logging.getLogger("xenoloop.view")
+
+SHOW_FILTERS = ["all", "selected", "passes B1-B3", "fails B1-B3", "unreadable", "has trajectory", "lab data"]
+NO_TRAJ = "(at rest)"
+COM_COLOUR = (30, 30, 30)
+NOISY_COLOUR = (150, 150, 150)
+LAB_COLOUR = (255, 140, 0)
+COMPARE_GAP = 4.0
+#: in-vivo body length used to put lab tracks (um) into voxel units when the
+#: caller gives none (S7.2: 850 +- 100 um after 4 days)
+BODY_LENGTH_UM = 850.0
+
+
+@dataclass
+class Slot:
+    """What one of the two display slots (main, compare) currently shows."""
+
+    name: str
+    candidate: Candidate | None = None
+    trajectories: dict[str, S.TrajectoryData] = field(default_factory=dict)
+    traj_errors: dict[str, str] = field(default_factory=dict)
+    traj_label: str = NO_TRAJ
+    body: np.ndarray | None = None
+    phase: np.ndarray | None = None
+    parts: list[S.MeshPart] = field(default_factory=list)
+    anim: S.Animation | None = None
+    rest_offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    handles: list = field(default_factory=list)
+    x_offset: float = 0.0
+    note: str = ""
+    layers_frame: object | None = None  # follows the centre of mass during replay
+
+
+class ViewerApp:
+    """A running viewer. ``start()`` returns the URL; ``stop()`` shuts it down.
+
+    Parameters
+    ----------
+    catalog : the candidates to show
+    host, port : where to bind (port 0 = any free port; viser moves to the
+        next port when the one asked for is busy, so read :attr:`url`)
+    export_dir : where the Export buttons write GLB/STL files
+    env : environment for on-demand simulation (preset name or file)
+    sim_seconds : evaluation time of on-demand simulation (None = preset's)
+    record_hz : trajectory sample rate of on-demand simulation
+    """
+
+    def __init__(self, catalog: Catalog, host: str = "127.0.0.1", port: int = 8080,
+                 export_dir: str | Path = "viewer_exports", env: str = "water",
+                 sim_seconds: float | None = None, record_hz: float = 30.0,
+                 body_length_um: float = BODY_LENGTH_UM, fps: float = 30.0):
+        self.catalog = catalog
+        self.host, self.port = host, port
+        self.export_dir = Path(export_dir)
+        self.env, self.sim_seconds, self.record_hz = env, sim_seconds, record_hz
+        self.body_length_um = body_length_um
+        self.fps = fps
+        self.server = None
+        self._lock = threading.RLock()
+        self._stop = threading.Event()
+        self._player: threading.Thread | None = None
+        self._sim_cache: dict[str, dict[str, S.TrajectoryData]] = {}
+        self.main = Slot("main")
+        self.compare = Slot("compare")
+        self._label_to_key: dict[str, str] = {}
+        self._play_t = 0.0
+        self._updating_slider = False
+
+    # ------------------------------------------------------------------ life
+    @property
+    def url(self) -> str:
+        if self.server is None:
+            raise RuntimeError("viewer not started")
+        host = self.server.get_host()
+        shown = "127.0.0.1" if host in ("0.0.0.0", "") else host
+        return f"http://{shown}:{self.server.get_port()}/"
+
+    def start(self) -> str:
+        import viser
+
+        self.server = viser.ViserServer(host=self.host, port=self.port, verbose=False)
+        self.server.scene.set_up_direction("+z")
+        self._build_gui()
+        first = next((c for c in self.catalog.candidates if c.ok), None)
+        if first is not None:
+            self.show(first.key)
+        self._player = threading.Thread(target=self._play_loop, name="xenoloop-view-player", daemon=True)
+        self._player.start()
+        return self.url
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._player is not None:
+            self._player.join(timeout=2)
+        if self.server is not None:
+            self.server.stop()
+
+    def serve_forever(self) -> None:
+        try:
+            while not self._stop.is_set():
+                time.sleep(0.5)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            self.stop()
+
+    # ------------------------------------------------------------------- gui
+    def _build_gui(self) -> None:
+        gui = self.server.gui
+        with gui.add_folder("Candidates"):
+            self.g_filter = gui.add_text("Filter", "", hint="substring of id, run, cycle")
+            self.g_show = gui.add_dropdown("Show", SHOW_FILTERS, initial_value="all")
+            labels = self._candidate_options()
+            self.g_cand = gui.add_dropdown("Candidate", labels or ["(none)"],
+                                           initial_value=(labels or ["(none)"])[0])
+            self.g_list = gui.add_markdown(self._list_markdown())
+        with gui.add_folder("Design"):
+            self.g_info = gui.add_markdown("")
+        with gui.add_folder("Replay"):
+            self.g_traj = gui.add_dropdown("Trajectory", [NO_TRAJ], initial_value=NO_TRAJ)
+            self.g_play = gui.add_checkbox("Play", False)
+            self.g_frame = gui.add_slider("Frame", min=0, max=1, step=1, initial_value=0)
+            self.g_speed = gui.add_slider("Speed (x real time)", min=0.25, max=8.0, step=0.25, initial_value=1.0)
+            self.g_time = gui.add_markdown("t = -")
+            self.g_com = gui.add_checkbox("Centre-of-mass trace", True)
+            self.g_noisy = gui.add_checkbox("All noisy runs' traces", True)
+            self.g_sim = gui.add_button("Simulate upright + inverted",
+                                        hint="runs pipeline.sim.simulate(record=30 Hz) for this design")
+            self.g_sim_status = gui.add_markdown("")
+        with gui.add_folder("Show"):
+            self.g_phase = gui.add_checkbox("Phase offsets (colour map)", False,
+                                            hint="contractile voxels coloured by phase (cyclic hue); passive grey")
+            self.g_layers = gui.add_checkbox("Build orientation + layers", False)
+            self.g_floor = gui.add_checkbox("Floor", True)
+            self.g_lab = gui.add_checkbox("Lab tracks", True)
+            self.g_cmp_on = gui.add_checkbox("Side by side", False)
+            self.g_cmp = gui.add_dropdown("Compare with", self._candidate_options() or ["(none)"])
+        with gui.add_folder("Export"):
+            self.g_glb = gui.add_button("Export GLB")
+            self.g_stl = gui.add_button("Export STL")
+            self.g_export = gui.add_markdown(f"writes to `{self.export_dir}` (1 unit = 1 voxel)")
+        if self.catalog.problems:
+            with gui.add_folder("Problems", expand_by_default=False):
+                gui.add_markdown("\n".join(f"- {_md(p)}" for p in self.catalog.problems[:30]))
+
+        self.g_filter.on_update(lambda _: self._refresh_list())
+        self.g_show.on_update(lambda _: self._refresh_list())
+        self.g_cand.on_update(lambda _: self._on_pick())
+        self.g_traj.on_update(lambda _: self._on_traj())
+        self.g_frame.on_update(lambda _: self._on_frame())
+        for h in (self.g_phase, self.g_layers, self.g_floor, self.g_com, self.g_noisy, self.g_lab):
+            h.on_update(lambda _: self.redraw())
+        self.g_cmp_on.on_update(lambda _: self._on_compare())
+        self.g_cmp.on_update(lambda _: self._on_compare())
+        self.g_play.on_update(lambda _: self._reset_clock())
+        self.g_sim.on_click(lambda _: self._simulate_async())
+        self.g_glb.on_click(lambda _: self._export("glb"))
+        self.g_stl.on_click(lambda _: self._export("stl"))
+
+    def _candidate_options(self, cands: list[Candidate] | None = None) -> list[str]:
+        cands = self.catalog.candidates if cands is None else cands
+        out = []
+        for c in cands:
+            lab = c.label()
+            while lab in self._label_to_key and self._label_to_key[lab] != c.key:
+                lab += " "
+            self._label_to_key[lab] = c.key
+            out.append(lab)
+        return out
+
+    def _list_markdown(self, cands: list[Candidate] | None = None) -> str:
+        cands = self.catalog.candidates if cands is None else cands
+        if not cands:
+            return "*no candidate matches*"
+        rows = ["| cycle | rank | id | run | B1 B2 B3 | sel |", "|---|---|---|---|---|---|"]
+        for c in cands[:60]:
+            if c.error:
+                rows.append(f"| {c.cycle if c.cycle is not None else ''} | | {_md(c.id)} | "
+                            f"{c.run if c.run is not None else ''} | ⚠ unreadable | |")
+                continue
+            v = [{"pass": "✓", "fail": "✗"}.get(c.verdicts.get(b) or "", "–") for b in VERDICTS]
+            rows.append(f"| {c.cycle if c.cycle is not None else ''} | {c.rank if c.rank is not None else ''} | "
+                        f"{_md(c.id)} | {c.run if c.run is not None else ''} | {' '.join(v)} | "
+                        f"{'★' if c.selected else ''} |")
+        if len(cands) > 60:
+            rows.append(f"\n… and {len(cands) - 60} more (narrow the filter)")
+        errs = [c for c in cands if c.error]
+        if errs:
+            rows.append("")
+            rows += [f"- ⚠ {_md(c.error)}" for c in errs[:10]]
+        return "\n".join(rows)
+
+    def _refresh_list(self) -> None:
+        cands = self.catalog.filtered(self.g_filter.value, self.g_show.value)
+        labels = self._candidate_options(cands)
+        self.g_list.content = self._list_markdown(cands)
+        if labels:
+            current = self.g_cand.value
+            self.g_cand.options = labels
+            if current not in labels:
+                self.g_cand.value = labels[0]
+        else:
+            self.g_cand.options = ["(none)"]
+
+    # --------------------------------------------------------------- picking
+    def _on_pick(self) -> None:
+        key = self._label_to_key.get(self.g_cand.value)
+        if key is not None:
+            self.show(key)
+
+    def show(self, key: str) -> None:
+        """Show candidate ``key`` in the main slot (also used by tests)."""
+        with self._lock:
+            c = self.catalog.by_key(key)
+            lab = next((l for l, k in self._label_to_key.items() if k == key and l in self.g_cand.options), None)
+            if lab is not None and self.g_cand.value != lab:
+                self.g_cand.value = lab  # keep the dropdown in step when shown from code
+                if self.main.candidate is c:
+                    return
+            self._load_slot(self.main, c)
+            self.g_info.content = self._info_markdown(c)
+            labels = [NO_TRAJ] + list(self.main.trajectories)
+            self.g_traj.options = labels
+            first = next((l for l in labels if l.startswith("upright")), labels[1] if len(labels) > 1 else NO_TRAJ)
+            self.main.traj_label = first
+            self.g_traj.value = first
+            self._bind_traj(self.main)
+            self._reset_clock()
+            self.redraw(frame_camera=True)
+
+    def _load_slot(self, slot: Slot, c: Candidate) -> None:
+        self._clear_slot(slot)
+        slot.candidate = c
+        slot.trajectories, slot.traj_errors = {}, {}
+        for label, path in sorted(c.trajectories.items(), key=lambda kv: _traj_order(kv[0])):
+            try:
+                slot.trajectories[label] = S.load_trajectory(path, label)
+            except ValueError as exc:
+                slot.traj_errors[label] = str(exc)
+        slot.trajectories.update(self._sim_cache.get(c.key, {}))
+
+    def _bind_traj(self, slot: Slot) -> None:
+        """Choose body/phase for the slot's current trajectory and animate."""
+        c = slot.candidate
+        slot.anim, slot.note = None, ""
+        if c is None or c.design is None:
+            slot.body = slot.phase = None
+            return
+        d = c.design
+        slot.body, slot.phase = d.body, d.phase
+        tr = slot.trajectories.get(slot.traj_label)
+        if tr is not None:
+            try:
+                body, phase, how = S.body_for_trajectory(d, tr)
+                slot.body, slot.phase = body, phase
+                slot.note = how
+            except ValueError as exc:
+                slot.note = f"cannot replay: {exc}"
+                tr = None
+        slot.parts = S.design_parts(d, body=slot.body, phase=slot.phase, phase_map=self.g_phase.value)
+        if tr is not None:
+            slot.anim = S.make_animation(slot.parts, slot.body, tr)
+            rest = np.argwhere(slot.body > 0).astype(float) + 0.5
+            slot.rest_offset = slot.anim.centres[0].mean(axis=0) - rest.mean(axis=0)
+        else:
+            lo, _ = S.design_extent(slot.body)
+            slot.rest_offset = np.array([-lo[0], -lo[1], -lo[2]])  # rest on the floor
+        if slot is self.main:
+            n = slot.anim.n_frames if slot.anim else 1
+            self._updating_slider = True
+            self.g_frame.max = max(n - 1, 1)
+            self.g_frame.value = 0
+            self._updating_slider = False
+
+    def _on_traj(self) -> None:
+        with self._lock:
+            if self.g_traj.value == self.main.traj_label:
+                return
+            self.main.traj_label = self.g_traj.value
+            self._bind_traj(self.main)
+            self._sync_compare_traj()
+            self._reset_clock()
+            self.redraw()
+
+    def _sync_compare_traj(self) -> None:
+        if self.compare.candidate is None:
+            return
+        lab = self.main.traj_label
+        self.compare.traj_label = lab if lab in self.compare.trajectories else next(
+            iter(self.compare.trajectories), NO_TRAJ)
+        self._bind_traj(self.compare)
+
+    def _on_compare(self) -> None:
+        with self._lock:
+            self._clear_slot(self.compare)
+            self.compare.candidate = None
+            if self.g_cmp_on.value:
+                key = self._label_to_key.get(self.g_cmp.value)
+                if key is not None:
+                    c = self.catalog.by_key(key)
+                    self._load_slot(self.compare, c)
+                    self._sync_compare_traj()
+            self.redraw(frame_camera=True)
+
+    # --------------------------------------------------------------- drawing
+    def _clear_slot(self, slot: Slot) -> None:
+        for h in reversed(slot.handles):  # children before their parent frame
+            try:
+                h.remove()
+            except Exception:  # already gone on the client
+                pass
+        slot.handles = []
+
+    def redraw(self, frame_camera: bool = False) -> None:
+        """Rebuild the scene from the current state (toggles, slots)."""
+        with self._lock:
+            for slot in (self.main, self.compare):
+                if slot.candidate is not None and slot.candidate.design is not None:
+                    slot.parts = S.design_parts(slot.candidate.design, body=slot.body, phase=slot.phase,
+                                                phase_map=self.g_phase.value)
+                    if slot.anim is not None:
+                        slot.anim = S.make_animation(slot.parts, slot.body,
+                                                     slot.trajectories[slot.traj_label])
+            # compare slot sits to the +x side of the main one
+            main_hi = self._slot_extent(self.main)[1]
+            cmp_lo = self._slot_extent(self.compare)[0]
+            self.compare.x_offset = float(main_hi[0] - cmp_lo[0] + COMPARE_GAP) if self.compare.candidate else 0.0
+            for slot in (self.main, self.compare):
+                self._draw_slot(slot)
+            self._draw_floor()
+            self._apply_frame(int(self.g_frame.value))
+            if frame_camera:
+                self._frame_camera()
+
+    def _slot_extent(self, slot: Slot) -> tuple[np.ndarray, np.ndarray]:
+        if slot.body is None:
+            return np.zeros(3), np.zeros(3)
+        if slot.anim is not None:
+            pts = [slot.anim.centres.reshape(-1, 3)]
+            lo = np.min([p.min(axis=0) for p in pts], axis=0) - 0.5
+            hi = np.max([p.max(axis=0) for p in pts], axis=0) + 0.5
+            return lo, hi
+        lo, hi = S.design_extent(slot.body)
+        return lo + slot.rest_offset, hi + slot.rest_offset
+
+    def _draw_slot(self, slot: Slot) -> None:
+        sc = self.server.scene
+        self._clear_slot(slot)
+        slot.layers_frame = None
+        c = slot.candidate
+        if c is None or c.design is None:
+            return
+        root = f"/{slot.name}"
+        frame = sc.add_frame(root, show_axes=False, position=(slot.x_offset, 0.0, 0.0))
+        slot.handles.append(frame)
+        for p in slot.parts:
+            v = (p.vertices + slot.rest_offset).astype(np.float32)
+            h = sc.add_mesh_simple(f"{root}/design/{p.name}", v, p.faces.astype(np.uint32),
+                                   color=p.color, flat_shading=True, side="double")
+            slot.handles.append(h)
+        lo, hi = self._slot_extent(slot)
+        slot.handles.append(sc.add_label(f"{root}/label", c.id, position=(lo[0], lo[1], hi[2] + 0.8)))
+        tr = slot.trajectories.get(slot.traj_label)
+        if slot.anim is not None and self.g_com.value:
+            seg = S.com_segments(slot.anim.com)
+            if len(seg):
+                slot.handles.append(sc.add_line_segments(f"{root}/com", seg.astype(np.float32),
+                                                         colors=COM_COLOUR, thickness=0.08))
+        if self.g_noisy.value:
+            for lab, other in slot.trajectories.items():
+                if lab == slot.traj_label or not lab.startswith("noisy") or other.n_frames < 2:
+                    continue
+                vs = slot.anim.voxel_size if slot.anim else S.infer_voxel_size_any(other.pos[0]) or 0.05
+                seg = S.com_segments(other.com / vs)
+                slot.handles.append(sc.add_line_segments(f"{root}/noisy/{lab}", seg.astype(np.float32),
+                                                         colors=NOISY_COLOUR, thickness=0.03))
+        if self.g_layers.value:
+            self._draw_layers(slot, root)
+        if self.g_lab.value and c.lab_tracks:
+            self._draw_lab_tracks(slot, root, tr)
+
+    def _draw_layers(self, slot: Slot, root: str) -> None:
+        sc = self.server.scene
+        c = slot.candidate
+        R = S.parse_rotation(c.rotation) if c.rotation else None
+        if R is None and c.design is not None:
+            R = S.parse_rotation(c.design.extra.get("build"))
+        # bands are drawn on the design at rest (frame 0 placement) under a
+        # frame that follows the centre of mass during replay
+        slot.layers_frame = sc.add_frame(f"{root}/layers", show_axes=False)
+        slot.handles.append(slot.layers_frame)
+        bands = S.layer_bands(c.design.body, R)
+        for b in bands:
+            v, f = S.band_box_mesh(b)
+            col = S.BAND_COLOURS[b.index % 2]
+            slot.handles.append(sc.add_mesh_simple(f"{root}/layers/{b.index:02d}", (v + slot.rest_offset).astype(np.float32),
+                                                   f.astype(np.uint32), color=col, opacity=0.55, side="double"))
+        if bands:
+            top, bot = bands[-1], bands[0]
+            axis, sign = top.axis, top.sign
+            mid = (top.lo + top.hi) / 2 + slot.rest_offset
+            tip = mid.copy()
+            tip[axis] += sign * 2.0
+            start = mid.copy()
+            start[axis] = (bot.lo[axis] if sign > 0 else bot.hi[axis]) + slot.rest_offset[axis]
+            slot.handles.append(sc.add_line_segments(f"{root}/layers/up", np.array([[start, tip]], np.float32),
+                                                     colors=(255, 200, 0), thickness=0.12))
+            slot.handles.append(sc.add_label(f"{root}/layers/up_label",
+                                             "build up (dorsal)" + ("" if R is not None else " - orientation unknown, as designed"),
+                                             position=tuple(tip)))
+
+    def _draw_lab_tracks(self, slot: Slot, root: str, tr: S.TrajectoryData | None) -> None:
+        sc = self.server.scene
+        d = slot.candidate.design
+        lo, hi = S.design_extent(d.body)
+        um_per_voxel = self.body_length_um / float((hi - lo).max())
+        if slot.anim is not None:
+            start = slot.anim.com[0].copy()
+        else:
+            start = (np.argwhere(d.body > 0) + 0.5).mean(axis=0) + slot.rest_offset
+        for i, t in enumerate(slot.candidate.lab_tracks):
+            xy = (np.asarray(t.xy_um) - np.asarray(t.xy_um)[0]) / um_per_voxel
+            pts = np.column_stack([xy + start[:2], np.full(len(xy), 0.05)])
+            seg = S.polyline_segments(pts)
+            if len(seg):
+                slot.handles.append(sc.add_line_segments(f"{root}/lab/{i:02d}", seg.astype(np.float32),
+                                                         colors=LAB_COLOUR, thickness=0.06))
+                slot.handles.append(sc.add_label(f"{root}/lab/{i:02d}_label",
+                                                 f"lab {t.organism} ({t.orientation})", position=tuple(pts[-1])))
+
+    def _draw_floor(self) -> None:
+        sc = self.server.scene
+        if not self.g_floor.value:
+            sc.add_grid("/floor", visible=False)
+            return
+        pts = []
+        for slot in (self.main, self.compare):
+            if slot.body is not None:
+                lo, hi = self._slot_extent(slot)
+                pts += [lo + [slot.x_offset, 0, 0], hi + [slot.x_offset, 0, 0]]
+        cx, cy, size = S.floor_extent(pts)
+        sc.add_grid("/floor", width=size, height=size, plane="xy", cell_size=1.0, section_size=4.0,
+                    position=(cx, cy, 0.0), plane_color=(235, 235, 235), plane_opacity=0.6)
+
+    def _frame_camera(self) -> None:
+        pts_lo, pts_hi = [], []
+        for slot in (self.main, self.compare):
+            if slot.body is not None:
+                lo, hi = self._slot_extent(slot)
+                if slot.anim is not None:  # frame the start pose, not the whole path
+                    c0 = slot.anim.centres[0]
+                    lo, hi = c0.min(axis=0) - 0.5, c0.max(axis=0) + 0.5
+                pts_lo.append(lo + [slot.x_offset, 0, 0])
+                pts_hi.append(hi + [slot.x_offset, 0, 0])
+        if not pts_lo:
+            return
+        pos, look = S.camera_for(np.min(pts_lo, axis=0), np.max(pts_hi, axis=0))
+        self.server.initial_camera.position = pos
+        self.server.initial_camera.look_at = look
+        for client in self.server.get_clients().values():
+            client.camera.position = pos
+            client.camera.look_at = look
+
+    # ------------------------------------------------------------- playback
+    def _on_frame(self) -> None:
+        if self._updating_slider:
+            return
+        with self._lock:
+            self._apply_frame(int(self.g_frame.value))
+            if not self.g_play.value and self.main.anim is not None:
+                self._play_t = float(self.main.anim.t[int(self.g_frame.value) % self.main.anim.n_frames])
+
+    def _apply_frame(self, k: int) -> None:
+        for slot in (self.main, self.compare):
+            if slot.anim is None or not slot.handles:
+                continue
+            # the compare slot is shown at the same simulated time as the main one
+            kk = k if slot is self.main else slot.anim.frame_at_time(self._frame_time(k))
+            kk = min(max(kk, 0), slot.anim.n_frames - 1)
+            verts = slot.anim.frame_vertices(kk)
+            mesh_handles = [h for h in slot.handles if "/design/" in getattr(h, "name", "")]
+            for h, v in zip(mesh_handles, verts):
+                h.vertices = v.astype(np.float32)
+            if slot.layers_frame is not None:
+                slot.layers_frame.position = tuple(float(x) for x in slot.anim.com[kk] - slot.anim.com[0])
+        if self.main.anim is not None:
+            a = self.main.anim
+            k = min(max(k, 0), a.n_frames - 1)
+            self.g_time.content = f"t = {a.t[k]:.2f} s of {a.t[-1]:.2f} s · frame {k + 1}/{a.n_frames}" + (
+                f" · {self.main.note}" if self.main.note else "")
+        else:
+            self.g_time.content = "t = - (no trajectory: press Simulate, or add *.trajectory.npz)"
+
+    def _frame_time(self, k: int) -> float:
+        a = self.main.anim
+        return float(a.t[min(max(k, 0), a.n_frames - 1)]) if a is not None else 0.0
+
+    def _reset_clock(self) -> None:
+        self._last_tick = time.monotonic()
+        a = self.main.anim
+        if a is not None:
+            self._play_t = float(a.t[min(int(self.g_frame.value), a.n_frames - 1)])
+
+    def _play_loop(self) -> None:
+        self._last_tick = time.monotonic()
+        while not self._stop.wait(1.0 / self.fps):
+            now = time.monotonic()
+            dt, self._last_tick = now - self._last_tick, now
+            if not self.g_play.value:
+                continue
+            with self._lock:
+                a = self.main.anim
+                if a is None or a.n_frames < 2:
+                    continue
+                self._play_t += dt * float(self.g_speed.value)
+                if self._play_t > a.t[-1]:
+                    self._play_t = float(a.t[0])  # loop
+                k = a.frame_at_time(self._play_t)
+                if k != int(self.g_frame.value):
+                    self._updating_slider = True
+                    self.g_frame.value = k
+                    self._updating_slider = False
+                    with self.server.atomic():
+                        self._apply_frame(k)
+
+    # ------------------------------------------------------- simulate/export
+    def _simulate_async(self) -> None:
+        c = self.main.candidate
+        if c is None or c.design is None:
+            self.g_sim_status.content = "nothing to simulate"
+            return
+        self.g_sim.disabled = True
+        self.g_sim_status.content = f"simulating {_md(c.id)} upright + inverted …"
+        threading.Thread(target=self._simulate, args=(c,), daemon=True).start()
+
+    def _simulate(self, c: Candidate) -> None:
+        try:
+            trajs = simulate_trajectories(c.design, env=self.env, seconds=self.sim_seconds,
+                                          record_hz=self.record_hz)
+            self._sim_cache[c.key] = trajs
+            msg = ", ".join(f"{k}: {v.com[-1, 0] - v.com[0, 0]:+.3f} m in x" for k, v in trajs.items())
+            self.g_sim_status.content = f"done ({msg})"
+            if self.main.candidate is c:
+                self.show(c.key)
+        except Exception as exc:  # engine missing, unstable... show, do not crash the server
+            log.exception("simulation failed")
+            self.g_sim_status.content = f"simulation failed: {_md(str(exc))}"
+        finally:
+            self.g_sim.disabled = False
+
+    def _export(self, fmt: str) -> None:
+        c = self.main.candidate
+        if c is None or c.design is None:
+            self.g_export.content = "nothing to export"
+            return
+        try:
+            p = S.export_design(c.design, self.export_dir / f"{c.id}.{fmt}")
+            self.g_export.content = f"wrote `{p}` (1 unit = 1 voxel)"
+            log.info("exported %s", p)
+        except Exception as exc:
+            self.g_export.content = f"export failed: {_md(str(exc))}"
+
+    # ------------------------------------------------------------------ info
+    def _info_markdown(self, c: Candidate) -> str:
+        if c.error:
+            return f"**{_md(c.id)}**: cannot be shown.\n\n⚠ {_md(c.error)}"
+        d = c.design
+        lines = [f"**{_md(c.id)}**" + (" ★ selected for build" if c.selected else ""),
+                 f"- cycle {c.cycle if c.cycle is not None else '-'}, run {c.run if c.run is not None else '-'}",
+                 f"- {d.n_voxels} voxels: {d.n_passive} passive, {d.n_contractile} contractile "
+                 f"({100 * d.passive_fraction:.1f} % passive)"]
+        if c.robustness_rank is not None:
+            med = f", median {c.robustness_median:.4g}" if c.robustness_median is not None else ""
+            lines.append(f"- robustness rank {c.robustness_rank}{med}")
+        for b in VERDICTS:
+            v = c.verdicts.get(b)
+            r = c.reasons.get(b)
+            lines.append(f"- {b}: {v or 'not judged'}" + (f" — {_md(r)}" if r else ""))
+        if c.reasons.get(""):
+            lines.append(f"- reason: {_md(c.reasons[''])}")
+        if c.rotation:
+            lines.append(f"- build orientation: `{_md(c.rotation)}`")
+        for row in c.structure:
+            err = row.get("structural_error_um") or row.get("error_um") or row.get("structural_error")
+            frac = row.get("error_fraction")
+            org = row.get("organism") or row.get("image") or "organism"
+            if err:
+                lines.append(f"- lab {_md(org)}: structural error {err} µm" + (f" ({frac})" if frac else ""))
+        if c.lab_tracks:
+            lines.append(f"- {len(c.lab_tracks)} lab track(s) drawn in orange")
+        if self.main.traj_errors and self.main.candidate is c:
+            lines += [f"- ⚠ {_md(e)}" for e in self.main.traj_errors.values()]
+        lines.append(f"- file: `{c.path}`")
+        return "\n".join(lines)
+
+
+def simulate_trajectories(design: Design, env: str = "water", seconds: float | None = None,
+                          record_hz: float = 30.0) -> dict[str, S.TrajectoryData]:
+    """Upright and inverted (S9.1) replays of a design from the simulator,
+    labelled ``upright (simulated)`` and ``inverted (simulated)``."""
+    from pipeline.sim import simulate
+
+    inv = design.with_body(S.invert_body(design.body), S.invert_body(design.phase), id=f"{design.id}-inverted")
+    out: dict[str, S.TrajectoryData] = {}
+    for label, d, res in zip(("upright (simulated)", "inverted (simulated)"), (design, inv),
+                             simulate([design, inv], env, seconds=seconds, record=record_hz)):
+        if res.trajectory is None:
+            raise RuntimeError(f"{d.id}: simulator returned no trajectory ({res.error or 'unknown'})")
+        tr = res.trajectory
+        out[label] = S.TrajectoryData(t=np.asarray(tr.t, float), com=np.asarray(tr.com, float),
+                                      pos=np.asarray(tr.pos, float), label=label, source="simulated",
+                                      body=d.body.copy())
+    return out
+
+
+def _traj_order(label: str) -> tuple:
+    base = label.split()[0]
+    return ({"upright": 0, "inverted": 1}.get(base, 2), label)
+
+
+def _md(s: str) -> str:
+    """Escape markdown table/emphasis characters in user text."""
+    return str(s).replace("|", "\\|").replace("*", "\\*").replace("_", "\\_")

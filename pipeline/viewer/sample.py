@@ -1,0 +1,111 @@
+"""A small, hand-made results directory for trying and testing the viewer.
+
+:func:`write_sample_results` writes one design cycle in the DESIGN.md layout
+with three hand-made designs, a robustness table, a Fig. S4-style build
+filter table (S7.2), synthetic trajectories (a rigid glide plus a breathing
+wobble: NOT simulator output; it only exercises the replay), a broken design
+file and lab score tables (S9). Everything is deterministic.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.design import CONTRACTILE, PASSIVE, Design, make_design
+from pipeline.io import write_csv_atomic, write_text_atomic
+
+VOXEL = 0.05  # m, water preset (S6)
+
+
+def sample_designs() -> list[Design]:
+    """Three small designs: a passive slab with a red core (passes B1-B3 in
+    the sample table), a half-red bar (fails B3) and a notched block (fails B2)."""
+    a = np.full((5, 4, 3), PASSIVE, np.int8)
+    a[2:5, 1:3, 1] = CONTRACTILE  # cardiac core reaching the front (+x) face
+    ph_a = np.zeros(a.shape)
+    ph_a[..., :] = np.linspace(-math.pi / 2, math.pi / 2, 5)[:, None, None]
+    b = np.full((6, 2, 2), PASSIVE, np.int8)
+    b[:3] = CONTRACTILE
+    c = np.full((4, 4, 3), PASSIVE, np.int8)
+    c[1:3, :, 2] = 0  # a 2-wide notch on top
+    c[0, 0, 0] = CONTRACTILE
+    c[3, 3, 0] = CONTRACTILE
+    return [make_design(a, ph_a, id="c1-r007", provenance={"cycle": 1, "run": 7, "seed": 7}),
+            make_design(b, np.full(b.shape, 0.5), id="c1-r003", provenance={"cycle": 1, "run": 3, "seed": 3}),
+            make_design(c, None, id="c1-r011", provenance={"cycle": 1, "run": 11, "seed": 11})]
+
+
+def synthetic_trajectory(design: Design, seconds: float = 2.0, rate: float = 30.0,
+                         velocity: tuple[float, float] = (0.05, 0.02), body: np.ndarray | None = None,
+                         seed: int = 0) -> dict[str, np.ndarray]:
+    """t, com, pos (metres, body order) of a rigid glide with a small
+    per-voxel wobble; the first frame sits exactly on the lattice."""
+    body = design.body if body is None else body
+    rng = np.random.default_rng(seed)
+    rest = (np.argwhere(body > 0) + 0.5) * VOXEL
+    rest[:, 2] -= rest[:, 2].min() - VOXEL / 2  # lowest voxel on the floor
+    t = np.arange(int(seconds * rate) + 1) / rate
+    shift = np.zeros((len(t), 1, 3))
+    shift[:, 0, 0] = velocity[0] * t
+    shift[:, 0, 1] = velocity[1] * t
+    wob = 0.08 * VOXEL * np.sin(2 * math.pi * 2.0 * t)[:, None, None] * rng.uniform(-1, 1, (1, len(rest), 3))
+    wob[0] = 0.0
+    pos = rest[None] + shift + wob
+    return {"t": t, "com": pos.mean(axis=1), "pos": pos.astype(np.float32)}
+
+
+def write_sample_results(root: str | Path, broken: bool = True, lab: bool = True) -> Path:
+    """Write the sample cycle under ``root`` and return ``root``."""
+    from pipeline.viewer.scene import invert_body
+
+    root = Path(root)
+    cyc = root / "cycle1"
+    designs = sample_designs()
+    for d in designs:
+        run = d.provenance["run"]
+        d.save(cyc / "generator" / f"run{run}" / "champion.design.json")
+        d.save(cyc / "champions" / "designs" / f"{d.id}.design.json")
+    if broken:
+        write_text_atomic(cyc / "champions" / "designs" / "c1-r099.design.json", '{"format": "xenoloop.design/1", "id": ')
+    write_csv_atomic(cyc / "robustness" / "robustness.csv", ["id", "run", "mean", "median", "std", "rank"],
+                     [["c1-r003", 3, 0.31, 0.30, 0.05, 1], ["c1-r011", 11, 0.22, 0.21, 0.04, 2],
+                      ["c1-r007", 7, 0.20, 0.19, 0.03, 3]])
+    write_csv_atomic(cyc / "build_filter" / "build_filter.csv",
+                     ["rank", "id", "run", "B1", "B2", "B3", "reason", "rotation", "selected"],
+                     [[1, "c1-r003", 3, "pass", "pass", "fail", "B3: 50.0 % passive (needs > 50 %)", "", "false"],
+                      [2, "c1-r011", 11, "pass", "fail", "pass", "B2: 1-voxel gap at x=1..2, y=0, z=2", "", "false"],
+                      [3, "c1-r007", 7, "pass", "pass", "pass", "", "[[1,0,0],[0,1,0],[0,0,1]]", "true"]])
+    sel = designs[0]
+    sel.save(cyc / "build_filter" / "selected" / f"{sel.id}.design.json")
+    tdir = cyc / "viewer" / "trajectories"
+    for d in designs:
+        tr = synthetic_trajectory(d)
+        _save_npz(tdir / f"{d.id}.trajectory.npz", **tr)
+    inv = invert_body(sel.body)
+    _save_npz(tdir / f"{sel.id}.inverted.trajectory.npz",
+              **synthetic_trajectory(sel, body=inv, velocity=(0.01, -0.01), seed=1))
+    for k in range(3):
+        ang = 0.3 * (k - 1)
+        _save_npz(tdir / f"{sel.id}.noisy{k:02d}.trajectory.npz",
+                  **synthetic_trajectory(sel, velocity=(0.05 * math.cos(ang), 0.05 * math.sin(ang)), seed=10 + k))
+    if lab:
+        trx = cyc / "transfer"
+        write_csv_atomic(trx / "structure.csv",
+                         ["organism", "image", "design", "structural_error_um", "error_fraction"],
+                         [["org1", "org1_dorsal.png", sel.id, 312.5, 0.37]])
+        track = trx / "tracks" / "org1_upright.csv"
+        t = np.arange(0, 61, 5.0)
+        write_csv_atomic(track, ["t", "x_um", "y_um"], [[f"{x:g}", f"{30 * x:.1f}", f"{8 * x:.1f}"] for x in t])
+        write_csv_atomic(trx / "behaviour.csv", ["organism", "design", "orientation", "displacement_um", "track"],
+                         [["org1", sel.id, "upright", 1850.0, "tracks/org1_upright.csv"]])
+    return root
+
+
+def _save_npz(path: Path, **arrays: np.ndarray) -> None:
+    from pipeline.io import atomic_path
+
+    with atomic_path(path, suffix=".npz") as tmp:
+        np.savez_compressed(tmp, **arrays)

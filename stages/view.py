@@ -1,0 +1,74 @@
+"""``xenoloop view``: look at a cycle's candidate designs in the browser
+(DESIGN.md "Look and feel"; thesis Fig. 7.1-7.2, S7.1-S7.2, S9).
+
+    xenoloop view results/                       # every cycle under results/
+    xenoloop view results/cycle1 --port 8090
+    xenoloop view examples/designs/*.design.json
+
+Starts a viser web server (bound to 127.0.0.1 unless --host says otherwise),
+prints its URL and serves until Ctrl-C. The page lists the candidates with
+their cycle, run, robustness rank and build-filter verdicts B1-B3 (with
+reasons), shows the chosen design as a coloured surface mesh (passive cyan,
+contractile red), replays its simulated trajectories (``*.trajectory.npz``
+beside the design or in results/cycle{N}/viewer/trajectories/, or simulated on
+demand), and exports GLB/STL. A design file that cannot be read is listed
+with its error; the others are still shown.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("view", help="browse candidate designs in a viser web viewer",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("inputs", nargs="+", type=Path, metavar="RESULTS_DIR_OR_DESIGN_FILE",
+                   help="results directory (with cycle*/...), a directory of *.design.json, or design files")
+    p.add_argument("--host", default="127.0.0.1", help="interface to bind (default 127.0.0.1: this machine only)")
+    p.add_argument("--port", type=int, default=8080,
+                   help="port (default 8080; 0 = any free port; a busy port moves to the next free one)")
+    p.add_argument("--export-dir", type=Path, default=Path("viewer_exports"),
+                   help="where the Export GLB/STL buttons write (default ./viewer_exports)")
+    p.add_argument("--env", default="water", help="environment for on-demand simulation (default water)")
+    p.add_argument("--sim-seconds", type=float, default=None,
+                   help="evaluation time of on-demand simulation (default: the environment's)")
+    p.add_argument("--body-length-um", type=float, default=850.0,
+                   help="in-vivo body length used to scale lab tracks to voxels (S7.2: 850 um)")
+    p.add_argument("--check", action="store_true",
+                   help="build the catalogue, print it and exit without serving")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    from pipeline.viewer.catalog import CatalogError, build_catalog
+
+    try:
+        catalog = build_catalog(args.inputs)
+    except CatalogError as exc:
+        print(f"xenoloop view: error: {exc}", file=sys.stderr)
+        return 2
+    n_bad = sum(1 for c in catalog.candidates if c.error)
+    print(f"xenoloop view: {len(catalog.candidates)} candidate(s), {n_bad} unreadable", flush=True)
+    for c in catalog.candidates:
+        if c.error:
+            print(f"  unreadable: {c.error}", file=sys.stderr)
+    for p in catalog.problems:
+        print(f"  warning: {p}", file=sys.stderr)
+    if args.check:
+        for c in catalog.candidates:
+            print(f"  {c.label()}  [{c.verdict_text()}]  trajectories: {','.join(c.trajectories) or '-'}")
+        return 0
+    if args.host not in ("127.0.0.1", "localhost", "::1"):
+        print(f"xenoloop view: warning: binding {args.host}: the viewer is reachable from other machines",
+              file=sys.stderr)
+    from pipeline.viewer.app import ViewerApp
+
+    app = ViewerApp(catalog, host=args.host, port=args.port, export_dir=args.export_dir, env=args.env,
+                    sim_seconds=args.sim_seconds, body_length_um=args.body_length_um)
+    url = app.start()
+    print(f"xenoloop view: open {url} in a browser (Ctrl-C to stop)", flush=True)
+    app.serve_forever()
+    return 0
