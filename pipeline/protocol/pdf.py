@@ -1,0 +1,425 @@
+"""Render a realizability plan as a lab protocol PDF (thesis 7.4, S8, Fig. S6).
+
+Library choice: **fpdf2** (ECOSYSTEM.md §5 compared fpdf2, reportlab and
+matplotlib's PdfPages on a 3-page table + images + checklist document).
+fpdf2 is pure Python and small, builds such a document in ~15 ms, has a
+simple table API, places PNGs directly, and is byte-reproducible with a
+fixed creation date. reportlab's Paragraph markup silently eats
+``<placeholders>`` such as ``lab_data/cycle{N}/<organism>/`` that this
+protocol must print; matplotlib is not a document tool (it draws the
+pictures here, saved as PNG). fpdf2's core fonts are Latin-1 only, so the
+DejaVu Sans TTF is embedded for µ, °, ≥ (Debian fonts-dejavu-core, else
+matplotlib's bundled copy).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import tempfile
+from pathlib import Path
+
+import logging
+
+from fpdf import FPDF
+from fpdf.enums import XPos, YPos
+
+from pipeline.io import atomic_path
+from pipeline.protocol import figures
+from pipeline.protocol.imaging_plan import (IMAGE_NAME, LAB_DATA_ROOT, METADATA_FILE, ORGANISM_DIR, TRACK_COLUMNS,
+                                            TRACK_NAME)
+from pipeline.protocol.layering import CARDIAC, EPIDERMIS
+from pipeline.protocol.plan import ProtocolPlan, budget_rows
+
+#: fixed creation date -> same plan, same PDF bytes (thesis publication, PNAS 2020-01-13)
+CREATION_DATE = _dt.datetime(2020, 1, 13, tzinfo=_dt.timezone.utc)
+DEJAVU_DIRS = [Path("/usr/share/fonts/truetype/dejavu")]
+logging.getLogger("fontTools").setLevel(logging.WARNING)  # its subsetter logs every glyph at INFO
+
+
+def _font_files() -> tuple[Path, Path]:
+    import matplotlib
+    dirs = DEJAVU_DIRS + [Path(matplotlib.get_data_path()) / "fonts" / "ttf"]
+    for d in dirs:
+        reg, bold = d / "DejaVuSans.ttf", d / "DejaVuSans-Bold.ttf"
+        if reg.exists() and bold.exists():
+            return reg, bold
+    raise FileNotFoundError("DejaVuSans.ttf not found (install fonts-dejavu-core or matplotlib)")
+
+
+class ProtocolPDF(FPDF):
+    def __init__(self, design_id: str, stamp: str):
+        super().__init__(orientation="P", unit="mm", format="A4")
+        self.design_id, self.stamp = design_id, stamp
+        reg, bold = _font_files()
+        self.add_font("DejaVu", "", str(reg))
+        self.add_font("DejaVu", "B", str(bold))
+        self.set_margins(14, 16, 14)
+        self.set_auto_page_break(True, margin=16)
+        self.set_creation_date(CREATION_DATE)
+        self.set_title(f"Realizability protocol {design_id}")
+        self.set_author("xenoloop")
+        self.set_creator("xenoloop protocol (fpdf2)")
+        self.alias_nb_pages()
+
+    def header(self) -> None:
+        self.set_font("DejaVu", "", 7.5)
+        self.set_text_color(90, 90, 90)
+        self.set_xy(self.l_margin, 7)
+        self.cell(self.epw / 2, 4, f"xenoloop realizability protocol · {self.design_id}")
+        if self.stamp:
+            self.set_text_color(200, 0, 0)
+            self.set_font("DejaVu", "B", 8)
+            self.cell(self.epw / 2, 4, self.stamp.upper(), align="R")
+        self.set_text_color(0, 0, 0)
+        self.set_draw_color(180, 180, 180)
+        self.line(self.l_margin, 11.5, self.w - self.r_margin, 11.5)
+        self.set_draw_color(0, 0, 0)
+        self.set_y(self.t_margin)
+
+    def footer(self) -> None:
+        self.set_y(-11)
+        self.set_font("DejaVu", "", 7.5)
+        self.set_text_color(90, 90, 90)
+        self.cell(0, 4, f"page {self.page_no()}/{{nb}}", align="C")
+        self.set_text_color(0, 0, 0)
+
+    # -- building blocks -----------------------------------------------
+    def h1(self, text: str) -> None:
+        self.set_font("DejaVu", "B", 14)
+        self.multi_cell(0, 7, text, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+        self.ln(1)
+
+    def h2(self, text: str) -> None:
+        self.ensure(14)
+        self.ln(1.5)
+        self.set_font("DejaVu", "B", 10.5)
+        self.multi_cell(0, 5.5, text, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+        self.ln(0.5)
+
+    def para(self, text: str, size: float = 8.5, h: float = 4.2) -> None:
+        self.set_font("DejaVu", "", size)
+        self.multi_cell(0, h, text, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+        self.ln(0.8)
+
+    def ensure(self, height: float) -> None:
+        if self.get_y() + height > self.page_break_trigger:
+            self.add_page()
+
+    def check(self, text: str, indent: float = 0.0, size: float = 8.5) -> None:
+        """A checkbox line: an empty square to tick, then the step text."""
+        self.set_font("DejaVu", "", size)
+        self.ensure(6)
+        x, y = self.l_margin + indent, self.get_y()
+        self.rect(x, y + 0.6, 3.2, 3.2)
+        self.set_xy(x + 5, y)
+        self.multi_cell(self.epw - indent - 5, 4.4, text, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+        self.ln(0.6)
+
+    def table_rows(self, header: list[str], rows: list[list], widths: tuple, size: float = 7.0,
+                   align: str = "LEFT") -> None:
+        self.set_font("DejaVu", "", size)
+        self.ensure(12)
+        with self.table(col_widths=widths, width=self.epw, text_align=align, line_height=size * 0.5,
+                        first_row_as_headings=True, headings_style=_heading_style(),
+                        padding=0.8) as t:
+            r = t.row()
+            for h in header:
+                r.cell(h)
+            for row in rows:
+                r = t.row()
+                for v in row:
+                    r.cell("" if v is None else str(v))
+        self.ln(1.5)
+
+    def picture(self, path: Path, width: float) -> None:
+        from PIL import Image
+        with Image.open(path) as im:
+            w, h = im.size
+        height = width * h / w
+        self.ensure(height + 2)
+        x = self.l_margin + (self.epw - width) / 2
+        self.image(str(path), x=x, y=self.get_y(), w=width)
+        self.set_y(self.get_y() + height + 2)
+
+
+def _heading_style():
+    from fpdf.fonts import FontFace
+    return FontFace(family="DejaVu", emphasis="BOLD", fill_color=(225, 238, 236))
+
+
+def _um(v: float | None, nd: int = 0) -> str:
+    return "–" if v is None else f"{v:.{nd}f}"
+
+
+def _triple(t: tuple | None, nd: int = 0) -> str:
+    return "–" if t is None else ", ".join(f"{v:.{nd}f}" for v in t)
+
+
+def render_pdf(plan: ProtocolPlan, path: Path, design_source: str = "") -> int:
+    """Write the protocol PDF atomically; returns the page count."""
+    stamp = plan.verdict.stamp()
+    pdf = ProtocolPDF(plan.design.id, stamp)
+    with tempfile.TemporaryDirectory(prefix="xenoloop-protocol-") as tmp:
+        tmpd = Path(tmp)
+        _front(pdf, plan, tmpd, design_source)
+        _budget(pdf, plan)
+        _schedule(pdf, plan)
+        _stacked(pdf, plan, tmpd)
+        _dissociated(pdf, plan, tmpd)
+        _shaping(pdf, plan, tmpd)
+        _reagents(pdf, plan)
+        _imaging(pdf, plan)
+        with atomic_path(path) as out:
+            pdf.output(str(out))
+    return pdf.pages_count
+
+
+def _front(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path, source: str) -> None:
+    pdf.add_page()
+    pdf.set_font("DejaVu", "B", 18)
+    pdf.multi_cell(0, 9, "Realizability protocol", new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+    pdf.set_font("DejaVu", "", 11)
+    pdf.multi_cell(0, 6, f"Design {plan.design.id} — building a reconfigurable organism from Xenopus laevis "
+                         "tissue by layering and cautery shaping (Kriegman 2020, ch. 7, 7.4 and S8)",
+                   new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+    pdf.ln(2)
+    if plan.verdict.failed:
+        pdf.set_draw_color(200, 0, 0)
+        pdf.set_text_color(200, 0, 0)
+        pdf.set_line_width(0.8)
+        pdf.set_font("DejaVu", "B", 16)
+        y = pdf.get_y()
+        pdf.multi_cell(0, 10, stamp_text := plan.verdict.stamp().upper(), border=1, align="C",
+                       new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+        pdf.set_font("DejaVu", "", 8.5)
+        pdf.multi_cell(0, 4.2, "Printed with --force. " + "; ".join(plan.verdict.reasons),
+                       new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+        pdf.set_line_width(0.2)
+        pdf.set_draw_color(0, 0, 0)
+        pdf.set_text_color(0, 0, 0)
+        pdf.ln(2)
+        del y, stamp_text
+    img = figures.render_design(plan.body, tmp / "design.png", plan.scale.um_per_voxel)
+    pdf.picture(img, 105)
+    prov = plan.design.provenance or {}
+    rows = [["design id", plan.design.id], ["design file", source or (plan.design.source or "")],
+            ["cycle", str(plan.cycle)]]
+    for k in sorted(prov):
+        v = prov[k]
+        rows.append([f"provenance.{k}", v if isinstance(v, (str, int, float)) else str(v)[:120]])
+    rows.append(["build orientation", plan.orientation])
+    if plan.verdict.notes:
+        rows.append(["build filter", "; ".join(plan.verdict.notes)])
+    rows.append(["buildability (B1 layers, B3 passive)", "buildable" if not plan.verdict.failed
+                 else "; ".join(plan.verdict.reasons)])
+    b, sc = plan.budget, plan.scale
+    rows += [["scale", f"{sc.um_per_voxel:.2f} µm per voxel (longest axis {sc.body_length_um:g} µm at cutting)"],
+             ["body", f"{b.n_voxels} voxels, {b.passive_fraction:.0%} passive / {b.contractile_fraction:.0%} "
+                      f"contractile, ≈{b.body_cells} cells"],
+             ["aggregate", f"{b.aggregate_diameter_um:.0f} µm sphere, ≈{b.aggregate_cells} cells; "
+                           f"{len(plan.shaping.cuts)} cuts"],
+             ["stacked layers", f"{len(plan.bands)} bands ventral → dorsal"]]
+    pdf.table_rows(["item", "value"], rows, (45, 135), size=7.5)
+    pdf.para("Contents: 1 front page · 2 scale and material budget · 3 schedule · 4 layering (a) stacked "
+             "tissue layers · 5 layering (b) dissociated cells · 6 shaping (cautery) plan · 7 media, reagents, "
+             "tools, imaging equipment · 8 imaging and tracking plan. Tick each box as the step is done. "
+             "Coordinates are µm from the lower corner of the design's bounding box; z = 0 is the ventral "
+             "surface (the side resting on the dish).", size=7.5, h=3.8)
+
+
+def _budget(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
+    pdf.add_page()
+    pdf.h1("2  Scale and material budget")
+    pdf.para("The design's longest axis is scaled to the body length at cutting; cell counts follow from the "
+             "cell diameter and packing fraction (protocols/lab_constants.yaml, each value cited there).")
+    rows = [[q, v, u.replace("um", "µm").replace("mm3", "mm³"), basis] for q, v, u, basis in budget_rows(plan)]
+    pdf.table_rows(["quantity", "value", "unit", "basis"], rows, (52, 25, 17, 86), size=6.8)
+    for n in plan.notes:
+        pdf.para("Note: " + n, size=8)
+
+
+def _schedule(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
+    pdf.add_page()
+    pdf.h1("3  Schedule (day 0 = mRNA injection)")
+    rows = []
+    for s in plan.schedule:
+        t = "" if s.temperature_C is None else f"{s.temperature_C} °C"
+        dur = "" if s.duration_h is None else f"{s.duration_h:g} h"
+        rows.append([str(s.day), f"{s.start_h:g}", dur, s.title, s.stage or "", t, s.medium])
+    pdf.table_rows(["day", "start [h]", "duration", "step", "NF stage", "temperature", "medium"], rows,
+                   (9, 13, 15, 55, 22, 22, 44), size=6.8)
+    day = None
+    for s in plan.schedule:
+        if s.day != day:
+            day = s.day
+            pdf.h2(f"Day {day}")
+        t = "" if s.temperature_C is None else f", {s.temperature_C} °C"
+        pdf.check(f"{s.title} (t = {s.start_h:g} h{t}). {s.instructions}")
+        pdf.set_font("DejaVu", "", 6.5)
+        pdf.set_text_color(90, 90, 90)
+        pdf.set_x(pdf.l_margin + 5)
+        pdf.multi_cell(pdf.epw - 5, 3.2, "Source: " + s.source, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+        pdf.set_text_color(0, 0, 0)
+        pdf.ln(0.8)
+
+
+def _band_label(b) -> str:
+    return f"{b.tissue}, z {b.z_first}–{b.z_last}"
+
+
+def _stacked(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
+    pdf.add_page()
+    pdf.h1("4  Layering (a): stacked tissue layers")
+    c = plan.constants
+    pdf.para("Stack tissue sheets from ventral (bottom, layer 1) to dorsal (S8.2, Fig. S6 B–C): epidermis "
+             "layers are Notch ICD animal caps; cardiac progenitor tissue (tdTomato presumptive heart field) "
+             "goes where the design is contractile, laid on the epidermis below it and covered by the next. "
+             f"Heal {c['build.healing_time_h']:g} h at {c['build.healing_temperature_C']:g} °C between layers. "
+             "Layers are bands of consecutive z-slices with the same tissues; positions in µm.")
+    rows = []
+    for b in plan.bands:
+        rows.append([str(b.index), f"{b.z_first}–{b.z_last}", f"{b.thickness_vox}", _um(b.thickness_um),
+                     f"{b.z_bottom_um:.0f}–{b.z_top_um:.0f}", b.tissue, f"{b.passive_voxels}/{b.contractile_voxels}",
+                     "–" if b.cardiac_min_um is None else
+                     f"x {b.cardiac_min_um[0]:.0f}–{b.cardiac_max_um[0]:.0f}, y {b.cardiac_min_um[1]:.0f}–"
+                     f"{b.cardiac_max_um[1]:.0f}", _triple(b.cardiac_centroid_um)])
+    pdf.table_rows(["layer", "z slices", "vox", "thick [µm]", "z [µm]", "tissue", "P/C vox",
+                    "cardiac extent [µm]", "cardiac centroid x,y,z [µm]"], rows,
+                   (10, 14, 9, 15, 18, 27, 14, 40, 33), size=6.6)
+    img = figures.band_maps(plan.bands, plan.scale.um_per_voxel, tmp / "bands.png",
+                            [f"layer {b.index}: {_band_label(b)}" for b in plan.bands])
+    pdf.para("Top views (seen from dorsal, x → right, y ↑): cyan = epidermis, red = cardiac tissue.", size=7.5)
+    pdf.picture(img, min(180, 45 * min(4, len(plan.bands))))
+    pdf.h2("Steps")
+    for i, b in enumerate(plan.bands):
+        what = {EPIDERMIS: "an animal cap (epidermis)", CARDIAC: "presumptive heart-field tissue"}.get(
+            b.tissue, "heart-field tissue at the red positions, surrounded by animal-cap epidermis")
+        pdf.check(f"Layer {b.index} ({'ventral' if i == 0 else 'dorsal' if i == len(plan.bands) - 1 else 'middle'}): "
+                  f"place {what}, {b.thickness_um:.0f} µm thick ({b.thickness_vox} voxel slices).")
+        if i < len(plan.bands) - 1:
+            pdf.check(f"Heal {c['build.healing_time_h']:g} h at {c['build.healing_temperature_C']:g} °C.", indent=6)
+    pdf.check(f"Final heal {c['build.healing_time_h']:g} h at {c['build.healing_temperature_C']:g} °C, then move to "
+              "the culture dish (schedule).")
+
+
+def _dissociated(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
+    pdf.add_page()
+    pdf.h1("5  Layering (b): dissociated cells in a 1 mm well")
+    c = plan.constants
+    pdf.para(f"Dissociate caps and heart fields in Ca/Mg-free medium and place the cells slice by slice into a "
+             f"{c['build.well_diameter_um'] / 1000:g} mm well by their design location (S8.2), ventral slice "
+             f"first. Cell counts are estimates ({plan.budget.cells_per_voxel:.1f} cells per voxel). Footprint "
+             f"diagonal {plan.footprint_um:.0f} µm vs. well {c['build.well_diameter_um']:.0f} µm"
+             f"{' — fits' if plan.footprint_um <= c['build.well_diameter_um'] else ' — DOES NOT FIT'}.")
+    cpv = plan.budget.cells_per_voxel
+    rows = [[str(s.index), str(s.z_first), f"{s.z_bottom_um:.0f}–{s.z_top_um:.0f}", s.tissue,
+             str(s.passive_voxels), str(s.contractile_voxels), str(int(round(s.passive_voxels * cpv))),
+             str(int(round(s.contractile_voxels * cpv)))] for s in plan.slices]
+    pdf.table_rows(["slice", "z", "z [µm]", "tissue", "P vox", "C vox", "epidermis cells", "cardiac cells"],
+                   rows, (12, 9, 22, 35, 15, 15, 36, 36), size=6.8)
+    labels = [f"slice {s.index} (z={s.z_first}): {int(round(s.passive_voxels * cpv))} P + "
+              f"{int(round(s.contractile_voxels * cpv))} C cells" for s in plan.slices]
+    img = figures.band_maps(plan.slices, plan.scale.um_per_voxel, tmp / "slices.png", labels)
+    pdf.picture(img, min(180, 45 * min(4, len(plan.slices))))
+    pdf.h2("Steps")
+    for i, s in enumerate(plan.slices):
+        pdf.check(f"Slice {s.index}: place ≈{int(round(s.passive_voxels * cpv))} epidermis and "
+                  f"≈{int(round(s.contractile_voxels * cpv))} cardiac cells as in the map.")
+        if i < len(plan.slices) - 1:
+            pdf.check(f"Heal {c['build.healing_time_h']:g} h at {c['build.healing_temperature_C']:g} °C.", indent=6)
+
+
+def _shaping(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
+    pdf.add_page()
+    pdf.h1("6  Shaping (cautery) plan")
+    sh, c = plan.shaping, plan.constants
+    pdf.para(f"Start from the spherical re-aggregate ({sh.aggregate.diameter_um:.0f} µm diameter, "
+             f"≈{plan.budget.aggregate_cells} cells) 48 h after aggregation. Remove the tissue outside the design "
+             f"with microsurgery forceps and the MC-2010 micro cautery ({c['build.electrode_tip_um']:g} µm wire "
+             f"electrode), cut by cut in the order below (outside-in, large first); about "
+             f"{c['build.shaping_duration_h']:g} h (7.4). Plan resolution {sh.aggregate.cell_um:.1f} µm "
+             f"(upsample ×{sh.upsample}). Concavities below {sh.min_concavity_um:.0f} µm close (Fig. S7). "
+             "Positions in µm from the design's lower corner (negative = outside the design's box).")
+    rows = []
+    for cut in sh.cuts:
+        rows.append([str(cut.number), cut.approach, f"{cut.volume_um3 / 1e6:.2f}",
+                     f"{cut.min_um[0]:.0f}…{cut.max_um[0]:.0f}", f"{cut.min_um[1]:.0f}…{cut.max_um[1]:.0f}",
+                     f"{cut.min_um[2]:.0f}…{cut.max_um[2]:.0f}", f"{cut.depth_um:.0f}",
+                     "–" if cut.concavity_um is None else f"{cut.concavity_um:.0f}", cut.warning or "ok"])
+    pdf.table_rows(["cut", "approach", "vol [10⁶ µm³]", "x [µm]", "y [µm]", "z [µm]", "depth [µm]",
+                    "gap [µm]", "warning"], rows, (9, 20, 16, 19, 19, 19, 14, 12, 54), size=6.4)
+    img = figures.silhouettes(sh, tmp / "silhouettes.png")
+    pdf.para("Silhouettes: grey = aggregate, cyan/red = design (tissue nearest the viewer, outlined), "
+             "coloured and numbered = cut regions.", size=7.5)
+    pdf.picture(img, 180)
+    pdf.h2("Steps")
+    for cut in sh.cuts:
+        txt = (f"Cut {cut.number} from {cut.approach}: remove {cut.volume_um3 / 1e6:.2f}×10⁶ µm³ at x "
+               f"{cut.min_um[0]:.0f}…{cut.max_um[0]:.0f}, y {cut.min_um[1]:.0f}…{cut.max_um[1]:.0f}, z "
+               f"{cut.min_um[2]:.0f}…{cut.max_um[2]:.0f} µm, up to {cut.depth_um:.0f} µm deep.")
+        if cut.warning:
+            txt += " WARNING: " + cut.warning
+        pdf.check(txt, size=7.8)
+    pdf.check("Move to a clean 1% agarose dish with 10 ml 0.75x MMR + 5 µl gentamicin; raise at 14 °C.", size=7.8)
+
+
+def _reagents(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
+    pdf.add_page()
+    pdf.h1("7  Media, reagents, tools and imaging equipment")
+    pdf.para("From thesis 7.4 and Tables S1–S3, compositions as printed there; 'not given in the thesis' "
+             "marks values the thesis does not state.", size=8)
+    titles = {"medium": "Media", "substrate": "Substrates and dishes", "biological": "Biological reagents (Table S1)",
+              "tool": "Shaping tools (Table S2)", "imaging": "Imaging (Table S3)"}
+    cats = []
+    for r in plan.reagents:
+        if r["category"] not in cats:
+            cats.append(r["category"])
+    for cat in cats:
+        pdf.h2(titles.get(cat, cat))
+        rows = [[r["item"], (r["supplier"] + (" " + r["catalog"] if r["catalog"] else "")).strip(),
+                 r["composition"], r["amount"], r["source"]] for r in plan.reagents if r["category"] == cat]
+        pdf.table_rows(["item", "supplier / catalog", "composition", "amount", "source"], rows,
+                       (38, 30, 50, 22, 42), size=6.4)
+    pdf.h2("Ready before day 0")
+    for r in plan.reagents:
+        if r["category"] in ("medium", "substrate"):
+            pdf.check(f"{r['item']}" + (f": {r['composition']}" if r["composition"] else ""), size=7.8)
+
+
+def _imaging(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
+    pdf.add_page()
+    ip = plan.imaging
+    pdf.h1("8  Imaging and tracking plan")
+    ch = ", ".join(f"{k} ({v.get('reporter', '')}, {v['tissue']})" for k, v in ip.channels.items())
+    pdf.para(f"Build {len(ip.organisms)} organisms of this design. Image each live in {ip.medium} at "
+             f"{ip.temperature_C:g} °C (Nikon SMZ-1500, QImaging Retiga 2000R): channels {ch}"
+             f"{' plus an ImageJ composite' if ip.composite else ''}, in {len(ip.orientations)} orientations "
+             f"({', '.join(ip.orientations)}), with the scale (µm per pixel, stage micrometer). Film "
+             f"{ip.runs_upright} upright and {ip.runs_inverted} inverted runs (inverted = rotated 180° about the "
+             f"transverse plane) of {ip.duration_s / 60:g} min at {ip.fps:g} fps and export raw x-y tracks "
+             "(Noldus Ethovision 14) in µm. The transferability filter (S9) reads exactly these files.")
+    pdf.h2("Where to save (the transfer stage reads this layout)")
+    lines = [f"{LAB_DATA_ROOT}/{ORGANISM_DIR.format(cycle=ip.cycle, organism='{organism}')}/",
+             f"    {METADATA_FILE}   (pre-filled template in lab_templates/; fill date, operator, um_per_px, "
+             "design_x_axis_deg)",
+             f"    images/{IMAGE_NAME}   channel = {', '.join(list(ip.channels) + (['composite'] if ip.composite else []))}",
+             f"    tracks/{TRACK_NAME}   orientation = upright | inverted; CSV columns {','.join(TRACK_COLUMNS)}"]
+    pdf.set_font("DejaVu", "", 7.2)
+    for ln in lines:
+        pdf.multi_cell(0, 3.8, ln, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+    pdf.ln(1)
+    pdf.para("design_x_axis_deg: the angle (degrees, counter-clockwise) of the design's +x axis in the track's "
+             "x-y frame, so the predicted heading can be compared (S9.1).", size=7.5)
+    pdf.h2("Per organism")
+    for org in ip.organisms:
+        pdf.ensure(20)
+        pdf.set_font("DejaVu", "B", 8.5)
+        pdf.multi_cell(0, 4.5, f"{org}  →  {ip.organism_dir(org)}/", new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+        imgs = ", ".join(ip.orientations)
+        pdf.check(f"Stills ({', '.join(ip.channels)}{', composite' if ip.composite else ''}) in {imgs}; "
+                  "scale recorded.", indent=3, size=7.8)
+        pdf.check(f"{ip.runs_upright} upright runs, {ip.duration_s / 60:g} min each "
+                  f"({org}_upright_run01 … run{ip.runs_upright:02d}).", indent=3, size=7.8)
+        pdf.check(f"{ip.runs_inverted} inverted runs, {ip.duration_s / 60:g} min each "
+                  f"({org}_inverted_run01 … run{ip.runs_inverted:02d}).", indent=3, size=7.8)
+        pdf.check("metadata.yaml filled in (date, operator, um_per_px, design_x_axis_deg).", indent=3, size=7.8)

@@ -1,0 +1,217 @@
+"""Assemble the realizability plan of one design and write its CSVs
+(thesis 7.4 "Realizability Generator", S8, Fig. S6, Tables S1-S3).
+
+``make_plan`` computes everything (orientation, buildability, scale and
+material budget, both layering plans, the cautery plan, schedule, reagents,
+imaging plan); ``write_csvs`` writes the lab-facing tables, each standalone
+with units in the column names.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.design import Design
+from pipeline.io import write_csv_atomic
+from pipeline.protocol.buildability import Verdict, check_design, orient_for_layering, read_build_filter
+from pipeline.protocol.constants import LabConstants
+from pipeline.protocol.imaging_plan import ImagingPlan, imaging_plan
+from pipeline.protocol.layering import (EPIDERMIS, MIXED, Band, crop_design, dissociated_slices,
+                                        footprint_diagonal_um, map_text, stacked_bands)
+from pipeline.protocol.scale import MaterialBudget, Scale, cells_per_um3, design_scale, material_budget
+from pipeline.protocol.schedule import Step, build_schedule
+from pipeline.protocol.shaping import ShapingPlan, plan_shaping
+
+log = logging.getLogger("xenoloop.protocol")
+
+
+@dataclass
+class ProtocolPlan:
+    design: Design                 # in build orientation
+    body: np.ndarray               # cropped to content, z = 0 ventral
+    orientation: str
+    rotation: list | None
+    verdict: Verdict
+    constants: LabConstants
+    scale: Scale
+    budget: MaterialBudget
+    bands: list[Band]
+    slices: list[Band]
+    shaping: ShapingPlan
+    schedule: list[Step]
+    reagents: list[dict]
+    imaging: ImagingPlan
+    cycle: int
+    footprint_um: float
+    notes: list[str] = field(default_factory=list)
+
+
+def make_plan(design: Design, c: LabConstants, build_filter_csv: str | Path | None = None,
+              cycle: int | None = None) -> ProtocolPlan:
+    """Everything the lab needs for one design (see module docstring)."""
+    oriented, R, how = orient_for_layering(design)
+    verdict = check_design(oriented, rotations_tried=how.startswith("no rotation"))
+    notes: list[str] = []
+    if build_filter_csv is not None:
+        bf = read_build_filter(build_filter_csv, design.id)
+        if bf is None:
+            notes.append(f"design {design.id} has no row in {build_filter_csv}; own B1/B3 checks only")
+        else:
+            for cond, reason in zip(bf.failed, bf.reasons or [""] * len(bf.failed)):
+                verdict.add(cond, reason.split(": ", 1)[-1] + " (build filter)")
+            verdict.notes.extend(bf.notes)
+    body, _ = crop_design(oriented.body)
+    sc = design_scale(body, float(c["scale.body_length_um"]))
+    bands = stacked_bands(body, sc.um_per_voxel)
+    slices = dissociated_slices(body, sc.um_per_voxel)
+    shaping = plan_shaping(body, sc.um_per_voxel, int(c["build.upsample"]),
+                           float(c["scale.min_concavity_um"]), float(c["scale.concavity_warn_factor"]))
+    n_epi = sum(1 for b in bands if b.tissue in (EPIDERMIS, MIXED))
+    budget = material_budget(body, sc, shaping.aggregate.volume_um3, shaping.aggregate.diameter_um, n_epi, c)
+    cyc = cycle if cycle is not None else design.provenance.get("cycle", 1)
+    try:
+        cyc = int(cyc)
+    except (TypeError, ValueError):
+        cyc = 1
+    foot = footprint_diagonal_um(body, sc.um_per_voxel)
+    if foot > float(c["build.well_diameter_um"]):
+        notes.append(f"footprint diagonal {foot:.0f} µm exceeds the {c['build.well_diameter_um']:.0f} µm well "
+                     "(S8.2): the dissociated layers will not fit flat; use the stacked method or a larger well")
+    notes.extend(budget.notes)
+    return ProtocolPlan(
+        design=oriented, body=body, orientation=how, rotation=None if R is None else R.tolist(),
+        verdict=verdict, constants=c, scale=sc, budget=budget, bands=bands, slices=slices,
+        shaping=shaping, schedule=build_schedule(c), reagents=list(c.reagents),
+        imaging=imaging_plan(design.id, cyc, c), cycle=cyc, footprint_um=foot, notes=notes)
+
+
+def _f(v: float | None, nd: int = 1) -> str:
+    return "" if v is None else f"{v:.{nd}f}"
+
+
+LAYER_COLUMNS = (
+    "method", "layer", "z_first", "z_last", "thickness_vox", "thickness_um", "z_bottom_um", "z_top_um",
+    "tissue", "donor", "passive_voxels", "contractile_voxels", "passive_cells_est", "contractile_cells_est",
+    "cardiac_x_min_um", "cardiac_x_max_um", "cardiac_y_min_um", "cardiac_y_max_um", "cardiac_z_min_um",
+    "cardiac_z_max_um", "cardiac_centroid_x_um", "cardiac_centroid_y_um", "cardiac_centroid_z_um",
+    "heal_after_h", "heal_temperature_C", "top_view_map")
+
+
+def layer_rows(plan: ProtocolPlan) -> list[dict]:
+    cpv = plan.budget.cells_per_voxel
+    heal_h, heal_t = plan.constants["build.healing_time_h"], plan.constants["build.healing_temperature_C"]
+    rows = []
+    for method, items in (("stacked", plan.bands), ("dissociated", plan.slices)):
+        for i, b in enumerate(items):
+            last = i == len(items) - 1
+            cmin, cmax, cc = b.cardiac_min_um, b.cardiac_max_um, b.cardiac_centroid_um
+            rows.append({
+                "method": method, "layer": b.index, "z_first": b.z_first, "z_last": b.z_last,
+                "thickness_vox": b.thickness_vox, "thickness_um": _f(b.thickness_um),
+                "z_bottom_um": _f(b.z_bottom_um), "z_top_um": _f(b.z_top_um), "tissue": b.tissue,
+                "donor": b.donor, "passive_voxels": b.passive_voxels, "contractile_voxels": b.contractile_voxels,
+                "passive_cells_est": int(round(b.passive_voxels * cpv)),
+                "contractile_cells_est": int(round(b.contractile_voxels * cpv)),
+                "cardiac_x_min_um": _f(cmin and cmin[0]), "cardiac_x_max_um": _f(cmax and cmax[0]),
+                "cardiac_y_min_um": _f(cmin and cmin[1]), "cardiac_y_max_um": _f(cmax and cmax[1]),
+                "cardiac_z_min_um": _f(cmin and cmin[2]), "cardiac_z_max_um": _f(cmax and cmax[2]),
+                "cardiac_centroid_x_um": _f(cc and cc[0]), "cardiac_centroid_y_um": _f(cc and cc[1]),
+                "cardiac_centroid_z_um": _f(cc and cc[2]),
+                "heal_after_h": "" if last else f"{heal_h:g}", "heal_temperature_C": "" if last else f"{heal_t:g}",
+                "top_view_map": map_text(b.map)})
+    return rows
+
+
+CUT_COLUMNS = ("cut", "side", "approach", "cells_lattice", "volume_um3", "cells_est", "fraction_of_removal",
+               "x_min_um", "x_max_um", "y_min_um", "y_max_um", "z_min_um", "z_max_um", "centroid_x_um",
+               "centroid_y_um", "centroid_z_um", "depth_um", "concavity_um", "warning", "lattice_cell_um")
+
+
+def cut_rows(plan: ProtocolPlan) -> list[dict]:
+    total = sum(c.cells for c in plan.shaping.cuts) or 1
+    rho = cells_per_um3(plan.constants)
+    out = []
+    for c in plan.shaping.cuts:
+        out.append({
+            "cut": c.number, "side": c.side, "approach": c.approach, "cells_lattice": c.cells,
+            "volume_um3": f"{c.volume_um3:.0f}", "cells_est": int(round(c.volume_um3 * rho)),
+            "fraction_of_removal": f"{c.cells / total:.3f}",
+            "x_min_um": _f(c.min_um[0]), "x_max_um": _f(c.max_um[0]), "y_min_um": _f(c.min_um[1]),
+            "y_max_um": _f(c.max_um[1]), "z_min_um": _f(c.min_um[2]), "z_max_um": _f(c.max_um[2]),
+            "centroid_x_um": _f(c.centroid_um[0]), "centroid_y_um": _f(c.centroid_um[1]),
+            "centroid_z_um": _f(c.centroid_um[2]), "depth_um": _f(c.depth_um), "concavity_um": _f(c.concavity_um),
+            "warning": c.warning, "lattice_cell_um": _f(plan.shaping.aggregate.cell_um, 3)})
+    return out
+
+
+SCHEDULE_COLUMNS = ("step", "id", "day", "start_h", "end_h", "duration_h", "temperature_C", "stage_NF",
+                    "method", "medium", "title", "instructions", "source")
+
+
+def schedule_rows(plan: ProtocolPlan) -> list[dict]:
+    return [{"step": s.number, "id": s.id, "day": s.day, "start_h": f"{s.start_h:g}",
+             "end_h": "" if s.end_h is None else f"{s.end_h:g}",
+             "duration_h": "" if s.duration_h is None else f"{s.duration_h:g}",
+             "temperature_C": "" if s.temperature_C is None else str(s.temperature_C),
+             "stage_NF": s.stage or "", "method": s.method, "medium": s.medium, "title": s.title,
+             "instructions": s.instructions, "source": s.source} for s in plan.schedule]
+
+
+REAGENT_COLUMNS = ("category", "item", "supplier", "catalog_number", "composition", "amount", "source")
+
+
+def reagent_rows(plan: ProtocolPlan) -> list[dict]:
+    return [{**r, "catalog_number": r["catalog"]} for r in plan.reagents]
+
+
+BUDGET_COLUMNS = ("quantity", "value", "unit", "basis")
+
+
+def budget_rows(plan: ProtocolPlan) -> list[tuple]:
+    b, c, sc = plan.budget, plan.constants, plan.scale
+    ext = sc.extent_um
+    rows = [
+        ("body length (longest axis)", f"{sc.body_length_um:g}", "um", f"scale.body_length_um: {c.cite('scale.body_length_um')}"),
+        ("um per voxel", f"{sc.um_per_voxel:.2f}", "um", f"body length / {sc.extent_vox[sc.longest_axis]} voxels along {'xyz'[sc.longest_axis]}"),
+        ("body extent x", f"{ext[0]:.0f}", "um", f"{sc.extent_vox[0]} voxels"),
+        ("body extent y", f"{ext[1]:.0f}", "um", f"{sc.extent_vox[1]} voxels"),
+        ("body extent z (ventral to dorsal)", f"{ext[2]:.0f}", "um", f"{sc.extent_vox[2]} voxels"),
+        ("voxels (passive / contractile)", f"{b.n_voxels} ({b.n_passive} / {b.n_contractile})", "voxels", "design"),
+        ("body volume", f"{b.body_volume_um3 / 1e9:.4f}", "mm3", "voxels x voxel volume"),
+        ("passive volume", f"{b.passive_volume_um3 / 1e9:.4f}", "mm3", f"fraction {b.passive_fraction:.3f}"),
+        ("contractile volume", f"{b.contractile_volume_um3 / 1e9:.4f}", "mm3", f"fraction {b.contractile_fraction:.3f}"),
+        ("cells per voxel", f"{b.cells_per_voxel:.1f}", "cells",
+         f"packing {c['cells.packing_fraction']:g} / (pi/6 x {c['cells.cell_diameter_um']:g} um)^3 x voxel volume"),
+        ("cells in the body (passive / contractile)", f"{b.body_cells} ({b.passive_cells} / {b.contractile_cells})",
+         "cells", f"thesis: about {c['cells.final_body_cells']:.0f} cells (Fig. S18)"),
+        ("aggregate diameter", f"{b.aggregate_diameter_um:.0f}", "um",
+         "smallest lattice sphere holding the design; thesis 650-750 um (Video S2)"),
+        ("aggregate volume", f"{b.aggregate_volume_um3 / 1e9:.4f}", "mm3", f"{plan.shaping.aggregate.mask.sum()} lattice cells"),
+        ("aggregate cells", f"{b.aggregate_cells}", "cells", f"thesis: ~{c['cells.aggregate_cells']:.0f} (Fig. S18)"),
+        ("cells removed by shaping", f"{b.removed_cells}", "cells", "aggregate minus body"),
+        ("organisms to build", f"{b.organisms}", "organisms", c.cite("donors.organisms_per_design")),
+        ("safety margin", f"{b.safety_margin:g}", "fraction", c.cite("donors.safety_margin")),
+    ]
+    for d in b.donors:
+        rows += [(f"{d.method}: animal caps per organism", f"{d.caps_per_organism}", "caps", d.basis),
+                 (f"{d.method}: heart fields per organism", f"{d.heart_fields_per_organism}", "heart fields", d.basis),
+                 (f"{d.method}: animal caps total (with margin)", f"{d.caps_total}", "caps",
+                  f"{d.caps_per_organism} x {b.organisms} x (1 + {b.safety_margin:g}), rounded up"),
+                 (f"{d.method}: heart fields total (with margin)", f"{d.heart_fields_total}", "heart fields",
+                  f"{d.heart_fields_per_organism} x {b.organisms} x (1 + {b.safety_margin:g}), rounded up"),
+                 (f"{d.method}: Notch ICD embryos to inject", f"{d.notch_icd_embryos}", "embryos", "one animal cap per embryo"),
+                 (f"{d.method}: tdTomato embryos to inject", f"{d.tdtomato_embryos}", "embryos", "one heart field per embryo")]
+    return rows
+
+
+def write_csvs(plan: ProtocolPlan, out: Path) -> list[Path]:
+    out = Path(out)
+    return [write_csv_atomic(out / "layers.csv", LAYER_COLUMNS, layer_rows(plan)),
+            write_csv_atomic(out / "cuts.csv", CUT_COLUMNS, cut_rows(plan)),
+            write_csv_atomic(out / "schedule.csv", SCHEDULE_COLUMNS, schedule_rows(plan)),
+            write_csv_atomic(out / "reagents.csv", REAGENT_COLUMNS, reagent_rows(plan)),
+            write_csv_atomic(out / "budget.csv", BUDGET_COLUMNS, budget_rows(plan))]

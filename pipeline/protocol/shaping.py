@@ -1,0 +1,325 @@
+"""Shaping by subtraction: the cautery plan (thesis 7.4, S8.2, Fig. S6 D, S7).
+
+The lab starts from a spherical re-aggregate and carves the design out of it
+with microsurgery forceps and a 13 µm wire-tip micro-cautery electrode
+(7.4). Here the aggregate is the smallest lattice sphere (cells whose centres
+lie within radius R of the design's bounding-box centre) that contains every
+design cell, so the tissue to remove is exactly ``aggregate \\ design`` and
+``removal ∪ design == aggregate`` holds as a voxel-set identity.
+
+The removal is split into *cuts*: every removal cell is assigned the side it
+is approached from - the direction (dorsal +z, lateral ±x/±y, ventral -z)
+whose straight path to the outside crosses no design tissue and the fewest
+aggregate cells (ties prefer dorsal, then lateral, then ventral: the organism
+rests ventral side down). Cells with no free path (internal voids) are
+marked ``enclosed``. Face-connected groups of cells with the same side are
+one cut. Cuts are ordered outside-in (shallowest first), large first.
+
+Concavities narrower than ~100 µm close again (S7.2, Fig. S7); every cut
+reports the narrowest gap it leaves between design tissue along x, y or z and
+is flagged when that gap is below or near the limit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pipeline.lattice import label_components
+
+#: approach sides in order of preference: (name, side class, axis, sign)
+SIDES = (("dorsal (+z)", "dorsal", 2, +1), ("lateral +x", "lateral", 0, +1),
+         ("lateral -x", "lateral", 0, -1), ("lateral +y", "lateral", 1, +1),
+         ("lateral -y", "lateral", 1, -1), ("ventral (-z)", "ventral", 2, -1))
+ENCLOSED = len(SIDES)
+
+
+def upsample(body: np.ndarray, k: int) -> np.ndarray:
+    """Each voxel becomes k×k×k sub-voxels (S18: geometry-preserving upscaling)."""
+    b = np.asarray(body)
+    if k == 1:
+        return b.copy()
+    return b.repeat(k, 0).repeat(k, 1).repeat(k, 2)
+
+
+@dataclass
+class Aggregate:
+    """The spherical re-aggregate around a design, on a work lattice."""
+
+    mask: np.ndarray           # bool, aggregate cells
+    body: np.ndarray           # int8 tissue of the design on the work lattice
+    offset: np.ndarray         # work index of the design's (upsampled, cropped) lattice origin
+    cell_um: float             # edge of one work cell
+    centre: np.ndarray         # work coordinates (continuous) of the sphere centre
+    radius_cells: float        # R, distance of the farthest design cell centre
+
+    @property
+    def diameter_um(self) -> float:
+        """Sphere diameter measured to the outer faces: (2R + 1) cells."""
+        return (2.0 * self.radius_cells + 1.0) * self.cell_um
+
+    @property
+    def volume_um3(self) -> float:
+        return float(self.mask.sum()) * self.cell_um ** 3
+
+    @property
+    def design(self) -> np.ndarray:
+        return self.body > 0
+
+
+def spherical_aggregate(body: np.ndarray, cell_um: float) -> Aggregate:
+    """Smallest lattice sphere (about the bounding-box centre) holding the design."""
+    b = np.asarray(body)
+    occ = np.argwhere(b > 0)
+    if not len(occ):
+        raise ValueError("design has no voxels")
+    lo, hi = occ.min(0), occ.max(0) + 1
+    c = (lo + hi) / 2.0
+    r = float(np.sqrt(((occ + 0.5 - c) ** 2).sum(1)).max())
+    tol = 1e-9
+    pad = int(math.ceil(r)) + 1
+    padded = np.pad(b, pad)
+    cw = c + pad
+    grid = np.indices(padded.shape).transpose(1, 2, 3, 0) + 0.5
+    sphere = ((grid - cw) ** 2).sum(-1) <= (r + tol) ** 2
+    assert not ((padded > 0) & ~sphere).any()
+    s_occ = np.argwhere(sphere)
+    s_lo, s_hi = s_occ.min(0), s_occ.max(0) + 1
+    sl = tuple(slice(a, z) for a, z in zip(s_lo, s_hi))
+    return Aggregate(mask=sphere[sl], body=padded[sl].astype(np.int8),
+                     offset=np.full(3, pad) - s_lo, cell_um=float(cell_um), centre=cw - s_lo,
+                     radius_cells=r)
+
+
+def _beyond(a: np.ndarray, axis: int, sign: int) -> np.ndarray:
+    """Count of True cells strictly beyond each cell along axis in direction sign."""
+    x = a.astype(np.int32)
+    if sign > 0:
+        f = np.flip(x, axis)
+        return np.flip(np.cumsum(f, axis) - f, axis)
+    return np.cumsum(x, axis) - x
+
+
+def approach_sides(agg: Aggregate) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per removal cell: side index (into SIDES, or ENCLOSED), the number of
+    aggregate cells cut through to reach it from the surface along that side
+    (inclusive), and the (6, ...) mask of sides with a free path.
+
+    A cell is approached from the free side that points most directly away
+    from the aggregate centre (so a convex design gives one cut per cap of
+    the sphere); ties go to the earlier side in :data:`SIDES`."""
+    d = agg.design
+    removal = agg.mask & ~d
+    grid = np.indices(agg.mask.shape).astype(float) + 0.5
+    rel = grid - agg.centre.reshape(3, 1, 1, 1)
+    scores, costs, free = [], [], []
+    for _, _, ax, sg in SIDES:
+        ok = ~(_beyond(d, ax, sg) > 0)
+        free.append(ok)
+        scores.append(np.where(ok, sg * rel[ax], -np.inf))
+        costs.append((_beyond(agg.mask, ax, sg) + 1).astype(float))
+    scores_a, costs_a, free_a = np.stack(scores), np.stack(costs), np.stack(free)
+    side = np.argmax(scores_a, axis=0)
+    side = np.where(free_a.any(0), side, ENCLOSED)
+    cost = np.take_along_axis(costs_a, np.minimum(side, ENCLOSED - 1)[None], 0)[0]
+    side = np.where(removal, side, -1)
+    cost = np.where(removal & (side != ENCLOSED), cost, 0)
+    return side, cost, free_a & removal
+
+
+def _merge_fragments(labels: np.ndarray, sides: dict[int, int], free: np.ndarray,
+                     min_cells: int) -> np.ndarray:
+    """Merge regions smaller than ``min_cells`` into the face-adjacent region
+    they share most faces with, if that region's side also has a free path
+    for every cell of the fragment (lattice staircases otherwise leave many
+    one-cell cuts)."""
+    labels = labels.copy()
+    stuck: set[int] = set()
+    while True:
+        ids, counts = np.unique(labels[labels > 0], return_counts=True)
+        small = [(int(n), int(i)) for i, n in zip(ids, counts) if n < min_cells and int(i) not in stuck]
+        if not small:
+            return labels
+        _, r = min(small)
+        m = labels == r
+        contact: dict[int, int] = {}
+        for ax in range(3):
+            for sh in (1, -1):
+                nb = np.roll(labels, sh, axis=ax)
+                edge = [slice(None)] * 3
+                edge[ax] = 0 if sh == 1 else -1
+                nb[tuple(edge)] = 0
+                vals = nb[m]
+                for v in vals[(vals > 0) & (vals != r)]:
+                    contact[int(v)] = contact.get(int(v), 0) + 1
+        target = None
+        for v, _ in sorted(contact.items(), key=lambda t: (-t[1], t[0])):
+            si = sides[v]
+            if si != ENCLOSED and free[si][m].all():
+                target = v
+                break
+        if target is None:
+            stuck.add(r)
+            continue
+        labels[m] = target
+
+
+def _side_costs(agg: Aggregate, si: int) -> np.ndarray:
+    """Aggregate cells cut through (inclusive) to reach each cell from side si."""
+    _, _, ax, sg = SIDES[si]
+    return (_beyond(agg.mask, ax, sg) + 1).astype(float)
+
+
+def gap_widths(design: np.ndarray) -> np.ndarray:
+    """Width (cells) of the narrowest axis-aligned gap through each non-design
+    cell that has design tissue on both sides along that axis; inf elsewhere."""
+    d = np.asarray(design, bool)
+    out = np.full(d.shape, np.inf)
+    for ax in range(3):
+        n = d.shape[ax]
+        shape = [1, 1, 1]
+        shape[ax] = n
+        idx = np.arange(n).reshape(shape)
+        prev = np.maximum.accumulate(np.where(d, idx, -1), axis=ax)
+        nxt = np.flip(np.minimum.accumulate(np.flip(np.where(d, idx, n), ax), axis=ax), ax)
+        bounded = ~d & (prev >= 0) & (nxt < n)
+        out = np.minimum(out, np.where(bounded, nxt - prev - 1, np.inf))
+    return out
+
+
+@dataclass
+class Cut:
+    """One removal region (a single cautery cut series)."""
+
+    number: int
+    side: str                  # dorsal | lateral | ventral | enclosed
+    approach: str              # e.g. "lateral +x"
+    mask: np.ndarray = field(repr=False)
+    cells: int
+    volume_um3: float
+    min_um: tuple[float, float, float]       # extent (cell faces), µm from the design's lower corner
+    max_um: tuple[float, float, float]
+    centroid_um: tuple[float, float, float]
+    depth_um: float            # deepest cutting distance from the aggregate surface along the approach
+    min_depth_cells: int
+    concavity_um: float | None  # narrowest gap left between design tissue (None: none)
+    warning: str
+
+
+@dataclass
+class ShapingPlan:
+    aggregate: Aggregate
+    cuts: list[Cut]
+    upsample: int
+    min_concavity_um: float
+    warn_factor: float
+
+    @property
+    def removal(self) -> np.ndarray:
+        return self.aggregate.mask & ~self.aggregate.design
+
+    def check_identity(self) -> None:
+        """removal regions ∪ design == aggregate, all pairwise disjoint."""
+        total = np.zeros(self.aggregate.mask.shape, np.int32)
+        for c in self.cuts:
+            total += c.mask
+        total += self.aggregate.design
+        if not (total <= 1).all():
+            raise AssertionError("cut regions overlap each other or the design")
+        if not np.array_equal(total.astype(bool), self.aggregate.mask):
+            raise AssertionError("cut regions + design differ from the aggregate")
+
+
+def plan_shaping(body: np.ndarray, um_per_voxel: float, upsample_k: int = 1,
+                 min_concavity_um: float = 100.0, warn_factor: float = 1.5,
+                 min_fragment: float = 0.02) -> ShapingPlan:
+    """Cautery plan for a design in build orientation (cropped or not)."""
+    k = int(upsample_k)
+    b = np.asarray(body)
+    occ = np.argwhere(b > 0)
+    lo, hi = occ.min(0), occ.max(0) + 1
+    b = b[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]]
+    cell = float(um_per_voxel) / k
+    agg = spherical_aggregate(upsample(b, k), cell)
+    side, _, free = approach_sides(agg)
+    gaps = gap_widths(agg.design)
+    limit, near = float(min_concavity_um), float(min_concavity_um) * float(warn_factor)
+    labels = np.zeros(agg.mask.shape, np.int32)
+    sides: dict[int, int] = {}
+    for si in range(len(SIDES) + 1):
+        lab, n = label_components(side == si)
+        for j in range(1, n + 1):
+            sides[len(sides) + 1] = si
+            labels[lab == j] = len(sides)
+    n_removal = int((side >= 0).sum())
+    labels = _merge_fragments(labels, sides, free, max(2, int(math.ceil(min_fragment * n_removal))))
+    raw = []
+    for r in np.unique(labels[labels > 0]):
+        m = labels == r
+        si = sides[int(r)]
+        idx = np.argwhere(m)
+        c = np.zeros(len(idx)) if si == ENCLOSED else _side_costs(agg, si)[m]
+        raw.append((si == ENCLOSED, int(c.min()), -len(idx), si, tuple(idx[0]), m, idx, float(c.max())))
+    raw.sort(key=lambda t: t[:5])  # outside-in, large first, enclosed voids last
+    cuts = []
+    for num, (_, mincost, _, si, _, m, idx, maxcost) in enumerate(raw, start=1):
+        rel = idx - agg.offset
+        g = float(gaps[m].min())
+        conc = None if not math.isfinite(g) else g * cell
+        if si == ENCLOSED:
+            name, cls = "enclosed", "enclosed"
+            warn = ("internal void: no straight path avoids design tissue; cannot be carved "
+                    "from outside (it will likely fill in)")
+        else:
+            name, cls = SIDES[si][0], SIDES[si][1]
+            warn = ""
+        if conc is not None and conc < limit:
+            warn = "; ".join(filter(None, [warn, f"leaves a {conc:.0f} µm concavity, below the "
+                                                  f"{limit:.0f} µm stability limit: expect it to close (Fig. S7)"]))
+        elif conc is not None and conc < near:
+            warn = "; ".join(filter(None, [warn, f"leaves a {conc:.0f} µm concavity, near the "
+                                                  f"{limit:.0f} µm stability limit"]))
+        cuts.append(Cut(
+            number=num, side=cls, approach=name, mask=m, cells=len(idx),
+            volume_um3=len(idx) * cell ** 3,
+            min_um=tuple(float(v) * cell for v in rel.min(0)),
+            max_um=tuple(float(v + 1) * cell for v in rel.max(0)),
+            centroid_um=tuple(float(v) for v in (rel.mean(0) + 0.5) * cell),
+            depth_um=maxcost * cell if si != ENCLOSED else 0.0,
+            min_depth_cells=mincost if si != ENCLOSED else 0,
+            concavity_um=conc, warning=warn))
+    plan = ShapingPlan(agg, cuts, k, limit, float(warn_factor))
+    plan.check_identity()
+    return plan
+
+
+VIEWS = {"top": (2, +1), "front": (1, -1), "side": (0, +1)}
+"""Silhouette views: (axis looked along, side the viewer stands on).
+top: from +z (dorsal) onto the x-y plane; front: from -y onto x-z;
+side: from +x onto y-z."""
+
+
+def silhouette(plan: ShapingPlan, view: str) -> dict[str, np.ndarray]:
+    """Projected pictures for one view: 'aggregate' (bool), 'design' (tissue
+    of the design cell nearest the viewer, 0 none), 'cut' (number of the cut
+    whose cell is nearest the viewer among removal cells, 0 none). Arrays are
+    (horizontal, vertical) in the view's image axes."""
+    ax, sg = VIEWS[view]
+    agg = plan.aggregate
+    lab = np.zeros(agg.mask.shape, np.int32)
+    for c in plan.cuts:
+        lab[c.mask] = c.number
+
+    def nearest(vol: np.ndarray) -> np.ndarray:
+        v = np.moveaxis(vol, ax, -1)
+        if sg > 0:
+            v = v[..., ::-1]
+        has = v != 0
+        first = np.argmax(has, axis=-1)
+        val = np.take_along_axis(v, first[..., None], -1)[..., 0]
+        return np.where(has.any(-1), val, 0)
+
+    return {"aggregate": agg.mask.any(axis=ax), "design": nearest(agg.body.astype(np.int32)),
+            "cut": nearest(lab)}
