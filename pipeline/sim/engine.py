@@ -25,8 +25,8 @@ import numpy as np
 from pipeline.design import Design
 from pipeline.sim.api import SimResult, Trajectory
 from pipeline.sim.environment import Environment
-from pipeline.sim.quaternion import (angle_to_pos_x, from_rotation_vector, qmul, rotate,
-                                     rotate_inv, to_rotation_vector)
+from pipeline.sim.quaternion import (angle_to_pos_x, from_rotation_vector, mat_t_vec, mat_vec, qmul,
+                                     rotate, rotate_inv, rotation_matrix, to_rotation_vector)
 from pipeline.sim.topology import Topology, build_topology
 
 #: small-angle hysteresis of a link (PHYSICS.md 2.2 step 4)
@@ -114,26 +114,27 @@ class BatchState:
         self.unstable = np.zeros(topo.n_designs, bool)
         self.unstable_reason: list[str | None] = [None] * topo.n_designs
         self.frozen = np.zeros(N, bool)
+        self.R = None   # this step's voxel rotation matrices, when computed early
 
     # ------------------------------------------------------------------
-    def link_forces(self, dt_prev: float):
-        """PHYSICS.md 2.2-2.3: body-frame loads of every link end."""
+    def link_forces(self, dt_prev: float) -> list[np.ndarray]:
+        """PHYSICS.md 2.2-2.3: loads of every link end in its voxel's body
+        frame, scattered to voxels; returns [Fx, Fy, Fz, Mx, My, Mz] (N,)."""
         c = self.c
         topo = self.topo
-        N = topo.n_voxels
         xf = self.x.ravel()
         qf = self.q.ravel()
-        d = np.take(xf, self.gv_pos) - np.take(xf, self.gv_neg)        # (3, L) relabelled
-        d *= self.neg_sign
-        q1 = np.take(qf, self.gq_neg)                                    # (4, L)
+        d = np.take(xf, self.gv_pos)
+        d -= np.take(xf, self.gv_neg)
+        d *= self.neg_sign                      # relabelled x2 - x1
+        q1 = np.take(qf, self.gq_neg)           # relabelled orientations
         q2 = np.take(qf, self.gq_pos)
         q1[1:] *= self.neg_sign
         q2[1:] *= self.neg_sign
-        ql = (q1[0], -q1[1], -q1[2], -q1[3])                            # conj(q~1)
+        ql = (q1[0], -q1[1], -q1[2], -q1[3])    # conj(q~1)
         px, py, pz = rotate(ql, (d[0], d[1], d[2]))
-        a2 = qmul(ql, (q2[0], q2[1], q2[2], q2[3]))
-        # rest length: mean of the two ends' current rest edges
-        l0 = 0.5 * (self.s[topo.neg] + self.s[topo.pos])
+        a2w, a2x, a2y, a2z = qmul(ql, (q2[0], q2[1], q2[2], q2[3]))
+        l0 = 0.5 * (np.take(self.s, topo.neg) + np.take(self.s, topo.pos))
         with np.errstate(divide="ignore", invalid="ignore"):
             turn = (np.abs(pz) + np.abs(py)) / px
         stretch = np.abs(1.0 - px / l0)
@@ -141,93 +142,120 @@ class BatchState:
         enter = ~small & (turn < SA_BOND_BEND_RAD) & (stretch < SA_BOND_EXT_PERC)
         leave = small & ((turn > HYSTERESIS_FACTOR * SA_BOND_BEND_RAD)
                          | (stretch > HYSTERESIS_FACTOR * SA_BOND_EXT_PERC))
-        switched = enter | leave
-        small = (small | enter) & ~leave
-        self.small = small
+        switched = np.flatnonzero(enter | leave)
+        if switched.size:
+            small = (small | enter) & ~leave
+            self.small = small
         ux = px - l0
-        uy = py.copy()
-        uz = pz.copy()
-        t1x = np.zeros_like(px)
-        t1y = np.zeros_like(px)
-        t1z = np.zeros_like(px)
+        uy, uz = py, pz
         large = np.flatnonzero(~small)
-        a2w, a2x, a2y, a2z = a2
-        qa = None
         if large.size:
+            # large-angle mode: align d with +X (qa), fold qa into angle2
             vx, vy, vz = px[large], py[large], pz[large]
             qa = angle_to_pos_x((vx, vy, vz))
             na = qmul(qa, (a2w[large], a2x[large], a2y[large], a2z[large]))
-            a2w = a2w.copy(); a2x = a2x.copy(); a2y = a2y.copy(); a2z = a2z.copy()
             a2w[large], a2x[large], a2y[large], a2z[large] = na
             r1 = to_rotation_vector(qa)
-            t1x[large], t1y[large], t1z[large] = r1
             ux[large] = np.sqrt(vx * vx + vy * vy + vz * vz) - l0[large]
+            uy = uy.copy()
+            uz = uz.copy()
             uy[large] = 0.0
             uz[large] = 0.0
         t2x, t2y, t2z = to_rotation_vector((a2w, a2x, a2y, a2z))
         strain = ux / l0
         self.strain = strain  # divergence test (> 100) at check steps
-        stress = c.E * strain
-        A = c.L * c.L
         b1, b2, b3, a2c = c.b1, c.b2, c.b3, c.a2
-        f1x = stress * A
-        f1y = b1 * uy - b2 * (t1z + t2z)
-        f1z = b1 * uz + b2 * (t1y + t2y)
-        m1x = a2c * (t2x - t1x)
-        m1y = -b2 * uz - b3 * (2 * t1y + t2y)
-        m1z = b2 * uy - b3 * (2 * t1z + t2z)
+        # elastic part with theta1 = 0 (small mode); large links corrected below
+        f1x = (c.E * c.L * c.L) * strain
+        f1y = b1 * uy - b2 * t2z
+        f1z = b1 * uz + b2 * t2y
+        m1x = a2c * t2x
+        bu_z = b2 * uz
+        bu_y = b2 * uy
+        m1y = -bu_z - b3 * t2y
+        m1z = bu_y - b3 * t2z
+        m2y = -bu_z - (2.0 * b3) * t2y
+        m2z = bu_y - (2.0 * b3) * t2z
+        if large.size:
+            t1x, t1y, t1z = r1
+            f1y[large] -= b2 * t1z
+            f1z[large] += b2 * t1y
+            m1x[large] -= a2c * t1x
+            m1y[large] -= (2.0 * b3) * t1y
+            m1z[large] -= (2.0 * b3) * t1z
+            m2y[large] -= b3 * t1y
+            m2z[large] -= b3 * t1z
         m2x = -m1x
-        m2y = -b2 * uz - b3 * (t1y + 2 * t2y)
-        m2z = b2 * uy - b3 * (t1z + 2 * t2z)
+        up, t1p, t2p = self.u_prev, self.t1_prev, self.t2_prev
         if not self.first:
+            # bond damping on the half increments since the last step (2.3)
             D = 2.0 * math.sqrt(c.m) * self.env.zeta_internal / dt_prev
-            damp = ~switched
-            dux = 0.5 * (ux - self.u_prev[0])
-            duy = 0.5 * (uy - self.u_prev[1])
-            duz = 0.5 * (uz - self.u_prev[2])
-            d1x = 0.5 * (t1x - self.t1_prev[0])
-            d1y = 0.5 * (t1y - self.t1_prev[1])
-            d1z = 0.5 * (t1z - self.t1_prev[2])
-            d2x = 0.5 * (t2x - self.t2_prev[0])
-            d2y = 0.5 * (t2y - self.t2_prev[1])
-            d2z = 0.5 * (t2z - self.t2_prev[2])
-            Dm = np.where(damp, D, 0.0)
+            dux = ux - up[0]
+            duy = uy - up[1]
+            duz = uz - up[2]
+            d2x = t2x - t2p[0]
+            d2y = t2y - t2p[1]
+            d2z = t2z - t2p[2]
+            if large.size or t1p.any():
+                d1x = np.zeros_like(dux) - t1p[0]
+                d1y = np.zeros_like(dux) - t1p[1]
+                d1z = np.zeros_like(dux) - t1p[2]
+                if large.size:
+                    d1x[large] += t1x
+                    d1y[large] += t1y
+                    d1z[large] += t1z
+                s1y = d1y + d2y
+                s1z = d1z + d2z
+                tw = d2x - d1x
+                e1y, e1z = 2.0 * d1y + d2y, 2.0 * d1z + d2z
+                e2y, e2z = d1y + 2.0 * d2y, d1z + 2.0 * d2z
+            else:
+                s1y, s1z, tw = d2y, d2z, d2x
+                e1y, e1z = d2y, d2z
+                e2y, e2z = 2.0 * d2y, 2.0 * d2z
+            if switched.size:   # no damping on a link's switch step
+                for arr in (dux, duy, duz, s1y, s1z, tw, e1y, e1z, e2y, e2z):
+                    arr[switched] = 0.0
+            h = 0.5 * D          # the 1/2 of the half increments
             sA1, sB1, sB2, sA2, sB3 = c.sA1, c.sB1, c.sB2, c.sA2, c.sB3
-            f1x = f1x + Dm * (sA1 * dux)
-            f1y = f1y + Dm * (sB1 * duy - sB2 * (d1z + d2z))
-            f1z = f1z + Dm * (sB1 * duz + sB2 * (d1y + d2y))
-            hD = 0.5 * Dm
-            tors = sA2 * (d2x - d1x)
-            m1x = m1x - hD * (-tors)
-            m1y = m1y - hD * (sB2 * duz + sB3 * (2 * d1y + d2y))
-            m1z = m1z - hD * (-sB2 * duy + sB3 * (2 * d1z + d2z))
-            m2x = m2x - hD * tors
-            m2y = m2y - hD * (sB2 * duz + sB3 * (d1y + 2 * d2y))
-            m2z = m2z - hD * (-sB2 * duy + sB3 * (d1z + 2 * d2z))
+            f1x += (h * sA1) * dux
+            f1y += (h * sB1) * duy - (h * sB2) * s1z
+            f1z += (h * sB1) * duz + (h * sB2) * s1y
+            hh = 0.5 * h         # moments carry another 1/2
+            tors = (hh * sA2) * tw
+            m1x += tors
+            m2x -= tors
+            cz = (hh * sB2) * duz
+            cy = (hh * sB2) * duy
+            m1y -= cz + (hh * sB3) * e1y
+            m1z -= (hh * sB3) * e1z - cy
+            m2y -= cz + (hh * sB3) * e2y
+            m2z -= (hh * sB3) * e2z - cy
         self.first = False
-        self.u_prev[0], self.u_prev[1], self.u_prev[2] = ux, uy, uz
-        self.t1_prev[0], self.t1_prev[1], self.t1_prev[2] = t1x, t1y, t1z
-        self.t2_prev[0], self.t2_prev[1], self.t2_prev[2] = t2x, t2y, t2z
+        up[0], up[1], up[2] = ux, uy, uz
+        t2p[0], t2p[1], t2p[2] = t2x, t2y, t2z
+        if large.size or t1p.any():
+            t1p.fill(0.0)
+            if large.size:
+                t1p[0, large], t1p[1, large], t1p[2, large] = t1x, t1y, t1z
         # back to each voxel's body frame (PHYSICS.md 2.3 "Back-transform");
         # F2 = -F1 in the link frame, so take it before F1 is rotated
-        a2f = (a2w, a2x, a2y, a2z)
-        f2x, f2y, f2z = rotate_inv(a2f, (-f1x, -f1y, -f1z))
-        m2x, m2y, m2z = rotate_inv(a2f, (m2x, m2y, m2z))
+        R2 = rotation_matrix((a2w, a2x, a2y, a2z))
+        nf = (-f1x, -f1y, -f1z)
+        f2x, f2y, f2z = mat_t_vec(R2, nf)
+        m2x, m2y, m2z = mat_t_vec(R2, (m2x, m2y, m2z))
         if large.size:
-            qa_ = qa
-            f1l = rotate_inv(qa_, (f1x[large], f1y[large], f1z[large]))
-            m1l = rotate_inv(qa_, (m1x[large], m1y[large], m1z[large]))
-            f1x = f1x.copy(); f1y = f1y.copy(); f1z = f1z.copy()
-            m1x = m1x.copy(); m1y = m1y.copy(); m1z = m1z.copy()
+            f1l = rotate_inv(qa, (f1x[large], f1y[large], f1z[large]))
+            m1l = rotate_inv(qa, (m1x[large], m1y[large], m1z[large]))
             f1x[large], f1y[large], f1z[large] = f1l
             m1x[large], m1y[large], m1z[large] = m1l
         Lk = len(topo.neg)
         ld = self.loads
         # undo the axis relabelling: Y: (x,y,z)->(-y,x,z); Z: (x,y,z)->(-z,y,x)
-        for row, (vx, vy, vz) in ((0, (f1x, f1y, f1z)), (3, (m1x, m1y, m1z))):
-            _unrelabel(ld[row:row + 3, :Lk], vx, vy, vz, self.ys, self.zs)
-        for row, (vx, vy, vz) in ((0, (f2x, f2y, f2z)), (3, (m2x, m2y, m2z))):
-            _unrelabel(ld[row:row + 3, Lk:], vx, vy, vz, self.ys, self.zs)
+        _unrelabel(ld[0:3, :Lk], f1x, f1y, f1z, self.ys, self.zs)
+        _unrelabel(ld[3:6, :Lk], m1x, m1y, m1z, self.ys, self.zs)
+        _unrelabel(ld[0:3, Lk:], f2x, f2y, f2z, self.ys, self.zs)
+        _unrelabel(ld[3:6, Lk:], m2x, m2y, m2z, self.ys, self.zs)
         S = self.scatter
         return [S @ ld[k] for k in range(6)]
 
@@ -248,8 +276,10 @@ def _voxel_update(st: BatchState, loads: list[np.ndarray], dt: float,
     contact mask (penetration >= 0)."""
     c, env = st.c, st.env
     q = (st.q[0], st.q[1], st.q[2], st.q[3])
-    Fx, Fy, Fz = rotate(q, (loads[0], loads[1], loads[2]))
-    Mx, My, Mz = rotate(q, (loads[3], loads[4], loads[5]))
+    R = st.R if st.R is not None else rotation_matrix(q)
+    st.R = None
+    Fx, Fy, Fz = mat_vec(R, (loads[0], loads[1], loads[2]))
+    Mx, My, Mz = mat_vec(R, (loads[3], loads[4], loads[5]))
     m, I = c.m, c.I
     vx, vy, vz = st.p[0] / m, st.p[1] / m, st.p[2] / m
     zg = env.zeta_global
@@ -324,21 +354,24 @@ def _voxel_update(st: BatchState, loads: list[np.ndarray], dt: float,
 
 def _drag_force(st: BatchState, out: np.ndarray) -> None:
     """Quadratic drag on every exposed face (PHYSICS.md 2.11, per-face form):
-    F -= C A (v.n)^2 n where v.n > 0, A = s^2, n = q (+-e_axis) q*."""
+    F -= C A (v.n)^2 n where v.n > 0, A = s^2, n = q (+-e_axis) q*. The
+    face normals are the columns of the voxel's rotation matrix, which is
+    kept for the voxel update of the same step."""
     C = st.env.drag.coefficient
     m = st.c.m
     q = (st.q[0], st.q[1], st.q[2], st.q[3])
+    R = rotation_matrix(q)
+    st.R = R
     vx, vy, vz = st.p[0] / m, st.p[1] / m, st.p[2] / m
-    A = st.s * st.s
+    CA = C * st.s * st.s
     ex = st.topo.exposed
-    one = np.ones_like(vx)
-    zero = np.zeros_like(vx)
-    for a, basis in enumerate(((one, zero, zero), (zero, one, zero), (zero, zero, one))):
-        nx, ny, nz = rotate(q, basis)
+    for a in range(3):
+        nx, ny, nz = R[a], R[3 + a], R[6 + a]
         vn = vx * nx + vy * ny + vz * nz
-        # +face acts where vn > 0 (pushes -n), -face where vn < 0 (pushes +n)
-        coef = np.where(ex[2 * a] & (vn > 0), -1.0, 0.0) + np.where(ex[2 * a + 1] & (vn < 0), 1.0, 0.0)
-        mag = coef * C * A * vn * vn
+        # +face acts where vn > 0 (pushes along -n), -face where vn < 0 (+n)
+        pos = vn > 0
+        coef = np.where(pos, np.where(ex[2 * a], -1.0, 0.0), np.where(ex[2 * a + 1], 1.0, 0.0))
+        mag = coef * CA * vn * vn
         out[0] += mag * nx
         out[1] += mag * ny
         out[2] += mag * nz
@@ -428,6 +461,7 @@ def run_batch(designs: list[Design], env: Environment, record: float | None = No
     rec_pos: list[np.ndarray] = []
     act = topo.actuated
     ph = topo.phase_cycles[act]
+    cos_ph, sin_ph = np.cos(2.0 * np.pi * ph), np.sin(2.0 * np.pi * ph)
     amp = env.edge_amplitude
     L = env.voxel_size
     com_initial = _com(st)
@@ -447,7 +481,9 @@ def run_batch(designs: list[Design], env: Environment, record: float | None = No
             # volumetric actuation: s = L (1 + A sin(2 pi (f t + phi)))  (2.8)
             if env.actuation_from_t0 or k >= n_settle:
                 if act.any():
-                    st.s[act] = L * (1.0 + amp * np.sin(2.0 * np.pi * (env.freq * t + ph)))
+                    # sin(wt + 2 pi phi) by angle addition: no per-voxel sin per step
+                    wt = 2.0 * np.pi * env.freq * t
+                    st.s[act] = L * (1.0 + amp * (math.sin(wt) * cos_ph + math.cos(wt) * sin_ph))
             if k in sample_steps and env.floor:
                 pen = 0.5 * (st.s - L) - st.x[2]
                 contact_hits += _per_design_any(pen >= 0.0, topo.offsets, B)

@@ -62,28 +62,62 @@ def rotate_inv(q: Quat, v: Vec) -> Vec:
 
 
 def to_rotation_vector(q: Quat) -> Vec:
-    """Quat3D::ToRotationVector (PHYSICS.md 2.2 step 5)."""
+    """Quat3D::ToRotationVector (PHYSICS.md 2.2 step 5). The acos branch is
+    evaluated only where it is used (near-identity rotations dominate)."""
     w, x, y, z = q
     S = 1.0 - w * w
     with np.errstate(divide="ignore", invalid="ignore"):
-        small = S < SLTHRESH_ACOS2SQRT
-        f = np.where(small,
-                     2.0 * np.sqrt(np.maximum(2.0 - 2.0 * w, 0.0) / S),
-                     2.0 * np.arccos(np.clip(w, -1.0, 1.0)) / np.sqrt(S))
-        f = np.where((w >= 1.0) | (w <= -1.0), 0.0, f)
+        f = 2.0 * np.sqrt((2.0 - 2.0 * w) / S)
+        big = np.flatnonzero(S >= SLTHRESH_ACOS2SQRT)
+        if big.size:
+            wb = w[big]
+            f[big] = 2.0 * np.arccos(wb) / np.sqrt(S[big])
+        edge = (w >= 1.0) | (w <= -1.0)
+        if edge.any():
+            f[edge] = 0.0
     return (x * f, y * f, z * f)
 
 
 def from_rotation_vector(r: Vec) -> Quat:
-    """Quat3D::FromRotationVector: quaternion of rotation vector r."""
+    """Quat3D::FromRotationVector: quaternion of rotation vector r (Taylor
+    branch for tiny angles, trigonometric branch only where needed)."""
     tx, ty, tz = r[0] * 0.5, r[1] * 0.5, r[2] * 0.5
     m2 = tx * tx + ty * ty + tz * tz
-    taylor = m2 * m2 < DBL_EPSILONx24
-    m = np.sqrt(m2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        w = np.where(taylor, 1.0 - 0.5 * m2, np.cos(m))
-        s = np.where(taylor, 1.0 - m2 / 6.0, np.sin(m) / m)
+    w = 1.0 - 0.5 * m2
+    s = 1.0 - m2 * (1.0 / 6.0)
+    big = np.flatnonzero(m2 * m2 >= DBL_EPSILONx24)
+    if big.size:
+        m = np.sqrt(m2[big])
+        w[big] = np.cos(m)
+        s[big] = np.sin(m) / m
     return (w, tx * s, ty * s, tz * s)
+
+
+def rotation_matrix(q: Quat) -> tuple[np.ndarray, ...]:
+    """Row-major entries (r00, r01, ..., r22) of the map v -> q v q* exactly
+    as Voxelyze's RotateVec3D expands it (no division by |q|^2)."""
+    w, x, y, z = q
+    ww, xx, yy, zz = w * w, x * x, y * y, z * z
+    xy, xz, yz = x * y, x * z, y * z
+    wx, wy, wz = w * x, w * y, w * z
+    return (ww + xx - yy - zz, 2.0 * (xy - wz), 2.0 * (xz + wy),
+            2.0 * (xy + wz), ww - xx + yy - zz, 2.0 * (yz - wx),
+            2.0 * (xz - wy), 2.0 * (yz + wx), ww - xx - yy + zz)
+
+
+def mat_vec(R: tuple[np.ndarray, ...], v: Vec) -> Vec:
+    vx, vy, vz = v
+    return (R[0] * vx + R[1] * vy + R[2] * vz,
+            R[3] * vx + R[4] * vy + R[5] * vz,
+            R[6] * vx + R[7] * vy + R[8] * vz)
+
+
+def mat_t_vec(R: tuple[np.ndarray, ...], v: Vec) -> Vec:
+    """Transpose product: the inverse rotation q* v q."""
+    vx, vy, vz = v
+    return (R[0] * vx + R[3] * vy + R[6] * vz,
+            R[1] * vx + R[4] * vy + R[7] * vz,
+            R[2] * vx + R[5] * vy + R[8] * vz)
 
 
 def angle_to_pos_x(v: Vec) -> Quat:
