@@ -23,7 +23,9 @@ Writes
                  beside OUT)
 
 A design that fails to load or is empty gets an error row and the rest are
-judged. Exit status 0 (also when nothing passes: that is a result, logged as
+judged. Files are judged as written: voxels outside the largest
+face-connected component are kept (the simulator's loader would drop them),
+so a body in several pieces fails B1. Exit status 0 (also when nothing passes: that is a result, logged as
 a warning); 1 only when no design could be read.
 """
 
@@ -121,7 +123,7 @@ def main(args: argparse.Namespace) -> int:
                             min_gap_voxels=args.min_gap_voxels, gap_rule=args.gap_rule,
                             enclosed_cavities=args.enclosed_cavities,
                             passive_threshold=args.passive_threshold)
-    slots = load_slots(args.designs)
+    slots = load_slots(args.designs, keep_largest=False)  # judge the file as written
     if args.robustness is not None:
         ordered = order_by_robustness(slots, read_robustness_order(args.robustness))
     else:

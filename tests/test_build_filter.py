@@ -107,6 +107,29 @@ def test_b1_two_separate_contractile_regions_fail():
     assert not v.passed and "contractile tissue forms 2 separate" in v.reason
 
 
+def test_b1_body_in_pieces_fails():
+    b = np.zeros((7, 3, 3), np.int8)
+    b[:3] = P
+    b[4:] = P  # two passive blocks, not touching
+    v = b1_contiguous_tissue(b)
+    assert not v.passed and "the body is 2 separate face-connected pieces (27, 27 voxels)" in v.reason
+    assert "passive tissue forms 2 separate" in v.reason
+
+
+def test_stage_judges_disconnected_file_as_written(tmp_path):
+    b = np.zeros((7, 3, 3), np.int8)
+    b[:3] = P
+    b[4:6] = P
+    f = save(tmp_path, b, "split")  # make_design keeps the largest piece ...
+    doc = json.loads(f.read_text())
+    doc["body"] = b.tolist()  # ... so write both pieces back into the file
+    f.write_text(json.dumps(doc))
+    out = tmp_path / "o.csv"
+    assert cli(["build-filter", str(f), "--out", str(out)]) == 0
+    (row,) = read_csv(out)
+    assert row["B1"] == "fail" and "2 separate face-connected pieces (27, 18 voxels)" in row["reason"]
+
+
 def test_b1_diagonal_contact_is_not_contiguous():
     b = block((4, 4, 4))
     b[1, 1, 1] = C

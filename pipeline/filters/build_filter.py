@@ -172,6 +172,11 @@ def b1_contiguous_tissue(body: np.ndarray) -> Conditional:
     body = np.asarray(body)
     problems: list[str] = []
     regions: dict[str, int] = {}
+    labels, pieces = label_components(body > EMPTY)
+    if pieces > 1:
+        sizes = np.bincount(labels.ravel())[1:]
+        problems.append(f"the body is {pieces} separate face-connected pieces "
+                        f"({', '.join(map(str, sizes))} voxels), not one organism")
     for t in (PASSIVE, CONTRACTILE):
         labels, n = label_components(body == t)
         regions[TISSUE_NAMES[t]] = n
@@ -181,7 +186,7 @@ def b1_contiguous_tissue(body: np.ndarray) -> Conditional:
             parts = ", ".join(f"{s} voxels from {f}" for s, f in zip(sizes, firsts))
             problems.append(f"{TISSUE_NAMES[t]} tissue forms {n} separate face-connected regions ({parts})")
     rot = build_rotation(body)
-    details: dict = {"regions": regions, "rotation": None if rot is None else rot.tolist(),
+    details: dict = {"pieces": pieces, "regions": regions, "rotation": None if rot is None else rot.tolist(),
                      "up": None if rot is None else _axis_label(rot)}
     if rot is None:
         mixes = []

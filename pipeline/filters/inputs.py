@@ -54,12 +54,14 @@ def expand_design_paths(paths: Iterable[str | os.PathLike]) -> list[Path]:
     return out
 
 
-def load_slots(paths: Iterable[str | os.PathLike]) -> list[DesignSlot]:
-    """Load every design; a file that fails gets ``error`` (file + field)."""
+def load_slots(paths: Iterable[str | os.PathLike], keep_largest: bool = True) -> list[DesignSlot]:
+    """Load every design; a file that fails gets ``error`` (file + field).
+    ``keep_largest=False`` keeps voxels outside the largest face-connected
+    component (the build filter judges the file as written)."""
     slots: list[DesignSlot] = []
     for p in expand_design_paths(paths):
         try:
-            slots.append(DesignSlot(p, load_design(p), None))
+            slots.append(DesignSlot(p, load_design(p, keep_largest=keep_largest), None))
         except DesignError as exc:
             slots.append(DesignSlot(p, None, str(exc)))
         except Exception as exc:  # noqa: BLE001 - a broken file must not stop the batch
