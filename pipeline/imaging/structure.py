@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from typing import Iterable, Sequence
 
 import numpy as np
+from scipy import ndimage
 
 from pipeline.design import Design
 from pipeline.imaging.autocrop import DEFAULT_SIZE, DEFAULT_THRESHOLD, Crop, autocrop
@@ -132,6 +133,9 @@ class StructureScore:
     um_per_px: float
     scale_source: str
     diameter_um: float
+    concavity_px: int = 0            # silico concavity (hull minus silhouette), frame px
+    concavity_fill: float | None = None   # share of it covered by tissue in vivo
+    contractile_share: dict[str, float] = field(default_factory=dict)   # vivo / silico
     # for the overlay picture
     vivo_labels: np.ndarray = field(repr=False, default=None)   # type: ignore[assignment]
     silico_labels: np.ndarray = field(repr=False, default=None)  # type: ignore[assignment]
@@ -144,7 +148,29 @@ class StructureScore:
                 "hausdorff_um": {k: round(v, 3) for k, v in self.hausdorff_um.items()},
                 "iou": {k: round(v, 5) for k, v in self.iou.items()},
                 "missing_tissue": self.missing_tissue, "um_per_px": round(self.um_per_px, 6),
-                "scale_source": self.scale_source, "diameter_um": round(self.diameter_um, 3)}
+                "scale_source": self.scale_source, "diameter_um": round(self.diameter_um, 3),
+                "concavity_px": self.concavity_px,
+                "concavity_fill": None if self.concavity_fill is None else round(self.concavity_fill, 5),
+                "contractile_share": {k: round(v, 5) for k, v in self.contractile_share.items()}}
+
+
+def concavity(silhouette: np.ndarray) -> np.ndarray:
+    """Pixels inside the convex hull of a silhouette but not in it (the
+    design's concavities as seen from this perspective)."""
+    import cv2
+
+    ys, xs = np.nonzero(silhouette)
+    out = np.zeros(silhouette.shape, np.uint8)
+    if len(xs) < 3:
+        return out.astype(bool)
+    hull = cv2.convexHull(np.stack([xs, ys], -1).astype(np.int32))
+    cv2.fillConvexPoly(out, hull, 1)
+    return out.astype(bool) & ~np.asarray(silhouette, bool)
+
+
+def _share(labels: np.ndarray) -> float:
+    n = np.count_nonzero(labels > 0)
+    return float(np.count_nonzero(labels == CONTRACTILE) / n) if n else 0.0
 
 
 def score_views(pic: VivoPicture, views: DesignViews, *, um_per_px: float | None = None,
@@ -160,21 +186,44 @@ def score_views(pic: VivoPicture, views: DesignViews, *, um_per_px: float | None
         scale, source = body_length_um / max(crop.feret_px, 1e-9), "design body length"
     sx, sy = bw * scale / size, bh * scale / size
     diag = math.hypot(size * sx, size * sy)
-    best: tuple | None = None
+    # Grid search with exact Euclidean distance transforms: the distance
+    # from a pixel centre to the nearest pixel centre of a set is what
+    # directed_hausdorff computes on the same points, so the search ranks
+    # poses exactly as hausdorff.py would; the winner is then re-measured
+    # with hausdorff.py, which also returns the worst-matching points.
+    sampling = (sy, sx)
+    cl = pic.clusters
+    cl_mask = [cl == c for c in range(3)]
+    cl_edt = [ndimage.distance_transform_edt(~m, sampling=sampling) if m.any() else None for m in cl_mask]
+    best: tuple[float, int] | None = None
     for p, sil in enumerate(views.labels):
-        vivo, _ = match_labels(pic.clusters, sil, pic.allowed)
-        hd: dict[int, Hausdorff] = {}
+        _, perm = match_labels(cl, sil, pic.allowed)
         err = 0.0
         for t in TISSUES:
-            v = pixel_points(vivo == t, (sx, sy))
-            s = pixel_points(sil == t, (sx, sy))
-            h = hausdorff(s, v)
-            hd[t] = h
-            err = max(err, min(h.distance, diag))
+            cs = [c for c in range(3) if perm[c] == t]
+            v = cl_mask[cs[0]] if cs else np.zeros_like(sil, bool)
+            smask = sil == t
+            has_v, has_s = bool(v.any()), bool(smask.any())
+            if not has_v and not has_s:
+                h = 0.0
+            elif not has_v or not has_s:
+                h = diag
+            else:
+                fwd = float(cl_edt[cs[0]][smask].max())
+                bwd = float(ndimage.distance_transform_edt(~smask, sampling=sampling)[v].max())
+                h = min(max(fwd, bwd), diag)
+            err = max(err, h)
+            if best is not None and err >= best[0] - 1e-9:
+                break  # cannot beat the best pose any more
         if best is None or err < best[0] - 1e-9:
-            best = (err, p, vivo, hd)
+            best = (err, p)
     assert best is not None
-    err, p, vivo, hd = best
+    p = best[1]
+    vivo, _ = match_labels(cl, views.labels[p], pic.allowed)
+    hd: dict[int, Hausdorff] = {}
+    for t in TISSUES:
+        hd[t] = hausdorff(pixel_points(views.labels[p] == t, (sx, sy)), pixel_points(vivo == t, (sx, sy)))
+    err = max(min(h.distance, diag) for h in hd.values())
     sil = views.labels[p]
     iou = {}
     for t, name in TISSUES.items():
@@ -183,6 +232,9 @@ def score_views(pic: VivoPicture, views: DesignViews, *, um_per_px: float | None
         iou[name] = float(np.count_nonzero(a & b) / u) if u else 1.0
     e, a, r = views.poses[p]
     diameter = crop.feret_px * scale
+    conc = concavity(sil > 0)
+    n_conc = int(np.count_nonzero(conc))
+    fill = float(np.count_nonzero(conc & (vivo > 0)) / n_conc) if n_conc else None
     return StructureScore(
         design=views.design_id, structural_error_um=float(err),
         error_fraction=float(err / diameter) if diameter > 0 else math.nan,
@@ -190,6 +242,8 @@ def score_views(pic: VivoPicture, views: DesignViews, *, um_per_px: float | None
         hausdorff_um={TISSUES[t]: float(min(h.distance, diag)) for t, h in hd.items()},
         iou=iou, missing_tissue=[TISSUES[t] for t, h in hd.items() if math.isinf(h.distance)],
         um_per_px=scale, scale_source=source, diameter_um=float(diameter),
+        concavity_px=n_conc, concavity_fill=fill,
+        contractile_share={"vivo": _share(vivo), "silico": _share(sil)},
         vivo_labels=vivo, silico_labels=sil,
         worst={TISSUES[t]: h.worst for t, h in hd.items() if h.worst is not None},
         frame_um_per_px=(sx, sy))

@@ -1,0 +1,383 @@
+"""Strict, helpful loading of lab data (thesis S9; ``lab_data/README.md``).
+
+Layout::
+
+    lab_data/cycle{N}/{organism}/metadata.yaml
+    lab_data/cycle{N}/{organism}/images/*.png|jpg|tif
+    lab_data/cycle{N}/{organism}/tracks/*.csv
+
+Every problem becomes a :class:`LabFileError` naming the file and the field.
+A bad picture or track is dropped and listed; a bad ``metadata.yaml`` drops
+that organism; nothing stops the other organisms (DESIGN.md: "one bad item
+never stops the others").
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+import yaml
+
+IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".tif", ".tiff"}
+#: a microscope frame is a few megapixels; beyond this it is not a picture
+#: of one organism but a mistake (or a decompression bomb)
+MAX_PIXELS = 40_000_000
+MAX_IMAGE_BYTES = 400 * 1024 * 1024
+#: brightest pixel must exceed this on the 0..255 scale (S9.1 threshold 10)
+MIN_SIGNAL = 10.0
+TRACK_ORIENTATIONS = ("upright", "inverted")
+
+
+class LabFileError(ValueError):
+    """A lab file that cannot be used; the message names file and field."""
+
+    def __init__(self, path: str | os.PathLike, field: str, problem: str):
+        self.path, self.field, self.problem = str(path), field, problem
+        super().__init__(f"{self.path}: {field}: {problem}")
+
+    def to_dict(self) -> dict:
+        return {"file": self.path, "field": self.field, "problem": self.problem}
+
+
+@dataclass
+class LabImage:
+    """One fluorescence picture: RGB float32 in [0, 1] (R = TRITC cardiac,
+    G = FITC epidermis, B = whatever the composite carried)."""
+
+    name: str
+    path: str
+    orientation: str
+    rgb: np.ndarray = field(repr=False)
+    um_per_px: float | None
+
+
+@dataclass
+class Track:
+    """One x-y track, positions in um, time in s (S9.1: 30 fps video)."""
+
+    name: str
+    path: str
+    orientation: str                 # upright | inverted
+    t: np.ndarray = field(repr=False)
+    x_um: np.ndarray = field(repr=False)
+    y_um: np.ndarray = field(repr=False)
+    fps: float
+    trial: int | None = None
+    body_axis_deg: float = 0.0       # direction of the design's +x axis in track coordinates
+
+
+@dataclass
+class Organism:
+    name: str
+    path: str
+    design_id: str
+    date: str = ""
+    notes: str = ""
+    um_per_px: float | None = None
+    contact_fraction: float | None = None
+    images: list[LabImage] = field(default_factory=list)
+    tracks: list[Track] = field(default_factory=list)
+
+
+@dataclass
+class LabData:
+    """Everything of one cycle that could be read, and what could not."""
+
+    root: str
+    organisms: list[Organism] = field(default_factory=list)
+    errors: list[LabFileError] = field(default_factory=list)
+
+
+# -- pictures ------------------------------------------------------------
+def _raw_pixels(path: Path) -> np.ndarray:
+    """Decode a picture to an array (H, W) or (H, W, C), channels RGB."""
+    from PIL import Image
+
+    if not path.exists():
+        raise LabFileError(path, "file", "does not exist")
+    nbytes = path.stat().st_size
+    if nbytes == 0:
+        raise LabFileError(path, "file", "is empty (0 bytes)")
+    if nbytes > MAX_IMAGE_BYTES:
+        raise LabFileError(path, "file", f"is absurdly large ({nbytes / 2**20:.0f} MiB > "
+                                         f"{MAX_IMAGE_BYTES / 2**20:.0f} MiB)")
+    if path.suffix.lower() not in IMAGE_SUFFIXES:
+        raise LabFileError(path, "file", f"unsupported picture type {path.suffix!r} "
+                                         f"(use {', '.join(sorted(IMAGE_SUFFIXES))})")
+    try:
+        with Image.open(path) as im:
+            w, h = im.size                       # header only, nothing decoded yet
+    except Exception as exc:  # PIL raises many types for broken files
+        raise LabFileError(path, "file", f"is not a readable picture (corrupt?): {exc}") from None
+    if w * h > MAX_PIXELS:
+        raise LabFileError(path, "size", f"{w}x{h} = {w * h / 1e6:.0f} Mpx is absurdly large "
+                                         f"(limit {MAX_PIXELS / 1e6:.0f} Mpx)")
+    if w < 8 or h < 8:
+        raise LabFileError(path, "size", f"{w}x{h} px is too small to hold an organism")
+    import cv2
+
+    arr = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if arr is None:
+        try:  # some TIFF flavours: fall back to PIL
+            with Image.open(path) as im:
+                arr = np.asarray(im)
+        except Exception as exc:
+            raise LabFileError(path, "file", f"could not be decoded (corrupt?): {exc}") from None
+    else:
+        if arr.ndim == 3 and arr.shape[2] >= 3:
+            arr = arr[..., [2, 1, 0] + list(range(3, arr.shape[2]))]  # BGR(A) -> RGB(A)
+    if arr.ndim == 3 and arr.shape[2] == 4:
+        arr = arr[..., :3]
+    if arr.ndim == 3 and arr.shape[2] == 1:
+        arr = arr[..., 0]
+    if arr.size == 0:
+        raise LabFileError(path, "file", "decoded to an empty array")
+    return arr
+
+
+def _to_unit(arr: np.ndarray, path: Path) -> np.ndarray:
+    if arr.dtype == np.uint8:
+        return arr.astype(np.float32) / 255.0
+    if arr.dtype == np.uint16:
+        return arr.astype(np.float32) / 65535.0
+    if np.issubdtype(arr.dtype, np.integer):
+        m = float(np.iinfo(arr.dtype).max)
+        return arr.astype(np.float32) / m
+    a = arr.astype(np.float32)
+    if not np.all(np.isfinite(a)):
+        raise LabFileError(path, "pixels", "contain NaN or infinite values")
+    m = float(a.max())
+    return a / m if m > 1.0 else a
+
+
+def _is_single_channel(arr: np.ndarray) -> bool:
+    if arr.ndim == 2:
+        return True
+    c = arr[..., :3].astype(np.float64)
+    return bool(np.allclose(c[..., 0], c[..., 1]) and np.allclose(c[..., 1], c[..., 2]))
+
+
+def _check_signal(unit: np.ndarray, path: Path) -> None:
+    peak = float(unit.max()) * 255.0
+    if peak <= MIN_SIGNAL:
+        raise LabFileError(path, "pixels", f"all black: brightest value {peak:.1f}/255 is not above "
+                                           f"the organism threshold {MIN_SIGNAL:.0f}/255")
+
+
+def read_image(path: str | os.PathLike, channels: str = "composite", *,
+               fitc: str | os.PathLike | None = None, tritc: str | os.PathLike | None = None
+               ) -> np.ndarray:
+    """Read a composite (``channels="composite"``: R = TRITC, G = FITC) or
+    two single-channel files (``"fitc+tritc"``) into an (H, W, 3) float32
+    RGB in [0, 1]. 8- or 16-bit PNG/JPEG/TIFF."""
+    if channels == "composite":
+        p = Path(path)
+        arr = _raw_pixels(p)
+        if _is_single_channel(arr):
+            raise LabFileError(p, "channels", "is a single-channel (grey) picture where a two-channel "
+                                              "composite (green FITC epidermis + red TRITC cardiac) was "
+                                              "expected; give channels: fitc+tritc with two files instead")
+        unit = _to_unit(arr, p)[..., :3]
+        _check_signal(unit, p)
+        return unit
+    if channels == "fitc+tritc":
+        if fitc is None or tritc is None:
+            raise LabFileError(path, "channels", "fitc+tritc needs both 'fitc' and 'tritc' files")
+        planes = []
+        for name, q in (("fitc", Path(fitc)), ("tritc", Path(tritc))):
+            arr = _raw_pixels(q)
+            unit = _to_unit(arr, q)
+            plane = unit if unit.ndim == 2 else unit[..., :3].max(axis=2)
+            _check_signal(plane, q)
+            planes.append(plane)
+        g, r = planes
+        if g.shape != r.shape:
+            raise LabFileError(tritc, "size", f"{r.shape[1]}x{r.shape[0]} px does not match the FITC "
+                                              f"picture {fitc} ({g.shape[1]}x{g.shape[0]} px)")
+        return np.stack([r, g, np.zeros_like(g)], -1).astype(np.float32)
+    raise LabFileError(path, "channels", f"must be 'composite' or 'fitc+tritc', not {channels!r}")
+
+
+# -- tracks --------------------------------------------------------------
+def _num(v: str, path: Path, col: str, line: int) -> float:
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        raise LabFileError(path, f"column {col} (line {line})", f"{v!r} is not a number") from None
+
+
+def read_track(path: str | os.PathLike, *, um_per_px: float | None = None,
+               units: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t_s, x_um, y_um) from a track CSV with columns ``t_s`` and either
+    ``x_um, y_um`` or ``x_px, y_px`` (then ``um_per_px`` is required).
+    Rows whose x or y is blank (tracking lost) are dropped; time must be
+    strictly increasing."""
+    p = Path(path)
+    if not p.exists():
+        raise LabFileError(p, "file", "does not exist")
+    if p.stat().st_size == 0:
+        raise LabFileError(p, "file", "is empty (0 bytes)")
+    with open(p, newline="") as fh:
+        rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
+    if not rows:
+        raise LabFileError(p, "file", "has no header line")
+    header = [h.strip() for h in rows[0]]
+    if "t_s" not in header:
+        raise LabFileError(p, "columns", f"missing column 't_s' (time in s); found {header}")
+    if {"x_um", "y_um"} <= set(header) and units != "px":
+        xc, yc, scale = "x_um", "y_um", 1.0
+    elif {"x_px", "y_px"} <= set(header):
+        if not um_per_px or um_per_px <= 0:
+            raise LabFileError(p, "um_per_px", "positions are in pixels (x_px, y_px) but no positive "
+                                               "um_per_px is given in metadata.yaml")
+        xc, yc, scale = "x_px", "y_px", float(um_per_px)
+    else:
+        raise LabFileError(p, "columns", f"needs x_um,y_um or x_px,y_px; found {header}")
+    it, ix, iy = header.index("t_s"), header.index(xc), header.index(yc)
+    t, x, y = [], [], []
+    for n, r in enumerate(rows[1:], start=2):
+        if len(r) <= max(it, ix, iy):
+            raise LabFileError(p, f"line {n}", f"has {len(r)} fields, expected {len(header)}")
+        if r[ix].strip() == "" or r[iy].strip() == "":
+            continue  # tracking lost for this frame
+        tv = _num(r[it], p, "t_s", n)
+        xv, yv = _num(r[ix], p, xc, n), _num(r[iy], p, yc, n)
+        if not all(math.isfinite(v) for v in (tv, xv, yv)):
+            continue
+        t.append(tv), x.append(xv), y.append(yv)
+    if len(t) < 2:
+        raise LabFileError(p, "rows", f"only {len(t)} usable rows; a track needs at least 2")
+    ta = np.asarray(t)
+    bad = np.nonzero(np.diff(ta) <= 0)[0]
+    if len(bad):
+        i = int(bad[0])
+        raise LabFileError(p, "t_s", f"time is not strictly increasing: {ta[i]:g} s then {ta[i + 1]:g} s "
+                                     f"(data row {i + 2})")
+    return ta, np.asarray(x) * scale, np.asarray(y) * scale
+
+
+# -- metadata ------------------------------------------------------------
+def _pos_float(v: Any, path: Path, fieldname: str) -> float | None:
+    if v is None:
+        return None
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise LabFileError(path, fieldname, f"{v!r} is not a number") from None
+    if not (f > 0 and math.isfinite(f)):
+        raise LabFileError(path, fieldname, f"must be a positive number, got {v!r}")
+    return f
+
+
+def load_organism(folder: str | os.PathLike, known_designs: Iterable[str] | None = None
+                  ) -> tuple[Organism | None, list[LabFileError]]:
+    """Read one organism folder; returns (organism or None, errors)."""
+    folder = Path(folder)
+    meta_path = folder / "metadata.yaml"
+    errors: list[LabFileError] = []
+    if not meta_path.exists():
+        return None, [LabFileError(meta_path, "file", "does not exist (every organism folder needs one)")]
+    try:
+        meta = yaml.safe_load(meta_path.read_text())
+    except yaml.YAMLError as exc:
+        return None, [LabFileError(meta_path, "yaml", f"cannot be parsed: {exc}")]
+    if not isinstance(meta, dict):
+        return None, [LabFileError(meta_path, "yaml", "must be a mapping of keys to values")]
+    try:
+        design_id = meta.get("design_id")
+        if not design_id or not isinstance(design_id, (str, int)):
+            raise LabFileError(meta_path, "design_id", "missing: name the design this organism embodies")
+        design_id = str(design_id)
+        known = set(known_designs) if known_designs is not None else None
+        if known is not None and design_id not in known:
+            raise LabFileError(meta_path, "design_id", f"unknown design {design_id!r}; known designs: "
+                                                       f"{', '.join(sorted(known)) or '(none)'}")
+        default_scale = _pos_float(meta.get("um_per_px"), meta_path, "um_per_px")
+        cf = meta.get("contact_fraction")
+        if cf is not None:
+            cf = float(cf)
+            if not 0.0 <= cf <= 1.0:
+                raise LabFileError(meta_path, "contact_fraction", f"must be within 0..1, got {cf}")
+        for key in ("images", "tracks"):
+            if meta.get(key) is not None and not isinstance(meta[key], list):
+                raise LabFileError(meta_path, key, "must be a list of entries")
+    except LabFileError as exc:
+        return None, [exc]
+    org = Organism(name=folder.name, path=str(folder), design_id=design_id,
+                   date=str(meta.get("date", "") or ""), notes=str(meta.get("notes", "") or ""),
+                   um_per_px=default_scale, contact_fraction=cf)
+    for i, entry in enumerate(meta.get("images") or []):
+        where = f"images[{i}]"
+        try:
+            if not isinstance(entry, dict):
+                raise LabFileError(meta_path, where, "must be a mapping with at least 'file' or 'fitc'/'tritc'")
+            channels = str(entry.get("channels", "composite"))
+            scale = _pos_float(entry.get("um_per_px"), meta_path, f"{where}.um_per_px") or default_scale
+            if channels == "fitc+tritc":
+                if not entry.get("fitc") or not entry.get("tritc"):
+                    raise LabFileError(meta_path, where, "channels fitc+tritc needs 'fitc' and 'tritc' files")
+                fitc, tritc = folder / str(entry["fitc"]), folder / str(entry["tritc"])
+                name = str(entry.get("file") or Path(str(entry["fitc"])).name)
+                rgb = read_image(fitc, "fitc+tritc", fitc=fitc, tritc=tritc)
+                path = str(fitc)
+            else:
+                if not entry.get("file"):
+                    raise LabFileError(meta_path, f"{where}.file", "missing")
+                p = folder / str(entry["file"])
+                rgb = read_image(p, channels)
+                name, path = Path(str(entry["file"])).name, str(p)
+            org.images.append(LabImage(name=name, path=path, orientation=str(entry.get("orientation", "")),
+                                       rgb=rgb, um_per_px=scale))
+        except LabFileError as exc:
+            errors.append(exc)
+    for i, entry in enumerate(meta.get("tracks") or []):
+        where = f"tracks[{i}]"
+        try:
+            if not isinstance(entry, dict) or not entry.get("file"):
+                raise LabFileError(meta_path, f"{where}.file", "missing")
+            orient = str(entry.get("orientation", ""))
+            if orient not in TRACK_ORIENTATIONS:
+                raise LabFileError(meta_path, f"{where}.orientation",
+                                   f"must be upright or inverted, got {orient!r}")
+            fps = _pos_float(entry.get("fps"), meta_path, f"{where}.fps")
+            units = entry.get("units")
+            if units not in (None, "um", "px"):
+                raise LabFileError(meta_path, f"{where}.units", f"must be um or px, got {units!r}")
+            scale = _pos_float(entry.get("um_per_px"), meta_path, f"{where}.um_per_px") or default_scale
+            p = folder / str(entry["file"])
+            t, x, y = read_track(p, um_per_px=scale, units=units)
+            if fps is None:
+                fps = float(1.0 / np.median(np.diff(t)))
+            trial = entry.get("trial")
+            org.tracks.append(Track(name=Path(str(entry["file"])).name, path=str(p), orientation=orient,
+                                    t=t, x_um=x, y_um=y, fps=float(fps),
+                                    trial=int(trial) if trial is not None else None,
+                                    body_axis_deg=float(entry.get("body_axis_deg", 0.0) or 0.0)))
+        except LabFileError as exc:
+            errors.append(exc)
+        except (TypeError, ValueError) as exc:
+            errors.append(LabFileError(meta_path, where, str(exc)))
+    return org, errors
+
+
+def load_cycle(root: str | os.PathLike, known_designs: Iterable[str] | None = None) -> LabData:
+    """Read every organism folder under ``lab_data/cycle{N}`` (sorted by
+    name, so reports are deterministic)."""
+    root = Path(root)
+    data = LabData(root=str(root))
+    if not root.is_dir():
+        data.errors.append(LabFileError(root, "folder", "does not exist"))
+        return data
+    known = list(known_designs) if known_designs is not None else None
+    for folder in sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith((".", "_"))):
+        org, errs = load_organism(folder, known)
+        data.errors.extend(errs)
+        if org is not None:
+            data.organisms.append(org)
+    return data
