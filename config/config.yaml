@@ -5,17 +5,24 @@ workspace: results          # where results/cycle{N}/... are written
 cycles: 1                   # design-manufacture cycles to run
 environment: water          # land | water | path to an environment file
 
-generator:                  # thesis S4, S5 (stages/evolve.py)
-  runs: 4                   # independent runs (seeds 1..runs); paper 100
-  generations: 8            # paper 1000
-  population: 12            # paper 50
-  checkpoint_every: 2
-  phase_mode: random        # random (pass 2, S6) | cppn (pass 1)
+generator:                  # thesis S4, S5 (stages/evolve.py; keys in pipeline/evolve/config.py)
+  runs: 3                   # independent runs, seeds 1..runs; paper 100
+  generations: 5            # paper 1000
+  population: 8             # paper 50 (+50 children +1 random = 101 before selection)
+  n_random: 1               # random individuals injected per generation (S5.1)
+  checkpoint_every: 2       # generations between checkpoints
+  lattice: [8, 8, 7]        # workspace (S2)
+  phase_mode: random        # random (pass 2, S6) | cppn (pass 1, Fig. S2)
   objectives: [{name: displacement, sense: max}, {name: age, sense: min}, {name: contractile, sense: min}]
-  min_fill: 0.5             # pass 2 validity: >= 50 % of cells filled
-  min_contractile: 1
-  seconds: 10.0             # evaluation time (s); paper 10
-  settle: 1.0
+  min_fill: 0.5             # validity: >= 50 % of the 448 cells (pass 1: 0.25)
+  min_contractile: 1        # validity: >= 1 contractile voxel
+  seconds: 2.0              # evaluation time (s); paper 10 (S5.2)
+  settle: 1.0               # settle under gravity (s); paper 1
+  max_neutral_tries: 1500   # S4.1
+  mutation_mode: accumulate # accumulate (thesis) | restart (published code)
+  cppn_style: thesis        # thesis (inputs in [0,1]) | code ([-1,1], sigmoid outputs)
+  ranking: fronts           # fronts (thesis) | count (published "Pareto level")
+  tie_break: none           # none (thesis) | newer (published code)
 
 robustness:                 # thesis S7.1 (stages/robustness.py)
   copies: 20                # noisy copies per design, seeds first_seed..first_seed+copies-1
@@ -37,10 +44,23 @@ build_filter:               # thesis S7.2 (stages/build_filter.py)
   passive_threshold: 0.5    # B3: passive fraction must be strictly above this
   select: 1                 # how many passing designs to select for build (first in robustness order)
 
-protocol: {}                # thesis 7.4, S8 (stages/protocol.py); lab constants in protocols/
+protocol:                   # thesis 7.4, S8 (stages/protocol.py); lab constants in protocols/
+  constants: protocols      # protocols/ dir (or a lab_constants.yaml); a lab edits those files
+  body_length_um: null      # null: scale.body_length_um from the constants (750 um at cutting, S7.2)
+  upsample: null            # null: build.upsample (1 = cautery plan at design resolution)
+  organisms: null           # null: donors.organisms_per_design (6, S9.1)
+  force: false              # true: print stamped protocols even for designs that fail B1/B3
 
 transfer:                   # thesis S9 (stages/transfer.py)
   runs: 25
   seconds: 60.0
   sigma: 1.2566370614359172
   smooth_sigma_s: 30.0
+
+viewer:                     # xenoloop view (stages/view.py); replays for the web viewer
+  which: champions          # champions (all) | selected | passing: whose replays to precompute
+  rate_hz: 30.0             # trajectory sample rate (Hz)
+  seconds: null             # evaluation time (s) of each replay; null = environment default (10 s)
+  noisy: 0                  # extra noisy runs (S9.1 phase noise N(0, (0.4 pi)^2)); the transfer check uses 25
+  sigma: 1.2566370614359172 # phase noise s.d. (rad) for the noisy runs
+  seed: 1                   # noise seed of the noisy runs

@@ -39,6 +39,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="in-vivo body length used to scale lab tracks to voxels (S7.2: 850 um)")
     p.add_argument("--check", action="store_true",
                    help="build the catalogue, print it and exit without serving")
+    g = p.add_argument_group("precompute replays instead of serving (the Snakemake rule uses this)")
+    g.add_argument("--prepare", type=Path, default=None, metavar="OUT_DIR",
+                   help="simulate the chosen candidates upright + inverted and write "
+                        "OUT_DIR/{id}[.inverted|.noisyNN].trajectory.npz, then exit")
+    g.add_argument("--which", default="champions", choices=["champions", "selected", "passing"],
+                   help="candidates to prepare (default champions = all readable ones)")
+    g.add_argument("--rate", type=float, default=30.0, help="trajectory sample rate in Hz (default 30)")
+    g.add_argument("--noisy", type=int, default=0,
+                   help="also write this many noisy runs (S9.1 phase noise; default 0)")
+    g.add_argument("--sigma", type=float, default=0.4 * 3.141592653589793,
+                   help="phase noise sigma in radians for --noisy (default 0.4 pi)")
+    g.add_argument("--seed", type=int, default=1, help="noise seed for --noisy (default 1)")
     p.set_defaults(func=main)
 
 
@@ -57,6 +69,15 @@ def main(args: argparse.Namespace) -> int:
             print(f"  unreadable: {c.error}", file=sys.stderr)
     for p in catalog.problems:
         print(f"  warning: {p}", file=sys.stderr)
+    if args.prepare is not None:
+        from pipeline.viewer.prepare import choose, prepare_trajectories
+
+        cands = choose(catalog, args.which)
+        written = prepare_trajectories(cands, args.prepare, env=args.env, seconds=args.sim_seconds,
+                                       record_hz=args.rate, noisy=args.noisy, sigma=args.sigma,
+                                       seed=args.seed)
+        print(f"xenoloop view: wrote {len(written)} trajectories for {len(cands)} design(s) to {args.prepare}")
+        return 0
     if args.check:
         for c in catalog.candidates:
             print(f"  {c.label()}  [{c.verdict_text()}]  trajectories: {','.join(c.trajectories) or '-'}")

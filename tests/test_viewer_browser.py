@@ -1,0 +1,146 @@
+"""The viewer served for real: a viser server on a free port, opened in
+headless Debian Chromium through Playwright (never a downloaded browser).
+
+WebGL in headless Chromium here runs on SwiftShader (software WebGL2 via
+ANGLE/Vulkan) with the flags in CHROMIUM_FLAGS below; no --use-gl/--use-angle
+flags are needed (``--disable-gpu`` still leaves SwiftShader on). viser then
+shows a "Software WebGL rendering detected" toast in the top-left corner.
+
+Set XENOLOOP_ARTIFACTS=DIR to keep the screenshots.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pipeline.design import CONTRACTILE, PASSIVE
+from pipeline.viewer.app import ViewerApp
+from pipeline.viewer.catalog import build_catalog
+from pipeline.viewer.sample import write_sample_results
+from pipeline.viewer.scene import TISSUE_COLOURS
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_FLAGS = [
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--disable-default-apps", "--disable-extensions", "--metrics-recording-only",
+    "--window-size=1280,800",
+]
+
+
+@pytest.fixture
+def app(tmp_path):
+    root = write_sample_results(tmp_path / "results")
+    a = ViewerApp(build_catalog([root]), host="127.0.0.1", port=0, export_dir=tmp_path / "exports")
+    a.start()
+    yield a
+    a.stop()
+
+
+def _tissue_pixels(png: bytes, x_max: int = 900) -> tuple[int, int]:
+    """(red, cyan) pixel counts in the 3-D area left of the GUI panel."""
+    import cv2
+
+    img = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)[:, :x_max, ::-1].astype(int)
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    red = (r > 130) & (g < 80) & (b < 80)
+    cyan = (r < 90) & (g > 120) & (b > 150)
+    return int(red.sum()), int(cyan.sum())
+
+
+def _keep(path: Path) -> None:
+    out = os.environ.get("XENOLOOP_ARTIFACTS")
+    if out:
+        Path(out).mkdir(parents=True, exist_ok=True)
+        shutil.copy(path, Path(out) / path.name)
+
+
+def test_server_serves_page_and_handles_every_candidate(app, tmp_path):
+    """No browser: the page is served, every candidate (even the broken one)
+    can be shown with every toggle, export writes files, and stop() ends."""
+    with urllib.request.urlopen(app.url, timeout=10) as r:
+        assert r.status == 200 and len(r.read()) > 100_000
+    assert app.url.startswith("http://127.0.0.1:")
+    for c in app.catalog.candidates:
+        app.show(c.key)
+        assert app.main.candidate is c
+        if c.error:
+            assert "cannot be shown" in app.g_info.content and "c1-r099" in app.g_info.content
+            assert app.main.anim is None
+    app.show("c1/c1-r007")
+    assert "upright" in app.g_traj.options and "noisy02" in app.g_traj.options
+    assert app.main.anim is not None and app.main.anim.n_frames == 61
+    assert "structural error 312.5" in app.g_info.content
+    app.g_traj.value = "inverted"
+    assert app.main.note == "inverted about x"
+    for h in (app.g_phase, app.g_layers, app.g_cmp_on):
+        h.value = True
+    app.g_cmp.value = next(l for l in app.g_cmp.options if "c1-r003" in l)
+    assert app.compare.candidate is not None and app.compare.candidate.id == "c1-r003"
+    assert app.compare.x_offset > 0
+    app.g_frame.value = 30
+    assert "frame 31/61" in app.g_time.content
+    app._export("glb")
+    app._export("stl")
+    assert (tmp_path / "exports" / "c1-r007.glb").stat().st_size > 1000
+    assert (tmp_path / "exports" / "c1-r007.stl").stat().st_size > 1000
+    app.g_filter.value = "r011"
+    assert len(app.g_cand.options) == 1 and "c1-r011" in app.g_cand.options[0]
+    assert app.main.candidate.id == "c1-r011"  # the list now shows only it, so it is picked
+
+
+@pytest.mark.browser
+@pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian chromium not installed")
+def test_browser_renders_design_and_drives_server(app, tmp_path):
+    sync_api = pytest.importorskip("playwright.sync_api")
+    app.show("c1/c1-r003")  # half red, half cyan bar
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_FLAGS)
+        try:
+            page = browser.new_page(viewport={"width": 1280, "height": 800})
+            page.goto(app.url)
+            page.get_by_text("Connected").first.wait_for(timeout=30_000)
+            page.wait_for_selector("canvas", timeout=30_000)
+            renderer = page.evaluate(
+                "() => { const gl = document.createElement('canvas').getContext('webgl2');"
+                " if (!gl) return 'none'; const e = gl.getExtension('WEBGL_debug_renderer_info');"
+                " return e ? gl.getParameter(e.UNMASKED_RENDERER_WEBGL) : gl.getParameter(gl.RENDERER); }")
+            assert renderer != "none", "no WebGL2 in headless chromium"
+            red = cyan = 0
+            shot = tmp_path / "viewer_c1-r003.png"
+            for _ in range(20):  # wait for the mesh to arrive and draw
+                time.sleep(0.5)
+                png = page.screenshot(path=str(shot))
+                red, cyan = _tissue_pixels(png)
+                if red > 2000 and cyan > 2000:
+                    break
+            _keep(shot)
+            assert red > 2000 and cyan > 2000, f"design not drawn: red={red} cyan={cyan} ({renderer})"
+
+            # browser -> server: pick another candidate from the dropdown
+            page.locator(f"input[value='{app.g_cand.value}']").first.click()
+            page.get_by_role("option", name=next(l for l in app.g_cand.options if "c1-r007" in l)).click()
+            for _ in range(40):
+                if app.main.candidate is not None and app.main.candidate.id == "c1-r007":
+                    break
+                time.sleep(0.1)
+            assert app.main.candidate.id == "c1-r007"
+            # press Play in the page: the server advances the frame
+            page.get_by_text("Play", exact=True).click()
+            t0 = time.time()
+            while int(app.g_frame.value) == 0 and time.time() - t0 < 5:
+                time.sleep(0.1)
+            assert app.g_play.value and int(app.g_frame.value) > 0
+            time.sleep(1.0)
+            shot2 = tmp_path / "viewer_c1-r007_playing.png"
+            page.screenshot(path=str(shot2))
+            _keep(shot2)
+        finally:
+            browser.close()
