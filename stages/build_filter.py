@@ -95,7 +95,10 @@ def write_selected(directory: Path, designs: list[Design]) -> list[Path]:
     names = []
     try:
         for d in designs:
-            name = f"{_safe_name(d.id)}.design.json"
+            name, k = f"{_safe_name(d.id)}.design.json", 1
+            while name in names:  # two selected files with one id: keep both
+                k += 1
+                name = f"{_safe_name(d.id)}-{k}.design.json"
             d.save(tmp / name)
             names.append(name)
         if not directory.exists():

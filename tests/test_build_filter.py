@@ -409,3 +409,43 @@ def test_stage_design_directory_input(tmp_path):
     out = tmp_path / "o.csv"
     assert cli(["build-filter", str(d), "--out", str(out)]) == 0
     assert [r["id"] for r in read_csv(out)] == ["a-good", "b-muscle"]  # sorted by file name
+
+
+# ---------------------------------------------------------------- workflow
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+
+
+def _workflow_dir(tmp_path):
+    import shutil
+    designs = tmp_path / "results" / "cycle1" / "champions" / "designs"
+    designs.mkdir(parents=True)
+    save(designs, sandwich(), "c1-r001", run=1)
+    save(designs, block(tissue=C), "c1-r002", run=2)
+    shutil.copytree(ROOT / "examples", tmp_path / "examples")  # rule all globs these
+    return tmp_path
+
+
+def _snakemake(tmp_path, *extra):
+    import subprocess
+    cmd = ["snakemake", "--snakefile", str(ROOT / "Snakefile"), "--directory", str(tmp_path),
+           "--configfile", str(ROOT / "config" / "config.yaml"), "--cores", "1", *extra,
+           "--", "results/cycle1/build_filter/build_filter.csv"]
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=300)
+
+
+def test_workflow_dry_run_chains_robustness_into_build_filter(tmp_path):
+    r = _snakemake(_workflow_dir(tmp_path), "-n")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "rule robustness_filter:" in r.stdout and "checkpoint build_filter:" in r.stdout
+
+
+@pytest.mark.slow
+def test_workflow_runs_both_filters(tmp_path):
+    wd = _workflow_dir(tmp_path)
+    r = _snakemake(wd, "--config", 'robustness={"copies": 2, "seconds": 0.2, "settle": 0.1}')
+    assert r.returncode == 0, r.stdout + r.stderr
+    rows = read_csv(wd / "results/cycle1/build_filter/build_filter.csv")
+    assert {r["id"]: r["selected"] for r in rows} == {"c1-r001": "yes", "c1-r002": "no"}
+    assert (wd / "results/cycle1/build_filter/selected/c1-r001.design.json").exists()
+    rob = read_csv(wd / "results/cycle1/robustness/robustness.csv")
+    assert [r["copies"] for r in rob] == ["2", "2"]
