@@ -2,6 +2,7 @@
 
 import csv
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,7 +13,7 @@ from pipeline.filters.build_filter import (BuildFilterConfig, axis_gaps, b1_cont
                                            b2_stable_geometry, b3_mostly_passive, box_narrow_cells,
                                            judge, min_gap_width_voxels, orient_for_build,
                                            single_tissue_caps)
-from pipeline.lattice import rotate_grid
+from pipeline.lattice import rotate_grid, rotation_matrices
 
 
 # ---------------------------------------------------------------- fixtures
@@ -412,7 +413,7 @@ def test_stage_design_directory_input(tmp_path):
 
 
 # ---------------------------------------------------------------- workflow
-ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _workflow_dir(tmp_path):
@@ -449,3 +450,21 @@ def test_workflow_runs_both_filters(tmp_path):
     assert (wd / "results/cycle1/build_filter/selected/c1-r001.design.json").exists()
     rob = read_csv(wd / "results/cycle1/robustness/robustness.csv")
     assert [r["copies"] for r in rob] == ["2", "2"]
+
+
+def test_b1_prefers_epidermis_on_both_caps_when_rotating():
+    b = np.zeros((5, 6, 5), np.int8)
+    b[:, 1:, :] = P
+    b[2, 1, :] = C          # muscle column pierces top and bottom: z fails
+    b[2, 0, 2] = C          # a muscle bump is the whole y = 0 layer: y works, one cap muscle
+    assert not single_tissue_caps(b)
+    v = b1_contiguous_tissue(b)
+    assert v.passed and v.details["up"] in ("+x", "-x")  # x works with epidermis on both caps
+    assert (v.details["dorsal"], v.details["ventral"]) == ("passive", "passive")
+    ys = [r for r in rotation_matrices()
+          if abs(r[2, 1]) == 1 and single_tissue_caps(rotate_grid(b, r))]
+    assert ys  # y-up orientations exist too; they were passed over
+    c = block((4, 4, 4))
+    c[:, :, 0] = C          # identity works (muscle floor): kept although caps differ
+    v = b1_contiguous_tissue(c)
+    assert v.details["up"] == "+z" and (v.details["dorsal"], v.details["ventral"]) == ("passive", "contractile")

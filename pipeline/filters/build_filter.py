@@ -10,8 +10,9 @@ B1 contiguous tissue regions -- :func:`b1_contiguous_tissue`
     region, and (b) the dorsal-most and ventral-most occupied layers (top and
     bottom z) each hold a single tissue type (the two may differ). The
     design may be rotated: (b) is tried under all 24 axis-aligned proper
-    rotations (:func:`pipeline.lattice.rotation_matrices`, identity first)
-    and the first that works becomes the *build orientation*. (Rotations
+    rotations (:func:`pipeline.lattice.rotation_matrices`) and one that
+    works becomes the *build orientation* (:func:`build_rotation`: the
+    identity if it works, else one with epidermis on both caps). (Rotations
     about z keep the top and bottom layers, so in effect the three axes are
     tried as "up", each both ways; the published code tried only 3
     rotations.)
@@ -147,23 +148,39 @@ def _extreme_layers(body: np.ndarray, axis: int) -> tuple[int, int]:
 # B1 contiguous tissue regions
 # --------------------------------------------------------------------------
 
+def cap_tissues(body: np.ndarray) -> tuple[dict[int, int], dict[int, int]]:
+    """Tissue counts {type: voxels} of the dorsal-most (top z) and the
+    ventral-most (bottom z) occupied layers."""
+    occ_z = np.flatnonzero((body > EMPTY).any(axis=(0, 1)))
+    if occ_z.size == 0:
+        return {}, {}
+    return _tissues(body[:, :, occ_z[-1]]), _tissues(body[:, :, occ_z[0]])
+
+
 def single_tissue_caps(body: np.ndarray) -> bool:
     """True when the top and the bottom occupied z layers each hold one
     tissue type (the layering of S8 in the given orientation)."""
-    occ_z = np.flatnonzero((body > EMPTY).any(axis=(0, 1)))
-    if occ_z.size == 0:
-        return False
-    return (len(_tissues(body[:, :, occ_z[-1]])) == 1
-            and len(_tissues(body[:, :, occ_z[0]])) == 1)
+    top, bottom = cap_tissues(body)
+    return len(top) == 1 and len(bottom) == 1
 
 
 def build_rotation(body: np.ndarray) -> np.ndarray | None:
-    """First of the 24 axis-aligned rotations (identity first) under which
-    the dorsal- and ventral-most layers are single-tissue, or None."""
-    for rot in rotation_matrices():
-        if single_tissue_caps(rotate_grid(body, rot)):
-            return rot
-    return None
+    """The build orientation: one of the 24 axis-aligned rotations under
+    which the dorsal- and ventral-most layers are single-tissue, or None.
+
+    Preference: the identity (build the design as evolved); else a rotation
+    whose two caps are both passive (the S8 sandwich: ventral epidermis,
+    cardiac tissue, dorsal epidermis); else the first in
+    :func:`pipeline.lattice.rotation_matrices` order."""
+    best, best_key = None, None
+    for i, rot in enumerate(rotation_matrices()):
+        top, bottom = cap_tissues(rotate_grid(body, rot))
+        if len(top) != 1 or len(bottom) != 1:
+            continue
+        key = (i != 0, not (PASSIVE in top and PASSIVE in bottom), i)
+        if best_key is None or key < best_key:
+            best, best_key = rot, key
+    return best
 
 
 def b1_contiguous_tissue(body: np.ndarray) -> Conditional:
@@ -188,6 +205,10 @@ def b1_contiguous_tissue(body: np.ndarray) -> Conditional:
     rot = build_rotation(body)
     details: dict = {"pieces": pieces, "regions": regions, "rotation": None if rot is None else rot.tolist(),
                      "up": None if rot is None else _axis_label(rot)}
+    if rot is not None:
+        top, bottom = cap_tissues(rotate_grid(body, rot))
+        details["dorsal"] = TISSUE_NAMES[next(iter(top))]
+        details["ventral"] = TISSUE_NAMES[next(iter(bottom))]
     if rot is None:
         mixes = []
         for a in range(3):
@@ -399,8 +420,11 @@ def orient_for_build(design: Design, rotation: np.ndarray) -> Design:
     out = design.with_body(body, phase)
     out.fixed = [tuple(int(v) for v in (np.asarray(c) @ rot.T - shift)) for c in design.fixed]
     out.extra = dict(design.extra)
+    top, bottom = cap_tissues(out.body)
     out.extra["build"] = {"rotation": rot.tolist(), "source_id": design.id,
                           "source_file": design.source, "up": _axis_label(rot),
+                          "dorsal": TISSUE_NAMES.get(next(iter(top), None)),
+                          "ventral": TISSUE_NAMES.get(next(iter(bottom), None)),
                           "note": "cells moved by x' = R x (then shifted to start at 0); "
                                   "dorsal = top z layer, ventral = bottom z layer (S7.2, S8)"}
     if not single_tissue_caps(out.body):  # guard the rotate_grid convention
