@@ -198,7 +198,10 @@ class RobustnessScore:
 
     @property
     def std(self) -> float:
-        return float(np.std(self.scores, ddof=1)) if len(self.scores) > 1 else 0.0
+        if len(self.scores) < 2:
+            return 0.0
+        x = np.asarray(self.scores, float)
+        return float(np.std(x - x[0], ddof=1))  # shifted: exactly 0 for equal scores
 
     @property
     def min(self) -> float:
