@@ -35,6 +35,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--env", default="water", help="environment for on-demand simulation (default water)")
     p.add_argument("--sim-seconds", type=float, default=None,
                    help="evaluation time of on-demand simulation (default: the environment's)")
+    p.add_argument("--lab-data", type=Path, default=None,
+                   help="lab-data root with cycle{N}/{organism}/ (default: lab_data beside the results dir)")
     p.add_argument("--body-length-um", type=float, default=850.0,
                    help="in-vivo body length used to scale lab tracks to voxels (S7.2: 850 um)")
     p.add_argument("--check", action="store_true",
@@ -58,7 +60,7 @@ def main(args: argparse.Namespace) -> int:
     from pipeline.viewer.catalog import CatalogError, build_catalog
 
     try:
-        catalog = build_catalog(args.inputs)
+        catalog = build_catalog(args.inputs, lab_data=args.lab_data)
     except CatalogError as exc:
         print(f"xenoloop view: error: {exc}", file=sys.stderr)
         return 2

@@ -144,3 +144,41 @@ def test_browser_renders_design_and_drives_server(app, tmp_path):
             _keep(shot2)
         finally:
             browser.close()
+
+
+def test_on_demand_simulation_replays_upright_and_inverted(app):
+    """The Simulate button's work (run synchronously): pipeline.sim.simulate
+    with record=30 Hz, upright + inverted, bound to the right bodies."""
+    pytest.importorskip("pipeline.sim.engine")
+    app.sim_seconds = 0.3
+    app.show("c1/c1-r003")
+    app._simulate(app.main.candidate)
+    assert "done" in app.g_sim_status.content, app.g_sim_status.content
+    assert {"upright (simulated)", "inverted (simulated)"} <= set(app.g_traj.options)
+    app.g_traj.value = "inverted (simulated)"
+    assert app.main.note == "body stored in trajectory"
+    a = app.main.anim
+    assert a is not None and a.voxel_size == pytest.approx(0.05, rel=1e-3)
+    assert a.n_frames == pytest.approx((1.0 + 0.3) * 30 + 1, abs=2)  # settle 1 s + 0.3 s at 30 Hz
+    np.testing.assert_allclose(a.t[1] - a.t[0], 1 / 30, rtol=0.05)
+
+
+def test_prepare_writes_replays_the_catalog_finds(tmp_path):
+    pytest.importorskip("pipeline.sim.engine")
+    from pipeline.cli import main
+
+    root = write_sample_results(tmp_path / "results", lab=False)
+    out = root / "cycle1" / "viewer" / "trajectories"
+    assert main(["view", str(root), "--prepare", str(out), "--which", "selected", "--sim-seconds", "0.2",
+                 "--noisy", "2"]) == 0
+    names = sorted(p.name for p in out.glob("c1-r007.*.npz"))
+    assert names == ["c1-r007.inverted.trajectory.npz", "c1-r007.noisy00.trajectory.npz",
+                     "c1-r007.noisy01.trajectory.npz", "c1-r007.trajectory.npz"]
+    cat = build_catalog([root])
+    c7 = cat.by_key("c1/c1-r007")
+    from pipeline.viewer.scene import body_for_trajectory, load_trajectory
+
+    tr = load_trajectory(c7.trajectories["inverted"])
+    assert tr.pos.dtype == np.float32 and tr.body is not None
+    body, _, how = body_for_trajectory(c7.design, tr)
+    assert how == "body stored in trajectory" and np.array_equal(body, c7.design.body[:, ::-1, ::-1])

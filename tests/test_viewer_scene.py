@@ -260,8 +260,10 @@ def test_catalog_reads_results_dir_and_survives_broken_file(tmp_path):
     assert c7.verdicts == {"B1": "pass", "B2": "pass", "B3": "pass"} and c7.passes_build_filter
     assert set(c7.trajectories) == {"upright", "inverted", "noisy00", "noisy01", "noisy02"}
     assert c7.structure[0]["structural_error_um"] == "312.5"
-    assert len(c7.lab_tracks) == 1
+    assert [(t.organism, t.orientation) for t in c7.lab_tracks] == [("org1", "upright"), ("org2", "inverted")]
     np.testing.assert_allclose(c7.lab_tracks[0].xy_um[-1], [1800.0, 480.0])
+    # org2 was filmed with the body's +x along the video's +y: turned back into the design frame
+    np.testing.assert_allclose(c7.lab_tracks[1].xy_um[-1], [1200.0, 0.0], atol=1e-9)
     c3 = cat.by_key("c1/c1-r003")
     assert c3.verdicts["B3"] == "fail" and "50.0 % passive" in c3.reasons["B3"]
     assert not c3.selected and c3.passes_build_filter is False

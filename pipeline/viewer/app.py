@@ -157,6 +157,8 @@ class ViewerApp:
             self.g_noisy = gui.add_checkbox("All noisy runs' traces", True)
             self.g_sim = gui.add_button("Simulate upright + inverted",
                                         hint="runs pipeline.sim.simulate(record=30 Hz) for this design")
+            self.g_sim_noisy = gui.add_button("Simulate 25 noisy runs (S9.1)",
+                                              hint="phase noise N(0, (0.4 pi)^2) on contractile voxels")
             self.g_sim_status = gui.add_markdown("")
         with gui.add_folder("Show"):
             self.g_phase = gui.add_checkbox("Phase offsets (colour map)", False,
@@ -185,6 +187,7 @@ class ViewerApp:
         self.g_cmp.on_update(lambda _: self._on_compare())
         self.g_play.on_update(lambda _: self._reset_clock())
         self.g_sim.on_click(lambda _: self._simulate_async())
+        self.g_sim_noisy.on_click(lambda _: self._simulate_async(noisy=25))
         self.g_glb.on_click(lambda _: self._export("glb"))
         self.g_stl.on_click(lambda _: self._export("stl"))
 
@@ -399,7 +402,7 @@ class ViewerApp:
                                                          colors=COM_COLOUR, thickness=0.08))
         if self.g_noisy.value:
             for lab, other in slot.trajectories.items():
-                if lab == slot.traj_label or not lab.startswith("noisy") or other.n_frames < 2:
+                if lab == slot.traj_label or not _is_noisy(lab) or other.n_frames < 2:
                     continue
                 vs = slot.anim.voxel_size if slot.anim else S.infer_voxel_size_any(other.pos[0]) or 0.05
                 seg = S.com_segments(other.com / vs)
@@ -555,29 +558,32 @@ class ViewerApp:
                         self._apply_frame(k)
 
     # ------------------------------------------------------- simulate/export
-    def _simulate_async(self) -> None:
+    def _simulate_async(self, noisy: int = 0) -> None:
         c = self.main.candidate
         if c is None or c.design is None:
             self.g_sim_status.content = "nothing to simulate"
             return
-        self.g_sim.disabled = True
-        self.g_sim_status.content = f"simulating {_md(c.id)} upright + inverted …"
-        threading.Thread(target=self._simulate, args=(c,), daemon=True).start()
+        self.g_sim.disabled = self.g_sim_noisy.disabled = True
+        what = f"{noisy} noisy runs" if noisy else "upright + inverted"
+        self.g_sim_status.content = f"simulating {_md(c.id)} {what} …"
+        threading.Thread(target=self._simulate, args=(c, noisy), daemon=True).start()
 
-    def _simulate(self, c: Candidate) -> None:
+    def _simulate(self, c: Candidate, noisy: int = 0) -> None:
         try:
             trajs = simulate_trajectories(c.design, env=self.env, seconds=self.sim_seconds,
-                                          record_hz=self.record_hz)
-            self._sim_cache[c.key] = trajs
-            msg = ", ".join(f"{k}: {v.com[-1, 0] - v.com[0, 0]:+.3f} m in x" for k, v in trajs.items())
-            self.g_sim_status.content = f"done ({msg})"
+                                          record_hz=self.record_hz, noisy=noisy)
+            self._sim_cache.setdefault(c.key, {}).update(trajs)
+            disp = {k: float(np.linalg.norm(v.com[-1, :2] - v.com[0, :2])) for k, v in trajs.items()}
+            msg = (f"{len(disp)} runs, median planar displacement {np.median(list(disp.values())):.3f} m"
+                   if noisy else ", ".join(f"{k}: {v:.3f} m" for k, v in disp.items()))
+            self.g_sim_status.content = f"done ({msg}; includes settling)"
             if self.main.candidate is c:
                 self.show(c.key)
         except Exception as exc:  # engine missing, unstable... show, do not crash the server
             log.exception("simulation failed")
             self.g_sim_status.content = f"simulation failed: {_md(str(exc))}"
         finally:
-            self.g_sim.disabled = False
+            self.g_sim.disabled = self.g_sim_noisy.disabled = False
 
     def _export(self, fmt: str) -> None:
         c = self.main.candidate
@@ -626,15 +632,25 @@ class ViewerApp:
 
 
 def simulate_trajectories(design: Design, env: str = "water", seconds: float | None = None,
-                          record_hz: float = 30.0) -> dict[str, S.TrajectoryData]:
-    """Upright and inverted (S9.1) replays of a design from the simulator,
-    labelled ``upright (simulated)`` and ``inverted (simulated)``."""
+                          record_hz: float = 30.0, noisy: int = 0, sigma: float = 0.4 * math.pi,
+                          seed: int = 1) -> dict[str, S.TrajectoryData]:
+    """Replays of a design from the simulator (one batch): upright and
+    inverted (S9.1), labelled ``upright (simulated)``/``inverted (simulated)``;
+    with ``noisy`` > 0 instead that many noisy runs ``noisyNN (simulated)``
+    (N(0, sigma^2) on contractile phases, seeds (seed, i), S9.1)."""
     from pipeline.sim import simulate
+    from pipeline.viewer.prepare import noisy_phase
 
-    inv = design.with_body(S.invert_body(design.body), S.invert_body(design.phase), id=f"{design.id}-inverted")
+    if noisy:
+        designs = [design.with_phase(noisy_phase(design, i, sigma, seed), id=f"{design.id}-n{i}")
+                   for i in range(noisy)]
+        labels = [f"noisy{i:02d} (simulated)" for i in range(noisy)]
+    else:
+        designs = [design, design.with_body(S.invert_body(design.body), S.invert_body(design.phase),
+                                            id=f"{design.id}-inverted")]
+        labels = ["upright (simulated)", "inverted (simulated)"]
     out: dict[str, S.TrajectoryData] = {}
-    for label, d, res in zip(("upright (simulated)", "inverted (simulated)"), (design, inv),
-                             simulate([design, inv], env, seconds=seconds, record=record_hz)):
+    for label, d, res in zip(labels, designs, simulate(designs, env, seconds=seconds, record=record_hz)):
         if res.trajectory is None:
             raise RuntimeError(f"{d.id}: simulator returned no trajectory ({res.error or 'unknown'})")
         tr = res.trajectory
@@ -642,6 +658,13 @@ def simulate_trajectories(design: Design, env: str = "water", seconds: float | N
                                       pos=np.asarray(tr.pos, float), label=label, source="simulated",
                                       body=d.body.copy())
     return out
+
+
+def _is_noisy(label: str) -> bool:
+    """Noisy transfer-check runs (S9.1): noisy07, n7, n7-inverted..."""
+    import re
+
+    return re.match(r"^(noisy|n)\d+", label) is not None
 
 
 def _traj_order(label: str) -> tuple:

@@ -416,8 +416,14 @@ def read_track(path: Path, problems: list[str], organism: str = "", orientation:
     return LabTrack(organism=organism, orientation=orientation, t=t, xy_um=xy, source=str(path))
 
 
-def build_catalog(inputs: Iterable[str | os.PathLike]) -> Catalog:
+def build_catalog(inputs: Iterable[str | os.PathLike],
+                  lab_data: str | os.PathLike | None = None) -> Catalog:
     """Discover candidates from results directories and/or design files.
+
+    ``lab_data`` is the lab-data root (``lab_data/cycle{N}/{organism}/``,
+    lab_data/README.md); by default ``lab_data`` beside the results
+    directory. Its tracks are attached once the cycle has been scored
+    (``transfer/structure.csv`` or ``behaviour.csv`` exists).
 
     Raises :class:`CatalogError` for a path that does not exist or a
     directory in which no design file can be found; a single unreadable
@@ -453,7 +459,7 @@ def build_catalog(inputs: Iterable[str | os.PathLike]) -> Catalog:
         found = 0
         if cycle_dirs:
             for cd in cycle_dirs:
-                found += _scan_cycle(cd, add, problems, p)
+                found += _scan_cycle(cd, add, problems, p, lab_data)
         else:
             for f in sorted(p.rglob("*.design.json")):
                 c = _load_candidate(f, _cycle_of(f), None)
@@ -469,7 +475,54 @@ def build_catalog(inputs: Iterable[str | os.PathLike]) -> Catalog:
     return Catalog(candidates=cands, problems=problems, roots=roots)
 
 
-def _scan_cycle(cd: Path, add, problems: list[str], root: Path) -> int:
+def _lab_roots(root: Path, lab_data: str | os.PathLike | None) -> list[Path]:
+    if lab_data is not None:
+        return [Path(lab_data)]
+    base = root.parent if _CYCLE_RE.match(root.name) is None else root.parent.parent
+    return [base / "lab_data", root / "lab_data"]
+
+
+def _attach_lab_data(cands: list[Candidate], cycle: int, roots: list[Path], problems: list[str]) -> None:
+    """Tracks of the organisms built from these designs (S9.1), read with the
+    transfer stage's strict loader; each track is turned into the design's
+    frame (``body_axis_deg`` is the design's +x direction in the video)."""
+    import math
+
+    import numpy as np
+
+    try:
+        from pipeline.labdata.loader import load_cycle
+    except ImportError:  # transfer stage not installed: behaviour.csv track column only
+        return
+    by_id = {c.id: c for c in cands}
+    for root in roots:
+        folder = root / f"cycle{cycle}"
+        if not folder.is_dir():
+            continue
+        try:
+            data = load_cycle(folder)
+        except Exception as exc:  # never let lab data stop the viewer
+            problems.append(f"{folder}: cannot read lab data: {exc}")
+            return
+        problems.extend(str(e) for e in data.errors)
+        for org in data.organisms:
+            c = by_id.get(org.design_id)
+            if c is None:
+                continue
+            have = {t.source for t in c.lab_tracks}
+            for tr in org.tracks:
+                if tr.path in have:
+                    continue
+                a = -math.radians(tr.body_axis_deg)
+                rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+                xy = np.column_stack([tr.x_um, tr.y_um]) @ rot.T
+                c.lab_tracks.append(LabTrack(organism=org.name, orientation=tr.orientation, t=tr.t,
+                                             xy_um=xy, source=tr.path))
+        return
+
+
+def _scan_cycle(cd: Path, add, problems: list[str], root: Path,
+                lab_data: str | os.PathLike | None = None) -> int:
     cycle = int(_CYCLE_RE.match(cd.name).group(1))
     by_id: dict[str, Candidate] = {}
     ordered: list[Candidate] = []
@@ -497,6 +550,7 @@ def _scan_cycle(cd: Path, add, problems: list[str], root: Path) -> int:
     if st.is_file() or be.is_file():
         _apply_lab(ordered, read_table(st, problems) if st.is_file() else [],
                    read_table(be, problems) if be.is_file() else [], tdir, problems)
+        _attach_lab_data(ordered, cycle, _lab_roots(root, lab_data), problems)
     for c in ordered:
         dirs = [cd / "viewer" / "trajectories", cd / "viewer" / "trajectories" / c.id,
                 tdir / "trajectories", tdir / "trajectories" / c.id]

@@ -57,8 +57,10 @@ def synthetic_trajectory(design: Design, seconds: float = 2.0, rate: float = 30.
     return {"t": t, "com": pos.mean(axis=1), "pos": pos.astype(np.float32)}
 
 
-def write_sample_results(root: str | Path, broken: bool = True, lab: bool = True) -> Path:
-    """Write the sample cycle under ``root`` and return ``root``."""
+def write_sample_results(root: str | Path, broken: bool = True, lab: bool = True,
+                         lab_root: str | Path | None = None) -> Path:
+    """Write the sample cycle under ``root`` (and, with ``lab``, one organism
+    under ``lab_root``, default ``lab_data`` beside ``root``); return ``root``."""
     from pipeline.viewer.scene import invert_body
 
     root = Path(root)
@@ -101,6 +103,17 @@ def write_sample_results(root: str | Path, broken: bool = True, lab: bool = True
         write_csv_atomic(track, ["t", "x_um", "y_um"], [[f"{x:g}", f"{30 * x:.1f}", f"{8 * x:.1f}"] for x in t])
         write_csv_atomic(trx / "behaviour.csv", ["organism", "design", "orientation", "displacement_um", "track"],
                          [["org1", sel.id, "upright", 1850.0, "tracks/org1_upright.csv"]])
+        # the same organism as the lab delivers it (lab_data/README.md): an
+        # inverted track filmed with the body's +x axis pointing along +y
+        org = Path(lab_root) if lab_root is not None else root.parent / "lab_data"
+        org = org / "cycle1" / "org2"
+        write_text_atomic(org / "metadata.yaml",
+                          "format: xenoloop.lab_data/1\ndesign_id: c1-r007\ncycle: 1\norganism: org2\n"
+                          "date: '2026-01-01'\nnotes: synthetic sample for the viewer tests\ntracks:\n"
+                          "  - {file: tracks/org2_inverted_run01.csv, orientation: inverted, fps: 30,"
+                          " units: um, body_axis_deg: 90}\n")
+        write_csv_atomic(org / "tracks" / "org2_inverted_run01.csv", ["t_s", "x_um", "y_um"],
+                         [[f"{x:g}", "0.0", f"{20 * x:.1f}"] for x in t])
     return root
 
 
