@@ -51,11 +51,28 @@ protocol:                   # thesis 7.4, S8 (stages/protocol.py); lab constants
   organisms: null           # null: donors.organisms_per_design (6, S9.1)
   force: false              # true: print stamped protocols even for designs that fail B1/B3
 
-transfer:                   # thesis S9 (stages/transfer.py)
-  runs: 25
-  seconds: 60.0
-  sigma: 1.2566370614359172
-  smooth_sigma_s: 30.0
+transfer:                   # thesis 7.4, S9 (stages/transfer.py); lab data layout: lab_data/README.md
+  lab_dir: lab_data         # lab data root; cycle N is read from {lab_dir}/cycle{N}
+  designs: [examples/designs]   # extra design folders/files searched for the ids in metadata.yaml
+  runs: 10                  # noisy silico runs per orientation; paper 25 (S9.1)
+  seconds: 20.0             # silico evaluation time (s); paper 60 (18750 steps)
+  settle: null              # settle time (s); null = environment default (1 s = 312 steps)
+  sigma: 0.4pi              # phase noise s.d. (rad), N(0, (0.4 pi)^2) (S9.1)
+  seed: 0                   # noise seed of the silico runs
+  smooth_sigma_s: 30.0      # Gaussian smoothing of lab tracks (s) (S9.1)
+  invert_axis: x            # inverted = 180 deg about the transverse plane: about x (dorsal <-> ventral)
+  record_hz: 2.0            # silico trajectory sampling for the Fig. 7.4 plot (Hz)
+  threshold: 10.0           # autocrop threshold (/255) (S9.1)
+  use_colour: true          # use the channel convention (green FITC passive, red TRITC cardiac) in label matching
+  score_all_candidates: true  # also rank every other known design for each picture ("which one was built?")
+  pose_grid:                # perspectives searched (S9.1), degrees
+    elevation: [-40, 60]
+    azimuth: [-120, -60]
+    rotation: [0, 30]
+    step: 10
+  body_length_um: null      # organism diameter without a picture scale; null = build_filter.body_length_um
+  environment: null         # null = the top-level environment
+  overlays: true            # write overlays/{organism}/{picture}.png
 
 viewer:                     # xenoloop view (stages/view.py); replays for the web viewer
   which: champions          # champions (all) | selected | passing: whose replays to precompute

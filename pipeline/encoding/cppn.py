@@ -526,14 +526,13 @@ def random_genome(rng: np.random.Generator, outputs: Iterable[str] = BODY_OUTPUT
         add_edge(g, rng)
     for _ in range(5):
         remove_edge(g, rng)
+    edges = g.edges()          # the edge set is fixed while weights are perturbed
+    for _ in range(100 if edges else 0):
+        u, v = _choice(rng, edges)
+        w = g.graph.edges[u, v]["weight"]
+        g.graph.edges[u, v]["weight"] = float(np.clip(w + rng.normal(0.0, WEIGHT_SIGMA), -1.0, 1.0))
+    cand = [n for n in g.vertices() if g.graph.nodes[n]["kind"] != "input"]
     for _ in range(100):
-        edges = g.edges()
-        if edges:
-            u, v = _choice(rng, edges)
-            w = g.graph.edges[u, v]["weight"]
-            g.graph.edges[u, v]["weight"] = float(np.clip(w + rng.normal(0.0, WEIGHT_SIGMA), -1.0, 1.0))
-    for _ in range(100):
-        cand = [n for n in g.vertices() if g.graph.nodes[n]["kind"] != "input"]
         g.graph.nodes[_choice(rng, cand)]["fn"] = _random_fn(rng)
     prune(g)
     return g

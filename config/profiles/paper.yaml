@@ -1,0 +1,17 @@
+# paper profile: the published scale (thesis S5.1, S5.3) for a cluster.
+# Use: snakemake --configfile config/profiles/paper.yaml --executor slurm --jobs 100
+# Each stage owns its own section here, as in config/config.yaml.
+generator:                  # thesis S4, S5 (stages/evolve.py)
+  runs: 100                 # seeds 1..100 (S5.1)
+  generations: 1000
+  population: 50
+  n_random: 1
+  checkpoint_every: 10
+  lattice: [8, 8, 7]
+  phase_mode: random        # pass 2 (S6); pass 1 used cppn with min_fill 0.25
+  objectives: [{name: displacement, sense: max}, {name: age, sense: min}, {name: contractile, sense: min}]
+  min_fill: 0.5
+  min_contractile: 1
+  seconds: 10.0
+  settle: 1.0
+  max_neutral_tries: 1500

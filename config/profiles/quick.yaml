@@ -1,0 +1,10 @@
+# quick profile: a meaningful design cycle on 2 cores in minutes.
+# Use: snakemake --cores 2 --configfile config/profiles/quick.yaml
+# Each stage owns its own section here, as in config/config.yaml.
+generator:                  # thesis S4, S5 (stages/evolve.py)
+  runs: 3
+  generations: 5
+  population: 8
+  checkpoint_every: 2
+  seconds: 2.0
+  settle: 1.0
