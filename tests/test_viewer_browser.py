@@ -169,6 +169,7 @@ def test_prepare_writes_replays_the_catalog_finds(tmp_path):
 
     root = write_sample_results(tmp_path / "results", lab=False)
     out = root / "cycle1" / "viewer" / "trajectories"
+    shutil.rmtree(out)  # drop the sample's synthetic replays
     assert main(["view", str(root), "--prepare", str(out), "--which", "selected", "--sim-seconds", "0.2",
                  "--noisy", "2"]) == 0
     names = sorted(p.name for p in out.glob("c1-r007.*.npz"))
