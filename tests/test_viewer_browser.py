@@ -180,6 +180,8 @@ def test_prepare_writes_replays_the_catalog_finds(tmp_path):
     from pipeline.viewer.scene import body_for_trajectory, load_trajectory
 
     tr = load_trajectory(c7.trajectories["inverted"])
-    assert tr.pos.dtype == np.float32 and tr.body is not None
+    with np.load(c7.trajectories["inverted"]) as z:
+        assert z["pos"].dtype == np.float32 and z["pos"].shape == (tr.n_frames, c7.design.n_voxels, 3)
+    assert tr.body is not None
     body, _, how = body_for_trajectory(c7.design, tr)
     assert how == "body stored in trajectory" and np.array_equal(body, c7.design.body[:, ::-1, ::-1])
