@@ -1,10 +1,135 @@
-"""Self-collision between surface voxels (thesis S3; PHYSICS.md 2.9, 4).
-Placeholder: being implemented."""
+"""Self-collision between surface voxels (thesis S3; PHYSICS.md 2.9 and 4).
+
+Candidates are pairs of surface voxels (fewer than 6 links) of the same
+design that are more than 5 links apart along the link graph (or not
+connected at all). That exclusion is static, so it is computed once per
+design by breadth-first search. The watched pair list is a broad phase
+only: a design's list is rebuilt when any of its surface voxels has moved
+more than 0.5 L since that design's last rebuild, and holds the candidate
+pairs whose centres are closer than 2.5 L. Between rebuilds an unlisted pair
+stays >= 1.5 L apart while contact needs d < r0 <= 1.43 L, so the list never
+misses a contact and the forces do not depend on when lists are rebuilt -
+which is also why a design gives identical results alone or in a batch.
+
+A listed pair in contact (r0 - d > 0, tested in float32 as Voxelyze does)
+pushes its voxels apart along the centre line with a spring-dashpot:
+f = k_c (r0 - d) + c_c (v1 - v2).n, r0 = 0.625 (s1 + s2), no tangential term
+and no moment.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import shortest_path
+
+#: pairs at most this many links apart never collide
+EXCLUDE_HOPS = 5
+#: broad phase: list pairs closer than this (in L) ...
+LIST_RADIUS = 2.5
+#: ... and rebuild once any surface voxel moved this far (in L)
+REBUILD_MOVE = 0.5
+
+
+def candidate_pairs(topo) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(i, j, design) of all candidate pairs, i < j, grouped by design."""
+    ci, cj, cd = [], [], []
+    surface = topo.n_links_of < 6
+    for b in range(topo.n_designs):
+        lo, hi = int(topo.offsets[b]), int(topo.offsets[b + 1])
+        n = hi - lo
+        if n < 2:
+            continue
+        sel = (topo.link_design == b)
+        a, c = topo.neg[sel] - lo, topo.pos[sel] - lo
+        g = csr_matrix((np.ones(len(a)), (a, c)), shape=(n, n))
+        surf = np.flatnonzero(surface[lo:hi])
+        if len(surf) < 2:
+            continue
+        dist = shortest_path(g, method="D", directed=False, unweighted=True,
+                             indices=surf)[:, surf]
+        ii, jj = np.nonzero(np.triu(dist > EXCLUDE_HOPS, k=1))
+        ci.append(surf[ii] + lo)
+        cj.append(surf[jj] + lo)
+        cd.append(np.full(len(ii), b))
+    if not ci:
+        z = np.zeros(0, np.int64)
+        return z, z, z
+    return np.concatenate(ci), np.concatenate(cj), np.concatenate(cd)
 
 
 class Collider:
-    def __init__(self, st):
-        self.st = st
+    """Per-batch collision state: candidates, watched lists, forces."""
 
-    def add_forces(self, out):
-        return None
+    def __init__(self, st) -> None:
+        self.st = st
+        topo = st.topo
+        self.ci, self.cj, self.cd = candidate_pairs(topo)
+        B = topo.n_designs
+        self.cand_off = np.searchsorted(self.cd, np.arange(B + 1))
+        self.surface = topo.n_links_of < 6
+        self.has_cand = np.diff(self.cand_off) > 0
+        self.ref_pos = st.x.copy()
+        self.lists: list[np.ndarray] = [np.zeros(0, np.int64) for _ in range(B)]
+        self.built = np.zeros(B, bool)
+        self.pi = np.zeros(0, np.int64)
+        self.pj = np.zeros(0, np.int64)
+        self.rebuilds = 0
+        L = st.c.L
+        self.list_r2 = (LIST_RADIUS * L) ** 2
+        self.move_r2 = (REBUILD_MOVE * L) ** 2
+
+    def _refresh(self) -> None:
+        st, topo = self.st, self.st.topo
+        if not self.has_cand.any():
+            return
+        moved = ((st.x - self.ref_pos) ** 2).sum(0) > self.move_r2
+        moved &= self.surface
+        need = np.zeros(topo.n_designs, bool)
+        if moved.any():
+            need[np.unique(topo.design_of[moved])] = True
+        need |= ~self.built
+        need &= self.has_cand
+        if not need.any():
+            return
+        x = st.x
+        for b in np.flatnonzero(need):
+            lo, hi = self.cand_off[b], self.cand_off[b + 1]
+            i, j = self.ci[lo:hi], self.cj[lo:hi]
+            dv = x[:, j] - x[:, i]
+            close = (dv * dv).sum(0) < self.list_r2
+            self.lists[b] = np.flatnonzero(close) + lo
+            v0, v1 = topo.offsets[b], topo.offsets[b + 1]
+            self.ref_pos[:, v0:v1] = x[:, v0:v1]
+            self.built[b] = True
+            self.rebuilds += 1
+        idx = np.concatenate(self.lists) if self.lists else np.zeros(0, np.int64)
+        self.pi, self.pj = self.ci[idx], self.cj[idx]
+
+    def add_forces(self, out: np.ndarray) -> None:
+        """Add contact forces of this step's start-of-step state to out (3, N)."""
+        self._refresh()
+        if self.pi.size == 0:
+            return
+        st = self.st
+        c = st.c
+        i, j = self.pi, self.pj
+        xi, xj = st.x[:, i], st.x[:, j]
+        r0 = 0.625 * (st.s[i] + st.s[j])
+        # contact test in float32, as Voxelyze evaluates it (PHYSICS.md 2.9)
+        off32 = (xj - xi).astype(np.float32)
+        d32 = np.sqrt(off32[0] * off32[0] + off32[1] * off32[1] + off32[2] * off32[2])
+        touch = (r0.astype(np.float32) - d32) > np.float32(0.0)
+        if not touch.any():
+            return
+        k = np.flatnonzero(touch)
+        i, j = i[k], j[k]
+        dv = xj[:, k] - xi[:, k]
+        d = np.sqrt((dv * dv).sum(0))
+        n = dv / d
+        vrel = (st.p[:, i] - st.p[:, j]) / c.m
+        f = c.k_collision * (r0[k] - d) + c.c_collision * (vrel * n).sum(0)
+        N = st.topo.n_voxels
+        for a in range(3):
+            fa = f * n[a]
+            out[a] += np.bincount(j, weights=fa, minlength=N) - np.bincount(i, weights=fa, minlength=N)

@@ -23,6 +23,7 @@ import math
 import numpy as np
 
 from pipeline.design import Design
+from pipeline.sim._alloc import tune_allocator
 from pipeline.sim.api import SimResult, Trajectory
 from pipeline.sim.environment import Environment
 from pipeline.sim.quaternion import (angle_to_pos_x, from_rotation_vector, mat_t_vec, mat_vec, qmul,
@@ -108,7 +109,10 @@ class BatchState:
         self.neg_sign[2, zs] = -1.0
         self.ys, self.zs = ys, zs
         import scipy.sparse as sp
-        self.scatter = sp.hstack([topo.scatter_neg, topo.scatter_pos], format="csr")
+        # CSC: each column (link end) has one entry, so the product streams
+        # through the loads; a voxel's terms are summed in column order,
+        # which does not depend on the rest of the batch
+        self.scatter = sp.hstack([topo.scatter_neg, topo.scatter_pos], format="csc")
         self.scatter.sort_indices()
         self.loads = np.zeros((6, 2 * Lk))
         self.unstable = np.zeros(topo.n_designs, bool)
@@ -436,6 +440,7 @@ def _check_stability(st: BatchState, dt: float) -> None:
 def run_batch(designs: list[Design], env: Environment, record: float | None = None,
               observer=None) -> list[SimResult]:
     """Simulate designs together for settle + evaluation steps (S5.2)."""
+    tune_allocator()
     topo = build_topology(designs)
     st = BatchState(topo, env)
     dt = env.time_step

@@ -79,13 +79,23 @@ def to_rotation_vector(q: Quat) -> Vec:
 
 
 def from_rotation_vector(r: Vec) -> Quat:
-    """Quat3D::FromRotationVector: quaternion of rotation vector r (Taylor
-    branch for tiny angles, trigonometric branch only where needed)."""
+    """Quat3D::FromRotationVector: quaternion of rotation vector r.
+
+    Voxelyze uses a 2nd-order Taylor branch for tiny angles and cos/sin
+    otherwise. Per-step voxel rotations are small, so for half-angles below
+    0.02 rad the trigonometric branch is evaluated as its Taylor series to
+    8th order (truncation < 1e-19, i.e. the same doubles up to rounding) -
+    NumPy's sin/cos cost ~10x a multiply here."""
     tx, ty, tz = r[0] * 0.5, r[1] * 0.5, r[2] * 0.5
     m2 = tx * tx + ty * ty + tz * tz
-    w = 1.0 - 0.5 * m2
-    s = 1.0 - m2 * (1.0 / 6.0)
-    big = np.flatnonzero(m2 * m2 >= DBL_EPSILONx24)
+    taylor2 = m2 * m2 < DBL_EPSILONx24
+    # cos m and sin(m)/m by Horner in m^2
+    w = 1.0 + m2 * (-0.5 + m2 * (1.0 / 24.0 + m2 * (-1.0 / 720.0 + m2 * (1.0 / 40320.0))))
+    s = 1.0 + m2 * (-1.0 / 6.0 + m2 * (1.0 / 120.0 + m2 * (-1.0 / 5040.0 + m2 * (1.0 / 362880.0))))
+    if taylor2.any():
+        w = np.where(taylor2, 1.0 - 0.5 * m2, w)
+        s = np.where(taylor2, 1.0 - m2 * (1.0 / 6.0), s)
+    big = np.flatnonzero(m2 >= 4e-4)
     if big.size:
         m = np.sqrt(m2[big])
         w[big] = np.cos(m)
