@@ -107,7 +107,7 @@ def check_design(design: Design, rotations_tried: bool = False) -> Verdict:
     return v
 
 
-_FAIL = {"fail", "failed", "false", "no", "0", "x"}
+_FAIL = {"fail", "failed", "false", "no", "0", "x", "error"}
 
 
 def read_build_filter(path: str | os.PathLike, design_id: str) -> Verdict | None:

@@ -72,10 +72,10 @@ def band_maps(bands: Sequence[Band], um_per_voxel: float, path: Path,
         m = bands[i].map
         ax.imshow(m.T, origin="lower", cmap=TISSUE_CMAP, vmin=0, vmax=2, interpolation="nearest",
                   extent=(0, m.shape[0] * h, 0, m.shape[1] * h))
-        for x in range(m.shape[0] + 1):
-            ax.axvline(x * h, color="#bbbbbb", lw=0.3)
-        for y in range(m.shape[1] + 1):
-            ax.axhline(y * h, color="#bbbbbb", lw=0.3)
+        ax.set_xticks(np.arange(m.shape[0] + 1) * h, minor=True)
+        ax.set_yticks(np.arange(m.shape[1] + 1) * h, minor=True)
+        ax.grid(which="minor", color="#444444", lw=0.3, alpha=0.6)
+        ax.tick_params(which="minor", length=0)
         ax.set_title(labels[i], fontsize=6.5)
         ax.tick_params(labelsize=5, length=2)
         ax.set_xlabel("x [µm]", fontsize=5.5, labelpad=1)

@@ -21,35 +21,39 @@ transferability stage reads back::
 ``{organism}`` is ``{design_id}-o{i:02d}`` (i = 1..organisms) with any
 character outside ``[A-Za-z0-9._-]`` in the design id replaced by ``_``.
 
-``metadata.yaml`` (format ``xenoloop.lab_data/1``)::
+``metadata.yaml`` (format ``xenoloop.lab_data/1``; the keys the lab-data
+reader ``pipeline/labdata/loader.py`` uses are marked *)::
 
     format: xenoloop.lab_data/1
-    design_id: c1-r052          # the design this organism embodies
+    design_id: c1-r052          # * the design this organism embodies
     cycle: 1
     organism: c1-r052-o01
     build_method: stacked       # stacked | dissociated
-    date: null                  # YYYY-MM-DD of imaging (lab fills)
+    date: null                  # * YYYY-MM-DD of imaging (lab fills)
     operator: null
     temperature_C: 20
     medium: 0.75x MMR
-    notes: ""
-    images:                     # one entry per still image
-      - file: images/c1-r052-o01_dorsal_FITC.png   # relative to the organism dir
-        orientation: dorsal     # view of the organism (lab's words)
-        channels: [FITC]        # [FITC] | [TRITC] | [FITC, TRITC] (composite)
-        um_per_px: null         # scale (µm per pixel), lab fills (stage micrometer)
-    tracks:                     # one entry per 10-minute run
-      - file: tracks/c1-r052-o01_upright_run01.csv
-        orientation: upright    # upright | inverted
-        run: 1
-        fps: 30
+    um_per_px: null             # * default scale for all images/tracks (µm per pixel)
+    notes: ""                   # *
+    images:                     # * one entry per orientation (S9.1: several orientations)
+      - file: images/c1-r052-o01_dorsal_composite.png   # * ImageJ overlay (R = TRITC, G = FITC)
+        orientation: dorsal     # * view of the organism
+        channels: fitc+tritc    # * fitc+tritc (the two files below) | composite (file above)
+        fitc: images/c1-r052-o01_dorsal_FITC.png        # * GFPIII epidermis (green)
+        tritc: images/c1-r052-o01_dorsal_TRITC.png      # * tdTomato cardiac (red)
+        um_per_px: null         # * scale of this image; lab fills (stage micrometer)
+    tracks:                     # * one entry per 10-minute run
+      - file: tracks/c1-r052-o01_upright_run01.csv      # * columns t_s,x_um,y_um
+        orientation: upright    # * upright | inverted
+        trial: 1                # * run number within the orientation
+        fps: 30                 # *
         duration_s: 600
-        units: um               # columns t_s,x_um,y_um
-        design_x_axis_deg: null # angle of the design's +x axis in the track
-                                # frame (deg, counter-clockwise from +x); lab fills
+        units: um               # * um (x_um, y_um) | px (x_px, y_px; then um_per_px)
+        body_axis_deg: null     # * direction (deg, counter-clockwise) of the design's
+                                #   +x axis in the track's x-y frame; lab fills
 
-Entries whose file is missing have not been collected yet; a reader skips
-them (with a warning) rather than failing. Null scales mean "not measured".
+Paths are relative to the organism folder. An entry whose file does not
+exist yet has not been collected; the reader reports it and uses the rest.
 """
 
 from __future__ import annotations
@@ -76,9 +80,11 @@ TRACK_COLUMNS = ("t_s", "x_um", "y_um")
 TRACK_ORIENTATIONS = ("upright", "inverted")
 COMPOSITE = "composite"
 METADATA_KEYS = ("format", "design_id", "cycle", "organism", "build_method", "date", "operator",
-                 "temperature_C", "medium", "notes", "images", "tracks")
-IMAGE_KEYS = ("file", "orientation", "channels", "um_per_px")
-TRACK_KEYS = ("file", "orientation", "run", "fps", "duration_s", "units", "design_x_axis_deg")
+                 "temperature_C", "medium", "um_per_px", "notes", "images", "tracks")
+IMAGE_KEYS = ("file", "orientation", "channels", "fitc", "tritc", "um_per_px")
+TRACK_KEYS = ("file", "orientation", "trial", "fps", "duration_s", "units", "body_axis_deg")
+#: ``channels`` values of an image entry
+IMAGE_CHANNELS = ("fitc+tritc", "composite")
 
 #: the whole layout in one object (for readers and docs)
 LAB_DATA_LAYOUT = {
@@ -120,30 +126,28 @@ class ImagingPlan:
         return f"{LAB_DATA_ROOT}/" + ORGANISM_DIR.format(cycle=self.cycle, organism=organism)
 
     def image_entries(self, organism: str) -> list[dict]:
-        out = []
-        for o in self.orientations:
-            for ch in self.channels:
-                out.append({"file": f"{IMAGE_DIR}/" + IMAGE_NAME.format(organism=organism, orientation=o, channel=ch),
-                            "orientation": o, "channels": [ch], "um_per_px": None})
-            if self.composite:
-                out.append({"file": f"{IMAGE_DIR}/" + IMAGE_NAME.format(organism=organism, orientation=o,
-                                                                          channel=COMPOSITE),
-                            "orientation": o, "channels": list(self.channels), "um_per_px": None})
-        return out
+        """One entry per orientation: the FITC and TRITC stills (and the
+        ImageJ composite as ``file``), S9.1 / Fig. S8."""
+        def name(o: str, ch: str) -> str:
+            return f"{IMAGE_DIR}/" + IMAGE_NAME.format(organism=organism, orientation=o, channel=ch)
+        fitc = next((k for k, v in self.channels.items() if v["tissue"] == "passive"), "FITC")
+        tritc = next((k for k, v in self.channels.items() if v["tissue"] == "contractile"), "TRITC")
+        return [{"file": name(o, COMPOSITE), "orientation": o, "channels": "fitc+tritc",
+                 "fitc": name(o, fitc), "tritc": name(o, tritc), "um_per_px": None} for o in self.orientations]
 
     def track_entries(self, organism: str) -> list[dict]:
         out = []
         for o, n in (("upright", self.runs_upright), ("inverted", self.runs_inverted)):
             for k in range(1, n + 1):
                 out.append({"file": f"{TRACK_DIR}/" + TRACK_NAME.format(organism=organism, orientation=o, run=k),
-                            "orientation": o, "run": k, "fps": self.fps, "duration_s": self.duration_s,
-                            "units": "um", "design_x_axis_deg": None})
+                            "orientation": o, "trial": k, "fps": self.fps, "duration_s": self.duration_s,
+                            "units": "um", "body_axis_deg": None})
         return out
 
     def metadata(self, organism: str) -> dict:
         return {"format": LAB_DATA_FORMAT, "design_id": self.design_id, "cycle": self.cycle,
                 "organism": organism, "build_method": self.build_method, "date": None, "operator": None,
-                "temperature_C": self.temperature_C, "medium": self.medium, "notes": "",
+                "temperature_C": self.temperature_C, "medium": self.medium, "um_per_px": None, "notes": "",
                 "images": self.image_entries(organism), "tracks": self.track_entries(organism)}
 
 
@@ -161,10 +165,13 @@ def imaging_plan(design_id: str, cycle: int, c: LabConstants, build_method: str 
 
 
 _HEADER = """# xenoloop lab-data metadata ({fmt}) for one organism.
-# Fill in date, operator, um_per_px of every image and design_x_axis_deg of
-# every track; save images and tracks under the listed file names (relative to
-# this folder). Tracks: CSV with header t_s,x_um,y_um (raw positions in µm at
-# {fps:g} fps, Noldus Ethovision export). Copy this folder to
+# Fill in date, operator, um_per_px (here or per image) and body_axis_deg of
+# every track (direction of the design's +x axis in the track frame, degrees
+# counter-clockwise); save images and tracks under the listed file names
+# (relative to this folder). Images: FITC and TRITC stills per orientation
+# (channels: fitc+tritc), or only the ImageJ composite (channels: composite).
+# Tracks: CSV with header t_s,x_um,y_um (raw positions in µm at {fps:g} fps,
+# Noldus Ethovision export). Copy this folder to
 # lab_data/cycle{cycle}/{organism}/ (layout: pipeline/protocol/imaging_plan.py).
 """
 
@@ -191,7 +198,7 @@ def write_lab_templates(plan: ImagingPlan, out_dir: Path) -> list[Path]:
         f"{', composite' if plan.composite else ''}) PNG stills\n"
         f"  tracks/  {plan.runs_upright} upright + {plan.runs_inverted} inverted runs of "
         f"{plan.duration_s / 60:g} min at {plan.fps:g} fps, CSV columns {','.join(TRACK_COLUMNS)}\n"
-        "  metadata.yaml  date, operator, um_per_px per image, design_x_axis_deg per track\n"
+        "  metadata.yaml  date, operator, um_per_px, body_axis_deg per track\n"
         "Image names: " + IMAGE_NAME + "\nTrack names: " + TRACK_NAME + "\n")
     written.append(write_text_atomic(out_dir / "README.txt", readme))
     return written

@@ -401,14 +401,14 @@ def _imaging(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
     pdf.h2("Where to save (the transfer stage reads this layout)")
     lines = [f"{LAB_DATA_ROOT}/{ORGANISM_DIR.format(cycle=ip.cycle, organism='{organism}')}/",
              f"    {METADATA_FILE}   (pre-filled template in lab_templates/; fill date, operator, um_per_px, "
-             "design_x_axis_deg)",
+             "body_axis_deg)",
              f"    images/{IMAGE_NAME}   channel = {', '.join(list(ip.channels) + (['composite'] if ip.composite else []))}",
              f"    tracks/{TRACK_NAME}   orientation = upright | inverted; CSV columns {','.join(TRACK_COLUMNS)}"]
     pdf.set_font("DejaVu", "", 7.2)
     for ln in lines:
         pdf.multi_cell(0, 3.8, ln, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
     pdf.ln(1)
-    pdf.para("design_x_axis_deg: the angle (degrees, counter-clockwise) of the design's +x axis in the track's "
+    pdf.para("body_axis_deg: the angle (degrees, counter-clockwise) of the design's +x axis in the track's "
              "x-y frame, so the predicted heading can be compared (S9.1).", size=7.5)
     pdf.h2("Per organism")
     for org in ip.organisms:
@@ -422,4 +422,4 @@ def _imaging(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
                   f"({org}_upright_run01 … run{ip.runs_upright:02d}).", indent=3, size=7.8)
         pdf.check(f"{ip.runs_inverted} inverted runs, {ip.duration_s / 60:g} min each "
                   f"({org}_inverted_run01 … run{ip.runs_inverted:02d}).", indent=3, size=7.8)
-        pdf.check("metadata.yaml filled in (date, operator, um_per_px, design_x_axis_deg).", indent=3, size=7.8)
+        pdf.check("metadata.yaml filled in (date, operator, um_per_px, body_axis_deg).", indent=3, size=7.8)

@@ -1,0 +1,166 @@
+"""``xenoloop protocol``: PDF + CSV files a lab can follow (thesis 7.4, S8)."""
+
+import csv
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+import yaml
+
+from pipeline.cli import main as cli
+from pipeline.design import make_design
+from pipeline.protocol.imaging_plan import LAB_DATA_FORMAT, TRACK_COLUMNS
+
+POPPLER = shutil.which("pdfinfo") and shutil.which("pdftotext") and shutil.which("pdfimages")
+needs_poppler = pytest.mark.skipif(not POPPLER, reason="poppler-utils not installed")
+
+
+def buildable():
+    """8x6x5 organism: ventral epidermis, cardiac core in z 1-2, dorsal
+    epidermis with a 2-voxel slot (187.5 µm at 93.75 µm per voxel)."""
+    b = np.zeros((8, 6, 5), np.int8)
+    b[:, :, :] = 1
+    b[2:6, 1:4, 1:3] = 2
+    b[3:5, :, 3:5] = 0
+    return make_design(b, id="c1-r007", provenance={"cycle": 1, "run": 7, "seed": 7, "fitness": 1.23})
+
+
+def _run(tmp_path, design, *extra):
+    """Run the CLI in tmp_path with relative paths (the design path is printed
+    on the front page, so byte-identity needs identical arguments)."""
+    import os
+    design.save(tmp_path / f"{design.id}.design.json")
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        rc = cli(["protocol", f"{design.id}.design.json", "--out", "out", *extra])
+    finally:
+        os.chdir(cwd)
+    return rc, tmp_path / "out"
+
+
+def _text(pdf):
+    return subprocess.run(["pdftotext", "-layout", str(pdf), "-"], capture_output=True, text=True,
+                          check=True).stdout
+
+
+def _pages(pdf):
+    info = subprocess.run(["pdfinfo", str(pdf)], capture_output=True, text=True, check=True).stdout
+    return int(next(l.split()[1] for l in info.splitlines() if l.startswith("Pages:")))
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("proto")
+    rc, out = _run(tmp, buildable())
+    assert rc == 0
+    return out
+
+
+@needs_poppler
+def test_pdf_pages_text_and_pictures(built):
+    pdf = built / "protocol.pdf"
+    assert _pages(pdf) >= 8
+    text = _text(pdf)
+    for s in ("Realizability protocol", "c1-r007", "Scale and material budget", "Layering (a): stacked tissue",
+              "Layering (b): dissociated cells", "Shaping (cautery) plan", "Media, reagents, tools",
+              "Imaging and tracking plan", "93.75 µm per voxel", "cardiac in epidermis", "Cut 1 from",
+              "Heal 1 h at 22 °C", "50.3 mM NaCl", "lab_data/cycle1/", "370 pg", "gentamicin"):
+        assert s in text, s
+    assert "NOT BUILDABLE" not in text
+    # layer table rows: layer 1 ventral epidermis z 0-0, layer 2 cardiac z 1-2
+    assert any(l.split()[:3] == ["1", "0–0", "1"] for l in text.splitlines())
+    assert any(l.split()[:3] == ["2", "1–2", "2"] for l in text.splitlines())
+    # pictures: design render, layer maps, slice maps, silhouettes
+    imgs = subprocess.run(["pdfimages", "-list", str(pdf)], capture_output=True, text=True,
+                          check=True).stdout.splitlines()[2:]
+    assert len(imgs) >= 4
+
+
+def test_csvs_stand_alone_with_units(built):
+    with open(built / "layers.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    stacked = [r for r in rows if r["method"] == "stacked"]
+    assert [(r["z_first"], r["z_last"], r["tissue"]) for r in stacked] == [
+        ("0", "0", "epidermis"), ("1", "2", "cardiac in epidermis"), ("3", "4", "epidermis")]
+    assert stacked[1]["cardiac_x_min_um"] == "187.5" and stacked[1]["cardiac_x_max_um"] == "562.5"
+    assert stacked[1]["thickness_um"] == "187.5"
+    assert len([r for r in rows if r["method"] == "dissociated"]) == 5
+    with open(built / "cuts.csv") as fh:
+        cuts = list(csv.DictReader(fh))
+    assert cuts and cuts[0]["cut"] == "1"
+    assert {"x_min_um", "depth_um", "concavity_um", "volume_um3", "side"} <= set(cuts[0])
+    assert {c["side"] for c in cuts} <= {"dorsal", "ventral", "lateral", "enclosed"}
+    with open(built / "schedule.csv") as fh:
+        sched = list(csv.DictReader(fh))
+    assert sched[0]["id"] == "inject" and "temperature_C" in sched[0]
+    with open(built / "reagents.csv") as fh:
+        reag = list(csv.DictReader(fh))
+    assert any(r["catalog_number"] == "MC-2010" for r in reag)
+
+
+def test_lab_templates_match_the_lab_data_layout(built):
+    meta_p = built / "lab_templates" / "cycle1" / "c1-r007-o01" / "metadata.yaml"
+    meta = yaml.safe_load(meta_p.read_text())
+    assert meta["format"] == LAB_DATA_FORMAT and meta["design_id"] == "c1-r007" and meta["cycle"] == 1
+    assert len(meta["images"]) == 4 and meta["images"][0]["channels"] == "fitc+tritc"
+    assert [t["orientation"] for t in meta["tracks"]] == ["upright"] * 5 + ["inverted"] * 5
+    assert meta["tracks"][0]["file"] == "tracks/c1-r007-o01_upright_run01.csv"
+    assert meta["tracks"][0]["fps"] == 30 and meta["tracks"][0]["duration_s"] == 600
+    assert len(list((built / "lab_templates" / "cycle1").iterdir())) == 6
+    assert (built / "lab_templates" / "track_template.csv").read_text().strip() == ",".join(TRACK_COLUMNS)
+
+
+def test_filled_template_is_read_by_the_lab_data_loader(built, tmp_path):
+    """Fill one template as a lab would and read it with the transfer stage's reader."""
+    loader = pytest.importorskip("pipeline.labdata.loader")
+    cv2 = pytest.importorskip("cv2")
+    org = tmp_path / "lab_data" / "cycle1" / "c1-r007-o01"
+    shutil.copytree(built / "lab_templates" / "cycle1" / "c1-r007-o01", org)
+    meta = yaml.safe_load((org / "metadata.yaml").read_text())
+    meta["um_per_px"] = 5.0
+    img = np.zeros((40, 40), np.uint8)
+    img[10:30, 10:30] = 200
+    for e in meta["images"]:
+        cv2.imwrite(str(org / e["fitc"]), img)
+        cv2.imwrite(str(org / e["tritc"]), img // 2)
+    for e in meta["tracks"][:2]:
+        (org / e["file"]).write_text("t_s,x_um,y_um\n0,0,0\n1,5,1\n2,10,2\n")
+    (org / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    o, errors = loader.load_organism(org, known_designs=["c1-r007"])
+    assert o is not None and o.design_id == "c1-r007"
+    assert len(o.images) == 4
+    assert len(o.tracks) == 2 and o.tracks[0].orientation == "upright"
+    assert len(errors) == 8          # the 8 tracks not filmed yet are reported, not fatal
+
+
+@needs_poppler
+def test_refused_without_force_and_stamped_with_force(tmp_path, capsys):
+    half = np.ones((4, 4, 2), np.int8)
+    half[:, :, 1] = 2                               # 50 % passive: fails B3
+    d = make_design(half, id="muscle")
+    rc, out = _run(tmp_path, d)
+    assert rc == 3
+    err = capsys.readouterr().err
+    assert "refused" in err and "B3" in err and "--force" in err
+    assert not out.exists() or not any(out.iterdir())
+    rc, out = _run(tmp_path, d, "--force")
+    assert rc == 0
+    text = _text(out / "protocol.pdf")
+    assert "NOT BUILDABLE: B3 FAILED" in text
+    assert text.count("NOT BUILDABLE: B3 FAILED") >= _pages(out / "protocol.pdf")   # every page
+
+
+def test_refused_by_build_filter_row(tmp_path, capsys):
+    bf = tmp_path / "build_filter.csv"
+    bf.write_text("id,run,rank,B1,B2,B3,failed,reason\nc1-r007,7,1,pass,fail,pass,B2,slot 1 voxel wide\n")
+    rc, out = _run(tmp_path, buildable(), "--build-filter", str(bf))
+    assert rc == 3 and "B2" in capsys.readouterr().err
+
+
+def test_same_inputs_same_bytes(built, tmp_path):
+    rc, out = _run(tmp_path, buildable())
+    assert rc == 0
+    for f in ("protocol.pdf", "layers.csv", "cuts.csv", "schedule.csv", "reagents.csv"):
+        assert (out / f).read_bytes() == (built / f).read_bytes(), f
