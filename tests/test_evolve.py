@@ -218,3 +218,23 @@ def test_cli_kill_and_resume_equals_uninterrupted(tmp_path):
     rows = list(csv.DictReader(open(tmp_path / "ch" / "champions.csv")))
     assert [r["id"] for r in rows] == ["c1-r002"] and rows[0]["run"] == "2"
     assert load_design(tmp_path / "ch" / "designs" / "c1-r002.design.json").id == "c1-r002"
+
+
+def test_pass1_phase_cppn_run(tmp_path):
+    cfg = replace(CFG, generations=2, phase_mode="cppn", min_fill=0.25, environment="land")
+    run_evolution(cfg, 9, tmp_path / "r", simulate_fn=fake_simulate)
+    d = load_design(tmp_path / "r" / "champion.design.json")
+    g = d.extra["genome"]
+    assert g["phase_mode"] == "cppn" and g["phase_genome"]["outputs"] == ["phase"] and g["phase"] is None
+    enc, geno = genotype_from_dict(g)
+    np.testing.assert_array_equal(enc.express(geno).phase, d.phase)
+    assert d.provenance["environment"] == "land"
+
+
+def test_snakemake_dry_run_lists_runs_and_gather():
+    r = subprocess.run(["snakemake", "-n", "--nolock", "--cores", "1", "--forceall",
+                        "results/cycle1/champions/champions.csv"],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr + r.stdout
+    runs = load_config(ROOT / "config" / "config.yaml").runs
+    assert f"evolve_run              {runs}" in r.stdout and "gather_champions" in r.stdout
