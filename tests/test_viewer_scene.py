@@ -163,10 +163,25 @@ def test_per_voxel_motion_moves_only_that_voxels_faces():
     tr = _traj(d, (0, 0, 0), T=2)
     tr.pos = tr.pos.copy()
     tr.pos[1, 1] += [0.0, 0.0, 0.025]  # contractile voxel up half a voxel
-    anim = S.make_animation(S.design_parts(d), d.body, tr)
+    anim = S.make_animation(S.design_parts(d), d.body, tr, scale_voxels=False)
     (p0, p1), (c0, c1) = zip(anim.frame_vertices(0), anim.frame_vertices(1))  # (passive, contractile)
     np.testing.assert_allclose(p1, p0)
     np.testing.assert_allclose(c1 - c0, np.tile([0, 0, 0.5], (len(c0), 1)))
+
+
+def test_actuated_voxels_grow_with_their_neighbour_spacing():
+    # two voxels whose centres move from 1 to 1.5 edges apart (+50 % length,
+    # the actuation amplitude of S3): each is drawn 1.5 edges wide
+    d = _design(np.array([[[1]], [[2]]]))
+    tr = _traj(d, (0, 0, 0), T=2)
+    tr.pos = tr.pos.copy()
+    tr.pos[1, 1, 0] += 0.025
+    anim = S.make_animation(S.design_parts(d), d.body, tr)
+    np.testing.assert_allclose(anim.scales, [[1, 1], [1.5, 1.5]])
+    v = np.concatenate(anim.frame_vertices(1))
+    np.testing.assert_allclose(v.max(0) - v.min(0), [3.0, 1.5, 1.5])
+    v0 = np.concatenate(anim.frame_vertices(0))
+    np.testing.assert_allclose(v0.max(0) - v0.min(0), [2.0, 1.0, 1.0])
 
 
 def test_inverted_trajectory_finds_the_inverted_body():

@@ -400,13 +400,16 @@ class ViewerApp:
             if len(seg):
                 slot.handles.append(sc.add_line_segments(f"{root}/com", seg.astype(np.float32),
                                                          colors=COM_COLOUR, thickness=0.08))
+                # its shadow on the floor, comparable with lab tracks and noisy runs
+                slot.handles.append(sc.add_line_segments(f"{root}/com_floor", _on_floor(seg),
+                                                         colors=COM_COLOUR, thickness=0.05))
         if self.g_noisy.value:
             for lab, other in slot.trajectories.items():
                 if lab == slot.traj_label or not _is_noisy(lab) or other.n_frames < 2:
                     continue
                 vs = slot.anim.voxel_size if slot.anim else S.infer_voxel_size_any(other.pos[0]) or 0.05
                 seg = S.com_segments(other.com / vs)
-                slot.handles.append(sc.add_line_segments(f"{root}/noisy/{lab}", seg.astype(np.float32),
+                slot.handles.append(sc.add_line_segments(f"{root}/noisy/{lab}", _on_floor(seg),
                                                          colors=NOISY_COLOUR, thickness=0.03))
         if self.g_layers.value:
             self._draw_layers(slot, root)
@@ -657,6 +660,13 @@ def simulate_trajectories(design: Design, env: str = "water", seconds: float | N
         out[label] = S.TrajectoryData(t=np.asarray(tr.t, float), com=np.asarray(tr.com, float),
                                       pos=np.asarray(tr.pos, float), label=label, source="simulated",
                                       body=d.body.copy())
+    return out
+
+
+def _on_floor(seg: np.ndarray, z: float = 0.03) -> np.ndarray:
+    """Line segments dropped onto (just above) the floor plane."""
+    out = np.array(seg, np.float32, copy=True)
+    out[..., 2] = z
     return out
 
 

@@ -27,12 +27,14 @@ STL) :func:`merged_mesh` merges the vertices of all quads instead.
 Animation (an approximation)
 ----------------------------
 The simulator reports only voxel *centres* (``pos`` (T, N, 3), body order).
-A frame is drawn by translating each voxel's exposed quads rigidly with its
-centre: ``vertex(t) = rest_vertex - rest_centre[v] + pos[t, v] / voxel_size``.
-Voxel rotation and the volumetric actuation (+-50 % rest volume, S3) are not
-shown, so cracks or overlaps of up to a fraction of a voxel can appear
-between neighbouring voxels while the design moves; the centres (and hence
-the centre of mass and the gait) are exact.
+A frame is drawn by moving each voxel's exposed quads with its centre and
+scaling them about it by the voxel's current size:
+``vertex(t) = pos[t, v] / voxel_size + s[t, v] * (rest_vertex - rest_centre[v])``
+where ``s[t, v]`` is the mean distance to its face neighbours in voxel edges
+(1 at rest; it follows the volumetric actuation of S3). Voxel rotation and
+shear are not shown, so small cracks or overlaps can appear between
+neighbours while the design bends; the centres (and hence the centre of
+mass and the gait) are exact.
 """
 
 from __future__ import annotations
@@ -265,6 +267,9 @@ def export_design(design: Design, path: str | os.PathLike, file_type: str | None
         data = merged_mesh(design, scale).export(file_type="stl")
     with atomic_path(p) as tmp:
         tmp.write_bytes(data)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes 0600; exports are for sharing
     return p
 
 
@@ -460,6 +465,7 @@ class Animation:
     t: np.ndarray
     voxel_size: float
     offsets: list[np.ndarray] = field(default_factory=list)
+    scales: np.ndarray | None = None   # (T, N) voxel size in edges; None = rigid
 
     @property
     def n_frames(self) -> int:
@@ -469,19 +475,60 @@ class Animation:
         """Vertices of every part at frame ``k`` (clipped to the range)."""
         k = int(min(max(k, 0), self.n_frames - 1))
         c = self.centres[k]
-        return [off + c[p.vertex_voxel] for p, off in zip(self.parts, self.offsets)]
+        if self.scales is None:
+            return [off + c[p.vertex_voxel] for p, off in zip(self.parts, self.offsets)]
+        sc = self.scales[k]
+        return [off * sc[p.vertex_voxel, None] + c[p.vertex_voxel] for p, off in zip(self.parts, self.offsets)]
 
     def frame_at_time(self, seconds: float) -> int:
         return int(min(max(np.searchsorted(self.t, seconds, side="right") - 1, 0), self.n_frames - 1))
 
 
-def make_animation(parts: Sequence[MeshPart], body: np.ndarray, traj: TrajectoryData) -> Animation:
-    """Bind mesh parts (built from ``body``) to a trajectory of that body."""
+def face_links(body: np.ndarray) -> np.ndarray:
+    """(L, 2) body-order indices of face-adjacent voxel pairs."""
+    body = np.asarray(body)
+    ijk = np.argwhere(body > 0)
+    lin = -np.ones(body.shape, np.int64)
+    lin[tuple(ijk.T)] = np.arange(len(ijk))
+    out = []
+    for a in range(3):
+        sl0 = [slice(None)] * 3
+        sl1 = [slice(None)] * 3
+        sl0[a], sl1[a] = slice(0, -1), slice(1, None)
+        i0, i1 = lin[tuple(sl0)], lin[tuple(sl1)]
+        m = (i0 >= 0) & (i1 >= 0)
+        out.append(np.stack([i0[m], i1[m]], axis=1))
+    return np.concatenate(out) if out else np.zeros((0, 2), np.int64)
+
+
+def voxel_scales(body: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """(T, N) size of each voxel in rest edges: the mean distance to its face
+    neighbours (scene units); 1 for a voxel without neighbours."""
+    links = face_links(body)
+    T, N = centres.shape[:2]
+    if len(links) == 0:
+        return np.ones((T, N))
+    d = np.linalg.norm(centres[:, links[:, 1]] - centres[:, links[:, 0]], axis=2)  # (T, L)
+    tot = np.zeros((T, N))
+    cnt = np.bincount(links.ravel(), minlength=N).astype(float)
+    for j in (0, 1):
+        np.add.at(tot, (slice(None), links[:, j]), d)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.where(cnt > 0, tot / np.maximum(cnt, 1), 1.0)
+    return np.clip(s, 0.25, 2.0)  # a diverged run must not draw giant boxes
+
+
+def make_animation(parts: Sequence[MeshPart], body: np.ndarray, traj: TrajectoryData,
+                   scale_voxels: bool = True) -> Animation:
+    """Bind mesh parts (built from ``body``) to a trajectory of that body.
+    With ``scale_voxels`` each voxel's faces follow its actuated size."""
     vs = infer_voxel_size(body, traj.pos[0])
     rest = np.argwhere(np.asarray(body) > 0).astype(float) + 0.5
     offsets = [p.vertices - rest[p.vertex_voxel] for p in parts]
-    return Animation(parts=list(parts), centres=traj.pos / vs, com=traj.com / vs, t=traj.t,
-                     voxel_size=vs, offsets=offsets)
+    centres = traj.pos / vs
+    return Animation(parts=list(parts), centres=centres, com=traj.com / vs, t=traj.t,
+                     voxel_size=vs, offsets=offsets,
+                     scales=voxel_scales(body, centres) if scale_voxels else None)
 
 
 def com_segments(com: np.ndarray) -> np.ndarray:
