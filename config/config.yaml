@@ -54,6 +54,7 @@ protocol:                   # thesis 7.4, S8 (stages/protocol.py); lab constants
 transfer:                   # thesis 7.4, S9 (stages/transfer.py); lab data layout: lab_data/README.md
   lab_dir: lab_data         # lab data root; cycle N is read from {lab_dir}/cycle{N}
   designs: [examples/designs]   # extra design folders/files searched for the ids in metadata.yaml
+  from_build_filter: true   # also search results/cycle{N}/build_filter/selected (runs the cycle's filters first)
   runs: 10                  # noisy silico runs per orientation; paper 25 (S9.1)
   seconds: 20.0             # silico evaluation time (s); paper 60 (18750 steps)
   settle: null              # settle time (s); null = environment default (1 s = 312 steps)

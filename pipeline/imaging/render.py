@@ -94,9 +94,9 @@ def camera_basis(elevation: float, azimuth: float, rotation: float = 0.0
     d = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
     right = np.array([-np.sin(a), np.cos(a), 0.0])
     up = np.cross(d, right)
-    # rotating the image CCW by r == rotating the screen axes CW by r
-    right_r = np.cos(r) * right + np.sin(r) * up
-    up_r = -np.sin(r) * right + np.cos(r) * up
+    # turning the picture CCW by r: a point on +right moves toward +up
+    right_r = np.cos(r) * right - np.sin(r) * up
+    up_r = np.sin(r) * right + np.cos(r) * up
     return right_r, up_r, d
 
 
