@@ -185,3 +185,34 @@ def test_prepare_writes_replays_the_catalog_finds(tmp_path):
     assert tr.body is not None
     body, _, how = body_for_trajectory(c7.design, tr)
     assert how == "body stored in trajectory" and np.array_equal(body, c7.design.body[:, ::-1, ::-1])
+
+
+def test_cli_prints_url_serves_and_stops_on_ctrl_c(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    root = write_sample_results(tmp_path / "results", lab=False)
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline", "view", str(root), "--port", "0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        url = None
+        t0 = time.time()
+        while time.time() - t0 < 60:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            if "open http://" in line:
+                url = line.split("open ", 1)[1].split()[0]
+                break
+        assert url and url.startswith("http://127.0.0.1:"), "no URL printed"
+        with urllib.request.urlopen(url, timeout=10) as r:
+            assert r.status == 200
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        proc.stdout.close()
+        proc.stderr.close()

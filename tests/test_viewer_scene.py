@@ -325,3 +325,17 @@ def test_cli_check_and_errors(tmp_path, capsys):
     assert "4 candidate(s), 1 unreadable" in out.out and "c1-r099" in out.err
     assert main(["view", str(tmp_path / "missing")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_find_rotation_recovers_the_inversion():
+    body = np.zeros((3, 2, 2), np.int8)
+    body[:, :, 0] = PASSIVE
+    body[0, 0, 1] = CONTRACTILE
+    Q = S.find_rotation(body, S.invert_body(body))
+    assert Q is not None and Q.tolist() == [[1, 0, 0], [0, -1, 0], [0, 0, -1]]
+    assert S.find_rotation(body, body).tolist() == np.eye(3, dtype=int).tolist()
+    assert S.find_rotation(body, np.ones((3, 2, 2), np.int8)) is None
+    # bands of the inverted body with the composed rotation: the build's up
+    # axis is the inverted body's -z, so its ventral layer is the top one
+    bands = S.layer_bands(S.invert_body(body), np.eye(3, dtype=int) @ Q.T)
+    assert bands[0].axis == 2 and bands[0].sign == -1 and bands[0].tissues == {1: 6, 2: 0}

@@ -422,11 +422,17 @@ class ViewerApp:
         R = S.parse_rotation(c.rotation) if c.rotation else None
         if R is None and c.design is not None:
             R = S.parse_rotation(c.design.extra.get("build"))
-        # bands are drawn on the design at rest (frame 0 placement) under a
+        # the shown body may be a rotated copy (inverted replay): x_shown = Q x,
+        # so the build rotation in the shown frame is R Q^T
+        Q = S.find_rotation(c.design.body, slot.body)
+        if Q is None:
+            return
+        R_shown = (np.eye(3, dtype=int) if R is None else R) @ Q.T
+        # bands are drawn on the body at rest (frame 0 placement) under a
         # frame that follows the centre of mass during replay
         slot.layers_frame = sc.add_frame(f"{root}/layers", show_axes=False)
         slot.handles.append(slot.layers_frame)
-        bands = S.layer_bands(c.design.body, R)
+        bands = S.layer_bands(slot.body, R_shown)
         for b in bands:
             v, f = S.band_box_mesh(b)
             col = S.BAND_COLOURS[b.index % 2]

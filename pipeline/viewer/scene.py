@@ -437,6 +437,19 @@ def body_for_trajectory(design: Design, traj: TrajectoryData) -> tuple[np.ndarra
     raise ValueError(f"{traj.source}: voxels of the first frame match no rotation of design {design.id}")
 
 
+def find_rotation(body: np.ndarray, rotated: np.ndarray) -> np.ndarray | None:
+    """The cube rotation Q with ``rotate_grid(body, Q) == rotated`` (identity
+    preferred when several fit), or None."""
+    from pipeline.lattice import rotate_grid
+
+    body, rotated = np.asarray(body), np.asarray(rotated)
+    for Q in rotation_matrices():
+        r = rotate_grid(body, Q)
+        if r.shape == rotated.shape and np.array_equal(r, rotated):
+            return Q.copy()
+    return None
+
+
 def infer_voxel_size_any(pos0: np.ndarray) -> float | None:
     """Voxel edge from frame 0 without a body: the smallest common distance
     between voxel centres (nearest-neighbour median)."""
