@@ -179,6 +179,7 @@ def read_image(path: str | os.PathLike, channels: str = "composite", *,
     if channels == "composite":
         p = Path(path)
         arr = _raw_pixels(p)
+        _check_signal(_to_unit(arr, p), p)   # all black first: a black frame is also "grey"
         if _is_single_channel(arr):
             raise LabFileError(p, "channels", "is a single-channel (grey) picture where a two-channel "
                                               "composite (green FITC epidermis + red TRITC cardiac) was "

@@ -1,0 +1,237 @@
+"""The transferability filter as a stage (thesis S9): strict lab data,
+bad files reported while the rest is scored, outputs, CLI, workflow."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+from PIL import Image
+
+from pipeline.design import load_design
+from pipeline.labdata.loader import LabFileError, load_cycle, read_image, read_track
+from pipeline.virtual_lab.images import fluorescence_picture
+
+ROOT = Path(__file__).resolve().parents[1]
+BLOB = ROOT / "examples/designs/blob-example.design.json"
+QUICK = {"environment": "water",
+         "build_filter": {"min_gap_um": 100.0, "body_length_um": 850.0, "passive_threshold": 0.5},
+         "transfer": {"runs": 0, "pose_grid": {"step": 20}, "smooth_sigma_s": 1.0}}
+
+
+def _png(path: Path, rgb: np.ndarray) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(path), np.ascontiguousarray(rgb[..., ::-1]) if rgb.ndim == 3 else rgb)
+
+
+def _track_csv(path: Path, n=40, fps=10.0, vx=2.0, header="t_s,x_um,y_um", t_override=None):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    t = np.arange(n) / fps if t_override is None else np.asarray(t_override)
+    rows = [header] + [f"{a:.3f},{vx * a:.3f},{0.1 * a:.3f}" for a in t]
+    path.write_text("\n".join(rows) + "\n")
+
+
+def _organism(root: Path, name: str, design_id: str, images: list, tracks: list, **extra) -> Path:
+    folder = root / name
+    folder.mkdir(parents=True, exist_ok=True)
+    meta = {"design_id": design_id, "date": "test", "notes": "SYNTHETIC test", "images": images,
+            "tracks": tracks, **extra}
+    (folder / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    return folder
+
+
+@pytest.fixture(scope="module")
+def lab(tmp_path_factory):
+    """A lab cycle with one good organism, and every kind of bad file."""
+    root = tmp_path_factory.mktemp("lab") / "cycle1"
+    blob = load_design(BLOB)
+    good_img, truth = fluorescence_picture(blob.body, np.random.default_rng(7))
+    scale = (850 / 8) / truth.px_per_voxel
+    # good organism (pictures + tracks), plus a bad picture and a bad track
+    g = root / "good"
+    _png(g / "images/a.png", good_img)
+    _png(g / "images/fitc.png", good_img[..., 1])
+    _png(g / "images/tritc.png", good_img[..., 0])
+    (g / "images/corrupt.png").write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(range(200)))
+    (g / "images/empty.png").write_bytes(b"")
+    _png(g / "images/black.png", np.zeros((60, 60, 3), np.uint8))
+    _png(g / "images/grey.png", good_img.max(axis=2))
+    Image.new("1", (8000, 6000)).save(g / "images/huge.png")       # 48 Mpx, a few kB on disk
+    _track_csv(g / "tracks/up1.csv")
+    _track_csv(g / "tracks/up2.csv", vx=3.0)
+    _track_csv(g / "tracks/inv1.csv", vx=0.2)
+    _track_csv(g / "tracks/backwards.csv", t_override=[0.0, 0.1, 0.2, 0.15, 0.3])
+    _track_csv(g / "tracks/nocols.csv", header="time,x,y")
+    _organism(root, "good", "blob-example",
+              images=[{"file": "images/a.png", "orientation": "dorsal", "um_per_px": scale},
+                      {"channels": "fitc+tritc", "fitc": "images/fitc.png", "tritc": "images/tritc.png",
+                       "orientation": "dorsal", "um_per_px": scale},
+                      {"file": "images/corrupt.png"}, {"file": "images/empty.png"},
+                      {"file": "images/black.png"}, {"file": "images/grey.png"}, {"file": "images/huge.png"}],
+              tracks=[{"file": "tracks/up1.csv", "orientation": "upright", "fps": 10, "trial": 1},
+                      {"file": "tracks/up2.csv", "orientation": "upright", "fps": 10, "trial": 2},
+                      {"file": "tracks/inv1.csv", "orientation": "inverted", "fps": 10},
+                      {"file": "tracks/backwards.csv", "orientation": "upright"},
+                      {"file": "tracks/nocols.csv", "orientation": "upright"}])
+    # an organism naming a design nobody gave us
+    u = root / "unknown"
+    _png(u / "images/a.png", good_img)
+    _organism(root, "unknown", "c9-r999", images=[{"file": "images/a.png"}], tracks=[])
+    # broken YAML
+    (root / "broken").mkdir()
+    (root / "broken/metadata.yaml").write_text("design_id: [unclosed\n")
+    return root
+
+
+def test_loader_is_strict_and_names_the_file(lab):
+    data = load_cycle(lab, ["blob-example"])
+    assert [o.name for o in data.organisms] == ["good"]
+    org = data.organisms[0]
+    assert [i.name for i in org.images] == ["a.png", "fitc.png"]
+    assert [t.name for t in org.tracks] == ["up1.csv", "up2.csv", "inv1.csv"]
+    msgs = {Path(e.path).name: str(e) for e in data.errors}
+    assert "corrupt" in msgs["corrupt.png"]
+    assert "empty" in msgs["empty.png"]
+    assert "all black" in msgs["black.png"]
+    assert "single-channel" in msgs["grey.png"]
+    assert "absurdly large" in msgs["huge.png"]
+    assert "not strictly increasing" in msgs["backwards.csv"]
+    assert "t_s" in msgs["nocols.csv"]
+    meta_errors = [e for e in data.errors if e.path.endswith("metadata.yaml")]
+    assert any("unknown design 'c9-r999'" in str(e) and "/unknown/" in e.path for e in meta_errors)
+    assert any("cannot be parsed" in str(e) and "/broken/" in e.path for e in meta_errors)
+    for e in data.errors:
+        assert str(e).startswith(e.path)  # every message names its file first
+
+
+def test_two_channel_files_equal_the_composite(lab):
+    a = read_image(lab / "good/images/a.png")
+    b = read_image(lab / "good/images/fitc.png", "fitc+tritc", fitc=lab / "good/images/fitc.png",
+                   tritc=lab / "good/images/tritc.png")
+    assert np.allclose(a[..., :2], b[..., :2])
+
+
+def test_track_pixels_need_a_scale(tmp_path):
+    p = tmp_path / "px.csv"
+    p.write_text("t_s,x_px,y_px\n0,0,0\n1,10,0\n2,,\n3,30,0\n")
+    with pytest.raises(LabFileError, match="um_per_px"):
+        read_track(p)
+    t, x, y = read_track(p, um_per_px=2.0)
+    assert t.tolist() == [0, 1, 3] and x.tolist() == [0, 20, 60]   # blank row = lost frame, dropped
+
+
+def test_transfer_scores_the_rest_and_reports_bad_files(lab, tmp_path):
+    from pipeline.cli import main
+
+    out = tmp_path / "out"
+    rc = main(["transfer", str(lab), "--designs", str(ROOT / "examples/designs"), "--out", str(out),
+               "--config", str(tmp_path / "none.yaml"), "--config-json", json.dumps(QUICK)])
+    assert rc == 0
+    rows = list(__import__("csv").DictReader(open(out / "structure.csv")))
+    assert [(r["organism"], r["image"]) for r in rows] == [("good", "a.png"), ("good", "fitc.png")]
+    for r in rows:
+        assert r["design"] == r["best_candidate"] == "blob-example"
+        assert float(r["structural_error_um"]) < 200
+    errors = json.loads((out / "errors.json").read_text())
+    names = sorted(Path(e["file"]).name for e in errors)
+    assert names == sorted(["corrupt.png", "empty.png", "black.png", "grey.png", "huge.png", "backwards.csv",
+                            "nocols.csv", "metadata.yaml", "metadata.yaml"])
+    report = (out / "report.md").read_text()
+    assert "huge.png" in report and "unknown design" in report
+    beh = list(__import__("csv").DictReader(open(out / "behaviour.csv")))
+    assert [b["track"] for b in beh] == ["up1.csv", "up2.csv", "inv1.csv"]
+    # smoothed with sigma = 1 s = 10 frames (mode nearest), then end minus start
+    from scipy.ndimage import gaussian_filter1d
+    t = np.arange(40) / 10.0
+    xs, ys = gaussian_filter1d(2.0 * t, 10.0, mode="nearest"), gaussian_filter1d(0.1 * t, 10.0, mode="nearest")
+    assert float(beh[0]["displacement_um"]) == pytest.approx(math.hypot(xs[-1] - xs[0], ys[-1] - ys[0]), abs=2e-3)
+    assert float(beh[0]["heading_deg"]) == pytest.approx(math.degrees(math.atan2(0.1, 2.0)), abs=0.01)
+    stats = json.loads((out / "stats.json").read_text())
+    tests = stats["designs"]["blob-example"]["tests"]
+    assert [t["name"] for t in tests] == ["heading in vivo vs in silico", "displacement upright vs inverted, in vivo",
+                                         "displacement upright vs inverted, in silico"]
+    vivo = tests[1]
+    assert vivo["n"] == 2                       # the single inverted run pairs with both upright runs
+    assert "wilcoxon" in vivo["test"]
+    doc = yaml.safe_load((out / "constraints.yaml").read_text())
+    assert doc["format"] == "xenoloop.constraints/1" and doc["cycle"] == 1
+    assert (out / "overlays/good/a.png").exists() and (out / "plots/fig74_blob-example.png").exists()
+
+
+def test_score_structure_command_ranks_candidates(tmp_path, capsys):
+    from pipeline.cli import main
+
+    blob = load_design(BLOB)
+    img, truth = fluorescence_picture(blob.body, np.random.default_rng(11))
+    p = tmp_path / "pic.png"
+    _png(p, img)
+    rc = main(["score-structure", str(p), "--design", str(ROOT / "examples/designs/bar422-wave.design.json"),
+               "--design", str(BLOB), "--um-per-px", str((850 / 8) / truth.px_per_voxel), "--step", "20"])
+    assert rc == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["image"] == str(p)
+    assert [s["design"] for s in doc["scores"]] == ["blob-example", "bar422-wave"]
+    s = doc["scores"][0]
+    assert set(s) >= {"design", "structural_error_um", "error_fraction", "pose", "hausdorff_um", "iou"}
+    assert set(s["pose"]) == {"elevation", "azimuth", "rotation"}
+    assert set(s["hausdorff_um"]) == {"passive", "contractile"}
+    assert s["structural_error_um"] == pytest.approx(max(s["hausdorff_um"].values()), abs=1e-3)
+    # a bad picture is a clear error, not a crash
+    bad = tmp_path / "bad.png"
+    bad.write_bytes(b"not a png")
+    assert main(["score-structure", str(bad), "--design", str(BLOB)]) == 1
+    assert "bad.png" in json.loads(capsys.readouterr().out)["error"]
+
+
+def test_virtual_lab_and_full_transfer_with_simulation(tmp_path):
+    from pipeline.cli import main
+
+    lab = tmp_path / "lab_data/cycle1"
+    assert main(["virtual-lab", str(BLOB), "--out", str(lab), "--organisms", "2", "--seed", "5", "--images", "1",
+                 "--upright-tracks", "1", "--inverted-tracks", "1", "--track-seconds", "1", "--fps", "5"]) == 0
+    meta = yaml.safe_load((lab / "org01/metadata.yaml").read_text())
+    assert "SYNTHETIC" in meta["notes"] and "seed 5" in meta["notes"]
+    cfg = json.loads(json.dumps(QUICK))
+    cfg["transfer"].update({"runs": 2, "seconds": 0.5})
+    out = tmp_path / "out"
+    assert main(["transfer", str(lab), "--designs", str(BLOB), "--out", str(out), "--config",
+                 str(tmp_path / "none.yaml"), "--config-json", json.dumps(cfg)]) == 0
+    silico = list(__import__("csv").DictReader(open(out / "silico.csv")))
+    assert len(silico) == 4 and {r["orientation"] for r in silico} == {"upright", "inverted"}
+    stats = json.loads((out / "stats.json").read_text())
+    assert stats["designs"]["blob-example"]["tests"][2]["n"] == 2
+    assert json.loads((out / "errors.json").read_text()) == []
+
+
+def test_snakemake_dry_run_schedules_per_organism_jobs(tmp_path):
+    if shutil.which("snakemake") is None:
+        pytest.skip("snakemake not installed")
+    wd = tmp_path / "wd"
+    wd.mkdir()
+    for name in ("config", "examples"):
+        (wd / name).symlink_to(ROOT / name)
+    lab = wd / "lab_data/cycle1"
+    blob = load_design(BLOB)
+    img, _ = fluorescence_picture(blob.body, np.random.default_rng(3))
+    for org in ("o1", "o2"):
+        _png(lab / org / "images/a.png", img)
+        _track_csv(lab / org / "tracks/u.csv")
+        _organism(lab, org, "blob-example", images=[{"file": "images/a.png"}],
+                  tracks=[{"file": "tracks/u.csv", "orientation": "upright"}])
+    cmd = [sys.executable, "-m", "snakemake", "results/cycle1/transfer/stats.json", "-n", "--snakefile",
+           str(ROOT / "Snakefile"), "--directory", str(wd), "--cores", "1",
+           "--config", "transfer={from_build_filter: false, designs: [examples/designs]}"]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    text = r.stdout + r.stderr
+    assert "transfer_structure" in text and "transfer_silico" in text
+    assert "organisms/o1/structure.json" in text and "organisms/o2/structure.json" in text
+    assert "silico/blob-example.json" in text
