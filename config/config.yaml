@@ -25,7 +25,7 @@ generator:                  # thesis S4, S5 (stages/evolve.py; keys in pipeline/
   tie_break: none           # none (thesis) | newer (published code)
 
 robustness:                 # thesis S7.1 (stages/robustness.py)
-  copies: 20                # noisy copies per design, seeds first_seed..first_seed+copies-1
+  copies: 8                 # noisy copies per design (seeds first_seed..); paper 20
   first_seed: 1
   sigma: 0.4pi              # phase noise s.d. (rad): a number or an expression like 0.4pi
   seed_mode: common         # common: copy k uses seed k for every design (paper) | design: seed from (k, id)
