@@ -34,21 +34,32 @@ plt.rcParams.update({"font.size": 8, "font.family": "DejaVu Sans", "svg.hashsalt
 
 def render_design(body: np.ndarray, path: Path, um_per_voxel: float | None = None,
                   elev: float = 28, azim: float = -58) -> Path:
-    """3-D voxel picture of the design in build orientation (z up = dorsal)."""
+    """3-D voxel pictures of the design in build orientation (z up = dorsal):
+    left opaque, right with the passive tissue translucent so that cardiac
+    tissue inside the body shows."""
     b = np.asarray(body)
-    colours = np.empty(b.shape, dtype=object)
-    colours[b == PASSIVE] = PASSIVE_RGB
-    colours[b == CONTRACTILE] = CONTRACTILE_RGB
-    fig = plt.figure(figsize=(4.2, 3.6))
-    ax = fig.add_subplot(projection="3d")
-    ax.voxels(b > 0, facecolors=colours, edgecolor="#333333", linewidth=0.3)
-    ax.view_init(elev=elev, azim=azim)
-    ax.set_box_aspect(b.shape)
-    unit = "voxels" if um_per_voxel is None else f"voxels ({um_per_voxel:.1f} µm each)"
-    ax.set_xlabel(f"x [{unit}]", labelpad=-4)
-    ax.set_ylabel("y", labelpad=-4)
-    ax.set_zlabel("z (dorsal ↑)", labelpad=-6)
-    ax.tick_params(pad=-2, labelsize=6)
+    fig = plt.figure(figsize=(7.2, 3.4))
+    for i, (alpha, title) in enumerate(((1.0, "design"), (0.12, "cardiac tissue inside (epidermis translucent)"))):
+        ax = fig.add_subplot(1, 2, i + 1, projection="3d")
+        if alpha == 1.0:
+            colours = np.empty(b.shape, dtype=object)
+            colours[b == PASSIVE] = PASSIVE_RGB
+            colours[b == CONTRACTILE] = CONTRACTILE_RGB
+            ax.voxels(b > 0, facecolors=colours, edgecolor="#333333", linewidth=0.3)
+        else:  # separate calls so the faces between tissues are drawn too
+            if (b == CONTRACTILE).any():
+                ax.voxels(b == CONTRACTILE, facecolors=CONTRACTILE_RGB, edgecolor="#5a0f0c", linewidth=0.3)
+            if (b == PASSIVE).any():
+                ax.voxels(b == PASSIVE, facecolors=matplotlib.colors.to_rgba(PASSIVE_RGB, alpha),
+                          edgecolor=(0.2, 0.2, 0.2, 0.12), linewidth=0.3)
+        ax.view_init(elev=elev, azim=azim)
+        ax.set_box_aspect(b.shape)
+        unit = "voxels" if um_per_voxel is None else f"voxels ({um_per_voxel:.1f} µm each)"
+        ax.set_xlabel(f"x [{unit}]", labelpad=-4, fontsize=7)
+        ax.set_ylabel("y", labelpad=-4, fontsize=7)
+        ax.set_zlabel("z (dorsal ↑)", labelpad=-6, fontsize=7)
+        ax.tick_params(pad=-2, labelsize=6)
+        ax.set_title(title, fontsize=8)
     fig.legend(handles=[Patch(color=PASSIVE_RGB, label="passive (epidermis)"),
                         Patch(color=CONTRACTILE_RGB, label="contractile (cardiac)")],
                loc="lower center", ncol=2, frameon=False)
@@ -109,9 +120,12 @@ def silhouettes(plan: ShapingPlan, path: Path) -> Path:
         lo0, lo1 = -agg.offset[a0] * cell, -agg.offset[a1] * cell
         ext = (lo0, lo0 + img.shape[0] * cell, lo1, lo1 + img.shape[1] * cell)
         ax.imshow(img.transpose(1, 0, 2), origin="lower", extent=ext, interpolation="nearest")
-        ax.contour(np.linspace(ext[0] + cell / 2, ext[1] - cell / 2, img.shape[0]),
-                   np.linspace(ext[2] + cell / 2, ext[3] - cell / 2, img.shape[1]),
-                   (s["design"] > 0).T.astype(float), levels=[0.5], colors="#222222", linewidths=0.6)
+        outline = np.pad(s["design"] > 0, 1).T.astype(float)   # padded: contour needs >= 2x2
+        ax.contour(ext[0] - cell / 2 + cell * np.arange(img.shape[0] + 2),
+                   ext[2] - cell / 2 + cell * np.arange(img.shape[1] + 2),
+                   outline, levels=[0.5], colors="#222222", linewidths=0.6)
+        ax.set_xlim(ext[0], ext[1])
+        ax.set_ylim(ext[2], ext[3])
         for c in plan.cuts[:20]:
             sel = (s["cut"] == c.number) & (s["design"] == 0)
             if sel.sum() == 0:

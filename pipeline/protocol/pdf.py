@@ -200,7 +200,7 @@ def _front(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path, source: str) -> None
         pdf.ln(2)
         del y, stamp_text
     img = figures.render_design(plan.body, tmp / "design.png", plan.scale.um_per_voxel)
-    pdf.picture(img, 105)
+    pdf.picture(img, 170)
     prov = plan.design.provenance or {}
     rows = [["design id", plan.design.id], ["design file", source or (plan.design.source or "")],
             ["cycle", str(plan.cycle)]]

@@ -270,12 +270,13 @@ def plan_shaping(body: np.ndarray, um_per_voxel: float, upsample_k: int = 1,
         conc = None if not math.isfinite(g) else g * cell
         if si == ENCLOSED:
             name, cls = "enclosed", "enclosed"
-            warn = ("internal void: no straight path avoids design tissue; cannot be carved "
-                    "from outside (it will likely fill in)")
+            warn = "internal void: no straight path avoids design tissue, cannot be carved (will likely fill in)"
         else:
             name, cls = SIDES[si][0], SIDES[si][1]
             warn = ""
-        if conc is not None and conc < limit:
+        if si == ENCLOSED:
+            pass  # the void note says it all; it is not a carved concavity
+        elif conc is not None and conc < limit:
             warn = "; ".join(filter(None, [warn, f"leaves a {conc:.0f} µm concavity, below the "
                                                   f"{limit:.0f} µm stability limit: expect it to close (Fig. S7)"]))
         elif conc is not None and conc < near:
