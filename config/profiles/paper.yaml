@@ -15,3 +15,14 @@ generator:                  # thesis S4, S5 (stages/evolve.py)
   seconds: 10.0
   settle: 1.0
   max_neutral_tries: 1500
+
+robustness:                 # thesis S7.1 (stages/robustness.py)
+  copies: 20                # seeds 1..20
+  sigma: 0.4pi
+  seconds: 10.0
+
+build_filter:               # thesis S7.2 (stages/build_filter.py)
+  min_gap_um: 100.0
+  body_length_um: 850.0
+  passive_threshold: 0.5
+  select: 1

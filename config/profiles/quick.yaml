@@ -8,3 +8,7 @@ generator:                  # thesis S4, S5 (stages/evolve.py)
   checkpoint_every: 2
   seconds: 2.0
   settle: 1.0
+
+robustness:                 # thesis S7.1 (stages/robustness.py)
+  copies: 4                 # paper 20
+  seconds: 2.0              # same evaluation time as the quick generator
