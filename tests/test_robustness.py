@@ -101,6 +101,19 @@ def test_noise_is_clipped_to_the_phase_range():
     assert np.abs(np.concatenate([c.phase[d.body == C] for c in free])).max() > HALF_PI
 
 
+def test_out_of_range_phases_are_not_forced_into_range():
+    d = mixed_design()
+    m = d.body == C
+    ph = d.phase.copy()
+    ph[m] = np.linspace(2.0, 4.5, m.sum())  # a travelling wave beyond +pi/2
+    d = d.with_phase(ph)
+    (same,) = noisy_copies(d, RobustnessConfig(copies=1, sigma=0.0))
+    np.testing.assert_array_equal(same.phase, d.phase)
+    noisy = np.stack([c.phase[m] for c in noisy_copies(d, RobustnessConfig(copies=20, sigma=1.0))])
+    assert (noisy <= ph[m] + 1e-15).all() and noisy.min() >= -HALF_PI  # never further out
+    assert (noisy < ph[m]).mean() > 0.3  # negative draws still move them
+
+
 def test_noise_statistics_match_sigma():
     body = np.full((8, 8, 7), C, np.int8)
     d = make_design(body, np.zeros(body.shape))

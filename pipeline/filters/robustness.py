@@ -31,10 +31,13 @@ Noisy phases are clipped to the valid range ``phase_range`` (default
 [-pi/2, pi/2], S6): ``noisy = clip(phase + noise, lo, hi)``. With sigma =
 0.4 pi about 21 % of the draws from a phase at 0 land beyond a bound and are
 held at it (the paper chose sigma so that not all mutations end up there).
+A design whose own phase offsets lie outside the range (e.g. a hand-made
+travelling wave) is not forced into it: each cell's bounds are widened to
+include its own offset, ``clip(phase + noise, min(lo, phase), max(hi,
+phase))``, so noise never pushes a phase further out than it already was and
+sigma = 0 copies always equal the noise-free design (a warning is logged).
 Clipping can be switched off (``clip=False``); the published code instead
-works in cycles and lets phases run free. A design whose own phases already
-lie outside the range is clipped too (logged as a warning), so its sigma = 0
-copies then differ from its noise-free run.
+works in cycles and lets phases run free.
 
 Score
 -----
@@ -155,9 +158,10 @@ def noisy_phase(design: Design, seed: int, cfg: RobustnessConfig) -> np.ndarray:
     noise = cfg.sigma * rng.standard_normal(design.body.shape)
     contractile = design.body == CONTRACTILE
     out = design.phase.copy()
-    new = out[contractile] + noise[contractile]
-    if cfg.clip:
-        new = np.clip(new, cfg.phase_range[0], cfg.phase_range[1])
+    own = out[contractile]
+    new = own + noise[contractile]
+    if cfg.clip:  # bounds widened per cell to include its own offset (module docstring)
+        new = np.clip(new, np.minimum(cfg.phase_range[0], own), np.maximum(cfg.phase_range[1], own))
     out[contractile] = new
     return out
 
@@ -169,7 +173,7 @@ def noisy_copies(design: Design, cfg: RobustnessConfig) -> list[Design]:
         lo, hi = cfg.phase_range
         if ph.size and (ph.min() < lo or ph.max() > hi):
             log.warning("%s: contractile phase offsets span [%.3f, %.3f] rad, outside the valid "
-                        "range [%.3f, %.3f]; noisy copies are clipped to the range",
+                        "range [%.3f, %.3f]; noise will not push them further out",
                         design.id, ph.min(), ph.max(), lo, hi)
     return [design.with_phase(noisy_phase(design, k, cfg), id=f"{design.id}#noise{k:02d}")
             for k in cfg.seeds]
