@@ -16,7 +16,7 @@ items:
     item: 0.1x MMR, pH 7.8 (rearing fertilized eggs)
     supplier: prepared in lab
     catalog: ""
-    composition: "10x stock diluted 1:100; pH 7.8"
+    composition: "10x stock diluted 1:100 (dilution arithmetic, not quoted); pH 7.8"
     amount: ""
     source: '7.4: "reared in a 0.1X, p.H. 7.8, Marc''s Modified Ringers solution (MMR)"'
   - category: medium

@@ -315,3 +315,28 @@ def test_build_filter_csv_verdict(tmp_path):
     assert plan.verdict.failed == ["B2"]
     with pytest.raises(ValueError, match="no such file"):
         read_build_filter(tmp_path / "missing.csv", "x")
+
+
+def test_build_filter_orientation_is_kept():
+    """A design from build_filter/selected carries extra.build and is used as oriented."""
+    b = sandwich()
+    d = make_design(b, id="sel")
+    d.extra["build"] = {"rotation": np.eye(3, dtype=int).tolist(), "up": "+z"}
+    plan = make_plan(d, C)
+    assert plan.rotation is None and "build filter" in plan.orientation and "+z" in plan.orientation
+    assert [x.tissue for x in plan.bands] == [EPIDERMIS, MIXED, EPIDERMIS]
+
+
+def test_upsampled_plan_keeps_physical_positions():
+    c1 = C.with_overrides(**{"scale.body_length_um": 800.0})
+    c2 = C.with_overrides(**{"scale.body_length_um": 800.0, "build.upsample": 2})
+    d = make_design(SHAPES["slot"], id="slot")
+    p1, p2 = make_plan(d, c1), make_plan(d, c2)
+    assert p2.shaping.aggregate.cell_um == pytest.approx(p1.shaping.aggregate.cell_um / 2)
+    # same design volume, finer sphere: the aggregate diameters agree to within a voxel
+    assert abs(p1.budget.aggregate_diameter_um - p2.budget.aggregate_diameter_um) < p1.scale.um_per_voxel
+    assert p2.budget.body_cells == p1.budget.body_cells
+    # the slot's concavity is the same in µm at both resolutions
+    g1 = min(c.concavity_um for c in p1.shaping.cuts if c.concavity_um)
+    g2 = min(c.concavity_um for c in p2.shaping.cuts if c.concavity_um)
+    assert g1 == pytest.approx(g2) == pytest.approx(100.0)

@@ -78,8 +78,13 @@ def orient_for_layering(design: Design) -> tuple[Design, np.ndarray | None, str]
     unchanged if it already does (or if the build filter oriented it),
     otherwise the first of the 24 rotations that does. The rotation matrix is
     None when nothing was rotated."""
-    if isinstance(design.extra.get("build"), dict) or design.extra.get("build"):
-        return design, None, "build orientation from the build filter (extra.build)"
+    build = design.extra.get("build")
+    if build:
+        how = "build orientation from the build filter (extra.build)"
+        if isinstance(build, dict):
+            bits = [f"{k} {build[k]}" for k in ("up", "rotation") if build.get(k) is not None]
+            how += (": " + ", ".join(bits)) if bits else ""
+        return design, None, how
     ok, _ = layers_single_tissue(design.body)
     if ok:
         return design, None, "design used as given (z = 0 ventral)"
