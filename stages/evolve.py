@@ -132,3 +132,13 @@ def main_champions(args: argparse.Namespace) -> int:
     write_csv_atomic(out / "champions.csv", CHAMPION_COLUMNS, rows)
     log.info("gathered %d champion(s) into %s (%d failed)", len(rows), out / "champions.csv", failed)
     return 1 if failed else 0
+
+
+if __name__ == "__main__":  # `python -m stages.evolve evolve ...`: same commands, without the other stages' imports
+    import sys
+
+    _parser = argparse.ArgumentParser(prog="python -m stages.evolve")
+    register(_parser.add_subparsers(dest="command"))
+    _args = _parser.parse_args()
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
+    sys.exit(_args.func(_args))
