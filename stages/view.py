@@ -13,6 +13,11 @@ contractile red), replays its simulated trajectories (``*.trajectory.npz``
 beside the design or in results/cycle{N}/viewer/trajectories/, or simulated on
 demand), and exports GLB/STL. A design file that cannot be read is listed
 with its error; the others are still shown.
+
+On a remote machine (cluster head node), keep the default host and tunnel:
+``ssh -L 8080:127.0.0.1:8080 HOST``, then open http://127.0.0.1:8080/ here.
+Precompute replays with ``--prepare DIR`` (what the ``viewer_trajectories``
+Snakemake rule runs) or press "Simulate" in the page.
 """
 
 from __future__ import annotations

@@ -74,6 +74,8 @@ class ViewerApp:
     env : environment for on-demand simulation (preset name or file)
     sim_seconds : evaluation time of on-demand simulation (None = preset's)
     record_hz : trajectory sample rate of on-demand simulation
+    body_length_um : in-vivo body length that scales lab tracks to voxels
+    fps : playback refresh rate (Hz)
     """
 
     def __init__(self, catalog: Catalog, host: str = "127.0.0.1", port: int = 8080,
