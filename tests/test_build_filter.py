@@ -468,3 +468,14 @@ def test_b1_prefers_epidermis_on_both_caps_when_rotating():
     c[:, :, 0] = C          # identity works (muscle floor): kept although caps differ
     v = b1_contiguous_tissue(c)
     assert v.details["up"] == "+z" and (v.details["dorsal"], v.details["ventral"]) == ("passive", "contractile")
+
+
+def test_b2_reason_lists_at_most_five_regions_but_details_hold_all():
+    b = block((8, 8, 3))
+    for x in range(0, 8, 2):
+        for y in range(0, 8, 2):
+            b[x, y, 2] = 0  # 16 separate one-cell pits in the top layer
+    b[0, 0, 2] = P
+    v = b2_stable_geometry(b)
+    assert not v.passed and len(v.details["gaps"]) == 15
+    assert "and 10 more (see details)" in v.reason

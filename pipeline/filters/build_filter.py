@@ -72,6 +72,7 @@ from pipeline.lattice import label_components, rotate_grid, rotation_matrices
 
 AXES = "xyz"
 GAP_RULES = ("box", "axis")
+MAX_REASONS = 5  # gap regions spelled out in a B2 reason; all of them are in the details
 
 
 @dataclass(frozen=True)
@@ -333,7 +334,9 @@ def b2_stable_geometry(body: np.ndarray, cfg: BuildFilterConfig = BuildFilterCon
     details["gaps"] = gaps
     reason = ""
     if problems:
-        reason = ("; ".join(problems) + f" [minimal stable width {w} voxels: {cfg.min_gap_um:g} um "
+        shown = problems[:MAX_REASONS] + ([f"and {len(problems) - MAX_REASONS} more (see details)"]
+                                          if len(problems) > MAX_REASONS else [])
+        reason = ("; ".join(shown) + f" [minimal stable width {w} voxels: {cfg.min_gap_um:g} um "
                   f"vs {cfg.body_length_um:g} um / {details['body_length_voxels']} voxels]")
     return Conditional("B2", not problems, reason, details)
 
