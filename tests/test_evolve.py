@@ -238,3 +238,18 @@ def test_snakemake_dry_run_lists_runs_and_gather():
     assert r.returncode == 0, r.stderr + r.stdout
     runs = load_config(ROOT / "config" / "config.yaml").runs
     assert f"evolve_run              {runs}" in r.stdout and "gather_champions" in r.stdout
+
+
+def test_cli_upscale(tmp_path, capsys):
+    run_evolution(replace(CFG, generations=1), 10, tmp_path / "r", simulate_fn=fake_simulate)
+    src = tmp_path / "r" / "champion.design.json"
+    assert cli_main(["upscale", str(src), "--k", "3", "--out", str(tmp_path / "big.design.json")]) == 0
+    d, big = load_design(src), load_design(tmp_path / "big.design.json")
+    assert big.shape == (24, 24, 21)
+    # centre sub-cells reproduce the coarse design (up to the fine lattice's own largest component)
+    assert ((big.body[1::3, 1::3, 1::3] > 0) == (d.body > 0)).mean() > 0.95
+    plain = tmp_path / "plain.design.json"
+    from pipeline.design import make_design
+    make_design(d.body, d.phase, id="plain").save(plain)
+    assert cli_main(["upscale", str(plain), "--out", str(tmp_path / "x.design.json")]) == 1
+    assert "genome" in capsys.readouterr().err
