@@ -78,6 +78,8 @@ def test_server_serves_page_and_handles_every_candidate(app, tmp_path):
     assert "upright" in app.g_traj.options and "noisy02" in app.g_traj.options
     assert app.main.anim is not None and app.main.anim.n_frames == 61
     assert "structural error 312.5" in app.g_info.content
+    assert "transfer check: 2 upright + 2 inverted" in app.g_info.content
+    assert any("/transfer/inverted_01" in h.name for h in app.main.handles)
     app.g_traj.value = "inverted"
     assert app.main.note == "inverted about x"
     for h in (app.g_phase, app.g_layers, app.g_cmp_on):

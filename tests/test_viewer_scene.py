@@ -279,6 +279,10 @@ def test_catalog_reads_results_dir_and_survives_broken_file(tmp_path):
     np.testing.assert_allclose(c7.lab_tracks[0].xy_um[-1], [1800.0, 480.0])
     # org2 was filmed with the body's +x along the video's +y: turned back into the design frame
     np.testing.assert_allclose(c7.lab_tracks[1].xy_um[-1], [1200.0, 0.0], atol=1e-9)
+    assert [(r.orientation, r.run) for r in c7.silico_runs] == [("upright", 0), ("upright", 1),
+                                                                ("inverted", 0), ("inverted", 1)]
+    # 900 um at 2125 um per simulated metre (1 voxel = 850/8 um = 0.05 m)
+    assert np.linalg.norm(c7.silico_runs[0].xy_m[-1]) == pytest.approx(900 / 2125)
     c3 = cat.by_key("c1/c1-r003")
     assert c3.verdicts["B3"] == "fail" and "50.0 % passive" in c3.reasons["B3"]
     assert not c3.selected and c3.passes_build_filter is False
@@ -293,8 +297,11 @@ def test_catalog_tolerates_bad_tables(tmp_path):
     root = write_sample_results(tmp_path / "results", lab=False)
     (root / "cycle1" / "robustness" / "robustness.csv").write_text("")
     (root / "cycle1" / "build_filter" / "build_filter.csv").write_text("id,B1,weird\nc1-r007,maybe,1\n")
+    (root / "cycle1" / "transfer" / "silico").mkdir(parents=True)
+    (root / "cycle1" / "transfer" / "silico" / "c1-r007.json").write_text('{"runs": []}')
     cat = build_catalog([root])
     assert any("robustness.csv" in p and "empty" in p for p in cat.problems)
+    assert any("c1-r007.json" in p and "um_per_m" in p for p in cat.problems)
     c7 = cat.by_key("c1/c1-r007")
     assert c7.robustness_rank is None and c7.verdicts["B1"] is None
     assert c7.design is not None and c7.selected  # the selected/ copy still marks it

@@ -36,6 +36,7 @@ NO_TRAJ = "(at rest)"
 COM_COLOUR = (30, 30, 30)
 NOISY_COLOUR = (150, 150, 150)
 LAB_COLOUR = (255, 140, 0)
+TRANSFER_COLOURS = {"upright": (130, 130, 130), "inverted": (150, 90, 200)}
 COMPARE_GAP = 4.0
 #: in-vivo body length used to put lab tracks (um) into voxel units when the
 #: caller gives none (S7.2: 850 +- 100 um after 4 days)
@@ -168,6 +169,8 @@ class ViewerApp:
             self.g_layers = gui.add_checkbox("Build orientation + layers", False)
             self.g_floor = gui.add_checkbox("Floor", True)
             self.g_lab = gui.add_checkbox("Lab tracks", True)
+            self.g_transfer = gui.add_checkbox("Transfer-check runs (S9.1)", True,
+                                               hint="centre of mass of the noisy 60 s runs: upright grey, inverted violet")
             self.g_cmp_on = gui.add_checkbox("Side by side", False)
             self.g_cmp = gui.add_dropdown("Compare with", self._candidate_options() or ["(none)"])
         with gui.add_folder("Export"):
@@ -183,7 +186,8 @@ class ViewerApp:
         self.g_cand.on_update(lambda _: self._on_pick())
         self.g_traj.on_update(lambda _: self._on_traj())
         self.g_frame.on_update(lambda _: self._on_frame())
-        for h in (self.g_phase, self.g_layers, self.g_floor, self.g_com, self.g_noisy, self.g_lab):
+        for h in (self.g_phase, self.g_layers, self.g_floor, self.g_com, self.g_noisy, self.g_lab,
+                  self.g_transfer):
             h.on_update(lambda _: self.redraw())
         self.g_cmp_on.on_update(lambda _: self._on_compare())
         self.g_cmp.on_update(lambda _: self._on_compare())
@@ -417,6 +421,8 @@ class ViewerApp:
             self._draw_layers(slot, root)
         if self.g_lab.value and c.lab_tracks:
             self._draw_lab_tracks(slot, root, tr)
+        if self.g_transfer.value and c.silico_runs:
+            self._draw_transfer_runs(slot, root)
 
     def _draw_layers(self, slot: Slot, root: str) -> None:
         sc = self.server.scene
@@ -459,10 +465,7 @@ class ViewerApp:
         d = slot.candidate.design
         lo, hi = S.design_extent(d.body)
         um_per_voxel = self.body_length_um / float((hi - lo).max())
-        if slot.anim is not None:
-            start = slot.anim.com[0].copy()
-        else:
-            start = (np.argwhere(d.body > 0) + 0.5).mean(axis=0) + slot.rest_offset
+        start = self._start_xy(slot)
         for i, t in enumerate(slot.candidate.lab_tracks):
             xy = (np.asarray(t.xy_um) - np.asarray(t.xy_um)[0]) / um_per_voxel
             pts = np.column_stack([xy + start[:2], np.full(len(xy), 0.05)])
@@ -472,6 +475,34 @@ class ViewerApp:
                                                          colors=LAB_COLOUR, thickness=0.06))
                 slot.handles.append(sc.add_label(f"{root}/lab/{i:02d}_label",
                                                  f"lab {t.organism} ({t.orientation})", position=tuple(pts[-1])))
+
+    def _start_xy(self, slot: Slot) -> np.ndarray:
+        """Where replays and tracks start on the floor: the shown centre of mass."""
+        if slot.anim is not None:
+            return slot.anim.com[0][:2].copy()
+        return ((np.argwhere(slot.body > 0) + 0.5).mean(axis=0) + slot.rest_offset)[:2]
+
+    def _voxel_size(self, slot: Slot) -> float:
+        if slot.anim is not None:
+            return slot.anim.voxel_size
+        try:
+            from pipeline.sim import load_environment
+
+            return float(load_environment(self.env).voxel_size)
+        except Exception:  # unknown env: the water preset's voxel
+            return 0.05
+
+    def _draw_transfer_runs(self, slot: Slot, root: str) -> None:
+        sc = self.server.scene
+        start, vs = self._start_xy(slot), self._voxel_size(slot)
+        for r in slot.candidate.silico_runs:
+            xy = np.asarray(r.xy_m) / vs
+            pts = np.column_stack([xy - xy[0] + start, np.full(len(xy), 0.03)])
+            seg = S.polyline_segments(pts)
+            if len(seg):
+                col = TRANSFER_COLOURS.get(r.orientation, NOISY_COLOUR)
+                slot.handles.append(sc.add_line_segments(f"{root}/transfer/{r.orientation}_{r.run:02d}",
+                                                         seg.astype(np.float32), colors=col, thickness=0.03))
 
     def _draw_floor(self) -> None:
         sc = self.server.scene
@@ -636,6 +667,10 @@ class ViewerApp:
                 lines.append(f"- lab {_md(org)}: structural error {err} µm" + (f" ({frac})" if frac else ""))
         if c.lab_tracks:
             lines.append(f"- {len(c.lab_tracks)} lab track(s) drawn in orange")
+        if c.silico_runs:
+            n_up = sum(r.orientation == "upright" for r in c.silico_runs)
+            lines.append(f"- transfer check: {n_up} upright + {len(c.silico_runs) - n_up} inverted noisy runs "
+                         f"(grey / violet)")
         if self.main.traj_errors and self.main.candidate is c:
             lines += [f"- ⚠ {_md(e)}" for e in self.main.traj_errors.values()]
         lines.append(f"- file: `{c.path}`")

@@ -72,6 +72,7 @@ class Candidate:
     structure: list[dict] = field(default_factory=list)           # rows of structure.csv
     behaviour: list[dict] = field(default_factory=list)           # rows of behaviour.csv
     lab_tracks: list["LabTrack"] = field(default_factory=list)
+    silico_runs: list["SilicoTrace"] = field(default_factory=list)   # transfer check (S9.1)
 
     @property
     def ok(self) -> bool:
@@ -129,7 +130,7 @@ class Candidate:
         if show == "has trajectory":
             return bool(self.trajectories)
         if show == "lab data":
-            return bool(self.structure or self.behaviour or self.lab_tracks)
+            return bool(self.structure or self.behaviour or self.lab_tracks or self.silico_runs)
         return True
 
 
@@ -142,6 +143,40 @@ class LabTrack:
     t: "object"          # ndarray (T,)
     xy_um: "object"      # ndarray (T, 2)
     source: str
+
+
+@dataclass
+class SilicoTrace:
+    """One noisy run of the transfer check (S9.1): centre-of-mass x-y from the
+    end of settling, in metres of the simulation."""
+
+    run: int
+    orientation: str
+    xy_m: "object"      # ndarray (T, 2)
+    displacement_um: float | None = None
+
+
+def read_silico(path: Path, problems: list[str]) -> list[SilicoTrace]:
+    """Noisy runs from the transfer stage's ``silico/{design}.json``
+    (``um_per_m`` and ``runs[].xy_um``); [] with a problem noted if unusable."""
+    import json
+
+    import numpy as np
+
+    try:
+        d = json.loads(path.read_text())
+        scale = float(d.get("um_per_m") or 0)
+        if scale <= 0:
+            raise ValueError("field 'um_per_m' missing or not positive")
+        out = []
+        for i, r in enumerate(d.get("runs") or []):
+            xy = np.asarray(r["xy_um"], float).reshape(-1, 2) / scale
+            out.append(SilicoTrace(run=int(r.get("run", i)), orientation=str(r.get("orientation", "upright")),
+                                   xy_m=xy, displacement_um=_float(str(r.get("displacement_um")))))
+        return out
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        problems.append(f"{path}: cannot read transfer-check runs: {exc}")
+        return []
 
 
 @dataclass
@@ -352,6 +387,9 @@ def _apply_build_filter(cands: list[Candidate], rows: list[dict[str, str]]) -> N
                     c.reasons[m.group(1)] = m.group(2).strip()
                 elif not m:
                     c.reasons[""] = (c.reasons.get("", "") + " " + part).strip()
+        err = _first(row, "error")
+        if err:  # the build filter could not judge this design
+            c.reasons[""] = (c.reasons.get("", "") + " " + err).strip()
         c.rotation = _first(row, "rotation", "b1_rotation", "build_rotation", "orientation")
         sel = _first(row, "selected")
         if sel is not None:
@@ -551,6 +589,10 @@ def _scan_cycle(cd: Path, add, problems: list[str], root: Path,
         _apply_lab(ordered, read_table(st, problems) if st.is_file() else [],
                    read_table(be, problems) if be.is_file() else [], tdir, problems)
         _attach_lab_data(ordered, cycle, _lab_roots(root, lab_data), problems)
+    for c in ordered:
+        sj = tdir / "silico" / f"{c.id}.json"
+        if sj.is_file():
+            c.silico_runs = read_silico(sj, problems)
     for c in ordered:
         dirs = [cd / "viewer" / "trajectories", cd / "viewer" / "trajectories" / c.id,
                 tdir / "trajectories", tdir / "trajectories" / c.id]

@@ -103,6 +103,20 @@ def write_sample_results(root: str | Path, broken: bool = True, lab: bool = True
         write_csv_atomic(track, ["t", "x_um", "y_um"], [[f"{x:g}", f"{30 * x:.1f}", f"{8 * x:.1f}"] for x in t])
         write_csv_atomic(trx / "behaviour.csv", ["organism", "design", "orientation", "displacement_um", "track"],
                          [["org1", sel.id, "upright", 1850.0, "tracks/org1_upright.csv"]])
+        # the transfer check's noisy runs (S9.1), as stages/transfer.py stores them
+        um_per_m = 850.0 / 8 / VOXEL
+        runs = []
+        for k, orient in enumerate(["upright", "upright", "inverted", "inverted"]):
+            ang = (0.2 * k) if orient == "upright" else (math.pi / 2 + 0.2 * k)
+            tt = np.linspace(0, 60, 13)
+            xy = np.column_stack([np.cos(ang) * 15 * tt, np.sin(ang) * 15 * tt])
+            runs.append({"run": k % 2, "orientation": orient, "displacement_um": float(15 * 60),
+                         "dx_um": float(xy[-1, 0]), "dy_um": float(xy[-1, 1]), "heading_deg": math.degrees(ang),
+                         "contact_fraction": 0.9, "stable": True, "xy_um": np.round(xy, 3).tolist()})
+        import json
+        write_text_atomic(trx / "silico" / f"{sel.id}.json",
+                          json.dumps({"design": sel.id, "seconds": 60.0, "sigma": 0.4 * math.pi, "seed": 1,
+                                      "um_per_m": um_per_m, "runs": runs}))
         # the same organism as the lab delivers it (lab_data/README.md): an
         # inverted track filmed with the body's +x axis pointing along +y
         org = Path(lab_root) if lab_root is not None else root.parent / "lab_data"
