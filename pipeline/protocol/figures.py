@@ -62,7 +62,7 @@ def render_design(body: np.ndarray, path: Path, um_per_voxel: float | None = Non
         ax.set_title(title, fontsize=8)
     fig.legend(handles=[Patch(color=PASSIVE_RGB, label="passive (epidermis)"),
                         Patch(color=CONTRACTILE_RGB, label="contractile (cardiac)")],
-               loc="lower center", ncol=2, frameon=False)
+               loc="upper center", bbox_to_anchor=(0.5, 0.02), ncol=2, frameon=False)
     fig.savefig(path, **_SAVE)
     plt.close(fig)
     return Path(path)
