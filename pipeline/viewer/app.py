@@ -61,6 +61,7 @@ class Slot:
     x_offset: float = 0.0
     note: str = ""
     layers_frame: object | None = None  # follows the centre of mass during replay
+    drawn_points: list = field(default_factory=list)  # traces/tracks drawn (for the camera)
 
 
 class ViewerApp:
@@ -387,6 +388,7 @@ class ViewerApp:
         sc = self.server.scene
         self._clear_slot(slot)
         slot.layers_frame = None
+        slot.drawn_points = []
         c = slot.candidate
         if c is None or c.design is None:
             return
@@ -416,7 +418,7 @@ class ViewerApp:
                 vs = slot.anim.voxel_size if slot.anim else S.infer_voxel_size_any(other.pos[0]) or 0.05
                 seg = S.com_segments(other.com / vs)
                 slot.handles.append(sc.add_line_segments(f"{root}/noisy/{lab}", _on_floor(seg),
-                                                         colors=NOISY_COLOUR, thickness=0.03))
+                                                         colors=NOISY_COLOUR, thickness=0.06))
         if self.g_layers.value:
             self._draw_layers(slot, root)
         if self.g_lab.value and c.lab_tracks:
@@ -463,12 +465,18 @@ class ViewerApp:
     def _draw_lab_tracks(self, slot: Slot, root: str, tr: S.TrajectoryData | None) -> None:
         sc = self.server.scene
         d = slot.candidate.design
-        lo, hi = S.design_extent(d.body)
-        um_per_voxel = self.body_length_um / float((hi - lo).max())
+        runs = slot.candidate.silico_runs
+        if runs and runs[0].um_per_m:
+            # the transfer stage's own scale, so lab and simulated traces compare as in Fig. 7.4
+            um_per_voxel = runs[0].um_per_m * self._voxel_size(slot)
+        else:  # body length over the design's longest axis (S7.2, as the build filter does)
+            lo, hi = S.design_extent(d.body)
+            um_per_voxel = self.body_length_um / float((hi - lo).max())
         start = self._start_xy(slot)
         for i, t in enumerate(slot.candidate.lab_tracks):
             xy = (np.asarray(t.xy_um) - np.asarray(t.xy_um)[0]) / um_per_voxel
             pts = np.column_stack([xy + start[:2], np.full(len(xy), 0.05)])
+            slot.drawn_points.append(pts)
             seg = S.polyline_segments(pts)
             if len(seg):
                 slot.handles.append(sc.add_line_segments(f"{root}/lab/{i:02d}", seg.astype(np.float32),
@@ -498,11 +506,12 @@ class ViewerApp:
         for r in slot.candidate.silico_runs:
             xy = np.asarray(r.xy_m) / vs
             pts = np.column_stack([xy - xy[0] + start, np.full(len(xy), 0.03)])
+            slot.drawn_points.append(pts)
             seg = S.polyline_segments(pts)
             if len(seg):
                 col = TRANSFER_COLOURS.get(r.orientation, NOISY_COLOUR)
                 slot.handles.append(sc.add_line_segments(f"{root}/transfer/{r.orientation}_{r.run:02d}",
-                                                         seg.astype(np.float32), colors=col, thickness=0.03))
+                                                         seg.astype(np.float32), colors=col, thickness=0.06))
 
     def _draw_floor(self) -> None:
         sc = self.server.scene
@@ -514,6 +523,7 @@ class ViewerApp:
             if slot.body is not None:
                 lo, hi = self._slot_extent(slot)
                 pts += [lo + [slot.x_offset, 0, 0], hi + [slot.x_offset, 0, 0]]
+                pts += [p + [slot.x_offset, 0, 0] for p in slot.drawn_points]
         cx, cy, size = S.floor_extent(pts)
         sc.add_grid("/floor", width=size, height=size, plane="xy", cell_size=1.0, section_size=4.0,
                     position=(cx, cy, 0.0), plane_color=(235, 235, 235), plane_opacity=0.6)
@@ -523,9 +533,9 @@ class ViewerApp:
         for slot in (self.main, self.compare):
             if slot.body is not None:
                 lo, hi = self._slot_extent(slot)
-                if slot.anim is not None:  # frame the start pose, not the whole path
-                    c0 = slot.anim.centres[0]
-                    lo, hi = c0.min(axis=0) - 0.5, c0.max(axis=0) + 0.5
+                # the whole path, tracks and traces included, so nothing starts off screen
+                for p in slot.drawn_points:
+                    lo, hi = np.minimum(lo, p.min(axis=0)), np.maximum(hi, p.max(axis=0))
                 pts_lo.append(lo + [slot.x_offset, 0, 0])
                 pts_hi.append(hi + [slot.x_offset, 0, 0])
         if not pts_lo:

@@ -154,6 +154,7 @@ class SilicoTrace:
     orientation: str
     xy_m: "object"      # ndarray (T, 2)
     displacement_um: float | None = None
+    um_per_m: float | None = None   # the transfer stage's in-vivo scale of a simulated metre
 
 
 def read_silico(path: Path, problems: list[str]) -> list[SilicoTrace]:
@@ -172,7 +173,8 @@ def read_silico(path: Path, problems: list[str]) -> list[SilicoTrace]:
         for i, r in enumerate(d.get("runs") or []):
             xy = np.asarray(r["xy_um"], float).reshape(-1, 2) / scale
             out.append(SilicoTrace(run=int(r.get("run", i)), orientation=str(r.get("orientation", "upright")),
-                                   xy_m=xy, displacement_um=_float(str(r.get("displacement_um")))))
+                                   xy_m=xy, displacement_um=_float(str(r.get("displacement_um"))),
+                                   um_per_m=scale))
         return out
     except (OSError, ValueError, KeyError, TypeError) as exc:
         problems.append(f"{path}: cannot read transfer-check runs: {exc}")
