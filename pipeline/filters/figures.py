@@ -98,6 +98,8 @@ def fig_s4_markdown(rows: Sequence[dict], title: str = "Build filter (Fig. S4)")
              "build filter (S7.2). The first design that fails none is selected for build.", "",
              "| Rank | Run | Design | Failed conditional | Selected | Build up | Reason |",
              "|---:|---:|---|---|:---:|:---:|---|"]
+    if not any(r.get("selected") == "yes" for r in rows):
+        lines[2] += " **No design passes B1-B3: none selected.**"
     for r in rows:
         reason = (r.get("reason") or "").replace("|", "\\|")
         lines.append(f"| {r.get('rank', '')} | {r.get('run', '')} | {r.get('id', '')} | "
@@ -143,6 +145,9 @@ def render_fig_s4(rows: Sequence[dict], png_path: str | os.PathLike | None,
             elif r.get("error"):
                 cell.set_facecolor("#fde0dd")
     fig.text(0.5, 1 - 0.5 * top / fig_h, title, ha="center", va="center", fontsize=11, weight="bold")
+    if not any(r.get("selected") == "yes" for r in rows):
+        fig.text(0.97, 1 - 0.85 * top / fig_h, "no design passes B1-B3: none selected", ha="right",
+                 va="center", fontsize=7.5, color="#a50f15")
     legend = "\n".join(f"{k}. {q} {text}." for k, (q, text) in CONDITIONALS.items())
     fig.text(0.04, (bottom - 0.12) / fig_h, legend, ha="left", va="top", fontsize=6.5, wrap=True)
     _save(fig, png_path)
