@@ -87,6 +87,7 @@ def test_server_serves_page_and_handles_every_candidate(app, tmp_path):
     app.g_cmp.value = next(l for l in app.g_cmp.options if "c1-r003" in l)
     assert app.compare.candidate is not None and app.compare.candidate.id == "c1-r003"
     assert app.compare.x_offset > 0
+    assert "c1-r003" in app.g_cmp_info.content and "B3 fail" in app.g_cmp_info.content
     app.g_frame.value = 30
     assert "frame 31/61" in app.g_time.content
     app._export("glb")

@@ -174,6 +174,7 @@ class ViewerApp:
                                                hint="centre of mass of the noisy 60 s runs: upright grey, inverted violet")
             self.g_cmp_on = gui.add_checkbox("Side by side", False)
             self.g_cmp = gui.add_dropdown("Compare with", self._candidate_options() or ["(none)"])
+            self.g_cmp_info = gui.add_markdown("")
         with gui.add_folder("Export"):
             self.g_glb = gui.add_button("Export GLB")
             self.g_stl = gui.add_button("Export STL")
@@ -327,8 +328,12 @@ class ViewerApp:
         if self.compare.candidate is None:
             return
         lab = self.main.traj_label
-        self.compare.traj_label = lab if lab in self.compare.trajectories else next(
-            iter(self.compare.trajectories), NO_TRAJ)
+        if lab == NO_TRAJ or lab in self.compare.trajectories:
+            self.compare.traj_label = lab
+        else:  # same kind of run if it has one (upright / inverted), else its first
+            kind = lab.split()[0]
+            self.compare.traj_label = next((l for l in self.compare.trajectories if l.split()[0] == kind),
+                                           next(iter(self.compare.trajectories), NO_TRAJ))
         self._bind_traj(self.compare)
 
     def _on_compare(self) -> None:
@@ -341,6 +346,12 @@ class ViewerApp:
                     c = self.catalog.by_key(key)
                     self._load_slot(self.compare, c)
                     self._sync_compare_traj()
+            c = self.compare.candidate
+            self.g_cmp_info.content = "" if c is None else (
+                f"right: **{_md(c.id)}** — {_md(c.error)}" if c.error else
+                f"right: **{_md(c.id)}** — {c.design.n_voxels} voxels, "
+                f"{100 * c.design.passive_fraction:.0f} % passive, {c.verdict_text()}"
+                + (", selected" if c.selected else "") + f"; replay: {self.compare.traj_label}")
             self.redraw(frame_camera=True)
 
     # --------------------------------------------------------------- drawing
