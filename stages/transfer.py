@@ -94,8 +94,10 @@ class TransferConfig:
                                 "body_length_um"):
                     v = _number(v)
                 elif f.name in ("use_colour", "score_all_candidates", "overlays", "from_build_filter"):
+                    if isinstance(v, str) and v.strip().lower() in ("true", "false"):
+                        v = v.strip().lower() == "true"   # as `snakemake --config` passes it
                     if not isinstance(v, bool):
-                        raise ValueError("must be true or false")
+                        raise ValueError(f"must be true or false, got {v!r}")
                 elif f.name == "pose_grid":
                     PoseGrid.from_dict(v)
                 elif f.name == "invert_axis" and v not in ("x", "y"):

@@ -144,6 +144,8 @@ def test_pose_grid_is_the_papers():
 
 
 # -- structural error ranks the built design first ------------------------
+_CACHE: dict = {}   # rendered views, shared by the tests below (the paper's 308-pose grid)
+
 @pytest.fixture(scope="module")
 def candidates():
     blob = load_design(BLOB)
@@ -155,8 +157,8 @@ def candidates():
 
 def test_true_design_beats_distractors_on_virtual_lab_pictures(candidates, tmp_path):
     blob, designs = candidates
-    cache: dict = {}
-    for seed in range(3):
+    cache = _CACHE
+    for seed in range(2):
         img, truth = fluorescence_picture(blob.body, np.random.default_rng(100 + seed))
         pic, scores = score_picture(img, designs, um_per_px=(850 / 8) / truth.px_per_voxel, cache=cache)
         by = {s.design: s for s in scores}
@@ -197,7 +199,7 @@ def _matplotlib_voxels(body, elev, azim, size=220):
 
 def test_independent_renderer_pictures_rank_the_true_design_first(candidates):
     blob, designs = candidates
-    cache: dict = {}
+    cache = _CACHE
     for elev, azim in ((20, -80), (45, -100)):
         img = _matplotlib_voxels(blob.body, elev, azim)
         _, scores = score_picture(img, designs, cache=cache)

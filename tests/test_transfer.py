@@ -235,3 +235,6 @@ def test_snakemake_dry_run_schedules_per_organism_jobs(tmp_path):
     assert "transfer_structure" in text and "transfer_silico" in text
     assert "organisms/o1/structure.json" in text and "organisms/o2/structure.json" in text
     assert "silico/blob-example.json" in text
+    import re
+    jobs = dict(re.findall(r"^(\w+)\s+(\d+)$", text, re.M))      # the "Job stats" table
+    assert jobs == {"transfer_silico": "1", "transfer_structure": "2", "transfer": "1", "total": "4"}

@@ -46,6 +46,37 @@ def kmeans_clusters(rgb: np.ndarray, mask: np.ndarray | None = None, *, k: int =
     return km.labels_.reshape(np.asarray(rgb).shape[:2]).astype(np.int8)
 
 
+def clean_clusters(clusters: np.ndarray, min_px: int = 6) -> np.ndarray:
+    """Remove salt-and-pepper from a cluster image: a 3x3 majority (mode)
+    filter, then every connected region smaller than ``min_px`` pixels
+    takes the commonest id around it. The Hausdorff distance is a maximum,
+    so a few stray pixels (blurred, dim edges of a real picture) would
+    otherwise decide the structural error alone. Not in the paper."""
+    from scipy import ndimage
+
+    c = np.asarray(clusters).astype(np.int64)
+    ids = np.unique(c)
+    if len(ids) < 2:
+        return c.astype(np.int8)
+    votes = np.stack([ndimage.uniform_filter((c == i).astype(float), 3, mode="nearest") for i in ids])
+    winner = ids[np.argmax(votes, axis=0)]
+    keep = votes[np.searchsorted(ids, c), np.arange(c.shape[0])[:, None], np.arange(c.shape[1])[None, :]] \
+        >= votes.max(axis=0) - 1e-12
+    out = np.where(keep, c, winner)
+    for i in ids:
+        lab, n = ndimage.label(out == i)
+        if n < 2:
+            continue
+        sizes = ndimage.sum(np.ones_like(lab), lab, index=np.arange(1, n + 1))
+        for k in np.flatnonzero(sizes < min_px) + 1:
+            region = lab == k
+            ring = ndimage.binary_dilation(region) & ~region
+            if ring.any():
+                vals, counts = np.unique(out[ring], return_counts=True)
+                out[region] = vals[np.argmax(counts)]
+    return out.astype(np.int8)
+
+
 def colour_roles(rgb: np.ndarray, clusters: np.ndarray, mask: np.ndarray | None = None,
                  min_hue_gap: float = 0.2) -> tuple[int | None, int | None, int | None]:
     """(none, passive, contractile) cluster ids implied by the channel

@@ -4,7 +4,8 @@ Fig. S8).
 For one picture and one design:
 
 1. autocrop the picture to a 50x50 frame (:mod:`autocrop`);
-2. classify its pixels with k-means, k = 3 (:mod:`segment`);
+2. classify its pixels with k-means, k = 3 (:mod:`segment`), then clean
+   isolated stray pixels (majority filter; not in the paper);
 3. render the design over a grid of perspectives (elevation -40..60 deg,
    azimuth -120..-60 deg, in-plane rotation 0..30 deg, 10 deg steps), each
    silhouette stretched onto the same 50x50 frame as the crop;
@@ -40,8 +41,8 @@ from pipeline.design import Design
 from pipeline.imaging.autocrop import DEFAULT_SIZE, DEFAULT_THRESHOLD, Crop, autocrop
 from pipeline.imaging.hausdorff import Hausdorff, hausdorff, pixel_points
 from pipeline.imaging.render import exposed_faces, projected_extent, render
-from pipeline.imaging.segment import (CONTRACTILE, PASSIVE, allowed_permutations, colour_roles,
-                                      kmeans_clusters, match_labels)
+from pipeline.imaging.segment import (CONTRACTILE, PASSIVE, allowed_permutations, clean_clusters,
+                                      colour_roles, kmeans_clusters, match_labels)
 
 TISSUES = {PASSIVE: "passive", CONTRACTILE: "contractile"}
 
@@ -114,7 +115,7 @@ def prepare_picture(image: np.ndarray, *, threshold: float = DEFAULT_THRESHOLD,
     """Autocrop + k-means once per picture; ``use_colour`` applies the
     composite's channel convention to the label matching (segment.py)."""
     crop = autocrop(image, threshold=threshold, size=size)
-    clusters = kmeans_clusters(crop.rgb, crop.mask, k=3, seed=seed)
+    clusters = clean_clusters(kmeans_clusters(crop.rgb, crop.mask, k=3, seed=seed))
     allowed = allowed_permutations(colour_roles(crop.rgb, clusters, crop.mask)) if use_colour else None
     return VivoPicture(crop, clusters, allowed)
 
@@ -198,6 +199,11 @@ def score_views(pic: VivoPicture, views: DesignViews, *, um_per_px: float | None
     best: tuple[float, int] | None = None
     for p, sil in enumerate(views.labels):
         _, perm = match_labels(cl, sil, pic.allowed)
+        # cheap half first: silico -> vivo distances come from the vivo
+        # clusters' transforms computed once per picture; the vivo -> silico
+        # half needs a transform of this pose's silhouette, so it is only
+        # computed while the pose can still beat the best one
+        parts = []
         err = 0.0
         for t in TISSUES:
             cs = [c for c in range(3) if perm[c] == t]
@@ -209,12 +215,16 @@ def score_views(pic: VivoPicture, views: DesignViews, *, um_per_px: float | None
             elif not has_v or not has_s:
                 h = diag
             else:
-                fwd = float(cl_edt[cs[0]][smask].max())
-                bwd = float(ndimage.distance_transform_edt(~smask, sampling=sampling)[v].max())
-                h = min(max(fwd, bwd), diag)
+                h = min(float(cl_edt[cs[0]][smask].max()), diag)
+                parts.append((smask, v))
             err = max(err, h)
+        if best is not None and err >= best[0] - 1e-9:
+            continue
+        for smask, v in parts:
+            bwd = float(ndimage.distance_transform_edt(~smask, sampling=sampling)[v].max())
+            err = max(err, min(bwd, diag))
             if best is not None and err >= best[0] - 1e-9:
-                break  # cannot beat the best pose any more
+                break
         if best is None or err < best[0] - 1e-9:
             best = (err, p)
     assert best is not None

@@ -17,7 +17,8 @@ import yaml as _yaml
 _TR = config.get("transfer") or {}
 TRANSFER_LAB = str(_TR.get("lab_dir", "lab_data"))
 TRANSFER_DESIGN_PATHS = [str(p) for p in (_TR.get("designs") or [])]
-TRANSFER_FROM_BUILD_FILTER = bool(_TR.get("from_build_filter", True))
+# `--config transfer={from_build_filter: false}` arrives as the string "false"
+TRANSFER_FROM_BUILD_FILTER = str(_TR.get("from_build_filter", True)).strip().lower() not in ("false", "0", "no", "off")
 # what the command needs from the workflow config (Snakemake may override config/config.yaml)
 TRANSFER_CONFIG_JSON = _json.dumps(
     {
