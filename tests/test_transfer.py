@@ -238,3 +238,94 @@ def test_snakemake_dry_run_schedules_per_organism_jobs(tmp_path):
     import re
     jobs = dict(re.findall(r"^(\w+)\s+(\d+)$", text, re.M))      # the "Job stats" table
     assert jobs == {"transfer_silico": "1", "transfer_structure": "2", "transfer": "1", "total": "4"}
+
+
+def test_built_wrong_organism_matches_the_wrong_build_better(tmp_path):
+    """Scoring against several candidates tells which one was built: an
+    organism with its cardiac tissue layered too deep (the paper's anomaly)
+    matches a 'cardiac deeper' candidate better than its own design."""
+    from pipeline.imaging.structure import PoseGrid, score_picture
+    from pipeline.virtual_lab.images import layer_cardiac_deeper
+
+    blob = load_design(BLOB)
+    deeper = blob.with_body(layer_cardiac_deeper(blob.body), id="cardiac-deeper")
+    cache: dict = {}
+    wins = 0
+    for seed in range(3):
+        img, truth = fluorescence_picture(deeper.body, np.random.default_rng(40 + seed))
+        _, scores = score_picture(img, [blob, deeper], um_per_px=(850 / 8) / truth.px_per_voxel,
+                                  grid=PoseGrid(step=20), cache=cache)
+        wins += scores[0].design == "cardiac-deeper"
+    assert wins == 3
+
+
+def test_transfer_is_deterministic(lab, tmp_path):
+    from pipeline.cli import main
+
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"out{k}"
+        assert main(["transfer", str(lab), "--designs", str(BLOB), "--out", str(out), "--config",
+                     str(tmp_path / "none.yaml"), "--config-json", json.dumps(QUICK)]) == 0
+        outs.append(out)
+    for name in ("structure.csv", "behaviour.csv", "stats.json", "constraints.yaml", "errors.json",
+                 "overlays/good/a.png"):
+        a = (outs[0] / name).read_bytes()
+        b = (outs[1] / name).read_bytes().replace(b"out1", b"out0")
+        assert a == b, name
+
+
+@pytest.mark.slow
+def test_snakemake_rescores_only_the_organism_with_new_pictures(tmp_path):
+    """Run the transfer rules for real, drop a new picture into one
+    organism, and check that only that organism and the gather are redone."""
+    import re
+
+    wd = tmp_path / "wd"
+    wd.mkdir()
+    for name in ("examples",):
+        (wd / name).symlink_to(ROOT / name)
+    (wd / "config").mkdir()
+    cfg = yaml.safe_load((ROOT / "config/config.yaml").read_text())
+    cfg["transfer"].update({"runs": 2, "seconds": 0.5, "from_build_filter": False, "designs": ["examples/designs"],
+                            "pose_grid": {"step": 30}})
+    (wd / "config/config.yaml").write_text(yaml.safe_dump(cfg))
+    lab = wd / "lab_data/cycle1"
+    blob = load_design(BLOB)
+    img, _ = fluorescence_picture(blob.body, np.random.default_rng(3))
+    for org in ("o1", "o2"):
+        _png(lab / org / "images/a.png", img)
+        _track_csv(lab / org / "tracks/u.csv")
+        _organism(lab, org, "blob-example", images=[{"file": "images/a.png"}],
+                  tracks=[{"file": "tracks/u.csv", "orientation": "upright"}])
+    base = [sys.executable, "-m", "snakemake", "results/cycle1/transfer/stats.json", "--snakefile",
+            str(ROOT / "Snakefile"), "--directory", str(wd), "--cores", "2"]
+    r = subprocess.run(base, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert (wd / "results/cycle1/transfer/constraints.yaml").exists()
+    r = subprocess.run(base + ["-n"], capture_output=True, text=True, timeout=120)
+    assert "Nothing to be done" in r.stdout + r.stderr
+    # the lab sends a second picture of o2
+    img2, _ = fluorescence_picture(blob.body, np.random.default_rng(4))
+    _png(lab / "o2/images/b.png", img2)
+    _organism(lab, "o2", "blob-example", images=[{"file": "images/a.png"}, {"file": "images/b.png"}],
+              tracks=[{"file": "tracks/u.csv", "orientation": "upright"}])
+    r = subprocess.run(base + ["-n"], capture_output=True, text=True, timeout=120)
+    text = r.stdout + r.stderr
+    jobs = dict(re.findall(r"^(\w+)\s+(\d+)$", text, re.M))
+    assert jobs == {"transfer_structure": "1", "transfer": "1", "total": "2"}, text
+    assert "organisms/o2/structure.json" in text and "organisms/o1/structure.json" not in text
+
+
+@pytest.mark.slow
+def test_paper_scale_silico_runs():
+    """S9.1 at full scale: 25 noisy runs x 2 orientations x 60 s (18750 steps
+    after 312 settle steps), about 2.4e8 voxel-steps."""
+    from pipeline.behaviour.silico import simulate_behaviour
+    from pipeline.behaviour.stats import displacement_test
+
+    sb = simulate_behaviour(load_design(BLOB), runs=25, seconds=60.0, seed=0)
+    up, down = sb.of("upright"), sb.of("inverted")
+    assert len(up) == len(down) == 25 and all(r.stable for r in sb.runs)
+    t = displacement_test("silico", [r.displacement_um for r in up], [r.displacement_um for r in down])
+    assert t.n == 25 and t.p is not None

@@ -21,6 +21,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+try:  # scipy's compiled kernel behind `csc @ vector`; the wrapper costs more than the product
+    from scipy.sparse._sparsetools import csc_matvec as _csc_matvec
+except ImportError:  # pragma: no cover - private API moved
+    def _csc_matvec(n_row, n_col, indptr, indices, data, x, y):
+        import scipy.sparse as _sp
+        y += _sp.csc_matrix((data, indices, indptr), shape=(n_row, n_col)) @ x
 
 from pipeline.design import Design
 from pipeline.sim._alloc import tune_allocator
@@ -38,7 +44,6 @@ HYSTERESIS_FACTOR = 1.2
 MAX_STRAIN = 100.0
 #: stability checks every this many steps (per design)
 CHECK_EVERY = 16
-_TOTAL = False
 
 
 class Constants:
@@ -115,13 +120,14 @@ class BatchState:
         self.scatter = sp.hstack([topo.scatter_neg, topo.scatter_pos], format="csc")
         self.scatter.sort_indices()
         self.loads = np.zeros((6, 2 * Lk))
+        self.out_loads = np.zeros((6, N))
         self.unstable = np.zeros(topo.n_designs, bool)
         self.unstable_reason: list[str | None] = [None] * topo.n_designs
         self.frozen = np.zeros(N, bool)
         self.R = None   # this step's voxel rotation matrices, when computed early
 
     # ------------------------------------------------------------------
-    def link_forces(self, dt_prev: float) -> list[np.ndarray]:
+    def link_forces(self, dt_prev: float) -> np.ndarray:
         """PHYSICS.md 2.2-2.3: loads of every link end in its voxel's body
         frame, scattered to voxels; returns [Fx, Fy, Fz, Mx, My, Mz] (N,)."""
         c = self.c
@@ -261,7 +267,11 @@ class BatchState:
         _unrelabel(ld[0:3, Lk:], f2x, f2y, f2z, self.ys, self.zs)
         _unrelabel(ld[3:6, Lk:], m2x, m2y, m2z, self.ys, self.zs)
         S = self.scatter
-        return [S @ ld[k] for k in range(6)]
+        out = self.out_loads
+        out.fill(0.0)
+        for k in range(6):
+            _csc_matvec(S.shape[0], S.shape[1], S.indptr, S.indices, S.data, ld[k], out[k])
+        return out
 
 
 def _unrelabel(out: np.ndarray, vx, vy, vz, ys: slice, zs: slice) -> None:
@@ -274,7 +284,7 @@ def _unrelabel(out: np.ndarray, vx, vy, vz, ys: slice, zs: slice) -> None:
     out[2, zs] = vx[zs]
 
 
-def _voxel_update(st: BatchState, loads: list[np.ndarray], dt: float,
+def _voxel_update(st: BatchState, loads: np.ndarray, dt: float,
                   extra_force: np.ndarray | None) -> np.ndarray:
     """PHYSICS.md 2.4-2.6 for every voxel. Returns the start-of-step floor
     contact mask (penetration >= 0)."""
@@ -329,7 +339,7 @@ def _voxel_update(st: BatchState, loads: list[np.ndarray], dt: float,
     dx, dy, dz = px * f, py * f, pz * f
     if env.floor:
         # work-energy stop test with the friction force only
-        stop = contact & (0.5 * (px * px + py * py) / m + (Fx if _TOTAL else ffx) * dx + (Fy if _TOTAL else ffy) * dy <= 0.0)
+        stop = contact & (0.5 * (px * px + py * py) / m + ffx * dx + ffy * dy <= 0.0)
         static = static | stop
         px = np.where(static, 0.0, px)
         py = np.where(static, 0.0, py)
@@ -438,8 +448,13 @@ def _check_stability(st: BatchState, dt: float) -> None:
 
 
 def run_batch(designs: list[Design], env: Environment, record: float | None = None,
-              observer=None) -> list[SimResult]:
-    """Simulate designs together for settle + evaluation steps (S5.2)."""
+              observer=None, external_force: np.ndarray | None = None) -> list[SimResult]:
+    """Simulate designs together for settle + evaluation steps (S5.2).
+
+    ``observer(k, state)`` is called before step k (and once after the last
+    step with k = total) and may read or set the state (tests use it to set
+    initial velocities). ``external_force`` (3, N) is a constant world-frame
+    force per voxel (F_ext of PHYSICS.md 2.4; the friction checks use it)."""
     tune_allocator()
     topo = build_topology(designs)
     st = BatchState(topo, env)
@@ -449,7 +464,7 @@ def run_batch(designs: list[Design], env: Environment, record: float | None = No
     B = topo.n_designs
     from pipeline.sim.collisions import Collider
     collider = Collider(st) if env.collisions else None
-    use_extra = collider is not None or env.drag.enabled
+    use_extra = collider is not None or env.drag.enabled or external_force is not None
     extra = np.zeros((3, topo.n_voxels)) if use_extra else None
     # floor-contact samples at contact_sample_rate over the evaluation period
     n_samples = int(math.floor(env.eval_time * env.contact_sample_rate + 1e-9))
@@ -495,7 +510,10 @@ def run_batch(designs: list[Design], env: Environment, record: float | None = No
                 n_contact_samples += 1
             loads = st.link_forces(dt_prev)
             if extra is not None:
-                extra.fill(0.0)
+                if external_force is not None:
+                    extra[:] = external_force
+                else:
+                    extra.fill(0.0)
                 if collider is not None:
                     collider.add_forces(extra)
                 if env.drag.enabled:
