@@ -13,7 +13,7 @@ import pytest
 
 from pipeline.encoding import cppn
 from pipeline.encoding.cppn import Genome, GenomeError
-from pipeline.encoding.genotype import (CPPNEncoding, Genotype, design_from_genotype,
+from pipeline.encoding.genotype import (CPPNEncoding, design_from_genotype,
                                         genotype_from_dict, upscale_design)
 from pipeline.lattice import is_face_connected
 

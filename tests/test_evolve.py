@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -23,7 +22,7 @@ from pipeline.encoding.genotype import genotype_from_dict
 from pipeline.evolve.config import (ConfigError, GeneratorConfig, apply_constraints,
                                     generator_config, load_config)
 from pipeline.evolve.history import TIMING_COLUMNS
-from pipeline.evolve.run import make_encoding, run_evolution
+from pipeline.evolve.run import run_evolution
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -262,11 +262,13 @@ def test_built_wrong_organism_matches_the_wrong_build_better(tmp_path):
 def test_transfer_is_deterministic(lab, tmp_path):
     from pipeline.cli import main
 
+    cfg = json.loads(json.dumps(QUICK))
+    cfg["transfer"]["pose_grid"] = {"step": 30}
     outs = []
     for k in range(2):
         out = tmp_path / f"out{k}"
         assert main(["transfer", str(lab), "--designs", str(BLOB), "--out", str(out), "--config",
-                     str(tmp_path / "none.yaml"), "--config-json", json.dumps(QUICK)]) == 0
+                     str(tmp_path / "none.yaml"), "--config-json", json.dumps(cfg)]) == 0
         outs.append(out)
     for name in ("structure.csv", "behaviour.csv", "stats.json", "constraints.yaml", "errors.json",
                  "overlays/good/a.png"):

@@ -74,6 +74,66 @@ class Constants:
         self.E_hat = E / ((1.0 - 2.0 * nu) * (1.0 + nu)) if nu else E
 
 
+class PoissonEffects:
+    """Volume effects for nu != 0 (Voxelyze 0.9.92; PHYSICS.md 2.10; not used
+    by the published runs, which had nu = 0)."""
+
+    def __init__(self, topo: Topology, c: "Constants"):
+        import scipy.sparse as sp
+        N, Lk = topo.n_voxels, len(topo.neg)
+        self.c = c
+        self.N = N
+        cols = np.arange(Lk)
+        self.axis_of = np.zeros(Lk, np.int64)
+        for a, sl in enumerate(topo.axis_slices):
+            self.axis_of[sl] = a
+        self.inc = []          # per axis: (N, L) incidence of that axis's links
+        self.count = np.zeros((3, N))
+        for a, sl in enumerate(topo.axis_slices):
+            sel = cols[sl]
+            data = np.ones(2 * len(sel))
+            rows = np.concatenate([topo.neg[sel], topo.pos[sel]])
+            cc = np.concatenate([sel, sel])
+            m = sp.csr_matrix((data, (rows, cc)), shape=(N, Lk))
+            m.sort_indices()
+            self.inc.append(m)
+            self.count[a] = np.asarray(m.sum(axis=1)).ravel()
+        fixed = topo.fixed.astype(float)
+        # an axis is "in tension" with two links, or one link plus a fixed end
+        self.tension = (self.count == 2) | ((self.count == 1) & (fixed[None, :] > 0))
+        self.all_tension = self.tension.all(0)
+        self.neg, self.pos = topo.neg, topo.pos
+        # transverse axes of each link axis
+        tb = np.array([1, 0, 0])
+        tc = np.array([2, 2, 1])
+        self.tb, self.tc = tb[self.axis_of], tc[self.axis_of]
+
+    def voxel_strains(self, prev_strain: np.ndarray) -> np.ndarray:
+        nu = self.c.nu
+        eps = np.zeros((3, self.N))
+        for a in range(3):
+            s = self.inc[a] @ prev_strain
+            with np.errstate(invalid="ignore", divide="ignore"):
+                eps[a] = np.where(self.count[a] > 0, s / self.count[a], 0.0)
+        tsum = (eps * self.tension).sum(0)
+        lateral = (1.0 + tsum) ** (-nu) - 1.0
+        repl = ~self.tension & ~self.all_tension[None, :]
+        return np.where(repl, lateral[None, :], eps)
+
+    def axial_force(self, prev_strain: np.ndarray, strain: np.ndarray) -> np.ndarray:
+        """sigma A_t with sigma = E_hat((1 - nu) eps + nu S_t)."""
+        c = self.c
+        ev = self.voxel_strains(prev_strain)
+        L2 = c.L * c.L
+        idx = np.arange(len(strain))
+        eb_n, ec_n = ev[self.tb, self.neg], ev[self.tc, self.neg]
+        eb_p, ec_p = ev[self.tb, self.pos], ev[self.tc, self.pos]
+        At = 0.5 * L2 * ((1 + eb_n) * (1 + ec_n) + (1 + eb_p) * (1 + ec_p))
+        St = 0.5 * ((eb_n + ec_n) + (eb_p + ec_p))
+        del idx
+        return c.E_hat * ((1.0 - c.nu) * strain + c.nu * St) * At
+
+
 class BatchState:
     """Voxel and link state of one batch, plus preallocated buffers."""
 
@@ -98,6 +158,7 @@ class BatchState:
         self.t2_prev = np.zeros((3, Lk))
         self.first = True
         self.strain = np.zeros(Lk)
+        self.poisson = PoissonEffects(topo, self.c) if env.poisson else None
         # flattened gather indices with the axis relabelling folded in:
         # Y: (x, y, z) -> (y, -x, z); Z: (x, y, z) -> (z, y, -x)
         perm = np.zeros((3, Lk), np.int64)
@@ -173,10 +234,14 @@ class BatchState:
             uz[large] = 0.0
         t2x, t2y, t2z = to_rotation_vector((a2w, a2x, a2y, a2z))
         strain = ux / l0
-        self.strain = strain  # divergence test (> 100) at check steps
+        if self.poisson is not None:
+            # volume effects (PHYSICS.md 2.10), from last step's strains
+            f1x = self.poisson.axial_force(self.strain, strain)
+        else:
+            f1x = (c.E * c.L * c.L) * strain     # nu = 0: sigma = E eps, A = L^2
+        self.strain = strain  # divergence test (> 100) at check steps; Poisson next step
         b1, b2, b3, a2c = c.b1, c.b2, c.b3, c.a2
         # elastic part with theta1 = 0 (small mode); large links corrected below
-        f1x = (c.E * c.L * c.L) * strain
         f1y = b1 * uy - b2 * t2z
         f1z = b1 * uz + b2 * t2y
         m1x = a2c * t2x
