@@ -36,6 +36,8 @@ NO_TRAJ = "(at rest)"
 COM_COLOUR = (30, 30, 30)
 NOISY_COLOUR = (150, 150, 150)
 LAB_COLOUR = (255, 140, 0)
+#: height of traces drawn on the floor (clear of the semi-transparent floor plane)
+FLOOR_LINE_Z = 0.08
 TRANSFER_COLOURS = {"upright": (130, 130, 130), "inverted": (150, 90, 200)}
 COMPARE_GAP = 4.0
 #: in-vivo body length used to put lab tracks (um) into voxel units when the
@@ -486,7 +488,7 @@ class ViewerApp:
         start = self._start_xy(slot)
         for i, t in enumerate(slot.candidate.lab_tracks):
             xy = (np.asarray(t.xy_um) - np.asarray(t.xy_um)[0]) / um_per_voxel
-            pts = np.column_stack([xy + start[:2], np.full(len(xy), 0.05)])
+            pts = np.column_stack([xy + start[:2], np.full(len(xy), FLOOR_LINE_Z + 0.02)])
             slot.drawn_points.append(pts)
             seg = S.polyline_segments(pts)
             if len(seg):
@@ -516,7 +518,7 @@ class ViewerApp:
         start, vs = self._start_xy(slot), self._voxel_size(slot)
         for r in slot.candidate.silico_runs:
             xy = np.asarray(r.xy_m) / vs
-            pts = np.column_stack([xy - xy[0] + start, np.full(len(xy), 0.03)])
+            pts = np.column_stack([xy - xy[0] + start, np.full(len(xy), FLOOR_LINE_Z)])
             slot.drawn_points.append(pts)
             seg = S.polyline_segments(pts)
             if len(seg):
@@ -727,10 +729,10 @@ def simulate_trajectories(design: Design, env: str = "water", seconds: float | N
     return out
 
 
-def _on_floor(seg: np.ndarray, z: float = 0.03) -> np.ndarray:
+def _on_floor(seg: np.ndarray, z: float | None = None) -> np.ndarray:
     """Line segments dropped onto (just above) the floor plane."""
     out = np.array(seg, np.float32, copy=True)
-    out[..., 2] = z
+    out[..., 2] = FLOOR_LINE_Z if z is None else z
     return out
 
 
