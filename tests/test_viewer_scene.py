@@ -346,3 +346,16 @@ def test_find_rotation_recovers_the_inversion():
     # axis is the inverted body's -z, so its ventral layer is the top one
     bands = S.layer_bands(S.invert_body(body), np.eye(3, dtype=int) @ Q.T)
     assert bands[0].axis == 2 and bands[0].sign == -1 and bands[0].tissues == {1: 6, 2: 0}
+
+
+def test_diverged_frames_freeze_instead_of_nan():
+    d = _design(np.ones((2, 1, 1)))
+    tr = _traj(d, (0.05, 0, 0), T=4)
+    tr.pos = tr.pos.copy()
+    tr.pos[2:, 1] = np.nan
+    tr.com = tr.com.copy()
+    tr.com[3] = np.inf
+    anim = S.make_animation(S.design_parts(d), d.body, tr)
+    assert np.isfinite(anim.centres).all() and np.isfinite(anim.com).all()
+    np.testing.assert_allclose(anim.centres[3, 1], anim.centres[1, 1])
+    assert all(np.isfinite(v).all() for v in anim.frame_vertices(3))

@@ -531,6 +531,21 @@ def voxel_scales(body: np.ndarray, centres: np.ndarray) -> np.ndarray:
     return np.clip(s, 0.25, 2.0)  # a diverged run must not draw giant boxes
 
 
+def _hold_last_finite(a: np.ndarray) -> np.ndarray:
+    """Replace non-finite samples (a run that diverged, S3 stability check)
+    by the voxel's last finite value, so the replay freezes instead of
+    sending NaN vertices to the browser."""
+    a = np.array(a, float, copy=True)
+    bad = ~np.isfinite(a)
+    if not bad.any():
+        return a
+    for k in range(1, len(a)):
+        m = bad[k]
+        a[k][m] = a[k - 1][m]
+    a[~np.isfinite(a)] = 0.0  # non-finite from the first frame on
+    return a
+
+
 def make_animation(parts: Sequence[MeshPart], body: np.ndarray, traj: TrajectoryData,
                    scale_voxels: bool = True) -> Animation:
     """Bind mesh parts (built from ``body``) to a trajectory of that body.
@@ -538,8 +553,8 @@ def make_animation(parts: Sequence[MeshPart], body: np.ndarray, traj: Trajectory
     vs = infer_voxel_size(body, traj.pos[0])
     rest = np.argwhere(np.asarray(body) > 0).astype(float) + 0.5
     offsets = [p.vertices - rest[p.vertex_voxel] for p in parts]
-    centres = traj.pos / vs
-    return Animation(parts=list(parts), centres=centres, com=traj.com / vs, t=traj.t,
+    centres = _hold_last_finite(traj.pos / vs)
+    return Animation(parts=list(parts), centres=centres, com=_hold_last_finite(traj.com / vs), t=traj.t,
                      voxel_size=vs, offsets=offsets,
                      scales=voxel_scales(body, centres) if scale_voxels else None)
 
