@@ -1,0 +1,132 @@
+#!/usr/bin/env python
+"""Simulator throughput benchmark (issue 2, section 6).
+
+Simulates a fixed, seeded population of random 8x8x7 xenobot-like designs
+(smooth blobs of about 250 voxels, 40 % contractile, phases U(-pi/2, pi/2))
+in the water preset and reports voxel-steps per second
+(voxels x steps / wall seconds), median of --repeats runs, for batch sizes
+B = 1, 16, 51, 128, with collisions off and on. Alongside it measures a
+frozen, deliberately naive NumPy kernel on the same designs in the same run
+(same physics, but one design at a time and np.add.at scatter, the way a
+first port is usually written) and prints the ratio.
+
+Run single-threaded as a whole process::
+
+    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python bench/bench_sim.py
+    python bench/bench_sim.py --steps 600 --repeats 5      # shorter
+
+Output: one JSON line per measurement plus a summary table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+from scipy import ndimage  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from pipeline.design import make_design  # noqa: E402
+from pipeline.sim import load_environment  # noqa: E402
+from pipeline.sim.api import simulate  # noqa: E402
+
+
+def population(n: int, seed: int = 2020):
+    """Seeded smooth random blobs on the 8x8x7 workspace, 200-300 voxels."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        f = ndimage.gaussian_filter(rng.standard_normal((8, 8, 7)), 1.2)
+        body = (f > np.quantile(f, 0.44)).astype(int)
+        occ = body > 0
+        body[occ] = np.where(rng.random(occ.sum()) < 0.4, 2, 1)
+        d = make_design(body, rng.uniform(-np.pi / 2, np.pi / 2, body.shape), id=f"b{len(out)}")
+        if 200 <= d.n_voxels <= 300:
+            out.append(d)
+    return out
+
+
+def naive_run(designs, env):
+    """The frozen naive baseline: the same physics, but one design at a time
+    (a Python loop over designs) and the link-to-voxel scatter done with
+    np.add.at instead of a sparse incidence product."""
+    from pipeline.sim import engine
+    from pipeline.sim.topology import build_topology
+
+    fast = engine._csc_matvec
+    for d in designs:
+        topo = build_topology([d])
+        rows = np.concatenate([topo.neg, topo.pos])
+
+        def add_at(n_row, n_col, indptr, indices, data, x, y, rows=rows):
+            np.add.at(y, rows, x)
+        engine._csc_matvec = add_at
+        try:
+            engine.run_batch([d], env)
+        finally:
+            engine._csc_matvec = fast
+
+
+def measure(fn, repeats):
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), times
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--batches", type=int, nargs="+", default=[1, 16, 51, 128])
+    ap.add_argument("--steps", type=int, default=3437, help="steps per run (water pass: 312 + 3125)")
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--naive-designs", type=int, default=4, help="designs for the naive baseline")
+    ap.add_argument("--collisions", choices=["off", "on", "both"], default="both")
+    args = ap.parse_args(argv)
+
+    pop = population(max(args.batches))
+    dt = 0.0032
+    base = load_environment("water").with_(settle_time=0.0, eval_time=args.steps * dt,
+                                           actuation_from_t0=True)
+    modes = {"off": [False], "on": [True], "both": [False, True]}[args.collisions]
+    rows = []
+    # naive baseline, same run, collisions off
+    nd = pop[: args.naive_designs]
+    env_off = base.with_(collisions=False)
+    nvox = sum(d.n_voxels for d in nd)
+    med, ts = measure(lambda: naive_run(nd, env_off), args.repeats)
+    naive_rate = nvox * args.steps / med
+    rows.append({"kernel": "naive", "B": len(nd), "collisions": False, "voxels": nvox,
+                 "steps": args.steps, "median_s": med, "runs_s": ts, "voxel_steps_per_s": naive_rate})
+    print(json.dumps(rows[-1]), flush=True)
+    for coll in modes:
+        env = base.with_(collisions=coll)
+        for B in args.batches:
+            ds = pop[:B]
+            nv = sum(d.n_voxels for d in ds)
+            med, ts = measure(lambda: simulate(ds, env), args.repeats)
+            rate = nv * args.steps / med
+            rows.append({"kernel": "xenoloop", "B": B, "collisions": coll, "voxels": nv,
+                         "steps": args.steps, "median_s": med, "runs_s": ts,
+                         "voxel_steps_per_s": rate, "ratio_vs_naive": rate / naive_rate})
+            print(json.dumps(rows[-1]), flush=True)
+    print()
+    print(f"{'kernel':9} {'B':>4} {'coll':>5} {'voxels':>7} {'median s':>9} {'voxel-steps/s':>14} {'x naive':>8}")
+    for r in rows:
+        print(f"{r['kernel']:9} {r['B']:>4} {str(r['collisions']):>5} {r['voxels']:>7} {r['median_s']:>9.2f} "
+              f"{r['voxel_steps_per_s']:>14.3e} {r.get('ratio_vs_naive', 1.0):>8.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
