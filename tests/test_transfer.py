@@ -316,7 +316,8 @@ def test_snakemake_rescores_only_the_organism_with_new_pictures(tmp_path):
     text = r.stdout + r.stderr
     jobs = dict(re.findall(r"^(\w+)\s+(\d+)$", text, re.M))
     assert jobs == {"transfer_structure": "1", "transfer": "1", "total": "2"}, text
-    assert "organisms/o2/structure.json" in text and "organisms/o1/structure.json" not in text
+    assert "output: results/cycle1/transfer/organisms/o2/structure.json" in text
+    assert "output: results/cycle1/transfer/organisms/o1/structure.json" not in text
 
 
 @pytest.mark.slow
