@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -137,13 +138,13 @@ def read_build_filter(path: str | os.PathLike, design_id: str) -> Verdict | None
             continue
         v = Verdict()
         reason = norm.get("reason", "")
-        for cond in ("b1", "b2", "b3"):
-            if norm.get(cond, "").lower() in _FAIL:
-                v.add(cond.upper(), reason or "failed in the build filter")
-        failed_col = norm.get("failed", norm.get("failed_conditional", ""))
+        # "B1: ...; B2: ..." -> the part of the reason that belongs to each conditional
+        parts = {m.group(1): m.group(2).strip() for m in
+                 re.finditer(r"\b(B[123]): (.*?)(?=; B[123]: |$)", reason)}
+        failed_col = norm.get("failed", norm.get("failed_conditional", "")).upper()
         for cond in ("B1", "B2", "B3"):
-            if cond in failed_col.upper():
-                v.add(cond, reason or "failed in the build filter")
+            if norm.get(cond.lower(), "").lower() in _FAIL or cond in failed_col:
+                v.add(cond, parts.get(cond) or reason or "failed in the build filter")
         v.notes.append(f"build filter verdict read from {p}")
         return v
     return None

@@ -158,10 +158,14 @@ def _triple(t: tuple | None, nd: int = 0) -> str:
 def render_pdf(plan: ProtocolPlan, path: Path, design_source: str = "") -> int:
     """Write the protocol PDF atomically; returns the page count."""
     stamp = plan.verdict.stamp()
-    pdf = ProtocolPDF(plan.design.id, stamp)
     with tempfile.TemporaryDirectory(prefix="xenoloop-protocol-") as tmp:
         tmpd = Path(tmp)
-        _front(pdf, plan, tmpd, design_source)
+        img = figures.render_design(plan.body, tmpd / "design.png", plan.scale.um_per_voxel)
+        for width in (170, 140, 110, 80):   # keep the front page on one page (long provenance)
+            pdf = ProtocolPDF(plan.design.id, stamp)
+            _front(pdf, plan, img, width, design_source)
+            if pdf.page_no() == 1:
+                break
         _budget(pdf, plan)
         _schedule(pdf, plan)
         _stacked(pdf, plan, tmpd)
@@ -174,7 +178,7 @@ def render_pdf(plan: ProtocolPlan, path: Path, design_source: str = "") -> int:
     return pdf.pages_count
 
 
-def _front(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path, source: str) -> None:
+def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source: str) -> None:
     pdf.add_page()
     pdf.set_font("DejaVu", "B", 18)
     pdf.multi_cell(0, 9, "Realizability protocol", new_x=XPos.LMARGIN, new_y=YPos.NEXT)
@@ -199,14 +203,14 @@ def _front(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path, source: str) -> None
         pdf.set_text_color(0, 0, 0)
         pdf.ln(2)
         del y, stamp_text
-    img = figures.render_design(plan.body, tmp / "design.png", plan.scale.um_per_voxel)
-    pdf.picture(img, 170)
+    pdf.picture(img, width)
     prov = plan.design.provenance or {}
     rows = [["design id", plan.design.id], ["design file", source or (plan.design.source or "")],
             ["cycle", str(plan.cycle)]]
     for k in sorted(prov):
         v = prov[k]
-        rows.append([f"provenance.{k}", v if isinstance(v, (str, int, float)) else str(v)[:120]])
+        text = str(v)
+        rows.append([f"provenance.{k}", text if len(text) <= 110 else text[:107] + "…"])
     rows.append(["build orientation", plan.orientation])
     if plan.verdict.notes:
         rows.append(["build filter", "; ".join(plan.verdict.notes)])

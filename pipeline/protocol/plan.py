@@ -61,8 +61,10 @@ def make_plan(design: Design, c: LabConstants, build_filter_csv: str | Path | No
         if bf is None:
             notes.append(f"design {design.id} has no row in {build_filter_csv}; own B1/B3 checks only")
         else:
-            for cond, reason in zip(bf.failed, bf.reasons or [""] * len(bf.failed)):
-                verdict.add(cond, reason.split(": ", 1)[-1] + " (build filter)")
+            for reason in bf.reasons:
+                cond, text = reason.split(": ", 1)
+                if cond not in verdict.failed:   # our own check already explains it otherwise
+                    verdict.add(cond, text + " (build filter)")
             verdict.notes.extend(bf.notes)
     body, _ = crop_design(oriented.body)
     sc = design_scale(body, float(c["scale.body_length_um"]))
