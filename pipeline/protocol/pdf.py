@@ -192,8 +192,7 @@ def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source
         pdf.set_text_color(200, 0, 0)
         pdf.set_line_width(0.8)
         pdf.set_font("DejaVu", "B", 16)
-        y = pdf.get_y()
-        pdf.multi_cell(0, 10, stamp_text := plan.verdict.stamp().upper(), border=1, align="C",
+        pdf.multi_cell(0, 10, plan.verdict.stamp().upper(), border=1, align="C",
                        new_x=XPos.LMARGIN, new_y=YPos.NEXT)
         pdf.set_font("DejaVu", "", 8.5)
         pdf.multi_cell(0, 4.2, "Printed with --force. " + "; ".join(plan.verdict.reasons),
@@ -202,7 +201,6 @@ def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source
         pdf.set_draw_color(0, 0, 0)
         pdf.set_text_color(0, 0, 0)
         pdf.ln(2)
-        del y, stamp_text
     pdf.picture(img, width)
     prov = plan.design.provenance or {}
     rows = [["design id", plan.design.id], ["design file", source or (plan.design.source or "")],
