@@ -11,40 +11,58 @@ import importlib
 import logging
 import sys
 
-#: stage modules, in the order of the loop (thesis Fig. 7.1)
-STAGE_MODULES = [
-    "stages.simulate",
-    "stages.evolve",
-    "stages.algorithm_check",
-    "stages.robustness",
-    "stages.build_filter",
-    "stages.protocol",
-    "stages.score_structure",
-    "stages.transfer",
-    "stages.virtual_lab",
-    "stages.view",
-]
+#: sub-command -> (stage module, one-line help), in the order of the loop
+#: (thesis Fig. 7.1). Modules are imported only when their command runs, so
+#: `xenoloop simulate` does not pay for sklearn, fpdf2 or viser.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "simulate": ("stages.simulate", "simulate design files (batched) and print JSON results"),
+    "evolve": ("stages.evolve", "run one AFPO trial over CPPN genomes (S4, S5.1)"),
+    "champions": ("stages.evolve", "gather run champions into champions.csv + designs/"),
+    "upscale": ("stages.evolve", "re-express a design's genome on a k-times finer lattice (Fig. S18)"),
+    "algorithm-check": ("stages.algorithm_check", "enumerate a tiny workspace and check AFPO finds the optimum (S5.4)"),
+    "robustness": ("stages.robustness", "robustness filter: rank designs under phase noise (S7.1)"),
+    "build-filter": ("stages.build_filter", "build filter B1-B3 and selection for build (S7.2, Fig. S4)"),
+    "protocol": ("stages.protocol", "build protocol (PDF + CSVs) for a selected design (7.4, S8)"),
+    "score-structure": ("stages.score_structure", "structural error of a picture vs candidate designs (S9.1)"),
+    "transfer": ("stages.transfer", "transferability filter: score lab data, write constraints (S9)"),
+    "virtual-lab": ("stages.virtual_lab", "synthetic lab data (pictures, tracks) from a design"),
+    "view": ("stages.view", "browse candidate designs in a viser web viewer"),
+}
+#: kept for tools that list the stage modules
+STAGE_MODULES = list(dict.fromkeys(m for m, _ in COMMANDS.values()))
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _command_of(argv: list[str]) -> str | None:
+    for a in argv:
+        if not a.startswith("-"):
+            return a
+    return None
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The full parser for ``command`` (its module imported), or a light one
+    that lists every command when ``command`` is None/unknown."""
     parser = argparse.ArgumentParser(
         prog="xenoloop",
         description="xenobot design-manufacture loop (Kriegman 2020, ch. 7)")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in STAGE_MODULES:
-        try:
-            mod = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name == name:  # stage not built yet
-                continue
-            raise
+    if command in COMMANDS:
+        mod = importlib.import_module(COMMANDS[command][0])
         mod.register(sub)
+        # the other commands, listed but not imported
+        for name, (_, text) in COMMANDS.items():
+            if name not in sub.choices:
+                sub.add_parser(name, help=text)
+    else:
+        for name, (_, text) in COMMANDS.items():
+            sub.add_parser(name, help=text, add_help=False)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(_command_of(argv))
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
                         format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)

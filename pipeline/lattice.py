@@ -7,14 +7,16 @@ import itertools
 from functools import lru_cache
 
 import numpy as np
-from scipy import ndimage
 
 #: 6-neighbourhood (face adjacency) structuring element
-FACE_STRUCTURE = ndimage.generate_binary_structure(3, 1)
+FACE_STRUCTURE = np.array([[[0, 0, 0], [0, 1, 0], [0, 0, 0]],
+                           [[0, 1, 0], [1, 1, 1], [0, 1, 0]],
+                           [[0, 0, 0], [0, 1, 0], [0, 0, 0]]], bool)
 
 
 def label_components(mask: np.ndarray) -> tuple[np.ndarray, int]:
     """Face-connected components of a boolean 3-D mask (labels 1..n)."""
+    from scipy import ndimage  # deferred: keeps `xenoloop` start-up fast
     labels, n = ndimage.label(np.asarray(mask, bool), structure=FACE_STRUCTURE)
     return labels, int(n)
 
