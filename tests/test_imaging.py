@@ -175,7 +175,7 @@ def test_true_design_beats_distractors_on_virtual_lab_pictures(candidates, tmp_p
     assert (tmp_path / "o.png").stat().st_size > 5000
 
 
-def _matplotlib_voxels(body, elev, azim, size=220):
+def _matplotlib_voxels(body, elev, azim, size=220, background="black"):
     """An independent renderer: matplotlib's own 3-D voxels, perspective
     projection, its own shading and colours (not the virtual lab's)."""
     import matplotlib
@@ -185,8 +185,8 @@ def _matplotlib_voxels(body, elev, azim, size=220):
     colors = np.empty(body.shape, object)
     colors[body == PASSIVE] = "#7fff6a"
     colors[body == CONTRACTILE] = "#ff7050"
-    fig = plt.figure(figsize=(size / 100, size / 100), dpi=100, facecolor="black")
-    ax = fig.add_subplot(projection="3d", facecolor="black")
+    fig = plt.figure(figsize=(size / 100, size / 100), dpi=100, facecolor=background)
+    ax = fig.add_subplot(projection="3d", facecolor=background)
     ax.voxels(body > 0, facecolors=colors, edgecolor=None, shade=True)
     ax.set_box_aspect(body.shape)
     ax.view_init(elev=elev, azim=azim)
@@ -200,8 +200,8 @@ def _matplotlib_voxels(body, elev, azim, size=220):
 def test_independent_renderer_pictures_rank_the_true_design_first(candidates):
     blob, designs = candidates
     cache = _CACHE
-    for elev, azim in ((20, -80), (45, -100)):
-        img = _matplotlib_voxels(blob.body, elev, azim)
+    for elev, azim, bg in ((20, -80, "black"), (45, -100, "white")):
+        img = _matplotlib_voxels(blob.body, elev, azim, background=bg)
         _, scores = score_picture(img, designs, cache=cache)
         assert scores[0].design == blob.id, [(s.design, s.structural_error_um) for s in scores]
         assert scores[0].error_fraction < 0.25

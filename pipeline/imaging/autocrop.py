@@ -6,9 +6,13 @@ the bounding box of the largest contour by area, crop, resize to 50x50.
 This version keeps those steps and defaults, and adds what real pictures
 need so the crop does not depend on one camera or one renderer:
 
-* grayscale is the brightest channel (``gray="max"``) rather than the luma
-  weighting, so a dim red (TRITC) region is not lost (0.299 R); ``"luma"``
-  gives the published behaviour;
+* grayscale is the largest per-channel difference from the background
+  colour (``gray="contrast"``, background = median of the picture's
+  border); on the dark background of a fluorescence picture this is the
+  brightest channel, so a dim red (TRITC) region is not lost as it is with
+  the luma weighting (0.299 R), and a picture on a light background still
+  works; ``"max"`` is the brightest channel, ``"luma"`` the published
+  grayscale;
 * light Gaussian smoothing before the threshold, so pixel noise cannot make
   thousands of one-pixel "contours";
 * the threshold is at least 10/255 of full scale but rises above the
@@ -71,12 +75,26 @@ def to_float_rgb(image: np.ndarray) -> np.ndarray:
     return img / m if m > 1.0 else img
 
 
-def grayscale(rgb: np.ndarray, mode: str = "max") -> np.ndarray:
+def border_colour(rgb: np.ndarray) -> np.ndarray:
+    """Median colour of a 4 % wide frame around the picture."""
+    h, w = rgb.shape[:2]
+    b = max(1, int(round(0.04 * min(h, w))))
+    ring = np.concatenate([rgb[:b].reshape(-1, 3), rgb[-b:].reshape(-1, 3),
+                           rgb[:, :b].reshape(-1, 3), rgb[:, -b:].reshape(-1, 3)])
+    return np.median(ring, axis=0)
+
+
+def grayscale(rgb: np.ndarray, mode: str = "contrast") -> np.ndarray:
+    if mode == "contrast":
+        bg = border_colour(rgb)
+        if float(bg.max()) < 0.25:    # dark background: plain brightest channel (bg is noise)
+            return rgb.max(axis=2)
+        return np.abs(rgb - bg[None, None, :]).max(axis=2)
     if mode == "max":
         return rgb.max(axis=2)
     if mode == "luma":  # cv2.COLOR_RGB2GRAY weights
         return rgb[..., 0] * 0.299 + rgb[..., 1] * 0.587 + rgb[..., 2] * 0.114
-    raise ValueError(f"autocrop: gray must be 'max' or 'luma', not {mode!r}")
+    raise ValueError(f"autocrop: gray must be 'contrast', 'max' or 'luma', not {mode!r}")
 
 
 def _threshold(gray: np.ndarray, floor: float) -> float:
@@ -105,7 +123,7 @@ def feret_diameter(points: np.ndarray) -> float:
 
 
 def autocrop(image: np.ndarray, *, threshold: float = DEFAULT_THRESHOLD, size: int = DEFAULT_SIZE,
-             gray: str = "max", smooth: bool = True) -> Crop:
+             gray: str = "contrast", smooth: bool = True) -> Crop:
     """Find the organism and crop it to a ``size`` x ``size`` frame (S9.1).
 
     ``threshold`` is on the 0..255 scale (10 in the paper). Raises
@@ -132,6 +150,8 @@ def autocrop(image: np.ndarray, *, threshold: float = DEFAULT_THRESHOLD, size: i
     x, y, bw, bh = cv2.boundingRect(c)
     full = np.zeros((h, w), np.uint8)
     cv2.drawContours(full, [c], -1, 1, thickness=cv2.FILLED)
+    # pixels outside the organism become black, so "none" is the darkest
+    # cluster whatever the background was
     sub = rgb[y:y + bh, x:x + bw] * full[y:y + bh, x:x + bw, None]
     crop = cv2.resize(sub, (size, size), interpolation=cv2.INTER_AREA)
     m = cv2.resize(full[y:y + bh, x:x + bw].astype(np.float32), (size, size),
