@@ -332,3 +332,19 @@ def test_paper_scale_silico_runs():
     assert len(up) == len(down) == 25 and all(r.stable for r in sb.runs)
     t = displacement_test("silico", [r.displacement_um for r in up], [r.displacement_um for r in down])
     assert t.n == 25 and t.p is not None
+
+
+def test_16_bit_tiff_composite_and_channel_pair(tmp_path):
+    rgb = np.zeros((50, 60, 3), np.uint16)
+    rgb[10:30, 10:40, 1] = 40000          # FITC
+    rgb[20:40, 30:50, 0] = 20000          # TRITC
+    cv2.imwrite(str(tmp_path / "c.tif"), rgb[..., ::-1])
+    a = read_image(tmp_path / "c.tif")
+    assert a.dtype == np.float32 and a[15, 15, 1] == pytest.approx(40000 / 65535) and a[35, 45, 0] == pytest.approx(20000 / 65535)
+    cv2.imwrite(str(tmp_path / "g.tif"), rgb[..., 1])
+    cv2.imwrite(str(tmp_path / "r.tif"), rgb[..., 0])
+    b = read_image(tmp_path / "g.tif", "fitc+tritc", fitc=tmp_path / "g.tif", tritc=tmp_path / "r.tif")
+    assert np.array_equal(a[..., :2], b[..., :2])
+    cv2.imwrite(str(tmp_path / "small.tif"), rgb[:25, :30, 0])
+    with pytest.raises(LabFileError, match="does not match"):
+        read_image(tmp_path / "g.tif", "fitc+tritc", fitc=tmp_path / "g.tif", tritc=tmp_path / "small.tif")
