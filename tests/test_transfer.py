@@ -345,6 +345,6 @@ def test_16_bit_tiff_composite_and_channel_pair(tmp_path):
     cv2.imwrite(str(tmp_path / "r.tif"), rgb[..., 0])
     b = read_image(tmp_path / "g.tif", "fitc+tritc", fitc=tmp_path / "g.tif", tritc=tmp_path / "r.tif")
     assert np.array_equal(a[..., :2], b[..., :2])
-    cv2.imwrite(str(tmp_path / "small.tif"), rgb[:25, :30, 0])
+    cv2.imwrite(str(tmp_path / "small.tif"), rgb[5:45, 5:55, 0])
     with pytest.raises(LabFileError, match="does not match"):
         read_image(tmp_path / "g.tif", "fitc+tritc", fitc=tmp_path / "g.tif", tritc=tmp_path / "small.tif")
