@@ -43,6 +43,8 @@ build_filter:               # thesis S7.2 (stages/build_filter.py)
   enclosed_cavities: true   # B2: enclosed cavities fail
   passive_threshold: 0.5    # B3: passive fraction must be strictly above this
   select: 1                 # how many passing designs to select for build (first in robustness order)
+  fallback: top             # none: the paper's rule (select only passing designs) | top: if none pass,
+                            #   pass on the best-ranked one anyway, its protocol stamped "not buildable"
 
 protocol:                   # thesis 7.4, S8 (stages/protocol.py); lab constants in protocols/
   constants: protocols      # protocols/ dir (or a lab_constants.yaml); a lab edits those files

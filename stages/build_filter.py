@@ -41,6 +41,8 @@ import tempfile
 from dataclasses import asdict
 from pathlib import Path
 
+import numpy as np
+
 from pipeline.design import Design
 from pipeline.filters.build_filter import BuildFilterConfig, GAP_RULES, judge, orient_for_build, select
 from pipeline.filters.inputs import (DesignSlot, design_run, load_slots, order_by_robustness,
@@ -64,6 +66,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--selected-dir", type=Path, default=None,
                    help="write the selected designs here, in build orientation")
     p.add_argument("--select", type=int, default=1, help="how many passing designs to select (1)")
+    p.add_argument("--fallback", choices=["none", "top"], default="none",
+                   help="when fewer than --select designs pass: none (select nothing more; the "
+                        "paper's rule) or top (also pass on the best-ranked failing designs, "
+                        "marked selected=fallback and extra.build.forced, so the realizability "
+                        "stage prints protocols stamped 'not buildable')")
     p.add_argument("--details", type=Path, default=None, help="details JSON (default OUT.json)")
     p.add_argument("--figure", type=Path, default=None, help="Fig. S4 PNG (default fig_s4.png beside OUT)")
     p.add_argument("--markdown", type=Path, default=None, help="Fig. S4 Markdown (default fig_s4.md)")
@@ -119,6 +126,22 @@ def write_selected(directory: Path, designs: list[Design]) -> list[Path]:
     return [directory / n for n in names]
 
 
+def _forced(design: Design, verdict) -> Design:
+    """A failing design passed on by ``--fallback top``: in its B1 rotation
+    when it has one, else as evolved; ``extra.build.forced`` lists why."""
+    rot = verdict.rotation if verdict.rotation is not None else np.eye(3, dtype=int)
+    try:
+        out = orient_for_build(design, rot)
+    except AssertionError:
+        out = design.with_body(design.body, design.phase)
+        out.extra = dict(design.extra)
+        out.extra["build"] = {"rotation": np.eye(3, dtype=int).tolist(), "source_id": design.id,
+                              "source_file": design.source, "up": "+z"}
+    out.extra["build"]["forced"] = list(verdict.failed)
+    out.extra["build"]["forced_reason"] = verdict.reason
+    return out
+
+
 def main(args: argparse.Namespace) -> int:
     from pipeline.filters.figures import render_fig_s4
 
@@ -153,6 +176,14 @@ def main(args: argparse.Namespace) -> int:
         selected_designs.append(orient_for_build(slot.design, verdicts[i].rotation))
     if args.select > 0 and len(chosen) < args.select:
         log.warning("only %d of the %d requested designs pass B1-B3", len(chosen), args.select)
+        if args.fallback == "top":
+            spare = [i for i, v in enumerate(verdicts) if v is not None and i not in chosen]
+            for i in spare[: args.select - len(chosen)]:
+                rows[i]["selected"] = details[i]["selected"] = "fallback"
+                slot = ordered[i][0]
+                selected_designs.append(_forced(slot.design, verdicts[i]))
+                log.warning("fallback: passing on %s although it fails %s (protocol will be stamped)",
+                            slot.id, ", ".join(verdicts[i].failed))
 
     write_csv_atomic(args.out, COLUMNS, rows)
     write_json_atomic(args.details or args.out.with_suffix(".json"),

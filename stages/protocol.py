@@ -56,7 +56,13 @@ def main(args: argparse.Namespace) -> int:
     design = load_design(args.design)
     log.info("read %s (%d voxels) and lab constants from %s", args.design, design.n_voxels, c.directory)
     plan = make_plan(design, c, build_filter_csv=args.build_filter, cycle=args.cycle)
-    if plan.verdict.failed and not args.force:
+    # a design the build filter passed on with --fallback top carries
+    # extra.build.forced: print it, stamped, as --force would
+    forced = bool((design.extra.get("build") or {}).get("forced"))
+    if plan.verdict.failed and forced and not args.force:
+        log.warning("%s: passed on by the build filter's fallback although it fails %s: "
+                    "printing a stamped protocol", design.id, ", ".join(plan.verdict.failed))
+    if plan.verdict.failed and not (args.force or forced):
         print(f"xenoloop protocol: refused: design {design.id} is {plan.verdict.stamp()} ({args.design}): "
               + "; ".join(plan.verdict.reasons) + " (use --force to print a stamped protocol)", file=sys.stderr)
         return EXIT_REFUSED

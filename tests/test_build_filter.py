@@ -479,3 +479,27 @@ def test_b2_reason_lists_at_most_five_regions_but_details_hold_all():
     v = b2_stable_geometry(b)
     assert not v.passed and len(v.details["gaps"]) == 15
     assert "and 10 more (see details)" in v.reason
+
+
+def test_fallback_top_passes_on_best_failing_design_stamped(tmp_path):
+    """--fallback top (the quick config's default): when nothing passes,
+    the best-ranked design goes on, marked, and its protocol is stamped."""
+    bad = np.full((4, 4, 3), C)          # all muscle: fails B3
+    bad[:, :, 0] = P
+    f1 = save(tmp_path, bad, "m1")
+    f2 = save(tmp_path, bad, "m2")
+    out = tmp_path / "bf.csv"
+    sel = tmp_path / "sel"
+    assert cli(["build-filter", str(f1), str(f2), "--out", str(out), "--selected-dir", str(sel)]) == 0
+    assert [r["selected"] for r in read_csv(out)] == ["no", "no"] and not list(sel.glob("*.json"))
+    assert cli(["build-filter", str(f1), str(f2), "--out", str(out), "--selected-dir", str(sel),
+                "--fallback", "top"]) == 0
+    rows = read_csv(out)
+    assert [r["selected"] for r in rows] == ["fallback", "no"]
+    (picked,) = sel.glob("*.design.json")
+    d = load_design(picked)
+    assert d.id == "m1" and d.extra["build"]["forced"] == ["B3"]
+    # the realizability stage prints it without --force, stamped
+    proto = tmp_path / "proto"
+    assert cli(["protocol", str(picked), "--out", str(proto), "--build-filter", str(out)]) == 0
+    assert (proto / "protocol.pdf").exists()

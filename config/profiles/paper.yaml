@@ -26,3 +26,4 @@ build_filter:               # thesis S7.2 (stages/build_filter.py)
   body_length_um: 850.0
   passive_threshold: 0.5
   select: 1
+  fallback: none            # the paper: only designs that pass B1-B3 are built

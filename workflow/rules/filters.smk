@@ -38,6 +38,7 @@ def _build_filter_args():
         + _filters_opt("build_filter", "gap_rule", "--gap-rule")
         + _filters_opt("build_filter", "passive_threshold", "--passive-threshold")
         + _filters_opt("build_filter", "select", "--select")
+        + _filters_opt("build_filter", "fallback", "--fallback")
     )
     return args + ("" if c.get("enclosed_cavities", True) else " --no-enclosed-cavities")
 
