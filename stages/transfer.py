@@ -15,6 +15,9 @@ into ``--out``:
 ``plots/fig74_{design}.png``  silico vs vivo trajectories (Fig. 7.4 C, F)
 ``overlays/{organism}/{picture}.png``  Hausdorff worst points (Fig. S8)
 ``constraints.yaml``   constraints for the next cycle with their evidence
+``next_cycle.yaml``    the environment/generator/build_filter/protocol settings
+                       with the enabled constraints applied (a preview; the
+                       generator itself reads constraints.yaml)
 ``report.md``, ``errors.json``  what was read, what could not be and why
 
 Steps (Snakemake runs them as separate jobs so new pictures rescore only
@@ -42,7 +45,8 @@ from pipeline.behaviour.stats import (TestResult, benjamini_hochberg, displaceme
                                       pair_vivo)
 from pipeline.behaviour.tracks import direction4, mean_heading, summarise
 from pipeline.design import Design, DesignError, load_design
-from pipeline.feedback.constraints import Evidence, apply_review, derive_constraints, write_constraints
+from pipeline.feedback.constraints import (Evidence, apply_review, derive_constraints, write_constraints,
+                                           write_next_config)
 from pipeline.imaging.autocrop import AutocropError
 from pipeline.imaging.structure import PoseGrid, save_overlay, score_picture
 from pipeline.io import write_csv_atomic, write_json_atomic, write_text_atomic
@@ -365,6 +369,8 @@ def gather(lab_dir: Path, designs: dict[str, Design], design_errors: list[LabFil
     write_json_atomic(out / "stats.json", _clean(stats), indent=1)
     write_constraints(out / "constraints.yaml", constraints, quiet, cycle=cycle,
                       sources={"lab_dir": str(lab_dir), "review": str(review) if rv else None})
+    write_next_config({k: cfg.get(k) for k in ("environment", "generator", "build_filter", "protocol")
+                       if k in cfg}, out / "constraints.yaml", out / "next_cycle.yaml")
     write_json_atomic(out / "errors.json", errors, indent=1)
     _report(out / "report.md", lab, structure_rows, stats, constraints, errors)
     log.info("transfer: %d organisms, %d pictures scored, %d tracks, %d bad files, %d constraints -> %s",

@@ -163,6 +163,8 @@ def test_transfer_scores_the_rest_and_reports_bad_files(lab, tmp_path):
     assert "wilcoxon" in vivo["test"]
     doc = yaml.safe_load((out / "constraints.yaml").read_text())
     assert doc["format"] == "xenoloop.constraints/1" and doc["cycle"] == 1
+    nxt = yaml.safe_load((out / "next_cycle.yaml").read_text())
+    assert nxt["build_filter"]["body_length_um"] == 850.0 and nxt["environment"] == "water"
     assert (out / "overlays/good/a.png").exists() and (out / "plots/fig74_blob-example.png").exists()
 
 

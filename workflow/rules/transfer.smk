@@ -6,7 +6,7 @@
 #   design {id}
 #     -> transfer/silico/{id}.json                       (one job per design)
 #   all of them -> transfer/{structure.csv,behaviour.csv,silico.csv,stats.json,
-#                            constraints.yaml,report.md,errors.json}
+#                            constraints.yaml,next_cycle.yaml,report.md,errors.json}
 #
 # Dropping new pictures into one organism's folder and rerunning snakemake
 # rescores only that organism (its input files changed) and the gather rule.
@@ -194,6 +194,7 @@ rule transfer:
         silico=f"{WS}/cycle{{cycle}}/transfer/silico.csv",
         stats=f"{WS}/cycle{{cycle}}/transfer/stats.json",
         constraints=f"{WS}/cycle{{cycle}}/transfer/constraints.yaml",
+        next_cycle=f"{WS}/cycle{{cycle}}/transfer/next_cycle.yaml",
         report=f"{WS}/cycle{{cycle}}/transfer/report.md",
         errors=f"{WS}/cycle{{cycle}}/transfer/errors.json",
     log:
