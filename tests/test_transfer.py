@@ -350,3 +350,33 @@ def test_16_bit_tiff_composite_and_channel_pair(tmp_path):
     cv2.imwrite(str(tmp_path / "small.tif"), rgb[5:45, 5:55, 0])
     with pytest.raises(LabFileError, match="does not match"):
         read_image(tmp_path / "g.tif", "fitc+tritc", fitc=tmp_path / "g.tif", tritc=tmp_path / "small.tif")
+
+
+def test_reads_the_protocol_stage_templates_once_filled(tmp_path):
+    """The realizability stage writes metadata templates (imaging plan); once
+    the lab saves the planned files they load without errors, and planned
+    files never saved are reported, not fatal."""
+    imaging_plan = pytest.importorskip("pipeline.protocol.imaging_plan")
+    from pipeline.protocol.constants import load_constants
+
+    plan = imaging_plan.imaging_plan("blob-example", 1, load_constants(ROOT / "protocols"))
+    imaging_plan.write_lab_templates(plan, tmp_path)
+    root = tmp_path / "cycle1"
+    blob = load_design(BLOB)
+    img, _ = fluorescence_picture(blob.body, np.random.default_rng(2))
+    org = plan.organisms[0]
+    meta = yaml.safe_load((root / org / "metadata.yaml").read_text())
+    for k, im in enumerate(meta["images"]):
+        if k == 0:   # this orientation: only the composite was saved
+            _png(root / org / im["file"], img)
+        else:
+            _png(root / org / im["fitc"], img[..., 1])
+            _png(root / org / im["tritc"], img[..., 0])
+    for tr in meta["tracks"]:
+        _track_csv(root / org / tr["file"])
+    data = load_cycle(root, ["blob-example"])
+    got = next(o for o in data.organisms if o.name == org)
+    assert len(got.images) == len(meta["images"]) and len(got.tracks) == len(meta["tracks"])
+    assert not [e for e in data.errors if f"/{org}/" in e.path]
+    others = [e for e in data.errors if f"/{org}/" not in e.path]
+    assert others and all("does not exist" in str(e) for e in others)

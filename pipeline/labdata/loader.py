@@ -7,8 +7,9 @@ Layout::
     lab_data/cycle{N}/{organism}/tracks/*.csv
 
 Every problem becomes a :class:`LabFileError` naming the file and the field.
-A bad picture or track is dropped and listed; a bad ``metadata.yaml`` drops
-that organism; nothing stops the other organisms (DESIGN.md: "one bad item
+A bad picture or track is dropped and listed (an entry the realizability
+stage's template planned but whose file was never saved is reported as
+"does not exist"); a bad ``metadata.yaml`` drops that organism; nothing stops the other organisms (DESIGN.md: "one bad item
 never stops the others").
 """
 
@@ -32,6 +33,8 @@ MAX_IMAGE_BYTES = 400 * 1024 * 1024
 #: brightest pixel must exceed this on the 0..255 scale (S9.1 threshold 10)
 MIN_SIGNAL = 10.0
 TRACK_ORIENTATIONS = ("upright", "inverted")
+#: optional ``format`` key of metadata.yaml (the protocol stage's templates write it)
+LAB_DATA_FORMAT = "xenoloop.lab_data/1"
 
 
 class LabFileError(ValueError):
@@ -291,6 +294,9 @@ def load_organism(folder: str | os.PathLike, known_designs: Iterable[str] | None
     if not isinstance(meta, dict):
         return None, [LabFileError(meta_path, "yaml", "must be a mapping of keys to values")]
     try:
+        fmt = meta.get("format")
+        if fmt is not None and fmt != LAB_DATA_FORMAT:
+            raise LabFileError(meta_path, "format", f"{fmt!r} is not {LAB_DATA_FORMAT!r}")
         design_id = meta.get("design_id")
         if not design_id or not isinstance(design_id, (str, int)):
             raise LabFileError(meta_path, "design_id", "missing: name the design this organism embodies")
@@ -320,6 +326,10 @@ def load_organism(folder: str | os.PathLike, known_designs: Iterable[str] | None
                 raise LabFileError(meta_path, where, "must be a mapping with at least 'file' or 'fitc'/'tritc'")
             channels = str(entry.get("channels", "composite"))
             scale = _pos_float(entry.get("um_per_px"), meta_path, f"{where}.um_per_px") or default_scale
+            if channels == "fitc+tritc" and entry.get("file") and not all(
+                    entry.get(k) and (folder / str(entry[k])).exists() for k in ("fitc", "tritc")) \
+                    and (folder / str(entry["file"])).exists():
+                channels = "composite"   # only the ImageJ composite was saved: use it
             if channels == "fitc+tritc":
                 if not entry.get("fitc") or not entry.get("tritc"):
                     raise LabFileError(meta_path, where, "channels fitc+tritc needs 'fitc' and 'tritc' files")
