@@ -29,7 +29,7 @@ CLUSTER = ROOT / "tests" / "slurm_cluster.sh"
 PROFILE = ROOT / "config" / "profiles" / "slurm"
 SLURM_DIR = Path(os.environ.get("XENOLOOP_SLURM_DIR", "/tmp/xenoloop-slurm"))
 JOBCOMP = SLURM_DIR / "log" / "jobcomp.log"
-SLURM_CONF = Path("/etc/slurm/slurm.conf")
+SLURM_CONFS = (Path("/etc/slurm/slurm.conf"), Path("/etc/slurm/slurmdbd.conf"))
 MARK = "# written by xenoloop tests/slurm_cluster.sh"
 
 # the quick cycle's evolution, shrunk: 2 runs x 2 generations x population 4
@@ -44,6 +44,7 @@ generator:
   settle: 0.2
 """
 RUNS = 2
+ACCOUNT = "xenoloop"  # made by slurm_cluster.sh (slurmdbd accounting)
 
 pytestmark = pytest.mark.slurm
 
@@ -54,8 +55,9 @@ def _skip_reason() -> str | None:
     have = all(shutil.which(t) for t in ("sbatch", "slurmctld", "slurmd", "munged"))
     if not have and not shutil.which("apt-get"):
         return "slurm-wlm/munge not installed and apt-get unavailable"
-    if SLURM_CONF.exists() and not SLURM_CONF.read_text().startswith(MARK):
-        return f"{SLURM_CONF} belongs to a real SLURM install: not replacing it"
+    for conf in SLURM_CONFS:
+        if conf.exists() and not conf.read_text().startswith(MARK):
+            return f"{conf} belongs to a real SLURM install: not replacing it"
     return None
 
 
@@ -137,9 +139,15 @@ def _submitted_jobs(log: str) -> dict[str, dict]:
     return jobs
 
 
+def _sacct_works() -> bool:
+    r = subprocess.run(["sacct", "-n", "-X", "-o", "JobID"], capture_output=True, text=True, timeout=30)
+    return r.returncode == 0
+
+
 def test_evolution_runs_as_slurm_jobs(slurm_cluster, tmp_path):
     (tmp_path / "tiny.yaml").write_text(TINY)
     target = "results/cycle1/champions/champions.csv"
+    accounting = _sacct_works()
     cmd = [
         "snakemake", target,
         "--executor", "slurm",
@@ -147,20 +155,26 @@ def test_evolution_runs_as_slurm_jobs(slurm_cluster, tmp_path):
         "--directory", str(tmp_path),
         "--snakefile", str(ROOT / "Snakefile"),
         "--configfile", str(tmp_path / "tiny.yaml"),
-        # no slurmdbd on this one-node cluster, so poll with squeue (finished
-        # jobs stay visible for MinJobAge=3600 s); a real cluster uses sacct
-        "--slurm-status-command", "squeue",
         "--slurm-init-seconds-before-status-checks", "5",
         "--seconds-between-status-checks", "5",
         "--retries", "0",
     ]
+    if accounting:
+        # as on a site: jobs charged to an account (checked by the executor
+        # with sacctmgr), states polled with sacct (the executor's default)
+        cmd += ["--set-resources", f"evolve_run:slurm_account={ACCOUNT}",
+                f"gather_champions:slurm_account={ACCOUNT}"]
+    else:
+        # no slurmdbd (XENOLOOP_SLURM_ACCOUNTING=none): poll with squeue;
+        # finished jobs stay visible for MinJobAge=3600 s
+        cmd += ["--slurm-status-command", "squeue"]
     t0 = time.monotonic()
     r = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=420)
     wall = time.monotonic() - t0
     log = r.stdout + r.stderr
     (tmp_path / "snakemake.log").write_text(log)
     assert r.returncode == 0, f"snakemake --executor slurm failed after {wall:.0f} s:\n{log[-4000:]}"
-    print(f"[slurm] snakemake --executor slurm finished in {wall:.1f} s")
+    print(f"[slurm] snakemake --executor slurm finished in {wall:.1f} s (status via {'sacct' if accounting else 'squeue'})")
 
     # the champions exist and are valid designs, one per run
     with open(tmp_path / target, newline="") as fh:
@@ -176,15 +190,33 @@ def test_evolution_runs_as_slurm_jobs(slurm_cluster, tmp_path):
     evolve = {j: info for j, info in jobs.items() if info["rule"] == "evolve_run"}
     assert len(evolve) == RUNS, f"expected {RUNS} evolve_run SLURM jobs, got {jobs}"
     assert {info["wildcards"] for info in evolve.values()} == {f"cycle=1, seed={s}" for s in range(1, RUNS + 1)}
-
     ids = ",".join(jobs)
-    q = subprocess.run(
-        ["squeue", "--states=all", "--noheader", "-j", ids, "--format=%i|%j|%T|%C|%m|%l"],
-        capture_output=True, text=True, timeout=30,
-    )
-    assert q.returncode == 0, q.stderr
-    print("[slurm] squeue --states=all (JobID|Name|State|CPUs|Mem|TimeLimit):\n" + q.stdout.rstrip())
-    states = {line.split("|")[0]: line.split("|")[2] for line in q.stdout.split()}
+
+    if accounting:
+        q = subprocess.run(
+            ["sacct", "-n", "-X", "-P", "-j", ids,
+             "-o", "JobID,JobName,Account,State,ExitCode,Timelimit,ReqTRES,Elapsed"],
+            capture_output=True, text=True, timeout=30,
+        )
+        assert q.returncode == 0, q.stderr
+        print("[slurm] sacct -n -X -P -j " + ids
+              + " -o JobID,JobName,Account,State,ExitCode,Timelimit,ReqTRES,Elapsed:\n" + q.stdout.rstrip())
+        acct = {line.split("|")[0]: line.split("|") for line in q.stdout.splitlines()}
+        for job_id in jobs:
+            assert job_id in acct, f"sacct does not know SLURM job {job_id}"
+            _, name, account, state, exit_code, *_ = acct[job_id]
+            assert (account, state, exit_code) == (ACCOUNT, "COMPLETED", "0:0"), acct[job_id]
+            assert len(name) == 36  # the executor names every job after its run's UUID
+    else:
+        q = subprocess.run(
+            ["squeue", "--states=all", "--noheader", "-j", ids, "--format=%i|%j|%T|%C|%m|%l"],
+            capture_output=True, text=True, timeout=30,
+        )
+        assert q.returncode == 0, q.stderr
+        print("[slurm] squeue --states=all (JobID|Name|State|CPUs|Mem|TimeLimit):\n" + q.stdout.rstrip())
+        states = {line.split("|")[0]: line.split("|")[2] for line in q.stdout.split()}
+        assert all(states.get(j) == "COMPLETED" for j in jobs), states
+
     records = _jobcomp_records()
     print("[slurm] slurmctld job records (jobcomp):")
     for job_id, info in sorted(jobs.items(), key=lambda kv: int(kv[0])):
@@ -193,7 +225,6 @@ def test_evolution_runs_as_slurm_jobs(slurm_cluster, tmp_path):
         print(f"  JobId={job_id} rule={info['rule']} {info['wildcards']} JobState={rec['JobState']}"
               f" ExitCode={rec['ExitCode']} TimeLimit={rec['TimeLimit']} Tres={rec['Tres']}"
               f" Start={rec['StartTime']} End={rec['EndTime']}")
-        assert states.get(job_id) == "COMPLETED", (job_id, states)
         assert rec["JobState"] == "COMPLETED" and rec["ExitCode"] == "0:0", rec
         assert rec["WorkDir"] == str(tmp_path)
         # the rule's declared resources reached sbatch: --time (minutes), --mem, --cpus-per-task
