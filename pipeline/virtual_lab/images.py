@@ -3,6 +3,9 @@
 What a real lineage-labelled organism looks like under FITC (green,
 epidermis) and TRITC (red, cardiac) filters, and what this imitates:
 
+* the body is not the design's exact shape: a smooth random warp (about a
+  third of a voxel) bends its outline and the tissue boundary, as hand
+  layering and cautery shaping do (S8.2);
 * tissue rounds off: the corners of the voxel design are blurred away and
   narrow concavities close (S7.2: concavities < 100 um close);
 * the edge erodes a little (cells slough off after shaping);
@@ -59,7 +62,8 @@ def layer_cardiac_deeper(body: np.ndarray, shift: int = 2) -> np.ndarray:
 
 def fluorescence_picture(body: np.ndarray, rng: np.random.Generator, *, size: int = 200,
                          pose: tuple[float, float, float] | None = None,
-                         fill: tuple[float, float] = (0.35, 0.6)) -> tuple[np.ndarray, PictureTruth]:
+                         fill: tuple[float, float] = (0.35, 0.6), warp: float = 0.35
+                         ) -> tuple[np.ndarray, PictureTruth]:
     """An RGB uint8 composite (green FITC = passive, red TRITC = cardiac)."""
     if pose is None:
         pose = (float(rng.uniform(-35, 55)), float(rng.uniform(-115, -65)), float(rng.uniform(0, 30)))
@@ -70,7 +74,14 @@ def fluorescence_picture(body: np.ndarray, rng: np.random.Generator, *, size: in
     cx = float(rng.uniform(margin, size - margin)) if size > 2 * margin else size / 2
     cy = float(rng.uniform(margin, size - margin)) if size > 2 * margin else size / 2
     R = render(body, e, a, r, size=(size, size), fit="scale", px_per_voxel=ppv, center=(cx, cy))
-    lab = R.labels
+    lab, nmap = R.labels, R.normal
+    if warp > 0:  # smooth random displacement field, amplitude ~ warp voxels
+        field = [ndimage.gaussian_filter(rng.standard_normal((size, size)), 1.2 * ppv) for _ in range(2)]
+        field = [f / (np.abs(f).max() + 1e-12) * warp * ppv for f in field]
+        gy, gx = np.mgrid[0:size, 0:size].astype(np.float32)
+        mx, my = (gx + field[0]).astype(np.float32), (gy + field[1]).astype(np.float32)
+        lab = cv2.remap(lab.astype(np.uint8), mx, my, cv2.INTER_NEAREST, borderValue=0).astype(np.int8)
+        nmap = cv2.remap((nmap + 1).astype(np.uint8), mx, my, cv2.INTER_NEAREST, borderValue=0).astype(np.int8) - 1
     occ = lab > 0
     # tissue rounding: blur the silhouette and re-threshold (closes narrow gaps)
     soft = ndimage.gaussian_filter(occ.astype(float), 0.35 * ppv)
@@ -88,7 +99,7 @@ def fluorescence_picture(body: np.ndarray, rng: np.random.Generator, *, size: in
     light = toward + 0.4 * up - 0.3 * right
     light /= np.linalg.norm(light)
     shade_face = np.clip(DIRECTIONS @ light, 0.0, 1.0) * 0.45 + 0.55
-    nm = R.normal
+    nm = nmap
     if occ.any():
         nm = nm[iy, ix]
     shade = np.where(lab > 0, shade_face[np.clip(nm, 0, 5)], 0.0)
