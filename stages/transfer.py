@@ -211,9 +211,16 @@ def load_silico(path: Path, tc: TransferConfig) -> SilicoBehaviour | None:
     if not path.exists():
         return None
     sb = SilicoBehaviour.from_dict(json.loads(path.read_text()))
-    if sb.seed != tc.seed or abs(sb.seconds - tc.seconds) > 1e-9 or len(sb.of("upright")) != tc.runs:
+    if (sb.seed != tc.seed or abs(sb.seconds - tc.seconds) > 1e-9 or abs(sb.sigma - tc.sigma) > 1e-12
+            or len(sb.of("upright")) != tc.runs or abs(sb.um_per_m - tc.voxel_um / _voxel_size(tc)) > 1e-6):
         return None  # made with other settings: recompute
     return sb
+
+
+def _voxel_size(tc: TransferConfig) -> float:
+    from pipeline.sim import load_environment
+
+    return float(load_environment(tc.environment).voxel_size)
 
 
 def behaviour_stats(design_id: str, organisms: list, silico: SilicoBehaviour | None,

@@ -126,6 +126,14 @@ def test_track_pixels_need_a_scale(tmp_path):
         read_track(p)
     t, x, y = read_track(p, um_per_px=2.0)
     assert t.tolist() == [0, 1, 3] and x.tolist() == [0, 20, 60]   # blank row = lost frame, dropped
+    q = tmp_path / "etho.csv"   # semicolons, extra columns, "-" for lost frames, a comment
+    q.write_text("# exported\nt_s;area;x_um;y_um\n0;5;1.5;2\n0.5;5;-;-\n1;5;2.5;3\n")
+    t, x, y = read_track(q)
+    assert t.tolist() == [0, 1] and x.tolist() == [1.5, 2.5] and y.tolist() == [2, 3]
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t_s,x_um,y_um\n0,1,1\n1,abc,2\n")
+    with pytest.raises(LabFileError, match="x_um.*line 3.*not a number"):
+        read_track(bad)
 
 
 def test_transfer_scores_the_rest_and_reports_bad_files(lab, tmp_path):

@@ -209,6 +209,9 @@ def read_image(path: str | os.PathLike, channels: str = "composite", *,
 
 
 # -- tracks --------------------------------------------------------------
+#: cell values meaning "no position in this frame" (Ethovision writes "-")
+_MISSING = {"", "-", "nan", "na", "n/a"}
+
 def _num(v: str, path: Path, col: str, line: int) -> float:
     try:
         return float(v)
@@ -220,15 +223,19 @@ def read_track(path: str | os.PathLike, *, um_per_px: float | None = None,
                units: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t_s, x_um, y_um) from a track CSV with columns ``t_s`` and either
     ``x_um, y_um`` or ``x_px, y_px`` (then ``um_per_px`` is required).
-    Rows whose x or y is blank (tracking lost) are dropped; time must be
-    strictly increasing."""
+    Rows whose x or y is blank, ``-`` or ``nan`` (tracking lost) are dropped;
+    time must be strictly increasing. Comma, semicolon or tab separated."""
     p = Path(path)
     if not p.exists():
         raise LabFileError(p, "file", "does not exist")
     if p.stat().st_size == 0:
         raise LabFileError(p, "file", "is empty (0 bytes)")
-    with open(p, newline="") as fh:
-        rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
+    with open(p, newline="", encoding="utf-8-sig") as fh:
+        text = fh.read()
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    # comma by default; semicolon or tab exports (spreadsheets, Ethovision) too
+    delim = max((",", ";", "\t"), key=lambda d: lines[0].count(d)) if lines else ","
+    rows = list(csv.reader(lines, delimiter=delim))
     if not rows:
         raise LabFileError(p, "file", "has no header line")
     header = [h.strip() for h in rows[0]]
@@ -248,7 +255,7 @@ def read_track(path: str | os.PathLike, *, um_per_px: float | None = None,
     for n, r in enumerate(rows[1:], start=2):
         if len(r) <= max(it, ix, iy):
             raise LabFileError(p, f"line {n}", f"has {len(r)} fields, expected {len(header)}")
-        if r[ix].strip() == "" or r[iy].strip() == "":
+        if r[ix].strip().lower() in _MISSING or r[iy].strip().lower() in _MISSING:
             continue  # tracking lost for this frame
         tv = _num(r[it], p, "t_s", n)
         xv, yv = _num(r[ix], p, xc, n), _num(r[iy], p, yc, n)
