@@ -205,3 +205,25 @@ def test_independent_renderer_pictures_rank_the_true_design_first(candidates):
         _, scores = score_picture(img, designs, cache=cache)
         assert scores[0].design == blob.id, [(s.design, s.structural_error_um) for s in scores]
         assert scores[0].error_fraction < 0.25
+
+
+def test_fast_grid_search_equals_brute_force_hausdorff(candidates):
+    """The distance-transform search picks the same pose and error as
+    scipy's directed_hausdorff evaluated at every pose."""
+    from pipeline.imaging.structure import prepare_picture, score_views
+
+    blob, _ = candidates
+    img, truth = fluorescence_picture(blob.body, np.random.default_rng(9))
+    pic = prepare_picture(img)
+    views = render_views(blob, PoseGrid(step=30))
+    s = score_views(pic, views, um_per_px=7.0)
+    _, _, bw, bh = pic.crop.bbox
+    sx, sy = bw * 7.0 / 50, bh * 7.0 / 50
+    errs = []
+    for sil in views.labels:
+        vivo, _ = match_labels(pic.clusters, sil, pic.allowed)
+        errs.append(max(hausdorff(pixel_points(sil == t, (sx, sy)), pixel_points(vivo == t, (sx, sy))).distance
+                        for t in (PASSIVE, CONTRACTILE)))
+    i = int(np.argmin(errs))
+    assert s.structural_error_um == pytest.approx(errs[i], rel=1e-9)
+    assert (s.pose["elevation"], s.pose["azimuth"], s.pose["rotation"]) == views.poses[i]
