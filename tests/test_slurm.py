@@ -11,6 +11,7 @@ Run alone with:  python -m pytest -m slurm -s tests/test_slurm.py
 from __future__ import annotations
 
 import csv
+import fcntl
 import importlib.util
 import os
 import re
@@ -29,6 +30,7 @@ CLUSTER = ROOT / "tests" / "slurm_cluster.sh"
 PROFILE = ROOT / "config" / "profiles" / "slurm"
 SLURM_DIR = Path(os.environ.get("XENOLOOP_SLURM_DIR", "/tmp/xenoloop-slurm"))
 JOBCOMP = SLURM_DIR / "log" / "jobcomp.log"
+LOCK = Path("/tmp/xenoloop-slurm-test.lock")
 SLURM_CONFS = (Path("/etc/slurm/slurm.conf"), Path("/etc/slurm/slurmdbd.conf"))
 MARK = "# written by xenoloop tests/slurm_cluster.sh"
 
@@ -86,11 +88,15 @@ def _pid_alive(name: str) -> bool:
 @pytest.fixture(scope="module")
 def slurm_cluster():
     """A running one-node cluster; stopped afterwards (by pid files) unless it
-    was already running before the test."""
+    was already running before the test. Holds an exclusive lock meanwhile, so
+    two test sessions on one machine take turns instead of one stopping the
+    cluster under the other's jobs."""
     reason = _skip_reason()
     if reason:
         pytest.skip(reason)
     _ensure_plugin()
+    lock = open(LOCK, "w")
+    fcntl.flock(lock, fcntl.LOCK_EX)
     was_running = _pid_alive("slurmctld") and _pid_alive("slurmd")
     t0 = time.monotonic()
     r = subprocess.run(["bash", str(CLUSTER), "start"], capture_output=True, text=True, timeout=600)
@@ -102,6 +108,7 @@ def slurm_cluster():
         if not was_running:
             r = subprocess.run(["bash", str(CLUSTER), "stop"], capture_output=True, text=True, timeout=60)
             print(f"[slurm] {r.stderr.strip()}")
+        lock.close()
 
 
 def _jobcomp_records() -> dict[str, dict[str, str]]:
@@ -139,15 +146,17 @@ def _submitted_jobs(log: str) -> dict[str, dict]:
     return jobs
 
 
-def _sacct_works() -> bool:
-    r = subprocess.run(["sacct", "-n", "-X", "-o", "JobID"], capture_output=True, text=True, timeout=30)
-    return r.returncode == 0
+def _has_accounting() -> bool:
+    """Whether slurm_cluster.sh set the cluster up with slurmdbd (the default;
+    XENOLOOP_SLURM_ACCOUNTING=none leaves it out), i.e. whether sacct must work."""
+    conf = SLURM_CONFS[0].read_text()
+    return "AccountingStorageType=accounting_storage/slurmdbd" in conf.split()
 
 
 def test_evolution_runs_as_slurm_jobs(slurm_cluster, tmp_path):
     (tmp_path / "tiny.yaml").write_text(TINY)
     target = "results/cycle1/champions/champions.csv"
-    accounting = _sacct_works()
+    accounting = _has_accounting()
     cmd = [
         "snakemake", target,
         "--executor", "slurm",
