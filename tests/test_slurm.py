@@ -163,7 +163,9 @@ def test_evolution_runs_as_slurm_jobs(slurm_cluster, tmp_path):
         "--profile", str(PROFILE),
         "--directory", str(tmp_path),
         "--snakefile", str(ROOT / "Snakefile"),
-        "--configfile", str(tmp_path / "tiny.yaml"),
+        # the Snakefile's `configfile:` is relative to --directory, so name
+        # the project's config explicitly, then the tiny overrides
+        "--configfile", str(ROOT / "config" / "config.yaml"), str(tmp_path / "tiny.yaml"),
         "--slurm-init-seconds-before-status-checks", "5",
         "--seconds-between-status-checks", "5",
         "--retries", "0",
