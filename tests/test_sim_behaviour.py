@@ -169,7 +169,8 @@ def test_contact_fraction_and_trajectory_recording():
     tr = r.trajectory
     T = len(tr.t)
     assert tr.pos.shape == (T, 16, 3) and tr.com.shape == (T, 3)
-    assert T == int(round((r.steps * r.dt) * 20)) + 1
-    np.testing.assert_allclose(np.diff(tr.t), 0.05, atol=r.dt)
+    # 20 Hz from t = 0, plus the final state
+    assert T == int(r.steps * r.dt * 20) + 2 and tr.t[-1] == r.steps * r.dt
+    np.testing.assert_allclose(np.diff(tr.t)[:-1], 0.05, atol=r.dt)
     np.testing.assert_allclose(tr.com[-1], r.com_end, atol=1e-12)
     np.testing.assert_allclose(tr.pos[0], d.voxel_indices() * env.voxel_size)

@@ -62,7 +62,7 @@ def _eb_point_loads(n, L, E, rho, g):
 
 def test_cantilever_linear_matches_euler_bernoulli_and_voxelyze():
     ref = UNIT["cantilever"]
-    tip = _cantilever_tip(1e7, ref["dt"], 3500)
+    tip = _cantilever_tip(1e7, ref["dt"], 5000)
     assert rel(tip, ref["tip_dz"]) < 5e-3
     eb = _eb_point_loads(10, 0.01, 1e7, 1000, 9.80665)
     assert rel(eb, ref["eb_point_loads_dz"]) < 1e-5

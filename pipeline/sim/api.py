@@ -15,8 +15,8 @@ Observables per design:
                      through the floor, strain > 100); such a design scores
                      displacement 0 and never poisons the rest of the batch
 
-Trajectories (``record=RATE``) are sampled at RATE Hz from t = 0 through the
-end (settling included): ``t`` (T,), ``com`` (T, 3), ``pos`` (T, N, 3) for
+Trajectories (``record=RATE``) are sampled at RATE Hz from t = 0 (settling
+included), plus the final state as the last frame: ``t`` (T,), ``com`` (T, 3), ``pos`` (T, N, 3) for
 the design's voxels in body order (C order over ``body[x][y][z]``).
 """
 

@@ -541,7 +541,7 @@ def run_batch(designs: list[Design], env: Environment, record: float | None = No
     if record:
         every = 1.0 / (record * dt)
         rec_steps = sorted({int(round(j * every)) for j in range(int(total / every) + 1)
-                            if int(round(j * every)) <= total})
+                            if int(round(j * every)) <= total} | {total})  # always the final state
     rec_set = set(rec_steps)
     rec_pos: list[np.ndarray] = []
     act = topo.actuated
