@@ -36,7 +36,10 @@ def _generator_run_dir(wildcards):
 
 def _generator_runtime(wildcards):
     """Minutes: generations x (population + 1) x ~450 voxels x steps at
-    ~1e6 voxel-steps/s, doubled for safety (bench/bench_generator.py)."""
+    1e6 voxel-steps/s, doubled. bench/bench_generator.py measured 0.65e6 on
+    one core (paper generation: 108.7 s, i.e. 30 h per 1000 generations), so
+    the margin is ~1.5x; a job killed at its time limit resumes from its
+    checkpoint when restarted."""
     g = config.get("generator", {})
     steps = (float(g.get("seconds", 10.0)) + float(g.get("settle", 1.0))) / 0.0032
     sec = (int(g.get("generations", 1000)) + 1) * (int(g.get("population", 50)) + 1) * 450 * steps / 1e6
