@@ -32,7 +32,7 @@ robustness:                 # thesis S7.1 (stages/robustness.py)
   clip: true                # clip noisy phases to [phase_min, phase_max]
   phase_min: -pi/2
   phase_max: pi/2
-  seconds: 10.0             # evaluation time (s) of every copy; paper 10
+  seconds: 2.0              # evaluation time (s) of every copy, as the quick generator's; paper 10
   settle: null              # settle time (s); null = environment default (1 s)
 
 build_filter:               # thesis S7.2 (stages/build_filter.py)

@@ -27,3 +27,7 @@ build_filter:               # thesis S7.2 (stages/build_filter.py)
   passive_threshold: 0.5
   select: 1
   fallback: none            # the paper: only designs that pass B1-B3 are built
+
+transfer:                   # thesis S9.1
+  runs: 25                  # noisy silico runs per orientation
+  seconds: 60.0             # 18750 steps

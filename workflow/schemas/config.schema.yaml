@@ -1,0 +1,152 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: >-
+  xenoloop workflow configuration (config/config.yaml; profiles in
+  config/profiles/). Every number the thesis fixes is a named value with the
+  paper's value noted. Validated at start-up by snakemake.utils.validate, so a
+  typo or out-of-range value stops the workflow naming the key.
+type: object
+additionalProperties: false
+definitions:
+  angle:
+    description: radians, as a number or an expression such as 0.4pi, -pi/2
+    oneOf:
+      - type: number
+      - type: string
+        pattern: "^\\s*-?\\s*([0-9.]+\\s*\\*?\\s*)?pi(\\s*/\\s*[0-9.]+)?\\s*$"
+  seconds_or_null:
+    oneOf: [{type: "null"}, {type: number, minimum: 0}]
+properties:
+  workspace: {type: string, default: results, description: "root of results/cycle{N}/..."}
+  cycles: {type: integer, minimum: 1, default: 1, description: "design-manufacture cycles to run (Fig. 7.1)"}
+  environment:
+    type: string
+    default: water
+    description: "simulation environment: land (pass 1), water (pass 2, S6) or an environment file"
+  generator:
+    type: object
+    additionalProperties: false
+    description: "generator stage, thesis S4 (CPPN) and S5 (AFPO)"
+    properties:
+      runs: {type: integer, minimum: 1, default: 3, description: "independent runs, seeds 1..runs (paper 100)"}
+      generations: {type: integer, minimum: 1, default: 5, description: "AFPO generations (paper 1000)"}
+      population: {type: integer, minimum: 2, default: 8, description: "population size (paper 50)"}
+      n_random: {type: integer, minimum: 0, default: 1, description: "random individuals injected per generation (S5.1)"}
+      checkpoint_every: {type: integer, minimum: 1, default: 2, description: "generations between checkpoints"}
+      lattice:
+        type: array
+        items: {type: integer, minimum: 1}
+        minItems: 3
+        maxItems: 3
+        default: [8, 8, 7]
+        description: "workspace (S2)"
+      phase_mode: {enum: [random, cppn], default: random, description: "random per-cell offsets per clade (pass 2, S6) or a second CPPN (pass 1)"}
+      phase_range:
+        type: array
+        minItems: 2
+        maxItems: 2
+        items: {$ref: "#/definitions/angle"}
+        description: "phase offset range (rad), U(-pi/2, pi/2) in the thesis"
+      objectives:
+        type: array
+        minItems: 1
+        default: [{name: displacement, sense: max}, {name: age, sense: min}, {name: contractile, sense: min}]
+        description: "AFPO objectives and directions (S5.1)"
+        items:
+          type: object
+          additionalProperties: false
+          required: [name, sense]
+          properties:
+            name: {type: string}
+            sense: {enum: [max, min]}
+      min_fill: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "validity: share of lattice cells filled (pass 2: 0.5, pass 1: 0.25)"}
+      min_contractile: {type: integer, minimum: 0, default: 1, description: "validity: contractile voxels required"}
+      seconds: {type: number, exclusiveMinimum: 0, default: 2.0, description: "evaluation time (s), paper 10 (S5.2)"}
+      settle: {type: number, minimum: 0, default: 1.0, description: "settle time under gravity (s), paper 1"}
+      max_neutral_tries: {type: integer, minimum: 1, default: 1500, description: "neutral mutation retries (S4.1)"}
+      mutation_mode: {enum: [accumulate, restart], default: accumulate, description: "neutral retries accumulate (thesis) or restart (published code)"}
+      cppn_style: {enum: [thesis, code], default: thesis, description: "CPPN input/output convention: thesis text or published code"}
+      retry_invalid: {type: boolean, default: true, description: "retry mutations that give invalid designs"}
+      ranking: {enum: [fronts, count], default: fronts, description: "Pareto fronts (thesis) or dominator count (published code)"}
+      tie_break: {enum: [none, newer], default: none, description: "exact ties: none (thesis) or the older loses (code)"}
+      environment: {type: string, description: "overrides the top-level environment for the generator"}
+      cycle: {type: integer, minimum: 1}
+      constraints: {type: ["string", "null"], description: "constraints.yaml to apply (set by the workflow for cycle > 1)"}
+  robustness:
+    type: object
+    additionalProperties: false
+    description: "robustness filter, thesis S7.1"
+    properties:
+      copies: {type: integer, minimum: 1, default: 8, description: "noisy copies per design (paper 20)"}
+      first_seed: {type: integer, minimum: 0, default: 1, description: "copy k uses seed first_seed + k - 1"}
+      sigma: {$ref: "#/definitions/angle", default: 0.4pi, description: "phase noise s.d. (rad), 0.4 pi"}
+      seed_mode: {enum: [common, design], default: common, description: "same seeds for every design (paper) or mixed with the design id"}
+      clip: {type: boolean, default: true, description: "clip noisy phases to [phase_min, phase_max]"}
+      phase_min: {$ref: "#/definitions/angle", default: -pi/2}
+      phase_max: {$ref: "#/definitions/angle", default: pi/2}
+      seconds: {type: number, exclusiveMinimum: 0, default: 2.0, description: "evaluation time of every copy (s), paper 10"}
+      settle: {$ref: "#/definitions/seconds_or_null", default: null, description: "settle time (s); null = environment default"}
+  build_filter:
+    type: object
+    additionalProperties: false
+    description: "build filter, thesis S7.2 / Fig. S4"
+    properties:
+      min_gap_um: {type: number, exclusiveMinimum: 0, default: 100.0, description: "B2: smallest stable concavity (um)"}
+      body_length_um: {type: number, exclusiveMinimum: 0, default: 850.0, description: "B2: body length over the longest axis (um)"}
+      min_gap_voxels: {oneOf: [{type: "null"}, {type: integer, minimum: 1}], default: null, description: "B2: fixed minimal gap (voxels); null = derived"}
+      gap_rule: {enum: [box, axis], default: box, description: "B2 rule"}
+      enclosed_cavities: {type: boolean, default: true, description: "B2: enclosed cavities fail"}
+      passive_threshold: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "B3: passive share must be strictly above"}
+      select: {type: integer, minimum: 0, default: 1, description: "designs selected for build"}
+      fallback: {enum: [none, top], default: top, description: "none: the paper's rule; top: if none pass, pass on the best-ranked one, stamped not buildable"}
+  protocol:
+    type: object
+    additionalProperties: false
+    description: "realizability generator, thesis 7.4 / S8"
+    properties:
+      constants: {type: string, default: protocols, description: "lab constants folder or YAML"}
+      body_length_um: {oneOf: [{type: "null"}, {type: number, exclusiveMinimum: 0}], default: null}
+      upsample: {oneOf: [{type: "null"}, {type: integer, minimum: 1}], default: null}
+      organisms: {oneOf: [{type: "null"}, {type: integer, minimum: 1}], default: null}
+      force: {type: boolean, default: false, description: "print stamped protocols for unbuildable designs"}
+      build_method: {enum: [stacked, dissociated], description: "set by a constraint (S8.2)"}
+  transfer:
+    type: object
+    additionalProperties: false
+    description: "transferability filter, thesis S9"
+    properties:
+      lab_dir: {type: string, default: lab_data}
+      designs: {type: array, items: {type: string}, default: [examples/designs]}
+      from_build_filter: {type: ["boolean", "string"], default: true}
+      runs: {type: integer, minimum: 1, default: 10, description: "noisy silico runs per orientation (paper 25)"}
+      seconds: {type: number, exclusiveMinimum: 0, default: 20.0, description: "silico evaluation time (s), paper 60"}
+      settle: {$ref: "#/definitions/seconds_or_null", default: null}
+      sigma: {$ref: "#/definitions/angle", default: 0.4pi}
+      seed: {type: integer, minimum: 0, default: 0}
+      smooth_sigma_s: {type: number, exclusiveMinimum: 0, default: 30.0, description: "Gaussian smoothing of tracks (s)"}
+      invert_axis: {enum: [x, y], default: x}
+      record_hz: {type: number, exclusiveMinimum: 0, default: 2.0}
+      threshold: {type: number, minimum: 0, maximum: 255, default: 10.0, description: "autocrop threshold (/255)"}
+      use_colour: {type: boolean, default: true}
+      score_all_candidates: {type: boolean, default: true}
+      pose_grid:
+        type: object
+        additionalProperties: false
+        properties:
+          elevation: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+          azimuth: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+          rotation: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+          step: {type: number, exclusiveMinimum: 0}
+      body_length_um: {oneOf: [{type: "null"}, {type: number, exclusiveMinimum: 0}], default: null}
+      environment: {type: ["string", "null"], default: null}
+      overlays: {type: boolean, default: true}
+  viewer:
+    type: object
+    additionalProperties: false
+    description: "viewer replays (stages/view.py)"
+    properties:
+      which: {enum: [champions, selected, passing], default: champions}
+      rate_hz: {type: number, exclusiveMinimum: 0, default: 30.0}
+      seconds: {$ref: "#/definitions/seconds_or_null", default: null}
+      noisy: {type: integer, minimum: 0, default: 0}
+      sigma: {type: number, minimum: 0, default: 1.2566370614359172}
+      seed: {type: integer, minimum: 0, default: 1}
