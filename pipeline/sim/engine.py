@@ -144,10 +144,15 @@ class BatchState:
         N, Lk = topo.n_voxels, len(topo.neg)
         L = env.voxel_size
         self.pos0 = (topo.lattice.T.astype(np.float64) * L).copy()    # (3, N)
-        self.x = self.pos0.copy()
+        # x and q are views into arrays with one extra row holding -x (resp.
+        # -q_x): the axis relabelling of a gather then needs no sign pass
+        self._xe = np.zeros((4, N))
+        self._xe[0:3] = self.pos0
+        self.x = self._xe[0:3]
         self.p = np.zeros((3, N))
-        self.q = np.zeros((4, N))
-        self.q[0] = 1.0
+        self._qe = np.zeros((5, N))
+        self._qe[0] = 1.0
+        self.q = self._qe[0:4]
         self.h = np.zeros((3, N))
         self.static = np.ones(N, bool)      # the flag starts true at reset
         self.s = np.full(N, L)              # current rest edge per voxel
@@ -158,6 +163,7 @@ class BatchState:
         self.t2_prev = np.zeros((3, Lk))
         self.first = True
         self.strain = np.zeros(Lk)
+        self.large_prev = np.zeros(0, np.int64)   # links in large-angle mode last step
         self.poisson = PoissonEffects(topo, self.c) if env.poisson else None
         # flattened gather indices with the axis relabelling folded in:
         # Y: (x, y, z) -> (y, -x, z); Z: (x, y, z) -> (z, y, -x)
@@ -166,20 +172,18 @@ class BatchState:
         perm[0, xs], perm[1, xs], perm[2, xs] = 0, 1, 2
         perm[0, ys], perm[1, ys], perm[2, ys] = 1, 0, 2
         perm[0, zs], perm[1, zs], perm[2, zs] = 2, 1, 0
+        perm[1, ys] = 3   # -x row
+        perm[2, zs] = 3
         self.gv_neg = perm * N + topo.neg[None, :]
         self.gv_pos = perm * N + topo.pos[None, :]
         self.gq_neg = np.vstack([topo.neg[None, :], (perm + 1) * N + topo.neg[None, :]])
         self.gq_pos = np.vstack([topo.pos[None, :], (perm + 1) * N + topo.pos[None, :]])
-        self.neg_sign = np.ones((3, Lk))
-        self.neg_sign[1, ys] = -1.0
-        self.neg_sign[2, zs] = -1.0
         self.ys, self.zs = ys, zs
         import scipy.sparse as sp
         # CSC: each column (link end) has one entry, so the product streams
         # through the loads; a voxel's terms are summed in column order,
         # which does not depend on the rest of the batch
-        self.scatter = sp.hstack([topo.scatter_neg, topo.scatter_pos], format="csc")
-        self.scatter.sort_indices()
+        self.scatter = _relabel_scatter(topo)
         self.loads = np.zeros((6, 2 * Lk))
         self.out_loads = np.zeros((6, N))
         self.unstable = np.zeros(topo.n_designs, bool)
@@ -193,15 +197,15 @@ class BatchState:
         frame, scattered to voxels; returns [Fx, Fy, Fz, Mx, My, Mz] (N,)."""
         c = self.c
         topo = self.topo
-        xf = self.x.ravel()
-        qf = self.q.ravel()
-        d = np.take(xf, self.gv_pos)
+        xe, qe = self._xe, self._qe
+        np.negative(xe[0], out=xe[3])
+        np.negative(qe[1], out=qe[4])
+        xf = xe.reshape(-1)
+        qf = qe.reshape(-1)
+        d = np.take(xf, self.gv_pos)            # relabelled x2 - x1
         d -= np.take(xf, self.gv_neg)
-        d *= self.neg_sign                      # relabelled x2 - x1
         q1 = np.take(qf, self.gq_neg)           # relabelled orientations
         q2 = np.take(qf, self.gq_pos)
-        q1[1:] *= self.neg_sign
-        q2[1:] *= self.neg_sign
         ql = (q1[0], -q1[1], -q1[2], -q1[3])    # conj(q~1)
         px, py, pz = rotate(ql, (d[0], d[1], d[2]))
         a2w, a2x, a2y, a2z = qmul(ql, (q2[0], q2[1], q2[2], q2[3]))
@@ -271,25 +275,13 @@ class BatchState:
             d2x = t2x - t2p[0]
             d2y = t2y - t2p[1]
             d2z = t2z - t2p[2]
-            if large.size or t1p.any():
-                d1x = np.zeros_like(dux) - t1p[0]
-                d1y = np.zeros_like(dux) - t1p[1]
-                d1z = np.zeros_like(dux) - t1p[2]
-                if large.size:
-                    d1x[large] += t1x
-                    d1y[large] += t1y
-                    d1z[large] += t1z
-                s1y = d1y + d2y
-                s1z = d1z + d2z
-                tw = d2x - d1x
-                e1y, e1z = 2.0 * d1y + d2y, 2.0 * d1z + d2z
-                e2y, e2z = d1y + 2.0 * d2y, d1z + 2.0 * d2z
-            else:
-                s1y, s1z, tw = d2y, d2z, d2x
-                e1y, e1z = d2y, d2z
-                e2y, e2z = 2.0 * d2y, 2.0 * d2z
+            # theta1 = 0 on small-angle links: the full pass uses theta2 only,
+            # links in large mode now or last step get their theta1 terms below
+            s1y, s1z, tw = d2y, d2z, d2x
+            e1y, e1z = d2y, d2z
+            e2y, e2z = 2.0 * d2y, 2.0 * d2z
             if switched.size:   # no damping on a link's switch step
-                for arr in (dux, duy, duz, s1y, s1z, tw, e1y, e1z, e2y, e2z):
+                for arr in (dux, duy, duz, d2x, d2y, d2z, e2y, e2z):
                     arr[switched] = 0.0
             h = 0.5 * D          # the 1/2 of the half increments
             sA1, sB1, sB2, sA2, sB3 = c.sA1, c.sB1, c.sB2, c.sA2, c.sB3
@@ -306,13 +298,36 @@ class BatchState:
             m1z -= (hh * sB3) * e1z - cy
             m2y -= cz + (hh * sB3) * e2y
             m2z -= (hh * sB3) * e2z - cy
+            U = np.union1d(large, self.large_prev) if (large.size or self.large_prev.size) else large
+            if U.size:
+                d1x = -t1p[0, U]
+                d1y = -t1p[1, U]
+                d1z = -t1p[2, U]
+                if large.size:
+                    pos_in_U = np.searchsorted(U, large)
+                    d1x[pos_in_U] += t1x
+                    d1y[pos_in_U] += t1y
+                    d1z[pos_in_U] += t1z
+                if switched.size:
+                    keep = ~np.isin(U, switched)
+                    d1x, d1y, d1z = d1x * keep, d1y * keep, d1z * keep
+                f1y[U] -= (h * sB2) * d1z
+                f1z[U] += (h * sB2) * d1y
+                tc = (hh * sA2) * d1x
+                m1x[U] -= tc
+                m2x[U] += tc
+                m1y[U] -= (hh * sB3) * (2.0 * d1y)
+                m1z[U] -= (hh * sB3) * (2.0 * d1z)
+                m2y[U] -= (hh * sB3) * d1y
+                m2z[U] -= (hh * sB3) * d1z
         self.first = False
         up[0], up[1], up[2] = ux, uy, uz
         t2p[0], t2p[1], t2p[2] = t2x, t2y, t2z
-        if large.size or t1p.any():
-            t1p.fill(0.0)
-            if large.size:
-                t1p[0, large], t1p[1, large], t1p[2, large] = t1x, t1y, t1z
+        if self.large_prev.size:
+            t1p[:, self.large_prev] = 0.0
+        if large.size:
+            t1p[0, large], t1p[1, large], t1p[2, large] = t1x, t1y, t1z
+        self.large_prev = large
         # back to each voxel's body frame (PHYSICS.md 2.3 "Back-transform");
         # F2 = -F1 in the link frame, so take it before F1 is rotated
         R2 = rotation_matrix((a2w, a2x, a2y, a2z))
@@ -326,27 +341,49 @@ class BatchState:
             m1x[large], m1y[large], m1z[large] = m1l
         Lk = len(topo.neg)
         ld = self.loads
-        # undo the axis relabelling: Y: (x,y,z)->(-y,x,z); Z: (x,y,z)->(-z,y,x)
-        _unrelabel(ld[0:3, :Lk], f1x, f1y, f1z, self.ys, self.zs)
-        _unrelabel(ld[3:6, :Lk], m1x, m1y, m1z, self.ys, self.zs)
-        _unrelabel(ld[0:3, Lk:], f2x, f2y, f2z, self.ys, self.zs)
-        _unrelabel(ld[3:6, Lk:], m2x, m2y, m2z, self.ys, self.zs)
+        ld[0, :Lk], ld[1, :Lk], ld[2, :Lk] = f1x, f1y, f1z
+        ld[0, Lk:], ld[1, Lk:], ld[2, Lk:] = f2x, f2y, f2z
+        ld[3, :Lk], ld[4, :Lk], ld[5, :Lk] = m1x, m1y, m1z
+        ld[3, Lk:], ld[4, Lk:], ld[5, Lk:] = m2x, m2y, m2z
+        # one product per load type maps (component, link end) to (component,
+        # voxel), undoing the axis relabelling on the way (see _relabel_scatter)
         S = self.scatter
         out = self.out_loads
         out.fill(0.0)
-        for k in range(6):
-            _csc_matvec(S.shape[0], S.shape[1], S.indptr, S.indices, S.data, ld[k], out[k])
+        for k in (0, 3):
+            _csc_matvec(S.shape[0], S.shape[1], S.indptr, S.indices, S.data,
+                        ld[k:k + 3].reshape(-1), out[k:k + 3].reshape(-1))
         return out
 
 
-def _unrelabel(out: np.ndarray, vx, vy, vz, ys: slice, zs: slice) -> None:
-    out[0] = vx
-    out[1] = vy
-    out[2] = vz
-    out[0, ys] = -vy[ys]
-    out[1, ys] = vx[ys]
-    out[0, zs] = -vz[zs]
-    out[2, zs] = vx[zs]
+def _relabel_scatter(topo: Topology):
+    """Sparse (3N x 6L) map from link-end loads, laid out as
+    [component][neg ends | pos ends] in each link's canonical frame, to
+    voxel body-frame loads [component][voxel]. It folds in the inverse axis
+    relabelling (PHYSICS.md 2.3: Y: (x,y,z) -> (-y,x,z); Z: (x,y,z) ->
+    (-z,y,x)). CSC, one entry per column: the product streams through the
+    loads, and a voxel's terms are summed in column order, which does not
+    depend on the rest of the batch."""
+    import scipy.sparse as sp
+    N, Lk = topo.n_voxels, len(topo.neg)
+    ends = np.concatenate([topo.neg, topo.pos])             # voxel of column j (j < 2L)
+    axis = np.zeros(Lk, np.int64)
+    for a, sl in enumerate(topo.axis_slices):
+        axis[sl] = a
+    axis2 = np.concatenate([axis, axis])
+    # out component and sign for each (axis, in component)
+    out_c = np.array([[0, 1, 2], [1, 0, 2], [2, 1, 0]])
+    sign = np.array([[1, 1, 1], [1, -1, 1], [1, 1, -1]], float)
+    rows, cols, vals = [], [], []
+    j = np.arange(2 * Lk)
+    for c_in in range(3):
+        rows.append(out_c[axis2, c_in] * N + ends)
+        cols.append(c_in * 2 * Lk + j)
+        vals.append(sign[axis2, c_in])
+    m = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(3 * N, 6 * Lk))
+    m.sort_indices()
+    return m
 
 
 def _voxel_update(st: BatchState, loads: np.ndarray, dt: float,
