@@ -60,20 +60,18 @@ def naive_run(designs, env):
     (a Python loop over designs) and the link-to-voxel scatter done with
     np.add.at instead of a sparse incidence product."""
     from pipeline.sim import engine
-    from pipeline.sim.topology import build_topology
 
     fast = engine._csc_matvec
-    for d in designs:
-        topo = build_topology([d])
-        rows = np.concatenate([topo.neg, topo.pos])
 
-        def add_at(n_row, n_col, indptr, indices, data, x, y, rows=rows):
-            np.add.at(y, rows, x)
-        engine._csc_matvec = add_at
-        try:
+    def add_at(n_row, n_col, indptr, indices, data, x, y):
+        # the scatter matrix has one entry per column (link end)
+        np.add.at(y, indices, data * x)
+    engine._csc_matvec = add_at
+    try:
+        for d in designs:
             engine.run_batch([d], env)
-        finally:
-            engine._csc_matvec = fast
+    finally:
+        engine._csc_matvec = fast
 
 
 def measure(fn, repeats):

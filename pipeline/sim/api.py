@@ -33,7 +33,7 @@ from pipeline.sim.environment import Environment, load_environment
 #: designs are simulated in chunks of about this many voxels: big enough to
 #: amortise NumPy call overhead, small enough that the working set of a step
 #: stays in cache (see bench/bench_sim.py)
-DEFAULT_CHUNK_VOXELS = 4096
+DEFAULT_CHUNK_VOXELS = 16384
 
 
 @dataclass

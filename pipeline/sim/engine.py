@@ -164,6 +164,7 @@ class BatchState:
         self.first = True
         self.strain = np.zeros(Lk)
         self.large_prev = np.zeros(0, np.int64)   # links in large-angle mode last step
+        self.large_mask_prev = np.zeros(Lk, bool)
         self.poisson = PoissonEffects(topo, self.c) if env.poisson else None
         # flattened gather indices with the axis relabelling folded in:
         # Y: (x, y, z) -> (y, -x, z); Z: (x, y, z) -> (z, y, -x)
@@ -190,6 +191,9 @@ class BatchState:
         self.unstable_reason: list[str | None] = [None] * topo.n_designs
         self.frozen = np.zeros(N, bool)
         self.R = None   # this step's voxel rotation matrices, when computed early
+        ex = topo.exposed
+        # drag: -1 where the +face is exposed, +1 where the -face is (2.11)
+        self.drag_sign = (-ex[0::2].astype(float), ex[1::2].astype(float))
 
     # ------------------------------------------------------------------
     def link_forces(self, dt_prev: float) -> np.ndarray:
@@ -298,7 +302,8 @@ class BatchState:
             m1z -= (hh * sB3) * e1z - cy
             m2y -= cz + (hh * sB3) * e2y
             m2z -= (hh * sB3) * e2z - cy
-            U = np.union1d(large, self.large_prev) if (large.size or self.large_prev.size) else large
+            U = (np.flatnonzero(~small | self.large_mask_prev)
+                 if (large.size or self.large_prev.size) else large)
             if U.size:
                 d1x = -t1p[0, U]
                 d1y = -t1p[1, U]
@@ -309,7 +314,7 @@ class BatchState:
                     d1y[pos_in_U] += t1y
                     d1z[pos_in_U] += t1z
                 if switched.size:
-                    keep = ~np.isin(U, switched)
+                    keep = ~(enter | leave)[U]
                     d1x, d1y, d1z = d1x * keep, d1y * keep, d1z * keep
                 f1y[U] -= (h * sB2) * d1z
                 f1z[U] += (h * sB2) * d1y
@@ -328,6 +333,7 @@ class BatchState:
         if large.size:
             t1p[0, large], t1p[1, large], t1p[2, large] = t1x, t1y, t1z
         self.large_prev = large
+        self.large_mask_prev = ~small
         # back to each voxel's body frame (PHYSICS.md 2.3 "Back-transform");
         # F2 = -F1 in the link frame, so take it before F1 is rotated
         R2 = rotation_matrix((a2w, a2x, a2y, a2z))
@@ -480,13 +486,12 @@ def _drag_force(st: BatchState, out: np.ndarray) -> None:
     st.R = R
     vx, vy, vz = st.p[0] / m, st.p[1] / m, st.p[2] / m
     CA = C * st.s * st.s
-    ex = st.topo.exposed
+    plus, minus = st.drag_sign
     for a in range(3):
         nx, ny, nz = R[a], R[3 + a], R[6 + a]
         vn = vx * nx + vy * ny + vz * nz
         # +face acts where vn > 0 (pushes along -n), -face where vn < 0 (+n)
-        pos = vn > 0
-        coef = np.where(pos, np.where(ex[2 * a], -1.0, 0.0), np.where(ex[2 * a + 1], 1.0, 0.0))
+        coef = np.where(vn > 0, plus[a], minus[a])
         mag = coef * CA * vn * vn
         out[0] += mag * nx
         out[1] += mag * ny
