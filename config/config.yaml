@@ -6,9 +6,9 @@ cycles: 1                   # design-manufacture cycles to run
 environment: water          # land | water | path to an environment file
 
 generator:                  # thesis S4, S5 (stages/evolve.py; keys in pipeline/evolve/config.py)
-  runs: 3                   # independent runs, seeds 1..runs; paper 100
-  generations: 5            # paper 1000
-  population: 8             # paper 50 (+50 children +1 random = 101 before selection)
+  runs: 4                   # independent runs, seeds 1..runs; paper 100
+  generations: 10           # paper 1000
+  population: 12            # paper 50 (+50 children +1 random = 101 before selection)
   n_random: 1               # random individuals injected per generation (S5.1)
   checkpoint_every: 2       # generations between checkpoints
   lattice: [8, 8, 7]        # workspace (S2)

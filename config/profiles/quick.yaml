@@ -2,9 +2,9 @@
 # Use: snakemake --cores 2 --configfile config/profiles/quick.yaml
 # Each stage owns its own section here, as in config/config.yaml.
 generator:                  # thesis S4, S5 (stages/evolve.py)
-  runs: 3
-  generations: 5
-  population: 8
+  runs: 4
+  generations: 10
+  population: 12
   checkpoint_every: 2
   seconds: 2.0
   settle: 1.0

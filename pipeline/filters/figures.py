@@ -84,6 +84,10 @@ def plot_robustness(items: Sequence[tuple], path: str | os.PathLike, *, sigma: f
     plt.close(fig)
 
 
+def _selected_text(r: dict) -> str:
+    return {"yes": "yes", "fallback": "fallback"}.get(r.get("selected"), "")
+
+
 def _failed_text(row: dict) -> str:
     if row.get("error"):
         return "error"
@@ -100,10 +104,14 @@ def fig_s4_markdown(rows: Sequence[dict], title: str = "Build filter (Fig. S4)")
              "|---:|---:|---|---|:---:|:---:|---|"]
     if not any(r.get("selected") == "yes" for r in rows):
         lines[2] += " **No design passes B1-B3: none selected.**"
+        fb = [r.get("id", "") for r in rows if r.get("selected") == "fallback"]
+        if fb:
+            lines[2] += (f" Passed on anyway (`fallback: top`): {', '.join(fb)}; its protocol is "
+                         "stamped \"not buildable\".")
     for r in rows:
         reason = (r.get("reason") or "").replace("|", "\\|")
         lines.append(f"| {r.get('rank', '')} | {r.get('run', '')} | {r.get('id', '')} | "
-                     f"{_failed_text(r)} | {'yes' if r.get('selected') == 'yes' else ''} | "
+                     f"{_failed_text(r)} | {_selected_text(r)} | "
                      f"{r.get('build_up', '')} | {reason} |")
     lines += ["", "Conditionals:", ""]
     for k, (q, text) in CONDITIONALS.items():
@@ -127,7 +135,8 @@ def render_fig_s4(rows: Sequence[dict], png_path: str | os.PathLike | None,
     ax = fig.add_axes([0.03, bottom / fig_h, 0.94, row_h * (n + 1) / fig_h])
     ax.set_axis_off()
     cells = [[str(r.get("rank", "")), str(r.get("run", "")), str(r.get("id", ""))[:28],
-              _failed_text(r), "select for build" if r.get("selected") == "yes" else ""]
+              _failed_text(r), {"yes": "select for build", "fallback": "fallback (stamped)"}.get(
+                  r.get("selected"), "")]
              for r in rows] or [["", "", "(no designs)", "", ""]]
     table = ax.table(cellText=cells, colLabels=["Rank", "Run", "Design", "Failed conditional", ""],
                      bbox=[0, 0, 1, 1], cellLoc="center", colWidths=[0.1, 0.1, 0.34, 0.24, 0.22])
@@ -142,6 +151,8 @@ def render_fig_s4(rows: Sequence[dict], png_path: str | os.PathLike | None,
             r = rows[i - 1]
             if r.get("selected") == "yes":
                 cell.set_facecolor("#c7e9c0")
+            elif r.get("selected") == "fallback":
+                cell.set_facecolor("#fee8c8")
             elif r.get("error"):
                 cell.set_facecolor("#fde0dd")
     fig.text(0.5, 1 - 0.5 * top / fig_h, title, ha="center", va="center", fontsize=11, weight="bold")

@@ -1,5 +1,5 @@
-# Helpers shared by all rule modules (snakemake-workflow catalog style):
-# config validation, the workspace, and the targets of `rule all`.
+# Helpers shared by the stage modules (snakemake-workflow catalog style) -
+# config validation, the workspace, and the targets of the default target.
 import sys
 from pathlib import Path
 
@@ -21,6 +21,16 @@ STAGE_RULE_FILES = [
 ]
 
 EXAMPLE_DESIGNS = sorted(p.name[: -len(".design.json")] for p in Path("examples/designs").glob("*.design.json"))
+
+
+def output_ancestor(key, up=1):
+    """A params function: the directory ``up`` levels above output ``key``
+    (so no path prefix is hard-coded next to the output it belongs to)."""
+
+    def get(wildcards, output):
+        return str(Path(output[key]).parents[up - 1])
+
+    return get
 
 
 def _lab_cycle_ready(cycle):
@@ -45,7 +55,7 @@ def cycle_outputs(cycle):
 
 
 def final_outputs():
-    """Targets of `rule all`: cycles 1..config['cycles']. A cycle whose lab
+    """Targets of the default target (all), for cycles 1..config['cycles']. A cycle whose lab
     data is in also runs the transferability filter and writes
     constraints.yaml (+ next_cycle.yaml); cycle N+1 needs cycle N's
     constraints, so the workflow stops cleanly at the first cycle still
@@ -62,3 +72,300 @@ def final_outputs():
                   file=sys.stderr)
             break
     return targets
+
+
+# ---- helpers of workflow/rules/generator.smk ----
+# Generator (thesis S4, S5.1): independent AFPO runs as separate jobs over a
+# `seed` wildcard (1..generator.runs), then one job that gathers the run
+# champions for the robustness filter (workflow/rules/filters.smk):
+#   results/cycle{N}/generator/run{seed}/{champion.design.json,history.csv,fitness.png,checkpoint/}
+#   results/cycle{N}/champions/{champions.csv,designs/c{N}-r{seed:03d}.design.json}
+# Runs checkpoint into run{seed}/checkpoint/ (not a declared output, so a killed
+# or re-triggered job resumes there instead of starting again). Cycle N > 1
+# reads the constraints the transfer stage wrote in cycle N-1.
+import json
+
+
+def _generator_settings():
+    """The generator section of the effective config (profiles and --config
+    included) as JSON for `xenoloop evolve --config-json`."""
+    gen = dict(config.get("generator", {}))
+    gen.setdefault("environment", config.get("environment", "water"))
+    return json.dumps(gen, sort_keys=True)
+
+
+def _generator_runs():
+    return list(range(1, int(config.get("generator", {}).get("runs", 1)) + 1))
+
+
+def _generator_constraints(wildcards):
+    cycle = int(wildcards.cycle)
+    return [f"{WS}/cycle{cycle - 1}/transfer/constraints.yaml"] if cycle > 1 else []
+
+
+def _generator_constraints_arg(wildcards, input):
+    return f" --constraints {input.constraints}" if input.constraints else ""
+
+
+def _generator_run_dir(wildcards):
+    return f"{WS}/cycle{wildcards.cycle}/generator/run{wildcards.seed}"
+
+
+def _generator_runtime(wildcards):
+    """Minutes: generations x (population + 1) x ~450 voxels x steps at
+    1e6 voxel-steps/s, doubled. bench/bench_generator.py measured 0.65e6 on
+    one core (paper generation: 108.7 s, i.e. 30 h per 1000 generations), so
+    the margin is ~1.5x; a job killed at its time limit resumes from its
+    checkpoint when restarted."""
+    g = config.get("generator", {})
+    steps = (float(g.get("seconds", 10.0)) + float(g.get("settle", 1.0))) / 0.0032
+    sec = (int(g.get("generations", 1000)) + 1) * (int(g.get("population", 50)) + 1) * 450 * steps / 1e6
+    return max(10, int(2 * sec / 60))
+
+
+def _generator_champions(wildcards):
+    return expand(
+        f"{WS}/cycle{wildcards.cycle}/generator/run{{seed}}/champion.design.json",
+        seed=_generator_runs(),
+    )
+
+
+# ---- helpers of workflow/rules/filters.smk ----
+# Robustness filter (S7.1) and build filter (S7.2, Fig. S4), per cycle:
+#   champions/designs/*.design.json -> robustness/robustness.csv
+#   -> build_filter/build_filter.csv + fig_s4.{png,md} + selected/*.design.json
+# Thin shells around `xenoloop robustness` and `xenoloop build-filter`.
+# The champions directory is the generator's output (workflow/rules/generator.smk).
+import shlex
+
+
+def _filters_opt(section, key, flag):
+    """' --flag=value' when config[section][key] is set, else ''."""
+    value = config.get(section, {}).get(key)
+    if value is None:
+        return ""
+    return f" {flag}={shlex.quote(str(value))}"
+
+
+def _robustness_args():
+    c = config.get("robustness", {})
+    args = (
+        _filters_opt("robustness", "copies", "--copies")
+        + _filters_opt("robustness", "first_seed", "--first-seed")
+        + _filters_opt("robustness", "sigma", "--sigma")
+        + _filters_opt("robustness", "seed_mode", "--seed-mode")
+        + _filters_opt("robustness", "phase_min", "--phase-min")
+        + _filters_opt("robustness", "phase_max", "--phase-max")
+        + _filters_opt("robustness", "seconds", "--seconds")
+        + _filters_opt("robustness", "settle", "--settle")
+    )
+    return args + ("" if c.get("clip", True) else " --no-clip")
+
+
+def _build_filter_args():
+    c = config.get("build_filter", {})
+    args = (
+        _filters_opt("build_filter", "min_gap_um", "--min-gap-um")
+        + _filters_opt("build_filter", "body_length_um", "--body-length-um")
+        + _filters_opt("build_filter", "min_gap_voxels", "--min-gap-voxels")
+        + _filters_opt("build_filter", "gap_rule", "--gap-rule")
+        + _filters_opt("build_filter", "passive_threshold", "--passive-threshold")
+        + _filters_opt("build_filter", "select", "--select")
+        + _filters_opt("build_filter", "fallback", "--fallback")
+    )
+    return args + ("" if c.get("enclosed_cavities", True) else " --no-enclosed-cavities")
+
+
+def selected_designs(wildcards):
+    """The designs the build filter selected for cycle {cycle}, sorted (for
+    per-design fan-out downstream, e.g. the realizability stage)."""
+    sel = checkpoints.build_filter.get(cycle=wildcards.cycle).output.selected
+    names = sorted(glob_wildcards(f"{sel}/{{name}}.design.json").name)
+    return [f"{sel}/{n}.design.json" for n in names]
+
+
+# ---- helpers of workflow/rules/protocol.smk ----
+# Realizability generator (thesis 7.4, S8, Fig. S6, Tables S1-S3): one lab
+# protocol (PDF + CSVs + lab-data templates) per design the build filter
+# selected. Thin shell around `xenoloop protocol`; lab constants live in
+# protocols/ (config: protocol.constants).
+import shlex
+
+
+def _protocol_args():
+    c = config.get("protocol", {}) or {}
+    args = ""
+    for key, flag in (("constants", "--constants"), ("body_length_um", "--body-length-um"),
+                      ("upsample", "--upsample"), ("organisms", "--organisms")):
+        if c.get(key) is not None:
+            args += f" {flag}={shlex.quote(str(c[key]))}"
+    return args + (" --force" if c.get("force", False) else "")
+
+
+def _protocol_out(wildcards, output):
+    """The protocol directory (parent of protocol.pdf)."""
+    return str(Path(output.pdf).parent)
+
+
+def protocol_targets(wildcards):
+    """protocol.pdf of every design selected by the build filter for
+    cycle {cycle} (data-dependent: waits for the build_filter checkpoint)."""
+    sel = checkpoints.build_filter.get(cycle=wildcards.cycle).output.selected
+    names = sorted(glob_wildcards(f"{sel}/{{design}}.design.json").design)
+    return [f"{WS}/cycle{wildcards.cycle}/protocols/{n}/protocol.pdf" for n in names]
+
+
+# ---- helpers of workflow/rules/transfer.smk ----
+# Transferability filter (thesis 7.4, S9, Fig. 7.4, Fig. S8) and the
+# constraints it feeds back to the next cycle (Fig. 7.1, S6).
+#
+#   lab_data/cycle{N}/{organism}/{metadata.yaml,images/*,tracks/*}
+#     -> transfer/organisms/{organism}/structure.json   (one job per organism)
+#   design {id}
+#     -> transfer/silico/{id}.json                       (one job per design)
+#   all of them -> transfer/{structure.csv,behaviour.csv,silico.csv,stats.json,
+#                            constraints.yaml,next_cycle.yaml,report.md,errors.json}
+#
+# Dropping new pictures into one organism's folder and rerunning snakemake
+# rescores only that organism (its input files changed) and the gather rule.
+import json as _json
+
+import yaml as _yaml
+
+_TR = config.get("transfer") or {}
+TRANSFER_LAB = str(_TR.get("lab_dir", "lab_data"))
+TRANSFER_DESIGN_PATHS = [str(p) for p in (_TR.get("designs") or [])]
+# `--config transfer={from_build_filter: false}` arrives as the string "false"
+TRANSFER_FROM_BUILD_FILTER = str(_TR.get("from_build_filter", True)).strip().lower() not in ("false", "0", "no", "off")
+# what the command needs from the workflow config (Snakemake may override config/config.yaml)
+TRANSFER_CONFIG_JSON = _json.dumps(
+    {
+        "environment": config.get("environment", "water"),
+        "build_filter": config.get("build_filter") or {},
+        "generator": config.get("generator") or {},
+        "protocol": config.get("protocol") or {},
+        "transfer": {k: v for k, v in _TR.items() if k not in ("lab_dir", "designs", "from_build_filter")},
+    },
+    separators=(",", ":"),
+)
+
+
+def transfer_lab_dir(cycle):
+    return f"{TRANSFER_LAB}/cycle{cycle}"
+
+
+def transfer_organisms(cycle):
+    """Organism folders (with a metadata.yaml) of a lab cycle, sorted."""
+    root = Path(transfer_lab_dir(cycle))
+    if not root.is_dir():
+        return []
+    return sorted(p.name for p in root.iterdir() if (p / "metadata.yaml").is_file() and not p.name.startswith((".", "_")))
+
+
+def _organism_files(cycle, organism):
+    folder = Path(transfer_lab_dir(cycle)) / organism
+    files = [folder / "metadata.yaml"]
+    for sub in ("images", "tracks"):
+        if (folder / sub).is_dir():
+            files += sorted(p for p in (folder / sub).iterdir() if p.is_file())
+    return [str(f) for f in files]
+
+
+def transfer_organism_files(wildcards):
+    return _organism_files(wildcards.cycle, wildcards.organism)
+
+
+def transfer_all_lab_files(wildcards):
+    out = []
+    for o in transfer_organisms(wildcards.cycle):
+        out += _organism_files(wildcards.cycle, o)
+    review = Path(transfer_lab_dir(wildcards.cycle)) / "constraints.review.yaml"
+    if review.is_file():
+        out.append(str(review))
+    return out
+
+
+def transfer_design_paths(wildcards):
+    """Folders/files searched for the designs named in metadata.yaml."""
+    paths = [p for p in TRANSFER_DESIGN_PATHS if Path(p).exists()]
+    if TRANSFER_FROM_BUILD_FILTER:
+        paths.append(f"{WS}/cycle{wildcards.cycle}/build_filter/selected")
+    return paths
+
+
+def transfer_design_ids(cycle):
+    """Design ids named by the organisms' metadata files (sorted)."""
+    ids = set()
+    for o in transfer_organisms(cycle):
+        try:
+            meta = _yaml.safe_load((Path(transfer_lab_dir(cycle)) / o / "metadata.yaml").read_text())
+        except Exception:
+            continue  # a broken metadata.yaml is reported by the gather step
+        if isinstance(meta, dict) and meta.get("design_id"):
+            ids.add(str(meta["design_id"]))
+    return sorted(ids)
+
+
+def _design_file_in(paths, design_id):
+    for p in paths:
+        p = Path(p)
+        files = sorted(p.rglob("*.design.json")) if p.is_dir() else [p]
+        for f in files:
+            try:
+                if _json.loads(f.read_text()).get("id") == design_id:
+                    return str(f)
+            except Exception:
+                continue
+    return None
+
+
+def transfer_design_file(wildcards):
+    """The design file of {design_id}: the configured folders first, then
+    the build filter's selection (after its checkpoint ran)."""
+    f = _design_file_in([p for p in TRANSFER_DESIGN_PATHS if Path(p).exists()], wildcards.design_id)
+    if f is None and TRANSFER_FROM_BUILD_FILTER:
+        sel = checkpoints.build_filter.get(cycle=wildcards.cycle).output.selected
+        f = _design_file_in([sel], wildcards.design_id)
+    if f is None:
+        raise ValueError(
+            f"transfer: design {wildcards.design_id!r} named in {transfer_lab_dir(wildcards.cycle)} "
+            f"is in none of {TRANSFER_DESIGN_PATHS} nor the build filter's selection"
+        )
+    return f
+
+
+def transfer_gather_inputs(wildcards):
+    c = wildcards.cycle
+    return {
+        "structure": expand(f"{WS}/cycle{c}/transfer/organisms/{{organism}}/structure.json", organism=transfer_organisms(c)),
+        "silico": expand(f"{WS}/cycle{c}/transfer/silico/{{design_id}}.json", design_id=transfer_design_ids(c)),
+        "lab": transfer_all_lab_files(wildcards),
+        "designs": transfer_design_paths(wildcards),
+    }
+
+
+def transfer_targets(cycle=1):
+    """Outputs of one cycle's transfer stage (for `rule all`, when wired)."""
+    return [f"{WS}/cycle{cycle}/transfer/{n}" for n in ("structure.csv", "behaviour.csv", "stats.json", "constraints.yaml")]
+
+
+# ---- helpers of workflow/rules/viewer.smk ----
+# Viewer data (DESIGN.md "Look and feel"): replays of a cycle's candidates
+# for `xenoloop view` (upright + inverted, S9.1; optional noisy runs).
+#
+# Prepare and open:
+#   snakemake --cores 2 results/cycle1/viewer/trajectories
+#   xenoloop view results            # prints http://127.0.0.1:8080/ ; Ctrl-C stops it
+# The viewer also works without this rule (replays can be simulated on demand
+# from the page); it only picks the files up from results/cycle{N}/viewer/.
+# Serving is interactive, so it is not a rule.
+
+
+def _viewer_args():
+    c = config.get("viewer", {})
+    args = f" --which {c.get('which', 'champions')} --rate {c.get('rate_hz', 30.0)}"
+    if c.get("seconds") is not None:
+        args += f" --sim-seconds {c['seconds']}"
+    if int(c.get("noisy", 0) or 0) > 0:
+        args += f" --noisy {int(c['noisy'])} --sigma {c.get('sigma', 1.2566370614359172)} --seed {c.get('seed', 1)}"
+    return args

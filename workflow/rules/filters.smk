@@ -1,56 +1,3 @@
-# Robustness filter (S7.1) and build filter (S7.2, Fig. S4), per cycle:
-#   champions/designs/*.design.json -> robustness/robustness.csv
-#   -> build_filter/build_filter.csv + fig_s4.{png,md} + selected/*.design.json
-# Thin shells around `xenoloop robustness` and `xenoloop build-filter`.
-# The champions directory is the generator's output (workflow/rules/generator.smk).
-import shlex
-
-
-def _filters_opt(section, key, flag):
-    """' --flag=value' when config[section][key] is set, else ''."""
-    value = config.get(section, {}).get(key)
-    if value is None:
-        return ""
-    return f" {flag}={shlex.quote(str(value))}"
-
-
-def _robustness_args():
-    c = config.get("robustness", {})
-    args = (
-        _filters_opt("robustness", "copies", "--copies")
-        + _filters_opt("robustness", "first_seed", "--first-seed")
-        + _filters_opt("robustness", "sigma", "--sigma")
-        + _filters_opt("robustness", "seed_mode", "--seed-mode")
-        + _filters_opt("robustness", "phase_min", "--phase-min")
-        + _filters_opt("robustness", "phase_max", "--phase-max")
-        + _filters_opt("robustness", "seconds", "--seconds")
-        + _filters_opt("robustness", "settle", "--settle")
-    )
-    return args + ("" if c.get("clip", True) else " --no-clip")
-
-
-def _build_filter_args():
-    c = config.get("build_filter", {})
-    args = (
-        _filters_opt("build_filter", "min_gap_um", "--min-gap-um")
-        + _filters_opt("build_filter", "body_length_um", "--body-length-um")
-        + _filters_opt("build_filter", "min_gap_voxels", "--min-gap-voxels")
-        + _filters_opt("build_filter", "gap_rule", "--gap-rule")
-        + _filters_opt("build_filter", "passive_threshold", "--passive-threshold")
-        + _filters_opt("build_filter", "select", "--select")
-        + _filters_opt("build_filter", "fallback", "--fallback")
-    )
-    return args + ("" if c.get("enclosed_cavities", True) else " --no-enclosed-cavities")
-
-
-def selected_designs(wildcards):
-    """The designs the build filter selected for cycle {cycle}, sorted (for
-    per-design fan-out downstream, e.g. the realizability stage)."""
-    sel = checkpoints.build_filter.get(cycle=wildcards.cycle).output.selected
-    names = sorted(glob_wildcards(f"{sel}/{{name}}.design.json").name)
-    return [f"{sel}/{n}.design.json" for n in names]
-
-
 rule robustness_filter:
     """S7.1: rank the run champions by median displacement under phase noise."""
     input:
@@ -58,7 +5,14 @@ rule robustness_filter:
     output:
         table=f"{WS}/cycle{{cycle}}/robustness/robustness.csv",
         copies=f"{WS}/cycle{{cycle}}/robustness/robustness_copies.csv",
-        plot=f"{WS}/cycle{{cycle}}/robustness/robustness.png",
+        plot=report(
+            f"{WS}/cycle{{cycle}}/robustness/robustness.png",
+            caption="../report/robustness.rst",
+            category="2. Robustness filter",
+            subcategory="cycle {cycle}",
+        ),
+    conda:
+        "../envs/xenoloop.yaml"
     log:
         "logs/robustness_filter/cycle{cycle}.log",
     benchmark:
@@ -85,9 +39,16 @@ checkpoint build_filter:
     output:
         table=f"{WS}/cycle{{cycle}}/build_filter/build_filter.csv",
         details=f"{WS}/cycle{{cycle}}/build_filter/build_filter.json",
-        figure=f"{WS}/cycle{{cycle}}/build_filter/fig_s4.png",
+        figure=report(
+            f"{WS}/cycle{{cycle}}/build_filter/fig_s4.png",
+            caption="../report/fig_s4.rst",
+            category="3. Build filter",
+            subcategory="cycle {cycle}",
+        ),
         markdown=f"{WS}/cycle{{cycle}}/build_filter/fig_s4.md",
         selected=directory(f"{WS}/cycle{{cycle}}/build_filter/selected"),
+    conda:
+        "../envs/xenoloop.yaml"
     log:
         "logs/build_filter/cycle{cycle}.log",
     benchmark:

@@ -1,46 +1,23 @@
-# Realizability generator (thesis 7.4, S8, Fig. S6, Tables S1-S3): one lab
-# protocol (PDF + CSVs + lab-data templates) per design the build filter
-# selected. Thin shell around `xenoloop protocol`; lab constants live in
-# protocols/ (config: protocol.constants).
-import shlex
-
-
-def _protocol_args():
-    c = config.get("protocol", {}) or {}
-    args = ""
-    for key, flag in (("constants", "--constants"), ("body_length_um", "--body-length-um"),
-                      ("upsample", "--upsample"), ("organisms", "--organisms")):
-        if c.get(key) is not None:
-            args += f" {flag}={shlex.quote(str(c[key]))}"
-    return args + (" --force" if c.get("force", False) else "")
-
-
-def _protocol_out(wildcards, output):
-    """The protocol directory (parent of protocol.pdf)."""
-    return str(Path(output.pdf).parent)
-
-
-def protocol_targets(wildcards):
-    """protocol.pdf of every design selected by the build filter for
-    cycle {cycle} (data-dependent: waits for the build_filter checkpoint)."""
-    sel = checkpoints.build_filter.get(cycle=wildcards.cycle).output.selected
-    names = sorted(glob_wildcards(f"{sel}/{{design}}.design.json").design)
-    return [f"{WS}/cycle{wildcards.cycle}/protocols/{n}/protocol.pdf" for n in names]
-
-
 rule protocol:
     """7.4 / S8: layering + cautery protocol for one selected design."""
     input:
         design=f"{WS}/cycle{{cycle}}/build_filter/selected/{{design}}.design.json",
         build_filter=f"{WS}/cycle{{cycle}}/build_filter/build_filter.csv",
     output:
-        pdf=f"{WS}/cycle{{cycle}}/protocols/{{design}}/protocol.pdf",
+        pdf=report(
+            f"{WS}/cycle{{cycle}}/protocols/{{design}}/protocol.pdf",
+            caption="../report/protocol.rst",
+            category="4. Protocols",
+            subcategory="cycle {cycle}",
+        ),
         layers=f"{WS}/cycle{{cycle}}/protocols/{{design}}/layers.csv",
         cuts=f"{WS}/cycle{{cycle}}/protocols/{{design}}/cuts.csv",
         schedule=f"{WS}/cycle{{cycle}}/protocols/{{design}}/schedule.csv",
         reagents=f"{WS}/cycle{{cycle}}/protocols/{{design}}/reagents.csv",
         budget=f"{WS}/cycle{{cycle}}/protocols/{{design}}/budget.csv",
         templates=directory(f"{WS}/cycle{{cycle}}/protocols/{{design}}/lab_templates"),
+    conda:
+        "../envs/xenoloop.yaml"
     log:
         "logs/protocol/cycle{cycle}/{design}.log",
     benchmark:
@@ -66,6 +43,8 @@ rule protocols:
         protocol_targets,
     output:
         f"{WS}/cycle{{cycle}}/protocols/protocols.done",
+    conda:
+        "../envs/xenoloop.yaml"
     log:
         "logs/protocols/cycle{cycle}.log",
     wildcard_constraints:

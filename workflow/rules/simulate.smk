@@ -4,6 +4,8 @@ rule simulate_example:
         design="examples/designs/{name}.design.json",
     output:
         f"{WS}/examples/{{name}}.sim.json",
+    conda:
+        "../envs/xenoloop.yaml"
     log:
         "logs/simulate_example/{name}.log",
     benchmark:
