@@ -47,6 +47,8 @@ rule protocols:
         "../envs/xenoloop.yaml"
     log:
         "logs/protocols/cycle{cycle}.log",
+    benchmark:
+        "benchmarks/protocols/cycle{cycle}.tsv"
     wildcard_constraints:
         cycle=r"\d+",
     threads: 1

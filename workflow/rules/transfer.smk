@@ -4,7 +4,8 @@ rule transfer_structure:
         lab=transfer_organism_files,
         designs=transfer_design_paths,
     output:
-        f"{WS}/cycle{{cycle}}/transfer/organisms/{{organism}}/structure.json",
+        structure=f"{WS}/cycle{{cycle}}/transfer/organisms/{{organism}}/structure.json",
+        overlays=directory(f"{WS}/cycle{{cycle}}/transfer/overlays/{{organism}}"),
     conda:
         "../envs/xenoloop.yaml"
     log:
@@ -23,7 +24,7 @@ rule transfer_structure:
         mem_mb=1500,
         runtime=30,
     shell:
-        "xenoloop transfer {params.lab} --designs {input.designs} --out {params.out}"
+        "mkdir -p {output.overlays} && xenoloop transfer {params.lab} --designs {input.designs} --out {params.out}"
         " --step structure --organism {wildcards.organism} --config-json '{params.cfg}' 2> {log}"
 
 
@@ -83,6 +84,7 @@ rule transfer:
         next_cycle=f"{WS}/cycle{{cycle}}/transfer/next_cycle.yaml",
         report=f"{WS}/cycle{{cycle}}/transfer/report.md",
         errors=f"{WS}/cycle{{cycle}}/transfer/errors.json",
+        plots=directory(f"{WS}/cycle{{cycle}}/transfer/plots"),
     conda:
         "../envs/xenoloop.yaml"
     log:
@@ -100,5 +102,5 @@ rule transfer:
         mem_mb=1500,
         runtime=30,
     shell:
-        "xenoloop transfer {params.lab} --designs {input.designs} --out {params.out}"
+        "mkdir -p {output.plots} && xenoloop transfer {params.lab} --designs {input.designs} --out {params.out}"
         " --step gather --cycle {wildcards.cycle} --config-json '{params.cfg}' 2> {log}"
