@@ -5,6 +5,31 @@ from pathlib import Path
 
 from snakemake.utils import validate
 
+
+
+def _typed(node):
+    """`snakemake --config generator={runs: 10}` hands nested values over as
+    strings ('10'); turn numbers, booleans and null back into values so the
+    schema checks what the user meant (and names the key if it is wrong)."""
+    import yaml
+
+    if isinstance(node, dict):
+        return {k: _typed(v) for k, v in node.items()}
+    if isinstance(node, list):
+        return [_typed(v) for v in node]
+    if isinstance(node, str):
+        try:
+            value = yaml.safe_load(node)
+        except Exception:
+            return node
+        if isinstance(value, (bool, int, float)) or (value is None and node.strip() in ("null", "~")):
+            return value
+        if isinstance(value, (dict, list)) and node.strip()[:1] in "{[":
+            return _typed(value)
+    return node
+
+
+config.update(_typed(dict(config)))
 validate(config, schema="../schemas/config.schema.yaml")
 
 WS = config.get("workspace", "results")
