@@ -19,7 +19,6 @@ Benjamini-Hochberg over the tests that could be run:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Sequence
 

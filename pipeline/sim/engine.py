@@ -125,12 +125,10 @@ class PoissonEffects:
         c = self.c
         ev = self.voxel_strains(prev_strain)
         L2 = c.L * c.L
-        idx = np.arange(len(strain))
         eb_n, ec_n = ev[self.tb, self.neg], ev[self.tc, self.neg]
         eb_p, ec_p = ev[self.tb, self.pos], ev[self.tc, self.pos]
         At = 0.5 * L2 * ((1 + eb_n) * (1 + ec_n) + (1 + eb_p) * (1 + ec_p))
         St = 0.5 * ((eb_n + ec_n) + (eb_p + ec_p))
-        del idx
         return c.E_hat * ((1.0 - c.nu) * strain + c.nu * St) * At
 
 
@@ -179,18 +177,14 @@ class BatchState:
         self.gv_pos = perm * N + topo.pos[None, :]
         self.gq_neg = np.vstack([topo.neg[None, :], (perm + 1) * N + topo.neg[None, :]])
         self.gq_pos = np.vstack([topo.pos[None, :], (perm + 1) * N + topo.pos[None, :]])
-        self.ys, self.zs = ys, zs
-        import scipy.sparse as sp
-        # CSC: each column (link end) has one entry, so the product streams
-        # through the loads; a voxel's terms are summed in column order,
-        # which does not depend on the rest of the batch
-        self.scatter = _relabel_scatter(topo)
+        self.scatter = _relabel_scatter(topo)   # link-end loads -> voxel loads
         self.loads = np.zeros((6, 2 * Lk))
         self.out_loads = np.zeros((6, N))
         self.unstable = np.zeros(topo.n_designs, bool)
         self.unstable_reason: list[str | None] = [None] * topo.n_designs
         self.frozen = np.zeros(N, bool)
-        self.R = None   # this step's voxel rotation matrices, when computed early
+        self.hold = topo.fixed.copy()      # voxels reset every step: clamped or frozen (diverged)
+        self.hold_any = bool(self.hold.any())
         ex = topo.exposed
         # drag: -1 where the +face is exposed, +1 where the -face is (2.11)
         self.drag_sign = (-ex[0::2].astype(float), ex[1::2].astype(float))
@@ -393,13 +387,11 @@ def _relabel_scatter(topo: Topology):
 
 
 def _voxel_update(st: BatchState, loads: np.ndarray, dt: float,
-                  extra_force: np.ndarray | None) -> np.ndarray:
+                  extra_force: np.ndarray | None, R: tuple[np.ndarray, ...]) -> np.ndarray:
     """PHYSICS.md 2.4-2.6 for every voxel. Returns the start-of-step floor
     contact mask (penetration >= 0)."""
     c, env = st.c, st.env
     q = (st.q[0], st.q[1], st.q[2], st.q[3])
-    R = st.R if st.R is not None else rotation_matrix(q)
-    st.R = None
     Fx, Fy, Fz = mat_vec(R, (loads[0], loads[1], loads[2]))
     Mx, My, Mz = mat_vec(R, (loads[3], loads[4], loads[5]))
     m, I = c.m, c.I
@@ -465,8 +457,8 @@ def _voxel_update(st: BatchState, loads: np.ndarray, dt: float,
     dq = from_rotation_vector((st.h[0] * r, st.h[1] * r, st.h[2] * r))
     nq = qmul(dq, q)
     st.q[0], st.q[1], st.q[2], st.q[3] = nq
-    hold = st.topo.fixed | st.frozen
-    if hold.any():
+    if st.hold_any:
+        hold = st.hold
         st.x[:, hold] = st.pos0[:, hold]
         st.p[:, hold] = 0.0
         st.h[:, hold] = 0.0
@@ -474,16 +466,13 @@ def _voxel_update(st: BatchState, loads: np.ndarray, dt: float,
     return contact
 
 
-def _drag_force(st: BatchState, out: np.ndarray) -> None:
+def _drag_force(st: BatchState, out: np.ndarray, R: tuple[np.ndarray, ...]) -> None:
     """Quadratic drag on every exposed face (PHYSICS.md 2.11, per-face form):
     F -= C A (v.n)^2 n where v.n > 0, A = s^2, n = q (+-e_axis) q*. The
     face normals are the columns of the voxel's rotation matrix, which is
-    kept for the voxel update of the same step."""
+    shared with the voxel update of the same step."""
     C = st.env.drag.coefficient
     m = st.c.m
-    q = (st.q[0], st.q[1], st.q[2], st.q[3])
-    R = rotation_matrix(q)
-    st.R = R
     vx, vy, vz = st.p[0] / m, st.p[1] / m, st.p[2] / m
     CA = C * st.s * st.s
     plus, minus = st.drag_sign
@@ -543,6 +532,8 @@ def _check_stability(st: BatchState, dt: float) -> None:
     st.unstable |= new
     vox = new[topo.design_of]
     st.frozen |= vox
+    st.hold = st.topo.fixed | st.frozen
+    st.hold_any = True
     st.x[:, vox] = st.pos0[:, vox]
     st.p[:, vox] = 0.0
     st.h[:, vox] = 0.0
@@ -616,6 +607,9 @@ def run_batch(designs: list[Design], env: Environment, record: float | None = No
                 contact_hits += _per_design_any(pen >= 0.0, topo.offsets, B)
                 n_contact_samples += 1
             loads = st.link_forces(dt_prev)
+            # start-of-step orientations as matrices: face normals for drag,
+            # body-to-world for the link loads
+            R = rotation_matrix((st.q[0], st.q[1], st.q[2], st.q[3]))
             if extra is not None:
                 if external_force is not None:
                     extra[:] = external_force
@@ -624,8 +618,8 @@ def run_batch(designs: list[Design], env: Environment, record: float | None = No
                 if collider is not None:
                     collider.add_forces(extra)
                 if env.drag.enabled:
-                    _drag_force(st, extra)
-            _voxel_update(st, loads, dt, extra)
+                    _drag_force(st, extra, R)
+            _voxel_update(st, loads, dt, extra, R)
             dt_prev = dt
             if k % CHECK_EVERY == CHECK_EVERY - 1 or k == total - 1:
                 _check_stability(st, dt)

@@ -5,8 +5,8 @@ Voxels of design b occupy a contiguous block of the flat voxel arrays, in
 body order. Links are sorted by axis (all X links, then Y, then Z; within an
 axis by design, then by the Neg voxel), so the fixed 90-degree relabelling
 of each axis (PHYSICS.md 2.2 step 1) is a slice, and the link-to-voxel
-scatter is one sparse incidence product whose per-row summation order does
-not depend on what else is in the batch.
+scatter is one sparse incidence product (built by the engine) whose per-voxel
+summation order does not depend on what else is in the batch.
 """
 
 from __future__ import annotations
@@ -14,7 +14,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 
 from pipeline.design import CONTRACTILE, Design, phase_to_cycles
 from pipeline.lattice import exposed_faces
@@ -36,8 +35,6 @@ class Topology:
     pos: np.ndarray            # (L,) Pos voxel per link
     axis_slices: tuple[slice, slice, slice]
     link_design: np.ndarray    # (L,) design index per link
-    scatter_neg: sp.csr_matrix  # (N, L): +1 where voxel is Neg of link
-    scatter_pos: sp.csr_matrix  # (N, L): +1 where voxel is Pos of link
 
 
 def build_topology(designs: list[Design]) -> Topology:
@@ -82,12 +79,6 @@ def build_topology(designs: list[Design]) -> Topology:
         start += len(arr)
     L = np.concatenate(all_links).astype(np.int64) if start else np.zeros((0, 3), np.int64)
     neg, pos, ldes = L[:, 0], L[:, 1], L[:, 2]
-    ones = np.ones(len(neg))
-    cols = np.arange(len(neg))
-    s_neg = sp.csr_matrix((ones, (neg, cols)), shape=(N, len(neg)))
-    s_pos = sp.csr_matrix((ones, (pos, cols)), shape=(N, len(neg)))
-    s_neg.sort_indices()
-    s_pos.sort_indices()
     n_links = np.bincount(neg, minlength=N) + np.bincount(pos, minlength=N)
     design_of = np.repeat(np.arange(len(designs)), np.diff(offsets))
     return Topology(
@@ -99,4 +90,4 @@ def build_topology(designs: list[Design]) -> Topology:
         fixed=np.concatenate(fixed) if fixed else np.zeros(0, bool),
         exposed=(np.concatenate(exposed).T.copy() if exposed else np.zeros((6, 0), bool)),
         n_links_of=n_links, neg=neg, pos=pos, axis_slices=tuple(slices),  # type: ignore[arg-type]
-        link_design=ldes, scatter_neg=s_neg, scatter_pos=s_pos)
+        link_design=ldes)

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.design import CONTRACTILE, PASSIVE, Design
+from pipeline.design import Design
 from pipeline.viewer import scene as S
 from pipeline.viewer.catalog import VERDICTS, Candidate, Catalog
 

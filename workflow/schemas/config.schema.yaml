@@ -116,7 +116,7 @@ properties:
     properties:
       lab_dir: {type: string, default: lab_data}
       designs: {type: array, items: {type: string}, default: [examples/designs]}
-      from_build_filter: {type: ["boolean", "string"], default: true}
+      from_build_filter: {type: boolean, default: true, description: "also search the build filter's selected designs"}
       runs: {type: integer, minimum: 1, default: 10, description: "noisy silico runs per orientation (paper 25)"}
       seconds: {type: number, exclusiveMinimum: 0, default: 20.0, description: "silico evaluation time (s), paper 60"}
       settle: {$ref: "#/definitions/seconds_or_null", default: null}
