@@ -22,18 +22,19 @@ import math
 
 import numpy as np
 try:  # scipy's compiled kernel behind `csc @ vector`; the wrapper costs more than the product
-    from scipy.sparse._sparsetools import csc_matvec as _csc_matvec
+    from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
 except ImportError:  # pragma: no cover - private API moved
-    def _csc_matvec(n_row, n_col, indptr, indices, data, x, y):
+    def _csr_matvec(n_row, n_col, indptr, indices, data, x, y):
         import scipy.sparse as _sp
-        y += _sp.csc_matrix((data, indices, indptr), shape=(n_row, n_col)) @ x
+        y += _sp.csr_matrix((data, indices, indptr), shape=(n_row, n_col)) @ x
 
 from pipeline.design import Design
 from pipeline.sim._alloc import tune_allocator
 from pipeline.sim.api import SimResult, Trajectory
 from pipeline.sim.environment import Environment
-from pipeline.sim.quaternion import (angle_to_pos_x, from_rotation_vector, mat_t_vec, mat_vec, qmul,
-                                     rotate, rotate_inv, rotation_matrix, to_rotation_vector)
+from pipeline.sim.quaternion import (align_to_x, from_rotation_vector, mat_t_vec, mat_vec, qmul,
+                                     qmul_conj, qmul_x0, rotate_inv, rotation_matrix,
+                                     rotation_matrix_x0, to_rotation_vector)
 from pipeline.sim.topology import Topology, build_topology
 
 #: small-angle hysteresis of a link (PHYSICS.md 2.2 step 4)
@@ -154,15 +155,18 @@ class BatchState:
         self.h = np.zeros((3, N))
         self.static = np.ones(N, bool)      # the flag starts true at reset
         self.s = np.full(N, L)              # current rest edge per voxel
-        # link state
-        self.small = np.ones(Lk, bool)
-        self.u_prev = np.zeros((3, Lk))
-        self.t1_prev = np.zeros((3, Lk))
-        self.t2_prev = np.zeros((3, Lk))
+        self.hs = np.full(N, 0.5 * L)       # half of it (link rest length = sum of two halves)
+        # link state (PHYSICS.md 2.2-2.3)
+        self.large_mask = np.zeros(Lk, bool)      # links in large-angle mode (start small)
+        self.large = np.zeros(0, np.int64)        # ... as indices
+        self.t1_prev = np.zeros((2, Lk))          # theta1 (y, z) of last step; its x is always 0
+        # bond damping is linear in (u, theta2): Z holds its terms P(u, theta2)
+        # of this step, Zp last step's, and the damping force is P(u) - P(u_prev)
+        self.Z = np.zeros((8, Lk))
+        self.Zp = np.zeros((8, Lk))
+        self.D_prev = 0.0
         self.first = True
         self.strain = np.zeros(Lk)
-        self.large_prev = np.zeros(0, np.int64)   # links in large-angle mode last step
-        self.large_mask_prev = np.zeros(Lk, bool)
         self.poisson = PoissonEffects(topo, self.c) if env.poisson else None
         # flattened gather indices with the axis relabelling folded in:
         # Y: (x, y, z) -> (y, -x, z); Z: (x, y, z) -> (z, y, -x)
@@ -178,21 +182,23 @@ class BatchState:
         self.gq_neg = np.vstack([topo.neg[None, :], (perm + 1) * N + topo.neg[None, :]])
         self.gq_pos = np.vstack([topo.pos[None, :], (perm + 1) * N + topo.pos[None, :]])
         self.scatter = _relabel_scatter(topo)   # link-end loads -> voxel loads
-        self.loads = np.zeros((6, 2 * Lk))
+        self.loads = np.zeros((12, Lk))         # see _relabel_scatter for the row layout
         self.out_loads = np.zeros((6, N))
         self.unstable = np.zeros(topo.n_designs, bool)
         self.unstable_reason: list[str | None] = [None] * topo.n_designs
         self.frozen = np.zeros(N, bool)
         self.hold = topo.fixed.copy()      # voxels reset every step: clamped or frozen (diverged)
         self.hold_any = bool(self.hold.any())
-        ex = topo.exposed
-        # drag: -1 where the +face is exposed, +1 where the -face is (2.11)
-        self.drag_sign = (-ex[0::2].astype(float), ex[1::2].astype(float))
+        ex = topo.exposed.astype(float)
+        # drag (2.11): the +face acts (along -n) where v.n > 0, the -face
+        # (along +n) where v.n < 0; coefficient = A + B sign(v.n) per axis
+        self.drag_A = 0.5 * (ex[1::2] - ex[0::2])
+        self.drag_B = -0.5 * (ex[0::2] + ex[1::2])
 
     # ------------------------------------------------------------------
     def link_forces(self, dt_prev: float) -> np.ndarray:
         """PHYSICS.md 2.2-2.3: loads of every link end in its voxel's body
-        frame, scattered to voxels; returns [Fx, Fy, Fz, Mx, My, Mz] (N,)."""
+        frame, summed per voxel; returns [Fx, Fy, Fz, Mx, My, Mz] (6, N)."""
         c = self.c
         topo = self.topo
         xe, qe = self._xe, self._qe
@@ -200,261 +206,285 @@ class BatchState:
         np.negative(qe[1], out=qe[4])
         xf = xe.reshape(-1)
         qf = qe.reshape(-1)
-        d = np.take(xf, self.gv_pos)            # relabelled x2 - x1
-        d -= np.take(xf, self.gv_neg)
-        q1 = np.take(qf, self.gq_neg)           # relabelled orientations
-        q2 = np.take(qf, self.gq_pos)
-        ql = (q1[0], -q1[1], -q1[2], -q1[3])    # conj(q~1)
-        px, py, pz = rotate(ql, (d[0], d[1], d[2]))
-        a2w, a2x, a2y, a2z = qmul(ql, (q2[0], q2[1], q2[2], q2[3]))
-        l0 = 0.5 * (np.take(self.s, topo.neg) + np.take(self.s, topo.pos))
+        d = np.take(xf, self.gv_pos, mode="wrap")            # relabelled x2 - x1
+        d -= np.take(xf, self.gv_neg, mode="wrap")
+        q1 = np.take(qf, self.gq_neg, mode="wrap")           # relabelled orientations
+        q2 = np.take(qf, self.gq_pos, mode="wrap")
+        q1t = (q1[0], q1[1], q1[2], q1[3])
+        px, py, pz = rotate_inv(q1t, (d[0], d[1], d[2]))    # conj(q~1) d q~1
+        a2 = list(qmul_conj(q1t, (q2[0], q2[1], q2[2], q2[3])))
+        hs = np.multiply(self.s, 0.5, out=self.hs)
+        l0 = np.take(hs, topo.neg, mode="wrap")
+        l0 += np.take(hs, topo.pos, mode="wrap")
+        # small/large-angle mode with hysteresis (2.2 step 4)
         with np.errstate(divide="ignore", invalid="ignore"):
-            turn = (np.abs(pz) + np.abs(py)) / px
-        stretch = np.abs(1.0 - px / l0)
-        small = self.small
-        enter = ~small & (turn < SA_BOND_BEND_RAD) & (stretch < SA_BOND_EXT_PERC)
-        leave = small & ((turn > HYSTERESIS_FACTOR * SA_BOND_BEND_RAD)
-                         | (stretch > HYSTERESIS_FACTOR * SA_BOND_EXT_PERC))
-        switched = np.flatnonzero(enter | leave)
-        if switched.size:
-            small = (small | enter) & ~leave
-            self.small = small
+            turn = np.abs(pz)
+            turn += np.abs(py)
+            turn /= px
+        stretch = px / l0
+        stretch -= 1.0
+        np.abs(stretch, out=stretch)
+        lm = (turn > HYSTERESIS_FACTOR * SA_BOND_BEND_RAD) | (stretch > HYSTERESIS_FACTOR * SA_BOND_EXT_PERC)
+        Lp = self.large
+        if Lp.size:     # large links stay large unless they re-enter small mode
+            lm[Lp] = ~((turn[Lp] < SA_BOND_BEND_RAD) & (stretch[Lp] < SA_BOND_EXT_PERC))
+        large = np.flatnonzero(lm)
+        if not Lp.size:
+            switched = large
+        elif not large.size:
+            switched = Lp
+        else:
+            switched = np.flatnonzero(lm != self.large_mask)
+        prev_mask = self.large_mask
+        self.large_mask, self.large = lm, large
         ux = px - l0
         uy, uz = py, pz
-        large = np.flatnonzero(~small)
         if large.size:
             # large-angle mode: align d with +X (qa), fold qa into angle2
-            vx, vy, vz = px[large], py[large], pz[large]
-            qa = angle_to_pos_x((vx, vy, vz))
-            na = qmul(qa, (a2w[large], a2x[large], a2y[large], a2z[large]))
-            a2w[large], a2x[large], a2y[large], a2z[large] = na
-            r1 = to_rotation_vector(qa)
-            ux[large] = np.sqrt(vx * vx + vy * vy + vz * vz) - l0[large]
-            uy = uy.copy()
-            uz = uz.copy()
+            n, qa, r1 = align_to_x((px[large], py[large], pz[large]))
+            na = qmul_x0(qa, (a2[0][large], a2[1][large], a2[2][large], a2[3][large]))
+            for k in range(4):
+                a2[k][large] = na[k]
+            ux[large] = n - l0[large]
             uy[large] = 0.0
             uz[large] = 0.0
-        t2x, t2y, t2z = to_rotation_vector((a2w, a2x, a2y, a2z))
+        t2x, t2y, t2z = to_rotation_vector(a2)
         strain = ux / l0
+        strain_prev = self.strain
+        self.strain = strain  # divergence test (> 100) at check steps; Poisson next step
+        # bond damping terms P(u, theta2) (2.3); D carries the 1/2 of the half increments
+        D = 0.5 * (2.0 * math.sqrt(c.m) * self.env.zeta_internal / dt_prev)
+        kA1, kB1, kB2 = D * c.sA1, D * c.sB1, D * c.sB2
+        kA2, kB2m, kB3 = 0.5 * D * c.sA2, 0.5 * D * c.sB2, 0.5 * D * c.sB3
+        Z, Zp = self.Z, self.Zp
+        np.multiply(ux, kA1, out=Z[0])
+        np.multiply(uy, kB1, out=Z[1])
+        Z[1] -= kB2 * t2z
+        np.multiply(uz, kB1, out=Z[2])
+        Z[2] += kB2 * t2y
+        np.multiply(t2x, kA2, out=Z[3])
+        Bz = kB2m * uz
+        By = kB2m * uy
+        np.multiply(t2y, -kB3, out=Z[4])
+        Z[4] -= Bz
+        np.multiply(t2z, -kB3, out=Z[5])
+        Z[5] += By
+        np.multiply(t2y, -2.0 * kB3, out=Z[6])
+        Z[6] -= Bz
+        np.multiply(t2z, -2.0 * kB3, out=Z[7])
+        Z[7] += By
+        # no damping on a link's first step or its mode-switch step: P(u_prev) := P(u)
+        if self.first:
+            Zp[:] = Z
+        else:
+            if D != self.D_prev:
+                Zp *= D / self.D_prev
+            if switched.size:
+                Zp[:, switched] = Z[:, switched]
+        # elastic + damping: f = (K + P) u - P(u_prev), theta1 = 0 (small mode);
+        # large links get their theta1 terms below
+        b1, b2, b3, a2c = c.b1, c.b2, c.b3, c.a2
+        ld = self.loads
+        f1x, f1y, f1z = ld[0], ld[1], ld[2]
+        m1x, m1y, m1z = ld[6], ld[7], ld[8]
         if self.poisson is not None:
             # volume effects (PHYSICS.md 2.10), from last step's strains
-            f1x = self.poisson.axial_force(self.strain, strain)
+            f1x[:] = self.poisson.axial_force(strain_prev, strain)
         else:
-            f1x = (c.E * c.L * c.L) * strain     # nu = 0: sigma = E eps, A = L^2
-        self.strain = strain  # divergence test (> 100) at check steps; Poisson next step
-        b1, b2, b3, a2c = c.b1, c.b2, c.b3, c.a2
-        # elastic part with theta1 = 0 (small mode); large links corrected below
-        f1y = b1 * uy - b2 * t2z
-        f1z = b1 * uz + b2 * t2y
-        m1x = a2c * t2x
-        bu_z = b2 * uz
-        bu_y = b2 * uy
-        m1y = -bu_z - b3 * t2y
-        m1z = bu_y - b3 * t2z
-        m2y = -bu_z - (2.0 * b3) * t2y
-        m2z = bu_y - (2.0 * b3) * t2z
-        if large.size:
-            t1x, t1y, t1z = r1
-            f1y[large] -= b2 * t1z
-            f1z[large] += b2 * t1y
-            m1x[large] -= a2c * t1x
-            m1y[large] -= (2.0 * b3) * t1y
-            m1z[large] -= (2.0 * b3) * t1z
-            m2y[large] -= b3 * t1y
-            m2z[large] -= b3 * t1z
-        m2x = -m1x
-        up, t1p, t2p = self.u_prev, self.t1_prev, self.t2_prev
-        if not self.first:
-            # bond damping on the half increments since the last step (2.3)
-            D = 2.0 * math.sqrt(c.m) * self.env.zeta_internal / dt_prev
-            dux = ux - up[0]
-            duy = uy - up[1]
-            duz = uz - up[2]
-            d2x = t2x - t2p[0]
-            d2y = t2y - t2p[1]
-            d2z = t2z - t2p[2]
-            # theta1 = 0 on small-angle links: the full pass uses theta2 only,
-            # links in large mode now or last step get their theta1 terms below
-            s1y, s1z, tw = d2y, d2z, d2x
-            e1y, e1z = d2y, d2z
-            e2y, e2z = 2.0 * d2y, 2.0 * d2z
-            if switched.size:   # no damping on a link's switch step
-                for arr in (dux, duy, duz, d2x, d2y, d2z, e2y, e2z):
-                    arr[switched] = 0.0
-            h = 0.5 * D          # the 1/2 of the half increments
-            sA1, sB1, sB2, sA2, sB3 = c.sA1, c.sB1, c.sB2, c.sA2, c.sB3
-            f1x += (h * sA1) * dux
-            f1y += (h * sB1) * duy - (h * sB2) * s1z
-            f1z += (h * sB1) * duz + (h * sB2) * s1y
-            hh = 0.5 * h         # moments carry another 1/2
-            tors = (hh * sA2) * tw
-            m1x += tors
-            m2x -= tors
-            cz = (hh * sB2) * duz
-            cy = (hh * sB2) * duy
-            m1y -= cz + (hh * sB3) * e1y
-            m1z -= (hh * sB3) * e1z - cy
-            m2y -= cz + (hh * sB3) * e2y
-            m2z -= (hh * sB3) * e2z - cy
-            U = (np.flatnonzero(~small | self.large_mask_prev)
-                 if (large.size or self.large_prev.size) else large)
-            if U.size:
-                d1x = -t1p[0, U]
-                d1y = -t1p[1, U]
-                d1z = -t1p[2, U]
-                if large.size:
-                    pos_in_U = np.searchsorted(U, large)
-                    d1x[pos_in_U] += t1x
-                    d1y[pos_in_U] += t1y
-                    d1z[pos_in_U] += t1z
+            np.multiply(strain, c.E * c.L * c.L, out=f1x)   # nu = 0: sigma = E eps, A = L^2
+        f1x += Z[0]
+        f1x -= Zp[0]
+        np.multiply(uy, b1 + kB1, out=f1y)
+        f1y -= (b2 + kB2) * t2z
+        f1y -= Zp[1]
+        np.multiply(uz, b1 + kB1, out=f1z)
+        f1z += (b2 + kB2) * t2y
+        f1z -= Zp[2]
+        np.multiply(t2x, a2c + kA2, out=m1x)
+        m1x -= Zp[3]                                  # and M2x = -M1x
+        Az = (-(b2 + kB2m)) * uz
+        Ay = (b2 + kB2m) * uy
+        np.multiply(t2y, -(b3 + kB3), out=m1y)
+        m1y += Az
+        m1y -= Zp[4]
+        np.multiply(t2z, -(b3 + kB3), out=m1z)
+        m1z += Ay
+        m1z -= Zp[5]
+        m2y = (-2.0 * (b3 + kB3)) * t2y
+        m2y += Az
+        m2y -= Zp[6]
+        m2z = (-2.0 * (b3 + kB3)) * t2z
+        m2z += Ay
+        m2z -= Zp[7]
+        t1p = self.t1_prev
+        if large.size or Lp.size:
+            # theta1 terms of links large now (elastic, damping) or last step (damping)
+            U = large if not Lp.size else Lp if not large.size else np.flatnonzero(lm | prev_mask)
+            gy = np.zeros(U.size)
+            gz = np.zeros(U.size)
+            if large.size:
+                at = np.searchsorted(U, large)
+                gy[at], gz[at] = r1[1], r1[2]
+            cy_ = b2 * gz
+            cz_ = b2 * gy
+            my1, mz1 = (2.0 * b3) * gy, (2.0 * b3) * gz
+            my2, mz2 = b3 * gy, b3 * gz
+            if not self.first:
+                ey = gy - t1p[0, U]
+                ez = gz - t1p[1, U]
                 if switched.size:
-                    keep = ~(enter | leave)[U]
-                    d1x, d1y, d1z = d1x * keep, d1y * keep, d1z * keep
-                f1y[U] -= (h * sB2) * d1z
-                f1z[U] += (h * sB2) * d1y
-                tc = (hh * sA2) * d1x
-                m1x[U] -= tc
-                m2x[U] += tc
-                m1y[U] -= (hh * sB3) * (2.0 * d1y)
-                m1z[U] -= (hh * sB3) * (2.0 * d1z)
-                m2y[U] -= (hh * sB3) * d1y
-                m2z[U] -= (hh * sB3) * d1z
+                    keep = ~(lm[U] ^ prev_mask[U])
+                    ey *= keep
+                    ez *= keep
+                cy_ += kB2 * ez
+                cz_ += kB2 * ey
+                my1 += (2.0 * kB3) * ey
+                mz1 += (2.0 * kB3) * ez
+                my2 += kB3 * ey
+                mz2 += kB3 * ez
+            f1y[U] -= cy_
+            f1z[U] += cz_
+            m1y[U] -= my1
+            m1z[U] -= mz1
+            m2y[U] -= my2
+            m2z[U] -= mz2
+            if Lp.size:
+                t1p[:, Lp] = 0.0
+            if large.size:
+                t1p[0, large], t1p[1, large] = r1[1], r1[2]
+        self.Z, self.Zp = Zp, Z          # this step's terms are next step's P(u_prev)
+        self.D_prev = D
         self.first = False
-        up[0], up[1], up[2] = ux, uy, uz
-        t2p[0], t2p[1], t2p[2] = t2x, t2y, t2z
-        if self.large_prev.size:
-            t1p[:, self.large_prev] = 0.0
+        # back to each voxel's body frame (PHYSICS.md 2.3 "Back-transform"):
+        # F2 = -F1 and M2 rotate by q~2^-1 (rows 3-5 hold -F2; the scatter
+        # carries the sign), F1 and M1 of large links by qa^-1
+        R2 = rotation_matrix(a2)
+        mat_t_vec(R2, (f1x, f1y, f1z), out=(ld[3], ld[4], ld[5]))
+        for j in range(3):       # M2 = R2^T (-M1x, M2y, M2z)
+            o = ld[9 + j]
+            np.multiply(R2[3 + j], m2y, out=o)
+            o += R2[6 + j] * m2z
+            o -= R2[j] * m1x
         if large.size:
-            t1p[0, large], t1p[1, large], t1p[2, large] = t1x, t1y, t1z
-        self.large_prev = large
-        self.large_mask_prev = ~small
-        # back to each voxel's body frame (PHYSICS.md 2.3 "Back-transform");
-        # F2 = -F1 in the link frame, so take it before F1 is rotated
-        R2 = rotation_matrix((a2w, a2x, a2y, a2z))
-        nf = (-f1x, -f1y, -f1z)
-        f2x, f2y, f2z = mat_t_vec(R2, nf)
-        m2x, m2y, m2z = mat_t_vec(R2, (m2x, m2y, m2z))
-        if large.size:
-            f1l = rotate_inv(qa, (f1x[large], f1y[large], f1z[large]))
-            m1l = rotate_inv(qa, (m1x[large], m1y[large], m1z[large]))
+            Ra = rotation_matrix_x0(qa)
+            f1l = mat_t_vec(Ra, (f1x[large], f1y[large], f1z[large]))
+            m1l = mat_t_vec(Ra, (m1x[large], m1y[large], m1z[large]))
             f1x[large], f1y[large], f1z[large] = f1l
             m1x[large], m1y[large], m1z[large] = m1l
-        Lk = len(topo.neg)
-        ld = self.loads
-        ld[0, :Lk], ld[1, :Lk], ld[2, :Lk] = f1x, f1y, f1z
-        ld[0, Lk:], ld[1, Lk:], ld[2, Lk:] = f2x, f2y, f2z
-        ld[3, :Lk], ld[4, :Lk], ld[5, :Lk] = m1x, m1y, m1z
-        ld[3, Lk:], ld[4, Lk:], ld[5, Lk:] = m2x, m2y, m2z
-        # one product per load type maps (component, link end) to (component,
-        # voxel), undoing the axis relabelling on the way (see _relabel_scatter)
+        # one product maps (row, link) to (load, voxel), undoing the axis
+        # relabelling on the way (see _relabel_scatter)
         S = self.scatter
         out = self.out_loads
         out.fill(0.0)
-        for k in (0, 3):
-            _csc_matvec(S.shape[0], S.shape[1], S.indptr, S.indices, S.data,
-                        ld[k:k + 3].reshape(-1), out[k:k + 3].reshape(-1))
+        _csr_matvec(S.shape[0], S.shape[1], S.indptr, S.indices, S.data, ld.reshape(-1), out.reshape(-1))
         return out
 
 
 def _relabel_scatter(topo: Topology):
-    """Sparse (3N x 6L) map from link-end loads, laid out as
-    [component][neg ends | pos ends] in each link's canonical frame, to
-    voxel body-frame loads [component][voxel]. It folds in the inverse axis
-    relabelling (PHYSICS.md 2.3: Y: (x,y,z) -> (-y,x,z); Z: (x,y,z) ->
-    (-z,y,x)). CSC, one entry per column: the product streams through the
-    loads, and a voxel's terms are summed in column order, which does not
-    depend on the rest of the batch."""
+    """Sparse (6N x 12L) map from link-end loads to voxel body-frame loads
+    [Fx, Fy, Fz, Mx, My, Mz][voxel]. The loads are laid out as 12 rows of L
+    links in each link's canonical frame: F1 (rows 0-2), -F2 (3-5), M1 (6-8),
+    M2 (9-11), i.e. row = 3 (2 type + end) + component. The map folds in the
+    inverse axis relabelling (PHYSICS.md 2.3: Y: (x,y,z) -> (-y,x,z);
+    Z: (x,y,z) -> (-z,y,x)) and the sign of -F2. CSR with sorted columns:
+    each voxel's (at most 36) terms are summed in (row, link) order, which
+    does not depend on what else is in the batch."""
     import scipy.sparse as sp
     N, Lk = topo.n_voxels, len(topo.neg)
-    ends = np.concatenate([topo.neg, topo.pos])             # voxel of column j (j < 2L)
     axis = np.zeros(Lk, np.int64)
     for a, sl in enumerate(topo.axis_slices):
         axis[sl] = a
-    axis2 = np.concatenate([axis, axis])
     # out component and sign for each (axis, in component)
     out_c = np.array([[0, 1, 2], [1, 0, 2], [2, 1, 0]])
     sign = np.array([[1, 1, 1], [1, -1, 1], [1, 1, -1]], float)
     rows, cols, vals = [], [], []
-    j = np.arange(2 * Lk)
-    for c_in in range(3):
-        rows.append(out_c[axis2, c_in] * N + ends)
-        cols.append(c_in * 2 * Lk + j)
-        vals.append(sign[axis2, c_in])
-    m = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(3 * N, 6 * Lk))
+    j = np.arange(Lk)
+    for t in range(2):               # force, moment
+        for e, ends in enumerate((topo.neg, topo.pos)):
+            for c_in in range(3):
+                r = 3 * (2 * t + e) + c_in
+                rows.append((3 * t + out_c[axis, c_in]) * N + ends)
+                cols.append(r * Lk + j)
+                vals.append(sign[axis, c_in] * (-1.0 if (t == 0 and e == 1) else 1.0))
+    m = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(6 * N, 12 * Lk))
     m.sort_indices()
     return m
 
 
 def _voxel_update(st: BatchState, loads: np.ndarray, dt: float,
-                  extra_force: np.ndarray | None, R: tuple[np.ndarray, ...]) -> np.ndarray:
-    """PHYSICS.md 2.4-2.6 for every voxel. Returns the start-of-step floor
-    contact mask (penetration >= 0)."""
+                  extra_force: np.ndarray | None, R: tuple[np.ndarray, ...]) -> None:
+    """PHYSICS.md 2.4-2.6 for every voxel, in Voxelyze's order (timeStep of
+    0.9.92): loads -> floor contact and Coulomb friction -> momentum ->
+    static-friction stop -> position, angular momentum, orientation."""
     c, env = st.c, st.env
     q = (st.q[0], st.q[1], st.q[2], st.q[3])
     Fx, Fy, Fz = mat_vec(R, (loads[0], loads[1], loads[2]))
     Mx, My, Mz = mat_vec(R, (loads[3], loads[4], loads[5]))
     m, I = c.m, c.I
-    vx, vy, vz = st.p[0] / m, st.p[1] / m, st.p[2] / m
+    minv = 1.0 / m
+    v = st.p * minv                     # Voxelyze: linMom * massInverse
     zg = env.zeta_global
     if zg:
         k = zg * c.cM
-        Fx = Fx - k * vx
-        Fy = Fy - k * vy
-        Fz = Fz - k * vz
+        Fx -= k * v[0]
+        Fy -= k * v[1]
+        Fz -= k * v[2]
         kr = zg * c.cI / I
-        Mx = Mx - kr * st.h[0]
-        My = My - kr * st.h[1]
-        Mz = Mz - kr * st.h[2]
-    Fz = Fz + m * env.gravity
+        Mx -= kr * st.h[0]
+        My -= kr * st.h[1]
+        Mz -= kr * st.h[2]
+    Fz += m * env.gravity
     if extra_force is not None:          # self-collision and drag
-        Fx = Fx + extra_force[0]
-        Fy = Fy + extra_force[1]
-        Fz = Fz + extra_force[2]
-    # floor contact and Coulomb friction (PHYSICS.md 2.5)
+        Fx += extra_force[0]
+        Fy += extra_force[1]
+        Fz += extra_force[2]
+    # floor contact and Coulomb friction (PHYSICS.md 2.5), on the contact set
+    ci = None
+    static = np.zeros(st.topo.n_voxels, bool)
     if env.floor:
-        pen = 0.5 * (st.s - c.L) - st.x[2]
-        contact = pen >= 0.0
-        Nf = np.where(contact, c.k_floor * pen, 0.0)
-        Fz = Fz + np.where(contact, Nf - env.zeta_collision * c.cM * vz, 0.0)
-        was_static = st.static & contact
-        mu_s_N = env.mu_static * Nf
-        breakout = was_static & (Fx * Fx + Fy * Fy > mu_s_N * mu_s_N)
-        kinetic = contact & ~st.static
-        vh = np.sqrt(vx * vx + vy * vy)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            fk = np.where(kinetic & (vh > 0), env.mu_kinetic * Nf / vh, 0.0)
-        ffx = -fk * vx
-        ffy = -fk * vy
-        Fx = Fx + ffx
-        Fy = Fy + ffy
-        static = (st.static & ~breakout) & contact
-    else:
-        contact = np.zeros(st.topo.n_voxels, bool)
-        static = contact
-    px = st.p[0] + Fx * dt
-    py = st.p[1] + Fy * dt
-    pz = st.p[2] + Fz * dt
-    f = dt / m
-    dx, dy, dz = px * f, py * f, pz * f
-    if env.floor:
+        pen = st.hs - 0.5 * c.L
+        pen -= st.x[2]
+        ci = np.flatnonzero(pen >= 0.0)
+        if ci.size:
+            sc = st.static[ci]
+            Nf = c.k_floor * pen[ci]
+            vxc, vyc = v[0, ci], v[1, ci]
+            Fz[ci] += Nf - env.zeta_collision * c.cM * v[2, ci]
+            fxc, fyc = Fx[ci], Fy[ci]
+            mu_s_N = env.mu_static * Nf
+            breakout = sc & (fxc * fxc + fyc * fyc > mu_s_N * mu_s_N)
+            vh = np.sqrt(vxc * vxc + vyc * vyc)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                fk = np.where(~sc & (vh > 0), env.mu_kinetic * Nf / vh, 0.0)
+            ffx = -fk * vxc
+            ffy = -fk * vyc
+            Fx[ci] = fxc + ffx
+            Fy[ci] = fyc + ffy
+            sc &= ~breakout
+    p = st.p
+    p[0] += Fx * dt
+    p[1] += Fy * dt
+    p[2] += Fz * dt
+    dxyz = p * (dt * minv)               # translate = linMom * (dt * massInverse)
+    if ci is not None and ci.size:
         # work-energy stop test with the friction force only
-        stop = contact & (0.5 * (px * px + py * py) / m + ffx * dx + ffy * dy <= 0.0)
-        static = static | stop
-        px = np.where(static, 0.0, px)
-        py = np.where(static, 0.0, py)
-        dx = np.where(static, 0.0, dx)
-        dy = np.where(static, 0.0, dy)
+        pxc, pyc = p[0, ci], p[1, ci]
+        sc |= 0.5 * minv * (pxc * pxc + pyc * pyc) + ffx * dxyz[0, ci] + ffy * dxyz[1, ci] <= 0.0
+        z = ci[sc]
+        p[0, z] = 0.0
+        p[1, z] = 0.0
+        dxyz[0, z] = 0.0
+        dxyz[1, z] = 0.0
+        static[ci] = sc
     st.static = static
-    st.p[0], st.p[1], st.p[2] = px, py, pz
-    st.x[0] += dx
-    st.x[1] += dy
-    st.x[2] += dz
-    st.h[0] += Mx * dt
-    st.h[1] += My * dt
-    st.h[2] += Mz * dt
-    r = dt / I
-    dq = from_rotation_vector((st.h[0] * r, st.h[1] * r, st.h[2] * r))
+    st.x += dxyz
+    h = st.h
+    h[0] += Mx * dt
+    h[1] += My * dt
+    h[2] += Mz * dt
+    r = h * (dt * (1.0 / I))             # angMom * (dt * momentInertiaInverse)
+    dq = from_rotation_vector((r[0], r[1], r[2]))
     nq = qmul(dq, q)
     st.q[0], st.q[1], st.q[2], st.q[3] = nq
     if st.hold_any:
@@ -463,7 +493,6 @@ def _voxel_update(st: BatchState, loads: np.ndarray, dt: float,
         st.p[:, hold] = 0.0
         st.h[:, hold] = 0.0
         st.q[:, hold] = np.array([[1.0], [0.0], [0.0], [0.0]])
-    return contact
 
 
 def _drag_force(st: BatchState, out: np.ndarray, R: tuple[np.ndarray, ...]) -> None:
@@ -471,20 +500,21 @@ def _drag_force(st: BatchState, out: np.ndarray, R: tuple[np.ndarray, ...]) -> N
     F -= C A (v.n)^2 n where v.n > 0, A = s^2, n = q (+-e_axis) q*. The
     face normals are the columns of the voxel's rotation matrix, which is
     shared with the voxel update of the same step."""
-    C = st.env.drag.coefficient
-    m = st.c.m
-    vx, vy, vz = st.p[0] / m, st.p[1] / m, st.p[2] / m
-    CA = C * st.s * st.s
-    plus, minus = st.drag_sign
-    for a in range(3):
-        nx, ny, nz = R[a], R[3 + a], R[6 + a]
-        vn = vx * nx + vy * ny + vz * nz
-        # +face acts where vn > 0 (pushes along -n), -face where vn < 0 (+n)
-        coef = np.where(vn > 0, plus[a], minus[a])
-        mag = coef * CA * vn * vn
-        out[0] += mag * nx
-        out[1] += mag * ny
-        out[2] += mag * nz
+    v = st.p * (1.0 / st.c.m)
+    vn = np.empty_like(v)                # v in body axes: v.n of each axis
+    mat_t_vec(R, (v[0], v[1], v[2]), out=(vn[0], vn[1], vn[2]))
+    mag = np.sign(vn)                    # which face of each axis leads
+    mag *= st.drag_B
+    mag += st.drag_A
+    CA = st.s * st.s
+    CA *= st.env.drag.coefficient
+    mag *= CA
+    mag *= vn
+    mag *= vn
+    fx, fy, fz = mat_vec(R, (mag[0], mag[1], mag[2]))
+    out[0] += fx
+    out[1] += fy
+    out[2] += fz
 
 
 def _per_design_any(flags: np.ndarray, offsets: np.ndarray, n: int) -> np.ndarray:
@@ -539,10 +569,10 @@ def _check_stability(st: BatchState, dt: float) -> None:
     st.h[:, vox] = 0.0
     st.q[:, vox] = np.array([[1.0], [0.0], [0.0], [0.0]])
     lk = new[topo.link_design]
-    st.u_prev[:, lk] = 0.0
+    st.Zp[:, lk] = 0.0          # P(u_prev) with u_prev = 0
     st.t1_prev[:, lk] = 0.0
-    st.t2_prev[:, lk] = 0.0
-    st.small[lk] = True
+    st.large_mask = st.large_mask & ~lk
+    st.large = np.flatnonzero(st.large_mask)
 
 
 def run_batch(designs: list[Design], env: Environment, record: float | None = None,

@@ -31,6 +31,26 @@ def qmul(a: Quat, b: Quat) -> Quat:
             aw * bz + ax * by - ay * bx + az * bw)
 
 
+def qmul_conj(a: Quat, b: Quat) -> Quat:
+    """conj(a)*b with the conjugation folded into the signs (no negation pass)."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw + ax * bx + ay * by + az * bz,
+            aw * bx - ax * bw - ay * bz + az * by,
+            aw * by + ax * bz - ay * bw - az * bx,
+            aw * bz - ax * by + ay * bx - az * bw)
+
+
+def qmul_x0(a: tuple[np.ndarray, np.ndarray, np.ndarray], b: Quat) -> Quat:
+    """a*b for a = (w, 0, y, z), the form FromAngleToPosX returns."""
+    aw, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ay * by - az * bz,
+            aw * bx + ay * bz - az * by,
+            aw * by + ay * bw + az * bx,
+            aw * bz - ay * bx + az * bw)
+
+
 def conj(q: Quat) -> Quat:
     return (q[0], -q[1], -q[2], -q[3])
 
@@ -81,21 +101,22 @@ def to_rotation_vector(q: Quat) -> Vec:
 def from_rotation_vector(r: Vec) -> Quat:
     """Quat3D::FromRotationVector: quaternion of rotation vector r.
 
-    Voxelyze uses a 2nd-order Taylor branch for tiny angles and cos/sin
-    otherwise. Per-step voxel rotations are small, so for half-angles below
-    0.02 rad the trigonometric branch is evaluated as its Taylor series to
-    8th order (truncation < 1e-19, i.e. the same doubles up to rounding) -
-    NumPy's sin/cos cost ~10x a multiply here."""
+    Voxelyze uses a 2nd-order Taylor branch where theta^4 is below
+    24 DBL_EPSILON and cos/sin otherwise. Per-step voxel rotations are small,
+    so for m^2 < 2.5e-4 (m the half angle) cos m and sin(m)/m are evaluated
+    as their Taylor series to m^6 (truncation < 1e-19 relative, i.e. the
+    same doubles up to rounding) - NumPy's sin/cos cost ~30x a multiply.
+    Both exceptions are evaluated on their (small) subsets only."""
     tx, ty, tz = r[0] * 0.5, r[1] * 0.5, r[2] * 0.5
     m2 = tx * tx + ty * ty + tz * tz
-    taylor2 = m2 * m2 < DBL_EPSILONx24
-    # cos m and sin(m)/m by Horner in m^2
-    w = 1.0 + m2 * (-0.5 + m2 * (1.0 / 24.0 + m2 * (-1.0 / 720.0 + m2 * (1.0 / 40320.0))))
-    s = 1.0 + m2 * (-1.0 / 6.0 + m2 * (1.0 / 120.0 + m2 * (-1.0 / 5040.0 + m2 * (1.0 / 362880.0))))
-    if taylor2.any():
-        w = np.where(taylor2, 1.0 - 0.5 * m2, w)
-        s = np.where(taylor2, 1.0 - m2 * (1.0 / 6.0), s)
-    big = np.flatnonzero(m2 >= 4e-4)
+    w = 1.0 + m2 * (-0.5 + m2 * (1.0 / 24.0 + m2 * (-1.0 / 720.0)))
+    s = 1.0 + m2 * (-1.0 / 6.0 + m2 * (1.0 / 120.0 + m2 * (-1.0 / 5040.0)))
+    t2 = np.flatnonzero(m2 * m2 < DBL_EPSILONx24)
+    if t2.size:
+        mt = m2[t2]
+        w[t2] = 1.0 - 0.5 * mt
+        s[t2] = 1.0 - mt * (1.0 / 6.0)
+    big = np.flatnonzero(m2 >= 2.5e-4)
     if big.size:
         m = np.sqrt(m2[big])
         w[big] = np.cos(m)
@@ -104,15 +125,18 @@ def from_rotation_vector(r: Vec) -> Quat:
 
 
 def rotation_matrix(q: Quat) -> tuple[np.ndarray, ...]:
-    """Row-major entries (r00, r01, ..., r22) of the map v -> q v q* exactly
-    as Voxelyze's RotateVec3D expands it (no division by |q|^2)."""
+    """Row-major entries (r00, r01, ..., r22) of the map v -> q v q* as
+    Voxelyze's RotateVec3D expands it (no division by |q|^2). The doubled
+    products x*(2y) equal 2*(x*y) exactly, so the off-diagonals are the same
+    doubles as 2*(xy - wz)."""
     w, x, y, z = q
     ww, xx, yy, zz = w * w, x * x, y * y, z * z
-    xy, xz, yz = x * y, x * z, y * z
-    wx, wy, wz = w * x, w * y, w * z
-    return (ww + xx - yy - zz, 2.0 * (xy - wz), 2.0 * (xz + wy),
-            2.0 * (xy + wz), ww - xx + yy - zz, 2.0 * (yz - wx),
-            2.0 * (xz - wy), 2.0 * (yz + wx), ww - xx - yy + zz)
+    x2, y2, z2 = x + x, y + y, z + z
+    xy, xz, yz = x * y2, x * z2, y * z2
+    wx, wy, wz = w * x2, w * y2, w * z2
+    return (ww + xx - yy - zz, xy - wz, xz + wy,
+            xy + wz, ww - xx + yy - zz, yz - wx,
+            xz - wy, yz + wx, ww - xx - yy + zz)
 
 
 def mat_vec(R: tuple[np.ndarray, ...], v: Vec) -> Vec:
@@ -122,12 +146,30 @@ def mat_vec(R: tuple[np.ndarray, ...], v: Vec) -> Vec:
             R[6] * vx + R[7] * vy + R[8] * vz)
 
 
-def mat_t_vec(R: tuple[np.ndarray, ...], v: Vec) -> Vec:
-    """Transpose product: the inverse rotation q* v q."""
+def mat_t_vec(R: tuple[np.ndarray, ...], v: Vec, out: Vec | None = None) -> Vec:
+    """Transpose product: the inverse rotation q* v q (into ``out`` if given)."""
     vx, vy, vz = v
-    return (R[0] * vx + R[3] * vy + R[6] * vz,
-            R[1] * vx + R[4] * vy + R[7] * vz,
-            R[2] * vx + R[5] * vy + R[8] * vz)
+    if out is None:
+        return (R[0] * vx + R[3] * vy + R[6] * vz,
+                R[1] * vx + R[4] * vy + R[7] * vz,
+                R[2] * vx + R[5] * vy + R[8] * vz)
+    for j in range(3):
+        o = out[j]
+        np.multiply(R[j], vx, out=o)
+        o += R[3 + j] * vy
+        o += R[6 + j] * vz
+    return out
+
+
+def rotation_matrix_x0(q: tuple[np.ndarray, np.ndarray, np.ndarray]) -> tuple[np.ndarray, ...]:
+    """rotation_matrix of q = (w, 0, y, z), FromAngleToPosX's form."""
+    w, y, z = q
+    ww, yy, zz = w * w, y * y, z * z
+    y2, z2 = y + y, z + z
+    yz, wy, wz = y * z2, w * y2, w * z2
+    return (ww - yy - zz, -wz, wy,
+            wz, ww + yy - zz, yz,
+            -wy, yz, ww - yy + zz)
 
 
 def angle_to_pos_x(v: Vec) -> Quat:
@@ -157,3 +199,33 @@ def angle_to_pos_x(v: Vec) -> Quat:
         y = np.where(zero, 0.0, y)
         z = np.where(zero, 0.0, z)
     return (w, np.zeros_like(w), y, z)
+
+
+def align_to_x(v: Vec) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray], Vec]:
+    """Large-angle link kinematics in one pass (PHYSICS.md 2.2 step 5):
+    |v|, qa = FromAngleToPosX(v) as (w, y, z) (its x part is 0) and
+    theta1 = rotvec(qa) as (0, y, z).
+
+    With n = v/|v| and theta = acos(n_x), cos(theta/2) = sqrt((1 + n_x)/2)
+    and sin(theta/2)/|n_yz| = 1/(2 cos(theta/2)), so qa needs no
+    trigonometry; the result equals Voxelyze's acos/sin/cos path up to
+    rounding. Where Voxelyze's acos is ill-conditioned (theta < 0.01 or near
+    pi), and for its special cases (|v| = 0, v almost along -X, the
+    small-angle intercept), its own formulas are used on that subset, so
+    the two agree to ~1e-12 everywhere."""
+    vx, vy, vz = v
+    n = np.sqrt(vx * vx + vy * vy + vz * vz)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / n
+        nx, ny, nz = vx * inv, vy * inv, vz * inv
+        w = np.sqrt(0.5 + 0.5 * nx)
+        h = 0.5 / w
+        y = nz * h
+        z = -ny * h
+        special = np.flatnonzero(~(nx > -0.9) | (ny * ny + nz * nz < 1e-4))
+    if special.size:
+        sw, _, sy, sz = angle_to_pos_x((vx[special], vy[special], vz[special]))
+        w[special], y[special], z[special] = sw, sy, sz
+    zero = np.zeros_like(w)
+    r = to_rotation_vector((w, zero, y, z))
+    return n, (w, y, z), r
