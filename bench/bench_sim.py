@@ -6,9 +6,14 @@ Simulates a fixed, seeded population of random 8x8x7 xenobot-like designs
 in the water preset and reports voxel-steps per second
 (voxels x steps / wall seconds), median of --repeats runs, for batch sizes
 B = 1, 16, 51, 128, with collisions off and on. Alongside it measures a
-frozen, deliberately naive NumPy kernel on the same designs in the same run
-(same physics, but one design at a time and np.add.at scatter, the way a
-first port is usually written) and prints the ratio.
+frozen, deliberately naive NumPy kernel (bench/naive_sim.py) on the first
+--naive-designs designs in the same run, collisions off, and prints each
+measurement's ratio to it. The baseline is a self-contained naive port of
+the same physics, written the way a first port usually is: one design at a
+time, array-of-structures arrays, np.where branches, link loads summed to
+voxels with np.add.at. It imports nothing from the engine, so engine
+optimisations cannot move it; tests/test_bench_naive.py checks that it
+gives the engine's displacements (to 1e-6 relative).
 
 Run single-threaded as a whole process::
 
@@ -39,6 +44,9 @@ from pipeline.design import make_design  # noqa: E402
 from pipeline.sim import load_environment  # noqa: E402
 from pipeline.sim.api import simulate  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import naive_sim  # noqa: E402
+
 
 def population(n: int, seed: int = 2020):
     """Seeded smooth random blobs on the 8x8x7 workspace, 200-300 voxels."""
@@ -56,22 +64,11 @@ def population(n: int, seed: int = 2020):
 
 
 def naive_run(designs, env):
-    """The frozen naive baseline: the same physics, but one design at a time
-    (a Python loop over designs) and the link-to-voxel scatter done with
-    np.add.at instead of a sparse incidence product."""
-    from pipeline.sim import engine
-
-    fast = engine._csc_matvec
-
-    def add_at(n_row, n_col, indptr, indices, data, x, y):
-        # the scatter matrix has one entry per column (link end)
-        np.add.at(y, indices, data * x)
-    engine._csc_matvec = add_at
-    try:
-        for d in designs:
-            engine.run_batch([d], env)
-    finally:
-        engine._csc_matvec = fast
+    """The frozen naive baseline (bench/naive_sim.py): the same physics,
+    ported plainly - a Python loop over designs, one design at a time, with
+    array-of-structures state and np.add.at for the link-to-voxel sums.
+    Returns the displacements."""
+    return [naive_sim.run_naive(d, env) for d in designs]
 
 
 def measure(fn, repeats):
