@@ -41,13 +41,11 @@ HYSTERESIS_FACTOR = 1.2
 PI = 3.14159265358979
 DBL_EPSILONx24 = 5.328e-15
 DISCARD_ANGLE_RAD = 1e-7
-# FromAngleToPosX small-angle intercept. Voxelyze's Quat3D.h has 1.732e-2
-# (and maps theta > pi - 1e-7 to (0, 0, 1, 0)); pipeline.sim.quaternion
-# uses 1.732e-7 (and the identity). With 1.732e-2 the intercept is only
-# reachable by a large-angle link whose turn is below ~0.035 rad, i.e. one
-# held in large mode by a stretch > 50 %. The engine's choices are kept
-# here so that baseline and engine do the same arithmetic.
-SMALL_ANGLE_RAD = 1.732e-7
+# FromAngleToPosX small-angle intercept and its 180-degree case (theta >
+# PI - 1e-7 -> (0, 0, 1, 0)), as Voxelyze's Quat3D.h has them. The
+# intercept is only reachable by a large-angle link whose turn is below
+# ~0.035 rad, i.e. one held in large mode by a stretch > 50 %.
+SMALL_ANGLE_RAD = 1.732e-2
 SLTHRESH_ACOS2SQRT = 2.4e-3
 # divergence tests, as the engine makes them (every CHECK_EVERY steps)
 MAX_STRAIN = 100.0
@@ -105,8 +103,8 @@ def from_rotation_vector(r: np.ndarray) -> np.ndarray:
 
 def from_angle_to_pos_x(v: np.ndarray) -> np.ndarray:
     """Quat3D::FromAngleToPosX: the shortest rotation taking v onto +X
-    (identity for v = 0, the small-angle intercept, and theta > pi - 1e-7
-    mapped to the identity as the engine does)."""
+    (identity for v = 0, then the small-angle intercept, then theta >
+    PI - 1e-7 mapped to 180 degrees about y, in Voxelyze's order)."""
     vx, vy, vz = v[:, 0], v[:, 1], v[:, 2]
     zero = (vx == 0.0) & (vy == 0.0) & (vz == 0.0)
     y_over_x = vy / vx
@@ -127,9 +125,9 @@ def from_angle_to_pos_x(v: np.ndarray) -> np.ndarray:
     gw = np.cos(a)
     gy = nz * axis_mag_inv * s
     gz = -ny * axis_mag_inv * s
-    w = np.where(zero | flip, 1.0, np.where(small, sw, gw))
-    y = np.where(zero | flip, 0.0, np.where(small, sy, gy))
-    z = np.where(zero | flip, 0.0, np.where(small, sz, gz))
+    w = np.where(zero, 1.0, np.where(small, sw, np.where(flip, 0.0, gw)))
+    y = np.where(zero, 0.0, np.where(small, sy, np.where(flip, 1.0, gy)))
+    z = np.where(zero, 0.0, np.where(small, sz, np.where(flip, 0.0, gz)))
     return np.stack([w, np.zeros_like(w), y, z], axis=1)
 
 

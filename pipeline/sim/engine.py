@@ -252,10 +252,11 @@ class BatchState:
         strain = ux / l0
         strain_prev = self.strain
         self.strain = strain  # divergence test (> 100) at check steps; Poisson next step
-        # bond damping terms P(u, theta2) (2.3); D carries the 1/2 of the half increments
-        D = 0.5 * (2.0 * math.sqrt(c.m) * self.env.zeta_internal / dt_prev)
-        kA1, kB1, kB2 = D * c.sA1, D * c.sB1, D * c.sB2
-        kA2, kB2m, kB3 = 0.5 * D * c.sA2, 0.5 * D * c.sB2, 0.5 * D * c.sB3
+        # bond damping terms P(u, theta2) (2.3): D = 2 sqrt(m) zeta / dt_prev
+        # times the 1/2 of the half increments (forces) or 1/4 (moments)
+        hD = math.sqrt(c.m) * self.env.zeta_internal / dt_prev
+        kA1, kB1, kB2 = hD * c.sA1, hD * c.sB1, hD * c.sB2
+        kA2, kB2m, kB3 = 0.5 * hD * c.sA2, 0.5 * hD * c.sB2, 0.5 * hD * c.sB3
         Z, Zp = self.Z, self.Zp
         np.multiply(ux, kA1, out=Z[0])
         np.multiply(uy, kB1, out=Z[1])
@@ -277,8 +278,8 @@ class BatchState:
         if self.first:
             Zp[:] = Z
         else:
-            if D != self.D_prev:
-                Zp *= D / self.D_prev
+            if hD != self.D_prev:       # P is linear in D: rescale last step's terms
+                Zp *= hD / self.D_prev
             if switched.size:
                 Zp[:, switched] = Z[:, switched]
         # elastic + damping: f = (K + P) u - P(u_prev), theta1 = 0 (small mode);
@@ -353,7 +354,7 @@ class BatchState:
             if large.size:
                 t1p[0, large], t1p[1, large] = r1[1], r1[2]
         self.Z, self.Zp = Zp, Z          # this step's terms are next step's P(u_prev)
-        self.D_prev = D
+        self.D_prev = hD
         self.first = False
         # back to each voxel's body frame (PHYSICS.md 2.3 "Back-transform"):
         # F2 = -F1 and M2 rotate by q~2^-1 (rows 3-5 hold -F2; the scatter

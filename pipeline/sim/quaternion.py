@@ -16,8 +16,9 @@ Quat = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 #: Quat3D.h thresholds
 SLTHRESH_ACOS2SQRT = 2.4e-3   # below: acos(w) ~ sqrt(2 - 2w)
-SMALL_ANGLE_RAD = 1.732e-7    # FromAngleToPosX small-angle intercept
-DISCARD_ANGLE_RAD = 1e-7      # FromAngleToPosX: ~180 deg -> identity
+SMALL_ANGLE_RAD = 1.732e-2    # FromAngleToPosX small-angle intercept (|y/x|, |z/x| below it)
+DISCARD_ANGLE_RAD = 1e-7      # FromAngleToPosX: theta > PI - this -> 180 deg about y
+PI = 3.14159265358979         # Quat3D.h's own (truncated) pi
 DBL_EPSILONx24 = 5.328e-15    # FromRotationVector Taylor switch
 
 
@@ -173,14 +174,17 @@ def rotation_matrix_x0(q: tuple[np.ndarray, np.ndarray, np.ndarray]) -> tuple[np
 
 
 def angle_to_pos_x(v: Vec) -> Quat:
-    """Quat3D::FromAngleToPosX: shortest rotation taking v onto +X."""
+    """Quat3D::FromAngleToPosX (Voxelyze 0.9.92): shortest rotation taking v
+    onto +X, with its small-angle intercept (which also takes v along -X to
+    the identity) and its 180-degree case (about y)."""
     vx, vy, vz = v
     with np.errstate(divide="ignore", invalid="ignore"):
         yx = vy / vx
         zx = vz / vx
         small = (np.abs(yx) < SMALL_ANGLE_RAD) & (np.abs(zx) < SMALL_ANGLE_RAD)
         n = np.sqrt(vx * vx + vy * vy + vz * vz)
-        nx, ny, nz = vx / n, vy / n, vz / n
+        inv = 1.0 / n                       # Vec3D::NormalizeFast
+        nx, ny, nz = vx * inv, vy * inv, vz * inv
         theta = np.arccos(np.clip(nx, -1.0, 1.0))
         axis_inv = 1.0 / np.sqrt(nz * nz + ny * ny)
         a = 0.5 * theta
@@ -190,10 +194,10 @@ def angle_to_pos_x(v: Vec) -> Quat:
         z = -ny * axis_inv * s
         sy, sz = 0.5 * zx, -0.5 * yx
         sw = 1.0 + 0.5 * (-sy * sy - sz * sz)
-        flip = theta > (np.pi - DISCARD_ANGLE_RAD)
+        flip = theta > (PI - DISCARD_ANGLE_RAD)
         zero = n == 0
-        w = np.where(small, sw, np.where(flip, 1.0, w))
-        y = np.where(small, sy, np.where(flip, 0.0, y))
+        w = np.where(small, sw, np.where(flip, 0.0, w))
+        y = np.where(small, sy, np.where(flip, 1.0, y))
         z = np.where(small, sz, np.where(flip, 0.0, z))
         w = np.where(zero, 1.0, w)
         y = np.where(zero, 0.0, y)
@@ -209,10 +213,10 @@ def align_to_x(v: Vec) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.nda
     With n = v/|v| and theta = acos(n_x), cos(theta/2) = sqrt((1 + n_x)/2)
     and sin(theta/2)/|n_yz| = 1/(2 cos(theta/2)), so qa needs no
     trigonometry; the result equals Voxelyze's acos/sin/cos path up to
-    rounding. Where Voxelyze's acos is ill-conditioned (theta < 0.01 or near
-    pi), and for its special cases (|v| = 0, v almost along -X, the
-    small-angle intercept), its own formulas are used on that subset, so
-    the two agree to ~1e-12 everywhere."""
+    rounding. Where Voxelyze's acos is ill-conditioned (theta < 0.03 or near
+    pi), and for its special cases (|v| = 0, the small-angle intercept,
+    which needs |n_yz|^2 < 2 SMALL_ANGLE_RAD^2 < 1e-3), its own formulas are
+    used on that subset, so the two agree to ~1e-12 everywhere."""
     vx, vy, vz = v
     n = np.sqrt(vx * vx + vy * vy + vz * vz)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -222,7 +226,7 @@ def align_to_x(v: Vec) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.nda
         h = 0.5 / w
         y = nz * h
         z = -ny * h
-        special = np.flatnonzero(~(nx > -0.9) | (ny * ny + nz * nz < 1e-4))
+        special = np.flatnonzero(~(nx > -0.9) | (ny * ny + nz * nz < 1e-3))
     if special.size:
         sw, _, sy, sz = angle_to_pos_x((vx[special], vy[special], vz[special]))
         w[special], y[special], z[special] = sw, sy, sz
