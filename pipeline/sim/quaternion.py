@@ -84,17 +84,24 @@ def rotate_inv(q: Quat, v: Vec) -> Vec:
 
 def to_rotation_vector(q: Quat) -> Vec:
     """Quat3D::ToRotationVector (PHYSICS.md 2.2 step 5). The acos branch is
-    evaluated only where it is used (near-identity rotations dominate)."""
+    evaluated only where it is used (near-identity rotations dominate).
+    2 sqrt((2 - 2w)/S) is computed as sqrt(8 (1 - w)/S), the same double
+    (scaling by powers of two commutes with rounding), and |w| >= 1 as
+    S <= 0, which is the same set."""
     w, x, y, z = q
-    S = 1.0 - w * w
+    S = w * w
+    np.subtract(1.0, S, out=S)
     with np.errstate(divide="ignore", invalid="ignore"):
-        f = 2.0 * np.sqrt((2.0 - 2.0 * w) / S)
+        f = 1.0 - w
+        f *= 8.0
+        f /= S
+        np.sqrt(f, out=f)
         big = np.flatnonzero(S >= SLTHRESH_ACOS2SQRT)
         if big.size:
             wb = w[big]
             f[big] = 2.0 * np.arccos(wb) / np.sqrt(S[big])
-        edge = (w >= 1.0) | (w <= -1.0)
-        if edge.any():
+        edge = np.flatnonzero(S <= 0.0)
+        if edge.size:
             f[edge] = 0.0
     return (x * f, y * f, z * f)
 
