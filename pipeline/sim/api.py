@@ -30,9 +30,10 @@ import numpy as np
 from pipeline.design import Design
 from pipeline.sim.environment import Environment, load_environment
 
-#: designs are simulated in chunks of about this many voxels: big enough to
-#: amortise NumPy call overhead, small enough that the working set of a step
-#: stays in cache (see bench/bench_sim.py)
+#: designs are simulated in chunks of about this many voxels: a step costs
+#: ~1 ms of NumPy call overhead whatever its size, so chunks must be large;
+#: beyond this the step streams from memory either way and nothing is gained
+#: (measured with bench/bench_sim.py, see bench/RESULTS.md)
 DEFAULT_CHUNK_VOXELS = 16384
 
 
