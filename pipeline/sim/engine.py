@@ -14,6 +14,16 @@ One step (PHYSICS.md 2.6) is:
 All arrays are structure-of-arrays over the flat voxel / link lists of the
 whole batch (see :mod:`pipeline.sim.topology`); nothing loops over voxels,
 links or designs in Python inside a step.
+
+At population size every array pass streams from memory (~25 us per pass
+over the links of 51 designs), so the step is written to make few passes
+(bench/RESULTS.md): the axis relabelling is folded into the gathers and
+into one CSR product that sums link-end loads per voxel; bond damping is
+linear in (u, theta2), so it is carried as stored terms P(u) - P(u_prev)
+rather than as histories and differences; large-angle links (about 10-30 %)
+are aligned without trigonometry; floor friction runs on the contact set
+only. Each of these gives Voxelyze's doubles up to rounding, and the
+reference cases (tests/test_sim_reference.py) hold them to it.
 """
 
 from __future__ import annotations
