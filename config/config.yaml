@@ -52,6 +52,9 @@ protocol:                   # thesis 7.4, S8 (stages/protocol.py); lab constants
   upsample: null            # null: build.upsample (1 = cautery plan at design resolution)
   organisms: null           # null: donors.organisms_per_design (6, S9.1)
   force: false              # true: print stamped protocols even for designs that fail B1/B3
+  # build_method: stacked   # stacked (unset: the default) | dissociated (S8.2); cycle N > 1 reads
+                            #   cycle N-1's transfer/constraints.yaml, whose protocol.* keys (rule S1)
+                            #   override this section, as its build_filter.* keys override build_filter
 
 transfer:                   # thesis 7.4, S9 (stages/transfer.py); lab data layout: lab_data/README.md
   lab_dir: lab_data         # lab data root; cycle N is read from {lab_dir}/cycle{N}

@@ -18,9 +18,22 @@ Writes
                  (which original axis points up), selected (yes/no),
                  passive_fraction, min_gap_voxels, file, error
   --details      the same plus every narrow/enclosed cell (JSON); default
-                 OUT with .json
+                 OUT with .json; also the resolved settings and the
+                 constraints (id, key, applied, old, new)
   --figure/--markdown  the Fig. S4 table (default fig_s4.png / fig_s4.md
                  beside OUT)
+
+Options (``--min-gap-um`` ... ``--fallback``) come in layers, lowest first:
+built-in defaults < ``--config FILE`` (its ``build_filter:`` section) <
+``--config-json`` (the workflow passes the config section here) <
+``--constraints constraints.yaml`` (the previous cycle's transfer stage: every
+enabled ``build_filter.<option>`` constraint, e.g. G1 ``min_gap_um``, M1
+``passive_threshold``) < command-line flags -- the generator's order
+(``stages/evolve.py``, :mod:`pipeline.settings`). Each constraint is logged as
+applied (old -> new) or not applied (another stage's key, disabled,
+overridden), and listed under ``constraints`` in ``--details`` with the
+resolved ``settings`` (value and source of every option). A bad value is an
+error naming the file, the constraint id and the key.
 
 A design that fails to load or is empty gets an error row and the rest are
 judged. Files are judged as written: voxels outside the largest
@@ -48,11 +61,25 @@ from pipeline.filters.build_filter import BuildFilterConfig, GAP_RULES, judge, o
 from pipeline.filters.inputs import (DesignSlot, design_run, load_slots, order_by_robustness,
                                      read_robustness_order)
 from pipeline.io import write_csv_atomic, write_json_atomic
+from pipeline.settings import Option, Settings, boolean, choice, integer, number
 
 log = logging.getLogger("xenoloop.build_filter")
 
 COLUMNS = ["id", "run", "rank", "B1", "B2", "B3", "failed", "reason", "b1_rotation", "build_up",
            "selected", "passive_fraction", "min_gap_voxels", "file", "error"]
+
+#: the stage's options: the config schema's build_filter section, the same
+#: checks for config, constraints and flags (BuildFilterConfig checks again)
+OPTIONS = {
+    "min_gap_um": Option(number(0, lo_open=True), 100.0, "--min-gap-um"),
+    "body_length_um": Option(number(0, lo_open=True), 850.0, "--body-length-um"),
+    "min_gap_voxels": Option(integer(1, optional=True), None, "--min-gap-voxels"),
+    "gap_rule": Option(choice(*GAP_RULES), "box", "--gap-rule"),
+    "enclosed_cavities": Option(boolean(), True, "--enclosed-cavities"),
+    "passive_threshold": Option(number(0, 1, hi_open=True), 0.5, "--passive-threshold"),
+    "select": Option(integer(0), 1, "--select"),
+    "fallback": Option(choice("none", "top"), "none", "--fallback"),
+}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -65,24 +92,29 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="robustness CSV: judge designs in its rank order and report its rank")
     p.add_argument("--selected-dir", type=Path, default=None,
                    help="write the selected designs here, in build orientation")
-    p.add_argument("--select", type=int, default=1, help="how many passing designs to select (1)")
-    p.add_argument("--fallback", choices=["none", "top"], default="none",
+    p.add_argument("--select", type=int, default=None, help="how many passing designs to select (1)")
+    p.add_argument("--fallback", choices=["none", "top"], default=None,
                    help="when fewer than --select designs pass: none (select nothing more; the "
-                        "paper's rule) or top (also pass on the best-ranked failing designs, "
+                        "paper's rule; default) or top (also pass on the best-ranked failing designs, "
                         "marked selected=fallback and extra.build.forced, so the realizability "
                         "stage prints protocols stamped 'not buildable')")
     p.add_argument("--details", type=Path, default=None, help="details JSON (default OUT.json)")
     p.add_argument("--figure", type=Path, default=None, help="Fig. S4 PNG (default fig_s4.png beside OUT)")
     p.add_argument("--markdown", type=Path, default=None, help="Fig. S4 Markdown (default fig_s4.md)")
-    p.add_argument("--min-gap-um", type=float, default=100.0, help="smallest stable concavity (100 um)")
-    p.add_argument("--body-length-um", type=float, default=850.0, help="organism length (850 um)")
+    p.add_argument("--config", type=Path, default=None, help="workflow config YAML (its build_filter: section)")
+    p.add_argument("--config-json", default=None,
+                   help="build filter settings as a JSON object (the workflow's build_filter section)")
+    p.add_argument("--constraints", type=Path, default=None,
+                   help="constraints.yaml from the previous cycle's transfer stage (build_filter.* keys)")
+    p.add_argument("--min-gap-um", type=float, default=None, help="smallest stable concavity (100 um)")
+    p.add_argument("--body-length-um", type=float, default=None, help="organism length (850 um)")
     p.add_argument("--min-gap-voxels", type=int, default=None,
                    help="fixed minimal gap width in voxels (overrides the um computation)")
-    p.add_argument("--gap-rule", choices=GAP_RULES, default="box",
+    p.add_argument("--gap-rule", choices=GAP_RULES, default=None,
                    help="box: every empty cell fits an empty w-cube (default); axis: axis runs only")
-    p.add_argument("--enclosed-cavities", action=argparse.BooleanOptionalAction, default=True,
+    p.add_argument("--enclosed-cavities", action=argparse.BooleanOptionalAction, default=None,
                    help="enclosed cavities fail B2 (default on)")
-    p.add_argument("--passive-threshold", type=float, default=0.5,
+    p.add_argument("--passive-threshold", type=float, default=None,
                    help="B3: passive fraction must be strictly above this (0.5)")
     p.set_defaults(func=main)
 
@@ -145,10 +177,15 @@ def _forced(design: Design, verdict) -> Design:
 def main(args: argparse.Namespace) -> int:
     from pipeline.filters.figures import render_fig_s4
 
-    cfg = BuildFilterConfig(min_gap_um=args.min_gap_um, body_length_um=args.body_length_um,
-                            min_gap_voxels=args.min_gap_voxels, gap_rule=args.gap_rule,
-                            enclosed_cavities=args.enclosed_cavities,
-                            passive_threshold=args.passive_threshold)
+    settings = resolve_settings(args)
+    for line in settings.constraint_log_lines():
+        log.info("%s", line)
+    opt = settings.values
+    cfg = BuildFilterConfig(min_gap_um=opt["min_gap_um"], body_length_um=opt["body_length_um"],
+                            min_gap_voxels=opt["min_gap_voxels"], gap_rule=opt["gap_rule"],
+                            enclosed_cavities=opt["enclosed_cavities"],
+                            passive_threshold=opt["passive_threshold"])
+    n_select, fallback = opt["select"], opt["fallback"]
     slots = load_slots(args.designs, keep_largest=False)  # judge the file as written
     if args.robustness is not None:
         ordered = order_by_robustness(slots, read_robustness_order(args.robustness))
@@ -168,17 +205,17 @@ def main(args: argparse.Namespace) -> int:
         details.append(_details(slot, rank, v, err))
         log.info("judged %s: %s", slot.path, err or (", ".join(v.failed) or "passes B1-B3"))
 
-    chosen = select(verdicts, args.select)
+    chosen = select(verdicts, n_select)
     selected_designs = []
     for i in chosen:
         rows[i]["selected"] = details[i]["selected"] = "yes"
         slot = ordered[i][0]
         selected_designs.append(orient_for_build(slot.design, verdicts[i].rotation))
-    if args.select > 0 and len(chosen) < args.select:
-        log.warning("only %d of the %d requested designs pass B1-B3", len(chosen), args.select)
-        if args.fallback == "top":
+    if n_select > 0 and len(chosen) < n_select:
+        log.warning("only %d of the %d requested designs pass B1-B3", len(chosen), n_select)
+        if fallback == "top":
             spare = [i for i, v in enumerate(verdicts) if v is not None and i not in chosen]
-            for i in spare[: args.select - len(chosen)]:
+            for i in spare[: n_select - len(chosen)]:
                 rows[i]["selected"] = details[i]["selected"] = "fallback"
                 slot = ordered[i][0]
                 selected_designs.append(_forced(slot.design, verdicts[i]))
@@ -187,7 +224,10 @@ def main(args: argparse.Namespace) -> int:
 
     write_csv_atomic(args.out, COLUMNS, rows)
     write_json_atomic(args.details or args.out.with_suffix(".json"),
-                      {"config": asdict(cfg), "designs": details}, indent=1)
+                      {"config": asdict(cfg), "settings": settings.table(),
+                       "constraints_file": settings.constraints_file,
+                       "constraints": [_constraint_record(r) for r in settings.constraints],
+                       "designs": details}, indent=1)
     render_fig_s4(rows, args.figure or args.out.with_name("fig_s4.png"),
                   args.markdown or args.out.with_name("fig_s4.md"))
     if args.selected_dir is not None:
@@ -197,6 +237,23 @@ def main(args: argparse.Namespace) -> int:
     log.info("wrote %s (%d judged, %d errors, %d selected)", args.out, n_ok, len(rows) - n_ok,
              len(chosen))
     return 0 if n_ok or not rows else 1
+
+
+def resolve_settings(args: argparse.Namespace) -> Settings:
+    """defaults < --config < --config-json < --constraints < flags."""
+    s = Settings("build_filter", OPTIONS)
+    if args.config is not None:
+        s.update_file(args.config)
+    if args.config_json:
+        s.update_json(args.config_json)
+    if args.constraints is not None:
+        s.apply_constraints(args.constraints)
+    s.update_flags({name: getattr(args, name) for name in OPTIONS})
+    return s
+
+
+def _constraint_record(r: dict) -> dict:
+    return {k: r[k] for k in ("id", "rule", "key", "value", "enabled", "applied", "status", "old", "new")}
 
 
 def _row(slot: DesignSlot, rank: str, v, err: str | None) -> dict:

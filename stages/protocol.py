@@ -11,6 +11,27 @@ A design that failed the build filter (its row in ``--build-filter``, or the
 B1/B3 checks the layering depends on) is refused with the reason (exit 3)
 and nothing is written, unless ``--force``, which stamps every page
 "not buildable: B… failed".
+
+Build method (thesis S8.2): ``stacked`` tissue layers (default; the
+thesis's method for movement assays, about ten times the organisms per unit
+time) or ``dissociated`` cells placed by design location in a 1 mm well
+(slower, more precise tissue placement). Both layering plans are printed;
+the front page names the one to follow and why (default, config, constraint
+id with its rationale and evidence, or the command line), its section is
+marked as the one to follow, ``layers.csv`` marks its rows ``chosen = yes``,
+``budget.csv`` opens with it and the lab-data templates record it
+(``build_method``).
+
+Options (``--constants``, ``--body-length-um``, ``--upsample``,
+``--organisms``, ``--force``, ``--build-method``) come in layers, lowest
+first: built-in defaults < ``--config FILE`` (its ``protocol:`` section) <
+``--config-json`` (the workflow passes the config section here) <
+``--constraints constraints.yaml`` (the previous cycle's transfer stage: every
+enabled ``protocol.<option>`` constraint, e.g. S1 ``build_method =
+dissociated``) < command-line flags -- the generator's order
+(``stages/evolve.py``, :mod:`pipeline.settings`). Each constraint is logged
+as applied or not applied (another stage's key, disabled, overridden); a bad
+value is an error naming the file, the constraint id and the key.
 """
 
 from __future__ import annotations
@@ -24,10 +45,22 @@ from pipeline.design import load_design
 from pipeline.protocol.constants import load_constants
 from pipeline.protocol.imaging_plan import write_lab_templates
 from pipeline.protocol.pdf import render_pdf
-from pipeline.protocol.plan import make_plan, write_csvs
+from pipeline.protocol.plan import BUILD_METHODS, MethodChoice, make_plan, write_csvs
+from pipeline.settings import Option, Settings, boolean, choice, integer, number, text
 
 log = logging.getLogger("xenoloop.protocol")
 EXIT_REFUSED = 3
+
+#: the stage's options (the config schema's protocol section); the same
+#: checks for config, constraints and flags
+OPTIONS = {
+    "constants": Option(text(optional=True), None, "--constants"),
+    "body_length_um": Option(number(0, lo_open=True, optional=True), None, "--body-length-um"),
+    "upsample": Option(integer(1, optional=True), None, "--upsample"),
+    "organisms": Option(integer(1, optional=True), None, "--organisms"),
+    "force": Option(boolean(), False, "--force"),
+    "build_method": Option(choice(*BUILD_METHODS), "stacked", "--build-method"),
+}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -35,34 +68,98 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("design", type=Path, help="*.design.json (build orientation: z = 0 ventral)")
     p.add_argument("--out", type=Path, required=True, help="output directory")
-    p.add_argument("--force", action="store_true", help="write it even if not buildable (stamped)")
+    p.add_argument("--force", action="store_true", default=None,
+                   help="write it even if not buildable (stamped)")
     p.add_argument("--build-filter", type=Path, default=None, help="build_filter.csv with this design's row")
     p.add_argument("--constants", type=Path, default=None,
                    help="protocols/ directory or lab_constants.yaml (default: the shipped protocols/)")
     p.add_argument("--body-length-um", type=float, default=None, help="override scale.body_length_um")
     p.add_argument("--upsample", type=int, default=None, help="override build.upsample (cautery plan resolution)")
     p.add_argument("--organisms", type=int, default=None, help="override donors.organisms_per_design")
+    p.add_argument("--build-method", choices=BUILD_METHODS, default=None,
+                   help="layering plan to follow: stacked tissue layers (default) or dissociated cells (S8.2)")
     p.add_argument("--cycle", type=int, default=None, help="design-manufacture cycle (default: provenance.cycle or 1)")
+    p.add_argument("--config", type=Path, default=None, help="workflow config YAML (its protocol: section)")
+    p.add_argument("--config-json", default=None,
+                   help="protocol settings as a JSON object (the workflow's protocol section)")
+    p.add_argument("--constraints", type=Path, default=None,
+                   help="constraints.yaml from the previous cycle's transfer stage (protocol.* keys)")
     p.set_defaults(func=main)
 
 
+def resolve_settings(args: argparse.Namespace) -> Settings:
+    """defaults < --config < --config-json < --constraints < flags."""
+    s = Settings("protocol", OPTIONS)
+    if args.config is not None:
+        s.update_file(args.config)
+    if args.config_json:
+        s.update_json(args.config_json)
+    if args.constraints is not None:
+        s.apply_constraints(args.constraints)
+    flags = {name: getattr(args, name) for name in OPTIONS}
+    if flags["constants"] is not None:
+        flags["constants"] = str(flags["constants"])
+    s.update_flags(flags)
+    return s
+
+
+def method_choice(s: Settings) -> MethodChoice:
+    """The build method and why, for the front page."""
+    method, source = s.values["build_method"], s.sources["build_method"]
+    rec = next((r for r in s.constraints if r["applied"] and r["key"] == "protocol.build_method"), None)
+    if rec is not None:
+        return MethodChoice(method, "constraint", constraint_id=rec["id"], rule=rec.get("rule") or "",
+                            rationale=str(rec.get("rationale") or ""), evidence=_evidence_text(rec.get("evidence")),
+                            file=s.constraints_file or "")
+    overridden = [r for r in s.constraints if r["key"] == "protocol.build_method" and not r["applied"]]
+    note = "; ".join(f"constraint {r['id']} (protocol.build_method = {r['value']}) {r['status']}" for r in overridden)
+    if source == "default":
+        return MethodChoice(method, "default", note=note)
+    if source.startswith("command line"):
+        return MethodChoice(method, "command line", detail="--build-method", note=note)
+    return MethodChoice(method, "config", detail=source, note=note)
+
+
+def _evidence_text(ev) -> str:
+    if not isinstance(ev, dict):
+        return "" if ev is None else str(ev)
+    text = ""
+    if "metric" in ev and "value" in ev:
+        text = f"{ev['metric']} = {ev['value']:.4g}" if isinstance(ev["value"], (int, float)) else \
+            f"{ev['metric']} = {ev['value']}"
+        if "comparison" in ev and "threshold" in ev:
+            text += f" {ev['comparison']} {ev['threshold']}"
+    orgs = ev.get("organisms") or []
+    if orgs:
+        text += f" ({len(orgs)} organism{'s' if len(orgs) != 1 else ''}: {', '.join(map(str, orgs[:4]))}" \
+                f"{', …' if len(orgs) > 4 else ''})"
+    return text.strip()
+
+
 def main(args: argparse.Namespace) -> int:
-    c = load_constants(args.constants).with_overrides(**{
-        "scale.body_length_um": args.body_length_um, "build.upsample": args.upsample,
-        "donors.organisms_per_design": args.organisms})
-    if args.organisms is not None:
+    s = resolve_settings(args)
+    for line in s.constraint_log_lines():
+        log.info("%s", line)
+    opt = s.values
+    c = load_constants(opt["constants"]).with_overrides(**{
+        "scale.body_length_um": opt["body_length_um"], "build.upsample": opt["upsample"],
+        "donors.organisms_per_design": opt["organisms"]})
+    if opt["organisms"] is not None:
         from pipeline.protocol.constants import Constant
-        c.imaging["organisms"] = Constant(args.organisms, "", "override (--organisms)")
+        c.imaging["organisms"] = Constant(opt["organisms"], "", f"override ({s.sources['organisms']})")
+    force = bool(opt["force"])
+    method = method_choice(s)
     design = load_design(args.design)
     log.info("read %s (%d voxels) and lab constants from %s", args.design, design.n_voxels, c.directory)
-    plan = make_plan(design, c, build_filter_csv=args.build_filter, cycle=args.cycle)
+    plan = make_plan(design, c, build_filter_csv=args.build_filter, cycle=args.cycle, method=method,
+                     constraints=s.constraints)
     # a design the build filter passed on with --fallback top carries
     # extra.build.forced: print it, stamped, as --force would
     forced = bool((design.extra.get("build") or {}).get("forced"))
-    if plan.verdict.failed and forced and not args.force:
+    if plan.verdict.failed and forced and not force:
         log.warning("%s: passed on by the build filter's fallback although it fails %s: "
                     "printing a stamped protocol", design.id, ", ".join(plan.verdict.failed))
-    if plan.verdict.failed and not (args.force or forced):
+    if plan.verdict.failed and not (force or forced):
         print(f"xenoloop protocol: refused: design {design.id} is {plan.verdict.stamp()} ({args.design}): "
               + "; ".join(plan.verdict.reasons) + " (use --force to print a stamped protocol)", file=sys.stderr)
         return EXIT_REFUSED
@@ -74,6 +171,7 @@ def main(args: argparse.Namespace) -> int:
     files.append(out / "protocol.pdf")
     for n in plan.notes:
         log.warning("%s: %s", design.id, n)
-    log.info("wrote %s (%d pages) and %d other files to %s%s", out / "protocol.pdf", pages, len(files) - 1, out,
+    log.info("wrote %s (%d pages, build method %s: %s) and %d other files to %s%s", out / "protocol.pdf", pages,
+             method.method, method.why_short(), len(files) - 1, out,
              f" [{plan.verdict.stamp()}]" if plan.verdict.failed else "")
     return 0

@@ -17,7 +17,8 @@ into ``--out``:
 ``constraints.yaml``   constraints for the next cycle with their evidence
 ``next_cycle.yaml``    the environment/generator/build_filter/protocol settings
                        with the enabled constraints applied (a preview; the
-                       generator itself reads constraints.yaml)
+                       next cycle's generator, build filter and protocol
+                       stage read constraints.yaml themselves)
 ``report.md``, ``errors.json``  what was read, what could not be and why
 
 Steps (Snakemake runs them as separate jobs so new pictures rescore only

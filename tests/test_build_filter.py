@@ -503,3 +503,79 @@ def test_fallback_top_passes_on_best_failing_design_stamped(tmp_path):
     proto = tmp_path / "proto"
     assert cli(["protocol", str(picked), "--out", str(proto), "--build-filter", str(out)]) == 0
     assert (proto / "protocol.pdf").exists()
+
+
+# ---------------------------------------------------------------- constraints fed back (Fig. 7.1)
+def _constraints(tmp_path, *items):
+    import yaml
+    p = tmp_path / "constraints.yaml"
+    p.write_text(yaml.safe_dump({"format": "xenoloop.constraints/1", "cycle": 1, "constraints": list(items)}))
+    return p
+
+
+M1 = {"id": "more-passive-tissue", "rule": "M1", "key": "build_filter.passive_threshold", "value": 0.8,
+      "enabled": True}
+
+
+def test_constraints_raise_passive_threshold_and_are_reported(tmp_path, caplog):
+    """The transfer stage's M1 constraint makes a design that passed B3 (78 %
+    passive > 50 %) fail it (78 % is not above 80 %); a vetoed G1 and the
+    other stages' keys are reported, not applied; config < constraints < flags."""
+    f = _good(tmp_path)                                   # 112 of 144 voxels passive
+    cons = _constraints(tmp_path, M1,
+                        {"id": "wider-minimal-gap", "rule": "G1", "key": "build_filter.min_gap_um",
+                         "value": 500.0, "enabled": False},
+                        {"id": "precise-build-method", "rule": "S1", "key": "protocol.build_method",
+                         "value": "dissociated", "enabled": True},
+                        {"id": "aqueous-environment", "rule": "C1", "key": "environment", "value": "water"})
+    out = tmp_path / "bf.csv"
+    assert cli(["build-filter", str(f), "--out", str(out)]) == 0
+    assert read_csv(out)[0]["B3"] == "pass"
+    with caplog.at_level("INFO", logger="xenoloop.build_filter"):
+        assert cli(["build-filter", str(f), "--out", str(out), "--config-json", '{"passive_threshold": 0.5}',
+                    "--constraints", str(cons)]) == 0
+    row = read_csv(out)[0]
+    assert (row["B3"], row["failed"], row["selected"]) == ("fail", "B3", "no")
+    assert "not more than 80%" in row["reason"]
+    details = json.loads(out.with_suffix(".json").read_text())
+    assert details["config"]["passive_threshold"] == 0.8 and details["config"]["min_gap_um"] == 100.0
+    assert details["settings"]["passive_threshold"] == {"value": 0.8, "source": "constraint more-passive-tissue"}
+    assert details["constraints_file"] == str(cons)
+    rep = {r["id"]: r for r in details["constraints"]}
+    assert rep["more-passive-tissue"]["applied"] is True
+    assert (rep["more-passive-tissue"]["old"], rep["more-passive-tissue"]["new"]) == (0.5, 0.8)
+    assert rep["more-passive-tissue"]["key"] == "build_filter.passive_threshold"
+    assert rep["wider-minimal-gap"]["applied"] is False and "disabled" in rep["wider-minimal-gap"]["status"]
+    assert "protocol stage" in rep["precise-build-method"]["status"]
+    assert "generator" in rep["aqueous-environment"]["status"]
+    logged = caplog.text
+    assert "more-passive-tissue (build_filter.passive_threshold): applied, 0.5 -> 0.8" in logged
+    assert "wider-minimal-gap" in logged and "disabled" in logged
+    # a flag typed by hand beats the constraint, which is then reported as overridden
+    assert cli(["build-filter", str(f), "--out", str(out), "--constraints", str(cons),
+                "--passive-threshold", "0.5"]) == 0
+    assert read_csv(out)[0]["B3"] == "pass"
+    rep = {r["id"]: r for r in json.loads(out.with_suffix(".json").read_text())["constraints"]}
+    assert rep["more-passive-tissue"]["applied"] is False
+    assert "overridden by command line (--passive-threshold)" in rep["more-passive-tissue"]["status"]
+
+
+@pytest.mark.parametrize("key, value, problem", [
+    ("build_filter.passive_threshold", "lots", "must be a finite number"),
+    ("build_filter.passive_threshold", 1.0, "must be < 1"),
+    ("build_filter.min_gap_um", -5, "must be > 0"),
+    ("build_filter.gap_rule", "diagonal", "must be one of"),
+    ("build_filter.min_gap_width", 3, "unknown build_filter option"),
+])
+def test_bad_constraint_value_names_file_id_and_key(tmp_path, capsys, key, value, problem):
+    f = _good(tmp_path)
+    cons = _constraints(tmp_path, {"id": "hand-edited", "key": key, "value": value})
+    out = tmp_path / "bf.csv"
+    assert cli(["build-filter", str(f), "--out", str(out), "--constraints", str(cons)]) == 1
+    err = capsys.readouterr().err
+    assert str(cons) in err and "hand-edited" in err and f"'{key}'" in err and problem in err, err
+    assert not out.exists()
+    # a disabled constraint is not read for its value
+    cons = _constraints(tmp_path, {"id": "hand-edited", "key": key, "value": value, "enabled": False})
+    assert cli(["build-filter", str(f), "--out", str(out), "--constraints", str(cons)]) == 0
+    assert read_csv(out)[0]["failed"] == ""

@@ -164,3 +164,112 @@ def test_same_inputs_same_bytes(built, tmp_path):
     assert rc == 0
     for f in ("protocol.pdf", "layers.csv", "cuts.csv", "schedule.csv", "reagents.csv"):
         assert (out / f).read_bytes() == (built / f).read_bytes(), f
+
+
+# -------------------------------------------------- build method (S8.2), from a flag or a constraint
+S1 = {"id": "precise-build-method", "rule": "S1", "key": "protocol.build_method", "value": "dissociated",
+      "enabled": True,
+      "rationale": "Structural error exceeds the paper's 38 % of the body diameter (S9.1): build with "
+                   "dissociated cells placed by design location (S8.2).",
+      "evidence": {"metric": "structural_error_fraction", "value": 0.47, "threshold": 0.38, "comparison": ">",
+                   "organisms": ["c1-r007-o01", "c1-r007-o02"]}}
+
+
+def _constraints(tmp_path, *items):
+    (tmp_path / "constraints.yaml").write_text(yaml.safe_dump(
+        {"format": "xenoloop.constraints/1", "cycle": 1, "constraints": list(items)}))
+    return "constraints.yaml"                      # relative: _run works in tmp_path
+
+
+def _front(pdf):
+    return " ".join(subprocess.run(["pdftotext", "-f", "1", "-l", "1", str(pdf), "-"], capture_output=True,
+                                   text=True, check=True).stdout.split())
+
+
+def _method_outputs(out):
+    meta = yaml.safe_load((out / "lab_templates" / "cycle1" / "c1-r007-o01" / "metadata.yaml").read_text())
+    with open(out / "layers.csv") as fh:
+        layers = list(csv.DictReader(fh))
+    with open(out / "budget.csv") as fh:
+        budget = list(csv.DictReader(fh))
+    return meta["build_method"], {r["method"] for r in layers if r["chosen"] == "yes"}, budget[0]
+
+
+@needs_poppler
+def test_default_build_method_is_stacked_and_said_so(built):
+    front = _front(built / "protocol.pdf")
+    assert "Build method: stacked tissue layers — follow section 4" in front
+    assert "Why: default" in front
+    method, chosen, first = _method_outputs(built)
+    assert method == "stacked" and chosen == {"stacked"}
+    assert (first["quantity"], first["value"]) == ("build method", "stacked")
+
+
+@needs_poppler
+def test_build_method_flag_dissociated(tmp_path):
+    rc, out = _run(tmp_path, buildable(), "--build-method", "dissociated")
+    assert rc == 0
+    front = _front(out / "protocol.pdf")
+    assert "Build method: dissociated cells — follow section 5" in front
+    assert "set on the command line (--build-method)" in front
+    method, chosen, first = _method_outputs(out)
+    assert method == "dissociated" and chosen == {"dissociated"}
+    assert (first["quantity"], first["value"]) == ("build method", "dissociated")
+    text = " ".join(_text(out / "protocol.pdf").split())
+    assert "Layering (b): dissociated cells in a 1 mm well FOLLOW THIS METHOD" in text
+    assert "Layering (a): stacked tissue layers Alternative method, for reference only" in text
+
+
+@needs_poppler
+def test_constraint_sets_build_method_and_front_page_says_why(tmp_path):
+    cons = _constraints(tmp_path, S1, {"id": "more-passive-tissue", "key": "build_filter.passive_threshold",
+                                       "value": 0.6})
+    rc, out = _run(tmp_path, buildable(), "--constraints", cons)
+    assert rc == 0
+    front = _front(out / "protocol.pdf")
+    assert "Build method: dissociated cells — follow section 5" in front
+    assert "constraint precise-build-method (rule S1, constraints.yaml)" in front
+    assert "Structural error exceeds the paper's 38 %" in front                  # its rationale
+    assert "structural_error_fraction = 0.47 > 0.38" in front                    # and evidence
+    assert "1 constraint for other stages (not read here)" in front
+    assert _method_outputs(out)[:2] == ("dissociated", {"dissociated"})
+    # same inputs, same bytes (the front page's reason included)
+    again = tmp_path / "again"
+    again.mkdir()
+    _constraints(again, S1, {"id": "more-passive-tissue", "key": "build_filter.passive_threshold", "value": 0.6})
+    assert _run(again, buildable(), "--constraints", cons)[0] == 0
+    assert (again / "out" / "protocol.pdf").read_bytes() == (out / "protocol.pdf").read_bytes()
+
+
+def test_method_precedence_config_constraint_flag(tmp_path):
+    """config < constraints < flags; a vetoed constraint is not applied."""
+    import argparse
+
+    from stages.protocol import method_choice, resolve_settings
+
+    def choose(*argv):
+        p = argparse.ArgumentParser()
+        from stages.protocol import register
+        register(p.add_subparsers())
+        return method_choice(resolve_settings(p.parse_args(["protocol", "d.json", "--out", "o", *argv])))
+
+    cons = str(tmp_path / _constraints(tmp_path, S1))
+    assert choose().method == "stacked" and choose().source == "default"
+    m = choose("--config-json", '{"build_method": "stacked", "force": false}', "--constraints", cons)
+    assert (m.method, m.source, m.constraint_id) == ("dissociated", "constraint", "precise-build-method")
+    m = choose("--constraints", cons, "--build-method", "stacked")
+    assert (m.method, m.source) == ("stacked", "command line") and "overridden by command line" in m.note
+    _constraints(tmp_path, {**S1, "enabled": False})
+    m = choose("--constraints", cons)
+    assert (m.method, m.source) == ("stacked", "default") and "disabled" in m.why()
+    m = choose("--config-json", '{"build_method": "dissociated"}')
+    assert (m.method, m.source) == ("dissociated", "config")
+
+
+def test_bad_build_method_constraint_names_file_id_and_key(tmp_path, capsys):
+    cons = _constraints(tmp_path, {**S1, "value": "glued"})
+    rc, out = _run(tmp_path, buildable(), "--constraints", cons)
+    err = capsys.readouterr().err
+    assert rc == 1 and not out.exists()
+    assert "constraints.yaml" in err and "precise-build-method" in err and "'protocol.build_method'" in err
+    assert "stacked" in err and "glued" in err

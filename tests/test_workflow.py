@@ -1,5 +1,6 @@
 """The workflow as a whole (issue 8): config validation at start-up, and
-resume after killing snakemake mid-cycle without redoing finished runs."""
+resume after killing snakemake mid-cycle without redoing finished runs, and
+cycle N's build filter and protocol jobs reading cycle N-1's constraints."""
 
 import os
 import signal
@@ -8,7 +9,6 @@ import sys
 import time
 from pathlib import Path
 
-import pytest
 
 ROOT = Path(__file__).parents[1]
 TINY = ("generator={runs: 3, generations: 6, population: 4, seconds: 1.0, settle: 0.2, "
@@ -68,3 +68,67 @@ def test_kill_and_rerun_resumes_without_redoing_finished_runs(tmp_path):
     assert runs == ["run1", "run2", "run3"]
     p = _snakemake(tmp_path, "-n", "--config", TINY, target=target)
     assert p.returncode == 0 and "Nothing to be done" in (p.stdout + p.stderr)
+
+
+def _jobs(dry_run_stdout):
+    """{(rule, cycle): (input line, shell command)} from `snakemake -n -p`."""
+    import re
+
+    jobs, cur = {}, None
+    for line in dry_run_stdout.splitlines():
+        m = re.match(r"^(?:rule|checkpoint|localrule) (\w+):$", line.strip())
+        if m:
+            cur = {"rule": m.group(1), "input": "", "shell": "", "cycle": None}
+        elif cur is not None and line.strip().startswith("input:"):
+            cur["input"] = line.strip()
+        elif cur is not None and line.strip().startswith("wildcards:"):
+            c = re.search(r"cycle=(\d+)", line)
+            cur["cycle"] = int(c.group(1)) if c else None
+        elif cur is not None and line.startswith("Shell command:"):
+            cur["shell"] = line
+            jobs[(cur["rule"], cur["cycle"])] = cur
+            cur = None
+    return jobs
+
+
+def test_cycle2_build_filter_and_protocol_read_cycle1_constraints(tmp_path):
+    """Cycle N > 1's build filter and protocol jobs take cycle N-1's
+    transfer/constraints.yaml as an input and pass it on (as the generator's
+    runs do); the config sections go in as --config-json, below it."""
+    import numpy as np
+    import yaml
+
+    from pipeline.design import make_design
+
+    body = np.ones((6, 6, 4), np.int8)
+    body[1:-1, 1:-1, 1:-1] = 2
+    for cycle in (1, 2):
+        d = tmp_path / f"results/cycle{cycle}/champions/designs"
+        d.mkdir(parents=True)
+        make_design(body, id=f"c{cycle}-r001").save(d / f"c{cycle}-r001.design.json")
+    sel = tmp_path / "results/cycle2/build_filter/selected"      # as the checkpoint left it
+    sel.mkdir(parents=True)
+    make_design(body, id="c2-r001").save(sel / "c2-r001.design.json")
+    (sel.parent / "build_filter.csv").write_text("id,selected\nc2-r001,yes\n")
+    cons = tmp_path / "results/cycle1/transfer/constraints.yaml"
+    cons.parent.mkdir(parents=True)
+    cons.write_text(yaml.safe_dump({"format": "xenoloop.constraints/1", "cycle": 1, "constraints": [
+        {"id": "precise-build-method", "key": "protocol.build_method", "value": "dissociated"}]}))
+    targets = ["results/cycle1/build_filter/build_filter.csv", "results/cycle2/build_filter/build_filter.csv",
+               "results/cycle2/protocols/c2-r001/protocol.pdf"]
+    cmd = [sys.executable, "-m", "snakemake", *targets, "--snakefile", str(ROOT / "Snakefile"),
+           "--directory", str(tmp_path), "--configfile", str(ROOT / "config/config.yaml"), "--cores", "1",
+           "-n", "-p", "--config", "protocol={build_method: stacked}"]    # --config last: it takes every word
+    p = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=170)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    jobs = _jobs(p.stdout)
+    want = "results/cycle1/transfer/constraints.yaml"
+    for rule in ("build_filter", "protocol"):
+        job = jobs[(rule, 2)]
+        assert want in job["input"], job
+        assert f"--constraints {want}" in job["shell"], job
+        assert "--config-json" in job["shell"]
+    assert '"build_method": "stacked"' in jobs[("protocol", 2)]["shell"]
+    assert '"passive_threshold": 0.5' in jobs[("build_filter", 2)]["shell"]
+    first = jobs[("build_filter", 1)]                  # cycle 1 has nothing fed back
+    assert "constraints" not in first["input"] and "--constraints" not in first["shell"]

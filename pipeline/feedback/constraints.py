@@ -50,6 +50,14 @@ Metrics (computed by ``stages/transfer.py``):
                                contractile share of the tissue pixels
 ``structural_error_fraction``  mean structural error / organism diameter
 
+Cycle N+1 reads cycle N's ``constraints.yaml`` (the workflow makes it an
+input of those jobs): the generator its ``environment`` and ``generator.*``
+keys (``stages/evolve.py --constraints``), the build filter its
+``build_filter.*`` keys and the protocol stage its ``protocol.*`` keys
+(``--constraints`` of each; :mod:`pipeline.settings`). Each applies only its
+own keys, reports the others as not applied, and ranks the constraints
+above the config and below command-line flags.
+
 A person edits ``constraints.yaml`` or vetoes a constraint with
 ``enabled: false`` before the next cycle runs. Decisions that must survive
 a rerun of the transfer stage go in ``lab_data/cycle{N}/constraints.review.yaml``

@@ -28,7 +28,7 @@ from pipeline.protocol import figures
 from pipeline.protocol.imaging_plan import (IMAGE_NAME, LAB_DATA_ROOT, METADATA_FILE, ORGANISM_DIR, TRACK_COLUMNS,
                                             TRACK_NAME)
 from pipeline.protocol.layering import CARDIAC, EPIDERMIS
-from pipeline.protocol.plan import ProtocolPlan, budget_rows
+from pipeline.protocol.plan import METHOD_SECTIONS, METHOD_TITLES, ProtocolPlan, budget_rows
 
 #: fixed creation date -> same plan, same PDF bytes (thesis publication, PNAS 2020-01-13)
 CREATION_DATE = _dt.datetime(2020, 1, 13, tzinfo=_dt.timezone.utc)
@@ -47,9 +47,9 @@ def _font_files() -> tuple[Path, Path]:
 
 
 class ProtocolPDF(FPDF):
-    def __init__(self, design_id: str, stamp: str):
+    def __init__(self, design_id: str, stamp: str, method: str = ""):
         super().__init__(orientation="P", unit="mm", format="A4")
-        self.design_id, self.stamp = design_id, stamp
+        self.design_id, self.stamp, self.method = design_id, stamp, method
         reg, bold = _font_files()
         self.add_font("DejaVu", "", str(reg))
         self.add_font("DejaVu", "B", str(bold))
@@ -65,7 +65,8 @@ class ProtocolPDF(FPDF):
         self.set_font("DejaVu", "", 7.5)
         self.set_text_color(90, 90, 90)
         self.set_xy(self.l_margin, 7)
-        self.cell(self.epw / 2, 4, f"xenoloop realizability protocol · {self.design_id}")
+        self.cell(self.epw / 2, 4, f"xenoloop realizability protocol · {self.design_id}"
+                  + (f" · {self.method} build" if self.method else ""))
         if self.stamp:
             self.set_text_color(200, 0, 0)
             self.set_font("DejaVu", "B", 8)
@@ -162,7 +163,7 @@ def render_pdf(plan: ProtocolPlan, path: Path, design_source: str = "") -> int:
         tmpd = Path(tmp)
         img = figures.render_design(plan.body, tmpd / "design.png", plan.scale.um_per_voxel)
         for width in (170, 140, 110, 80):   # keep the front page on one page (long provenance)
-            pdf = ProtocolPDF(plan.design.id, stamp)
+            pdf = ProtocolPDF(plan.design.id, stamp, plan.build_method)
             _front(pdf, plan, img, width, design_source)
             if pdf.page_no() == 1:
                 break
@@ -201,6 +202,7 @@ def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source
         pdf.set_draw_color(0, 0, 0)
         pdf.set_text_color(0, 0, 0)
         pdf.ln(2)
+    _method_box(pdf, plan)
     pdf.picture(img, width)
     prov = plan.design.provenance or {}
     rows = [["design id", plan.design.id], ["design file", source or (plan.design.source or "")],
@@ -210,6 +212,11 @@ def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source
         text = str(v)
         rows.append([f"provenance.{k}", text if len(text) <= 110 else text[:107] + "…"])
     rows.append(["build orientation", plan.orientation])
+    rows.append(["build method", f"{plan.method.title} (section {plan.method.section}); chosen by "
+                                 f"{plan.method.why_short()}"])
+    cons = _constraints_text(plan)
+    if cons:
+        rows.append(["constraints", cons])
     if plan.verdict.notes:
         rows.append(["build filter", "; ".join(plan.verdict.notes)])
     rows.append(["buildability (B1 layers, B3 passive)", "buildable" if not plan.verdict.failed
@@ -220,13 +227,77 @@ def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source
                       f"contractile, ≈{b.body_cells} cells"],
              ["aggregate", f"{b.aggregate_diameter_um:.0f} µm sphere, ≈{b.aggregate_cells} cells; "
                            f"{len(plan.shaping.cuts)} cuts"],
-             ["stacked layers", f"{len(plan.bands)} bands ventral → dorsal"]]
+             ["stacked layers", f"{len(plan.bands)} bands ventral → dorsal"
+                                + (" (the method to follow)" if plan.build_method == "stacked" else " (alternative)")],
+             ["dissociated cells", f"{len(plan.slices)} slices ventral → dorsal"
+                                   + (" (the method to follow)" if plan.build_method == "dissociated"
+                                      else " (alternative)")]]
     pdf.table_rows(["item", "value"], rows, (45, 135), size=7.5)
+    follow = {m: " [follow]" if m == plan.build_method else " [alternative]" for m in ("stacked", "dissociated")}
     pdf.para("Contents: 1 front page · 2 scale and material budget · 3 schedule · 4 layering (a) stacked "
-             "tissue layers · 5 layering (b) dissociated cells · 6 shaping (cautery) plan · 7 media, reagents, "
+             f"tissue layers{follow['stacked']} · 5 layering (b) dissociated cells{follow['dissociated']} · "
+             "6 shaping (cautery) plan · 7 media, reagents, "
              "tools, imaging equipment · 8 imaging and tracking plan. Tick each box as the step is done. "
              "Coordinates are µm from the lower corner of the design's bounding box; z = 0 is the ventral "
              "surface (the side resting on the dish).", size=7.5, h=3.8)
+
+
+TEAL = (0, 110, 100)
+
+
+def _method_box(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
+    """The build method to follow and why, framed, under the title."""
+    m = plan.method
+    letter = {"stacked": "a", "dissociated": "b"}
+    x, w, y0 = pdf.l_margin, pdf.epw, pdf.get_y()
+    pdf.set_xy(x + 3, y0 + 2)
+    pdf.set_font("DejaVu", "B", 12)
+    pdf.set_text_color(*TEAL)
+    pdf.multi_cell(w - 6, 6, f"Build method: {m.title} — follow section {m.section}, layering "
+                             f"({letter[m.method]})", new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+    pdf.set_text_color(0, 0, 0)
+    pdf.set_font("DejaVu", "", 8.5)
+    pdf.set_x(x + 3)
+    pdf.multi_cell(w - 6, 4.2, "Why: " + m.why(), align="L", new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+    pdf.set_font("DejaVu", "", 7.5)
+    pdf.set_text_color(90, 90, 90)
+    pdf.set_x(x + 3)
+    pdf.multi_cell(w - 6, 3.8, f"Section {METHOD_SECTIONS[m.other]}, layering ({letter[m.other]}), "
+                               f"{METHOD_TITLES[m.other]}, is the other build method (S8.2), printed for "
+                               "reference only.", new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+    pdf.set_text_color(0, 0, 0)
+    y1 = pdf.get_y() + 1.5
+    pdf.set_draw_color(*TEAL)
+    pdf.set_line_width(0.6)
+    pdf.rect(x, y0, w, y1 - y0)
+    pdf.set_line_width(0.2)
+    pdf.set_draw_color(0, 0, 0)
+    pdf.set_y(y1 + 2)
+
+
+def _method_mark(pdf: ProtocolPDF, plan: ProtocolPlan, method: str) -> None:
+    """Under a layering section's title: follow it, or it is the alternative."""
+    pdf.set_font("DejaVu", "B", 9)
+    if method == plan.build_method:
+        pdf.set_text_color(*TEAL)
+        text = f"FOLLOW THIS METHOD — chosen by {plan.method.why_short()}; see the front page."
+    else:
+        pdf.set_text_color(120, 120, 120)
+        text = (f"Alternative method, for reference only — this protocol builds with {plan.method.title} "
+                f"(section {plan.method.section}); see the front page.")
+    pdf.multi_cell(0, 4.6, text, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+    pdf.set_text_color(0, 0, 0)
+    pdf.ln(1)
+
+
+def _constraints_text(plan: ProtocolPlan) -> str:
+    """The constraints file as this stage read it: its own keys, then a count."""
+    own = [r for r in plan.constraints if str(r.get("key", "")).startswith("protocol.")]
+    others = len(plan.constraints) - len(own)
+    parts = [f"{r['id']} ({r['key']} = {r['value']}): {r['status']}" for r in own]
+    if others:
+        parts.append(f"{others} constraint{'s' if others != 1 else ''} for other stages (not read here)")
+    return "; ".join(parts)
 
 
 def _budget(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
@@ -272,6 +343,7 @@ def _band_label(b) -> str:
 def _stacked(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
     pdf.add_page()
     pdf.h1("4  Layering (a): stacked tissue layers")
+    _method_mark(pdf, plan, "stacked")
     c = plan.constants
     pdf.para("Stack tissue sheets from ventral (bottom, layer 1) to dorsal (S8.2, Fig. S6 B–C): epidermis "
              "layers are Notch ICD animal caps; cardiac progenitor tissue (tdTomato presumptive heart field) "
@@ -307,6 +379,7 @@ def _stacked(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
 def _dissociated(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
     pdf.add_page()
     pdf.h1("5  Layering (b): dissociated cells in a 1 mm well")
+    _method_mark(pdf, plan, "dissociated")
     c = plan.constants
     pdf.para(f"Dissociate caps and heart fields in Ca/Mg-free medium and place the cells slice by slice into a "
              f"{c['build.well_diameter_um'] / 1000:g} mm well by their design location (S8.2), ventral slice "

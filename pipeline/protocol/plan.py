@@ -28,6 +28,72 @@ from pipeline.protocol.shaping import ShapingPlan, plan_shaping
 
 log = logging.getLogger("xenoloop.protocol")
 
+#: the two build methods of S8.2, and where the protocol PDF prints each plan
+BUILD_METHODS = ("stacked", "dissociated")
+METHOD_TITLES = {"stacked": "stacked tissue layers", "dissociated": "dissociated cells"}
+METHOD_SECTIONS = {"stacked": "4", "dissociated": "5"}
+
+
+@dataclass(frozen=True)
+class MethodChoice:
+    """The build method to follow and why (default, config, a constraint fed
+    back by the previous cycle's transfer stage, or the command line)."""
+
+    method: str = "stacked"
+    source: str = "default"        # default | config | constraint | command line
+    detail: str = ""               # e.g. "--config-json"
+    constraint_id: str = ""
+    rule: str = ""
+    rationale: str = ""
+    evidence: str = ""
+    file: str = ""                 # the constraints file
+    note: str = ""                 # method constraints that were not applied
+
+    def __post_init__(self) -> None:
+        if self.method not in BUILD_METHODS:
+            raise ValueError(f"build method must be one of {list(BUILD_METHODS)}, got {self.method!r}")
+
+    @property
+    def title(self) -> str:
+        return METHOD_TITLES[self.method]
+
+    @property
+    def section(self) -> str:
+        return METHOD_SECTIONS[self.method]
+
+    @property
+    def other(self) -> str:
+        return next(m for m in BUILD_METHODS if m != self.method)
+
+    def why_short(self) -> str:
+        if self.source == "constraint":
+            return f"constraint {self.constraint_id}" + (f" (rule {self.rule})" if self.rule else "")
+        if self.source == "default":
+            return "default"
+        return self.source + (f" ({self.detail})" if self.detail else "")
+
+    def why(self) -> str:
+        if self.source == "constraint":
+            where = ", ".join(x for x in (f"rule {self.rule}" if self.rule else "", self.file) if x)
+            text = (f"constraint {self.constraint_id}" + (f" ({where})" if where else "")
+                    + " fed back by the previous cycle's transfer stage.")
+            if self.rationale:
+                text += " " + self.rationale.strip()
+            if self.evidence:
+                text += f" Evidence: {self.evidence}."
+        elif self.source == "default":
+            text = ("default: stacked tissue layers, the thesis's method for movement assays (S8.2: about ten "
+                    "times the organisms per unit time, lower accuracy of tissue placement); no setting or "
+                    "constraint chose another." if self.method == "stacked" else f"default: {self.title}.")
+        elif self.source == "config":
+            text = "set in the workflow config (protocol.build_method" + (
+                f", {self.detail})." if self.detail else ").")
+        else:
+            text = "set on the command line (--build-method)."
+        if self.note:
+            text += f" Note: {self.note}."
+        return text
+
 
 @dataclass
 class ProtocolPlan:
@@ -48,11 +114,24 @@ class ProtocolPlan:
     cycle: int
     footprint_um: float
     notes: list[str] = field(default_factory=list)
+    method: MethodChoice = field(default_factory=MethodChoice)
+    constraints: list[dict] = field(default_factory=list)   # the constraints file, as this stage read it
+
+    @property
+    def build_method(self) -> str:
+        return self.method.method
 
 
 def make_plan(design: Design, c: LabConstants, build_filter_csv: str | Path | None = None,
-              cycle: int | None = None) -> ProtocolPlan:
-    """Everything the lab needs for one design (see module docstring)."""
+              cycle: int | None = None, method: MethodChoice | str | None = None,
+              constraints: list[dict] | None = None) -> ProtocolPlan:
+    """Everything the lab needs for one design (see module docstring).
+    ``method``: the build method to follow (default stacked); both layering
+    plans are computed either way."""
+    if method is None:
+        method = MethodChoice()
+    elif isinstance(method, str):
+        method = MethodChoice(method, "command line" if method != "stacked" else "default")
     oriented, R, how = orient_for_layering(design)
     verdict = check_design(oriented, rotations_tried=how.startswith("no rotation"))
     notes: list[str] = []
@@ -82,13 +161,16 @@ def make_plan(design: Design, c: LabConstants, build_filter_csv: str | Path | No
     foot = footprint_diagonal_um(body, sc.um_per_voxel)
     if foot > float(c["build.well_diameter_um"]):
         notes.append(f"footprint diagonal {foot:.0f} µm exceeds the {c['build.well_diameter_um']:.0f} µm well "
-                     "(S8.2): the dissociated layers will not fit flat; use the stacked method or a larger well")
+                     "(S8.2): the dissociated layers will not fit flat; use the stacked method or a larger well"
+                     + (" (dissociated is the build method chosen for this protocol)"
+                        if method.method == "dissociated" else ""))
     notes.extend(budget.notes)
     return ProtocolPlan(
         design=oriented, body=body, orientation=how, rotation=None if R is None else R.tolist(),
         verdict=verdict, constants=c, scale=sc, budget=budget, bands=bands, slices=slices,
-        shaping=shaping, schedule=build_schedule(c), reagents=list(c.reagents),
-        imaging=imaging_plan(design.id, cyc, c), cycle=cyc, footprint_um=foot, notes=notes)
+        shaping=shaping, schedule=build_schedule(c, method.method), reagents=list(c.reagents),
+        imaging=imaging_plan(design.id, cyc, c, build_method=method.method), cycle=cyc, footprint_um=foot,
+        notes=notes, method=method, constraints=list(constraints or []))
 
 
 def _f(v: float | None, nd: int = 1) -> str:
@@ -96,7 +178,7 @@ def _f(v: float | None, nd: int = 1) -> str:
 
 
 LAYER_COLUMNS = (
-    "method", "layer", "z_first", "z_last", "thickness_vox", "thickness_um", "z_bottom_um", "z_top_um",
+    "method", "chosen", "layer", "z_first", "z_last", "thickness_vox", "thickness_um", "z_bottom_um", "z_top_um",
     "tissue", "donor", "passive_voxels", "contractile_voxels", "passive_cells_est", "contractile_cells_est",
     "cardiac_x_min_um", "cardiac_x_max_um", "cardiac_y_min_um", "cardiac_y_max_um", "cardiac_z_min_um",
     "cardiac_z_max_um", "cardiac_centroid_x_um", "cardiac_centroid_y_um", "cardiac_centroid_z_um",
@@ -112,7 +194,7 @@ def layer_rows(plan: ProtocolPlan) -> list[dict]:
             last = i == len(items) - 1
             cmin, cmax, cc = b.cardiac_min_um, b.cardiac_max_um, b.cardiac_centroid_um
             rows.append({
-                "method": method, "layer": b.index, "z_first": b.z_first, "z_last": b.z_last,
+                "method": method, "chosen": "yes" if method == plan.build_method else "no", "layer": b.index, "z_first": b.z_first, "z_last": b.z_last,
                 "thickness_vox": b.thickness_vox, "thickness_um": _f(b.thickness_um),
                 "z_bottom_um": _f(b.z_bottom_um), "z_top_um": _f(b.z_top_um), "tissue": b.tissue,
                 "donor": b.donor, "passive_voxels": b.passive_voxels, "contractile_voxels": b.contractile_voxels,
@@ -177,6 +259,8 @@ def budget_rows(plan: ProtocolPlan) -> list[tuple]:
     b, c, sc = plan.budget, plan.constants, plan.scale
     ext = sc.extent_um
     rows = [
+        ("build method", plan.build_method, "", f"follow layering section {plan.method.section} "
+         f"({plan.method.title}); chosen by {plan.method.why_short()}; reason on the PDF's front page"),
         ("body length (longest axis)", f"{sc.body_length_um:g}", "um", f"scale.body_length_um: {c.cite('scale.body_length_um')}"),
         ("um per voxel", f"{sc.um_per_voxel:.2f}", "um", f"body length / {sc.extent_vox[sc.longest_axis]} voxels along {'xyz'[sc.longest_axis]}"),
         ("body extent x", f"{ext[0]:.0f}", "um", f"{sc.extent_vox[0]} voxels"),

@@ -58,6 +58,18 @@ def output_ancestor(key, up=1):
     return get
 
 
+def previous_cycle_constraints(wildcards):
+    """Cycle N > 1 reads the constraints cycle N-1's transfer stage fed back
+    (Fig. 7.1): an input of the generator, build filter and protocol jobs."""
+    cycle = int(wildcards.cycle)
+    return [f"{WS}/cycle{cycle - 1}/transfer/constraints.yaml"] if cycle > 1 else []
+
+
+def constraints_arg(wildcards, input):
+    """' --constraints FILE' when the job has a constraints input, else ''."""
+    return f" --constraints {input.constraints}" if input.constraints else ""
+
+
 def _lab_cycle_ready(cycle):
     """Lab data for ``cycle`` is in (at least one organism folder with a
     metadata.yaml under lab_data/cycle{N})."""
@@ -123,13 +135,8 @@ def _generator_runs():
     return list(range(1, int(config.get("generator", {}).get("runs", 1)) + 1))
 
 
-def _generator_constraints(wildcards):
-    cycle = int(wildcards.cycle)
-    return [f"{WS}/cycle{cycle - 1}/transfer/constraints.yaml"] if cycle > 1 else []
-
-
-def _generator_constraints_arg(wildcards, input):
-    return f" --constraints {input.constraints}" if input.constraints else ""
+_generator_constraints = previous_cycle_constraints
+_generator_constraints_arg = constraints_arg
 
 
 def _generator_run_dir(wildcards):
@@ -161,6 +168,9 @@ def _generator_champions(wildcards):
 #   -> build_filter/build_filter.csv + fig_s4.{png,md} + selected/*.design.json
 # Thin shells around `xenoloop robustness` and `xenoloop build-filter`.
 # The champions directory is the generator's output (workflow/rules/generator.smk).
+# Cycle N > 1's build filter also reads cycle N-1's constraints.yaml
+# (build_filter.* keys); the config section goes in as --config-json, below
+# the constraints (precedence: stages/build_filter.py).
 import shlex
 
 
@@ -187,18 +197,10 @@ def _robustness_args():
     return args + ("" if c.get("clip", True) else " --no-clip")
 
 
-def _build_filter_args():
-    c = config.get("build_filter", {})
-    args = (
-        _filters_opt("build_filter", "min_gap_um", "--min-gap-um")
-        + _filters_opt("build_filter", "body_length_um", "--body-length-um")
-        + _filters_opt("build_filter", "min_gap_voxels", "--min-gap-voxels")
-        + _filters_opt("build_filter", "gap_rule", "--gap-rule")
-        + _filters_opt("build_filter", "passive_threshold", "--passive-threshold")
-        + _filters_opt("build_filter", "select", "--select")
-        + _filters_opt("build_filter", "fallback", "--fallback")
-    )
-    return args + ("" if c.get("enclosed_cavities", True) else " --no-enclosed-cavities")
+def _build_filter_settings():
+    """The build_filter section of the effective config as JSON for
+    `xenoloop build-filter --config-json` (config < constraints < flags)."""
+    return json.dumps(dict(config.get("build_filter") or {}), sort_keys=True)
 
 
 def selected_designs(wildcards):
@@ -213,18 +215,16 @@ def selected_designs(wildcards):
 # Realizability generator (thesis 7.4, S8, Fig. S6, Tables S1-S3): one lab
 # protocol (PDF + CSVs + lab-data templates) per design the build filter
 # selected. Thin shell around `xenoloop protocol`; lab constants live in
-# protocols/ (config: protocol.constants).
-import shlex
+# protocols/ (config: protocol.constants). Cycle N > 1 also reads cycle N-1's
+# constraints.yaml (protocol.* keys, e.g. build_method = dissociated).
 
 
-def _protocol_args():
-    c = config.get("protocol", {}) or {}
-    args = ""
-    for key, flag in (("constants", "--constants"), ("body_length_um", "--body-length-um"),
-                      ("upsample", "--upsample"), ("organisms", "--organisms")):
-        if c.get(key) is not None:
-            args += f" {flag}={shlex.quote(str(c[key]))}"
-    return args + (" --force" if c.get("force", False) else "")
+def _protocol_settings():
+    """The protocol section of the effective config (constants, overrides,
+    force, build_method) as JSON for `xenoloop protocol --config-json`:
+    below cycle N-1's constraints (protocol.build_method from rule S1) and
+    any command-line flag (precedence: stages/protocol.py)."""
+    return json.dumps(dict(config.get("protocol") or {}), sort_keys=True)
 
 
 def _protocol_out(wildcards, output):

@@ -36,6 +36,7 @@ checkpoint build_filter:
     input:
         designs=f"{WS}/cycle{{cycle}}/champions/designs",
         robustness=rules.robustness_filter.output.table,
+        constraints=previous_cycle_constraints,
     output:
         table=f"{WS}/cycle{{cycle}}/build_filter/build_filter.csv",
         details=f"{WS}/cycle{{cycle}}/build_filter/build_filter.json",
@@ -56,7 +57,8 @@ checkpoint build_filter:
     wildcard_constraints:
         cycle=r"\d+",
     params:
-        args=_build_filter_args(),
+        settings=_build_filter_settings(),
+        constraints=constraints_arg,
     threads: 1
     resources:
         mem_mb=1000,
@@ -64,4 +66,5 @@ checkpoint build_filter:
     shell:
         "xenoloop build-filter {input.designs} --robustness {input.robustness}"
         " --out {output.table} --details {output.details} --figure {output.figure}"
-        " --markdown {output.markdown} --selected-dir {output.selected}{params.args} 2> {log}"
+        " --markdown {output.markdown} --selected-dir {output.selected}"
+        " --config-json {params.settings:q}{params.constraints} 2> {log}"

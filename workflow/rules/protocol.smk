@@ -3,6 +3,7 @@ rule protocol:
     input:
         design=f"{WS}/cycle{{cycle}}/build_filter/selected/{{design}}.design.json",
         build_filter=f"{WS}/cycle{{cycle}}/build_filter/build_filter.csv",
+        constraints=previous_cycle_constraints,
     output:
         pdf=report(
             f"{WS}/cycle{{cycle}}/protocols/{{design}}/protocol.pdf",
@@ -27,14 +28,15 @@ rule protocol:
         design=r"[^/]+",
     params:
         out=_protocol_out,
-        args=_protocol_args(),
+        settings=_protocol_settings(),
+        constraints=constraints_arg,
     threads: 1
     resources:
         mem_mb=1000,
         runtime=10,
     shell:
         "xenoloop protocol {input.design} --out {params.out} --build-filter {input.build_filter}"
-        " --cycle {wildcards.cycle}{params.args} 2> {log}"
+        " --cycle {wildcards.cycle} --config-json {params.settings:q}{params.constraints} 2> {log}"
 
 
 rule protocols:

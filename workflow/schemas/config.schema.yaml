@@ -108,7 +108,7 @@ properties:
       upsample: {oneOf: [{type: "null"}, {type: integer, minimum: 1}], default: null}
       organisms: {oneOf: [{type: "null"}, {type: integer, minimum: 1}], default: null}
       force: {type: boolean, default: false, description: "print stamped protocols for unbuildable designs"}
-      build_method: {enum: [stacked, dissociated], description: "set by a constraint (S8.2)"}
+      build_method: {enum: [stacked, dissociated], description: "layering plan to follow (S8.2); unset = stacked; the previous cycle's constraint (rule S1) overrides it"}
   transfer:
     type: object
     additionalProperties: false
