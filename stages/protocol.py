@@ -157,6 +157,8 @@ def main(args: argparse.Namespace) -> int:
     # extra.build.forced: print it, stamped, as --force would
     forced = bool((design.extra.get("build") or {}).get("forced"))
     if plan.verdict.failed and forced and not force:
+        plan.printed_because = ("Printed because the build filter passed it on as its fallback "
+                                "(build_filter.fallback: top; no design passed B1-B3).")
         log.warning("%s: passed on by the build filter's fallback although it fails %s: "
                     "printing a stamped protocol", design.id, ", ".join(plan.verdict.failed))
     if plan.verdict.failed and not (force or forced):

@@ -150,6 +150,19 @@ def test_refused_without_force_and_stamped_with_force(tmp_path, capsys):
     text = _text(out / "protocol.pdf")
     assert "NOT BUILDABLE: B3 FAILED" in text
     assert text.count("NOT BUILDABLE: B3 FAILED") >= _pages(out / "protocol.pdf")   # every page
+    assert "Printed with --force." in text
+
+
+def test_fallback_design_is_printed_stamped_and_says_why(tmp_path):
+    half = np.ones((4, 4, 2), np.int8)
+    half[:, :, 1] = 2                               # 50 % passive: fails B3
+    d = make_design(half, id="fallback")
+    d.extra["build"] = {"forced": True}             # as build-filter --fallback top marks it
+    rc, out = _run(tmp_path, d)
+    assert rc == 0
+    text = " ".join(_text(out / "protocol.pdf").split())
+    assert "NOT BUILDABLE: B3 FAILED" in text
+    assert "passed it on as its fallback" in text and "Printed with --force." not in text
 
 
 def test_refused_by_build_filter_row(tmp_path, capsys):

@@ -196,7 +196,7 @@ def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source
         pdf.multi_cell(0, 10, plan.verdict.stamp().upper(), border=1, align="C",
                        new_x=XPos.LMARGIN, new_y=YPos.NEXT)
         pdf.set_font("DejaVu", "", 8.5)
-        pdf.multi_cell(0, 4.2, "Printed with --force. " + "; ".join(plan.verdict.reasons),
+        pdf.multi_cell(0, 4.2, plan.printed_because + " " + "; ".join(plan.verdict.reasons),
                        new_x=XPos.LMARGIN, new_y=YPos.NEXT)
         pdf.set_line_width(0.2)
         pdf.set_draw_color(0, 0, 0)

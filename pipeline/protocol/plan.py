@@ -114,6 +114,8 @@ class ProtocolPlan:
     cycle: int
     footprint_um: float
     notes: list[str] = field(default_factory=list)
+    #: why an unbuildable design's protocol was printed at all (front-page stamp)
+    printed_because: str = "Printed with --force."
     method: MethodChoice = field(default_factory=MethodChoice)
     constraints: list[dict] = field(default_factory=list)   # the constraints file, as this stage read it
 

@@ -95,7 +95,7 @@ properties:
       min_gap_voxels: {oneOf: [{type: "null"}, {type: integer, minimum: 1}], default: null, description: "B2: fixed minimal gap (voxels); null = derived"}
       gap_rule: {enum: [box, axis], default: box, description: "B2 rule"}
       enclosed_cavities: {type: boolean, default: true, description: "B2: enclosed cavities fail"}
-      passive_threshold: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "B3: passive share must be strictly above"}
+      passive_threshold: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.5, description: "B3: passive share must be strictly above"}
       select: {type: integer, minimum: 0, default: 1, description: "designs selected for build"}
       fallback: {enum: [none, top], default: top, description: "none: the paper's rule; top: if none pass, pass on the best-ranked one, stamped not buildable"}
   protocol:
