@@ -215,6 +215,21 @@ class Settings:
             flag = self.options[name].flag or name
             self._set(name, self.check(name, v, "command line", flag), f"command line ({flag})")
 
+    @classmethod
+    def layered(cls, section: str, options: Mapping[str, Option], *, config=None, config_json=None,
+                constraints=None, flags: Mapping[str, Any] | None = None) -> "Settings":
+        """defaults < config file < --config-json < constraints < flags,
+        the generator's order (stages/evolve.py)."""
+        s = cls(section, options)
+        if config is not None:
+            s.update_file(config)
+        if config_json:
+            s.update_json(config_json)
+        if constraints is not None:
+            s.apply_constraints(constraints)
+        s.update_flags(flags or {})
+        return s
+
     # -- reports -----------------------------------------------------------
     def table(self) -> dict[str, dict]:
         return {k: {"value": self.values[k], "source": self.sources[k]} for k in self.options}

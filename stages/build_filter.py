@@ -241,15 +241,9 @@ def main(args: argparse.Namespace) -> int:
 
 def resolve_settings(args: argparse.Namespace) -> Settings:
     """defaults < --config < --config-json < --constraints < flags."""
-    s = Settings("build_filter", OPTIONS)
-    if args.config is not None:
-        s.update_file(args.config)
-    if args.config_json:
-        s.update_json(args.config_json)
-    if args.constraints is not None:
-        s.apply_constraints(args.constraints)
-    s.update_flags({name: getattr(args, name) for name in OPTIONS})
-    return s
+    return Settings.layered("build_filter", OPTIONS, config=args.config, config_json=args.config_json,
+                            constraints=args.constraints,
+                            flags={name: getattr(args, name) for name in OPTIONS})
 
 
 def _constraint_record(r: dict) -> dict:

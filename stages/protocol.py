@@ -89,18 +89,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def resolve_settings(args: argparse.Namespace) -> Settings:
     """defaults < --config < --config-json < --constraints < flags."""
-    s = Settings("protocol", OPTIONS)
-    if args.config is not None:
-        s.update_file(args.config)
-    if args.config_json:
-        s.update_json(args.config_json)
-    if args.constraints is not None:
-        s.apply_constraints(args.constraints)
     flags = {name: getattr(args, name) for name in OPTIONS}
     if flags["constants"] is not None:
         flags["constants"] = str(flags["constants"])
-    s.update_flags(flags)
-    return s
+    return Settings.layered("protocol", OPTIONS, config=args.config, config_json=args.config_json,
+                            constraints=args.constraints, flags=flags)
 
 
 def method_choice(s: Settings) -> MethodChoice:
