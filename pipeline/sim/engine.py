@@ -424,7 +424,7 @@ def _relabel_scatter(topo: Topology):
 
 
 def _voxel_update(st: BatchState, loads: np.ndarray, dt: float,
-                  extra_force: np.ndarray | None, R: tuple[np.ndarray, ...]) -> None:
+                  extra_force: np.ndarray | None, R: tuple[np.ndarray, ...], v: np.ndarray) -> None:
     """PHYSICS.md 2.4-2.6 for every voxel, in Voxelyze's order (timeStep of
     0.9.92): loads -> floor contact and Coulomb friction -> momentum ->
     static-friction stop -> position, angular momentum, orientation."""
@@ -434,7 +434,6 @@ def _voxel_update(st: BatchState, loads: np.ndarray, dt: float,
     Mx, My, Mz = mat_vec(R, (loads[3], loads[4], loads[5]))
     m, I = c.m, c.I
     minv = 1.0 / m
-    v = st.p * minv                     # Voxelyze: linMom * massInverse
     zg = env.zeta_global
     if zg:
         k = zg * c.cM
@@ -506,12 +505,11 @@ def _voxel_update(st: BatchState, loads: np.ndarray, dt: float,
         st.q[:, hold] = np.array([[1.0], [0.0], [0.0], [0.0]])
 
 
-def _drag_force(st: BatchState, out: np.ndarray, R: tuple[np.ndarray, ...]) -> None:
+def _drag_force(st: BatchState, out: np.ndarray, R: tuple[np.ndarray, ...], v: np.ndarray) -> None:
     """Quadratic drag on every exposed face (PHYSICS.md 2.11, per-face form):
     F -= C A (v.n)^2 n where v.n > 0, A = s^2, n = q (+-e_axis) q*. The
     face normals are the columns of the voxel's rotation matrix, which is
     shared with the voxel update of the same step."""
-    v = st.p * (1.0 / st.c.m)
     vn = np.empty_like(v)                # v in body axes: v.n of each axis
     mat_t_vec(R, (v[0], v[1], v[2]), out=(vn[0], vn[1], vn[2]))
     mag = np.sign(vn)                    # which face of each axis leads
@@ -651,6 +649,7 @@ def run_batch(designs: list[Design], env: Environment, record: float | None = No
             # start-of-step orientations as matrices: face normals for drag,
             # body-to-world for the link loads
             R = rotation_matrix((st.q[0], st.q[1], st.q[2], st.q[3]))
+            v = st.p * (1.0 / st.c.m)     # start-of-step velocity (Voxelyze: linMom * massInverse)
             if extra is not None:
                 if external_force is not None:
                     extra[:] = external_force
@@ -659,8 +658,8 @@ def run_batch(designs: list[Design], env: Environment, record: float | None = No
                 if collider is not None:
                     collider.add_forces(extra)
                 if env.drag.enabled:
-                    _drag_force(st, extra, R)
-            _voxel_update(st, loads, dt, extra, R)
+                    _drag_force(st, extra, R, v)
+            _voxel_update(st, loads, dt, extra, R, v)
             dt_prev = dt
             if k % CHECK_EVERY == CHECK_EVERY - 1 or k == total - 1:
                 _check_stability(st, dt)
