@@ -1,5 +1,6 @@
 # Helpers shared by the stage modules (snakemake-workflow catalog style) -
 # config validation, the workspace, and the targets of the default target.
+import json
 import sys
 from pathlib import Path
 
@@ -70,6 +71,13 @@ def constraints_arg(wildcards, input):
     return f" --constraints {input.constraints}" if input.constraints else ""
 
 
+def section_json(section):
+    """A stage's section of the effective config as JSON for its
+    `--config-json` (below the constraints and any typed flag; precedence:
+    pipeline/settings.py)."""
+    return json.dumps(dict(config.get(section) or {}), sort_keys=True)
+
+
 def _lab_cycle_ready(cycle):
     """Lab data for ``cycle`` is in (at least one organism folder with a
     metadata.yaml under lab_data/cycle{N})."""
@@ -120,7 +128,6 @@ def final_outputs():
 # Runs checkpoint into run{seed}/checkpoint/ (not a declared output, so a killed
 # or re-triggered job resumes there instead of starting again). Cycle N > 1
 # reads the constraints the transfer stage wrote in cycle N-1.
-import json
 
 
 def _generator_settings():
@@ -133,10 +140,6 @@ def _generator_settings():
 
 def _generator_runs():
     return list(range(1, int(config.get("generator", {}).get("runs", 1)) + 1))
-
-
-_generator_constraints = previous_cycle_constraints
-_generator_constraints_arg = constraints_arg
 
 
 def _generator_run_dir(wildcards):
@@ -197,12 +200,6 @@ def _robustness_args():
     return args + ("" if c.get("clip", True) else " --no-clip")
 
 
-def _build_filter_settings():
-    """The build_filter section of the effective config as JSON for
-    `xenoloop build-filter --config-json` (config < constraints < flags)."""
-    return json.dumps(dict(config.get("build_filter") or {}), sort_keys=True)
-
-
 def selected_designs(wildcards):
     """The designs the build filter selected for cycle {cycle}, sorted (for
     per-design fan-out downstream, e.g. the realizability stage)."""
@@ -217,14 +214,6 @@ def selected_designs(wildcards):
 # selected. Thin shell around `xenoloop protocol`; lab constants live in
 # protocols/ (config: protocol.constants). Cycle N > 1 also reads cycle N-1's
 # constraints.yaml (protocol.* keys, e.g. build_method = dissociated).
-
-
-def _protocol_settings():
-    """The protocol section of the effective config (constants, overrides,
-    force, build_method) as JSON for `xenoloop protocol --config-json`:
-    below cycle N-1's constraints (protocol.build_method from rule S1) and
-    any command-line flag (precedence: stages/protocol.py)."""
-    return json.dumps(dict(config.get("protocol") or {}), sort_keys=True)
 
 
 def _protocol_out(wildcards, output):

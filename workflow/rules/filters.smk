@@ -57,7 +57,7 @@ checkpoint build_filter:
     wildcard_constraints:
         cycle=r"\d+",
     params:
-        settings=_build_filter_settings(),
+        settings=section_json("build_filter"),
         constraints=constraints_arg,
     threads: 1
     resources:

@@ -1,7 +1,7 @@
 rule evolve_run:
     """S5.1: one independent AFPO trial (seed = run number)."""
     input:
-        constraints=_generator_constraints,
+        constraints=previous_cycle_constraints,
     output:
         champion=f"{WS}/cycle{{cycle}}/generator/run{{seed}}/champion.design.json",
         history=f"{WS}/cycle{{cycle}}/generator/run{{seed}}/history.csv",
@@ -22,7 +22,7 @@ rule evolve_run:
         seed=r"\d+",
     params:
         settings=_generator_settings(),
-        constraints=_generator_constraints_arg,
+        constraints=constraints_arg,
         out=_generator_run_dir,
     threads: 1
     resources:

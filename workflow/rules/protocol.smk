@@ -28,7 +28,7 @@ rule protocol:
         design=r"[^/]+",
     params:
         out=_protocol_out,
-        settings=_protocol_settings(),
+        settings=section_json("protocol"),
         constraints=constraints_arg,
     threads: 1
     resources:
