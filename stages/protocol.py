@@ -42,6 +42,7 @@ import sys
 from pathlib import Path
 
 from pipeline.design import load_design
+from pipeline.feedback.constraints import evidence_text
 from pipeline.protocol.constants import load_constants
 from pipeline.protocol.imaging_plan import write_lab_templates
 from pipeline.protocol.pdf import render_pdf
@@ -102,7 +103,7 @@ def method_choice(s: Settings) -> MethodChoice:
     rec = next((r for r in s.constraints if r["applied"] and r["key"] == "protocol.build_method"), None)
     if rec is not None:
         return MethodChoice(method, "constraint", constraint_id=rec["id"], rule=rec.get("rule") or "",
-                            rationale=str(rec.get("rationale") or ""), evidence=_evidence_text(rec.get("evidence")),
+                            rationale=str(rec.get("rationale") or ""), evidence=evidence_text(rec.get("evidence")),
                             file=s.constraints_file or "")
     overridden = [r for r in s.constraints if r["key"] == "protocol.build_method" and not r["applied"]]
     note = "; ".join(f"constraint {r['id']} (protocol.build_method = {r['value']}) {r['status']}" for r in overridden)
@@ -111,22 +112,6 @@ def method_choice(s: Settings) -> MethodChoice:
     if source.startswith("command line"):
         return MethodChoice(method, "command line", detail="--build-method", note=note)
     return MethodChoice(method, "config", detail=source, note=note)
-
-
-def _evidence_text(ev) -> str:
-    if not isinstance(ev, dict):
-        return "" if ev is None else str(ev)
-    text = ""
-    if "metric" in ev and "value" in ev:
-        text = f"{ev['metric']} = {ev['value']:.4g}" if isinstance(ev["value"], (int, float)) else \
-            f"{ev['metric']} = {ev['value']}"
-        if "comparison" in ev and "threshold" in ev:
-            text += f" {ev['comparison']} {ev['threshold']}"
-    orgs = ev.get("organisms") or []
-    if orgs:
-        text += f" ({len(orgs)} organism{'s' if len(orgs) != 1 else ''}: {', '.join(map(str, orgs[:4]))}" \
-                f"{', …' if len(orgs) > 4 else ''})"
-    return text.strip()
 
 
 def main(args: argparse.Namespace) -> int:

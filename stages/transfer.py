@@ -46,8 +46,8 @@ from pipeline.behaviour.stats import (TestResult, benjamini_hochberg, displaceme
                                       pair_vivo)
 from pipeline.behaviour.tracks import direction4, mean_heading, summarise
 from pipeline.design import Design, DesignError, load_design
-from pipeline.feedback.constraints import (Evidence, apply_review, derive_constraints, write_constraints,
-                                           write_next_config)
+from pipeline.feedback.constraints import (Evidence, apply_review, derive_constraints, evidence_text,
+                                           write_constraints, write_next_config)
 from pipeline.imaging.autocrop import AutocropError
 from pipeline.imaging.structure import PoseGrid, save_overlay, score_picture
 from pipeline.io import write_csv_atomic, write_json_atomic, write_text_atomic
@@ -473,8 +473,8 @@ def _report(path: Path, lab, structure_rows: list[dict], stats: dict, constraint
     L += ["## Constraints for the next cycle", ""]
     if constraints:
         L += [f"- `{c['key']}: {c['value']}` ({c['id']}, rule {c['rule']}, "
-              f"{c['evidence']['metric']} = {c['evidence']['value']:.3g} {c['evidence']['comparison']} "
-              f"{c['evidence']['threshold']}){'' if c['enabled'] else ' VETOED'}" for c in constraints]
+              f"{evidence_text(c['evidence'], organisms=False)}){'' if c['enabled'] else ' VETOED'}"
+              for c in constraints]
     else:
         L.append("None triggered.")
     write_text_atomic(path, "\n".join(L) + "\n")

@@ -87,3 +87,12 @@ def test_generator_reads_the_constraints_file(tmp_path):
     assert new.phase_mode == "random" and new.environment == "water"
     done = {a.key for a in applied if a.applied}
     assert done == {"environment", "generator.phase_mode"}
+
+
+def test_evidence_text_reads_the_evidence_derive_constraints_writes():
+    from pipeline.feedback.constraints import evidence_text
+    ev = {"metric": "structural_error_fraction", "value": 0.4712, "threshold": 0.38, "comparison": ">",
+          "organisms": ["o1", "o2", "o3", "o4", "o5"]}
+    assert evidence_text(ev) == "structural_error_fraction = 0.4712 > 0.38 (5 organisms: o1, o2, o3, o4, …)"
+    assert evidence_text(ev, organisms=False) == "structural_error_fraction = 0.4712 > 0.38"
+    assert evidence_text(None) == "" and evidence_text("by hand") == "by hand"

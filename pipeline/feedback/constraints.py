@@ -173,6 +173,24 @@ def derive_constraints(evidence: Mapping[str, Evidence], config: Mapping[str, An
     return out, quiet
 
 
+def evidence_text(ev: Any, organisms: bool = True) -> str:
+    """One line for a constraint's ``evidence`` as :func:`derive_constraints`
+    writes it: "metric = value cmp threshold (n organisms: ...)"."""
+    if not isinstance(ev, Mapping):
+        return "" if ev is None else str(ev)
+    text = ""
+    if "metric" in ev and "value" in ev:
+        v = ev["value"]
+        text = f"{ev['metric']} = {v:.4g}" if isinstance(v, (int, float)) else f"{ev['metric']} = {v}"
+        if "comparison" in ev and "threshold" in ev:
+            text += f" {ev['comparison']} {ev['threshold']}"
+    orgs = (ev.get("organisms") or []) if organisms else []
+    if orgs:
+        text += (f" ({len(orgs)} organism{'s' if len(orgs) != 1 else ''}: {', '.join(map(str, orgs[:4]))}"
+                 f"{', …' if len(orgs) > 4 else ''})")
+    return text.strip()
+
+
 def apply_review(constraints: list[dict], review: Mapping[str, Any] | None, source: str = "review") -> list[dict]:
     """Copy a person's decisions ({id, enabled, value}) onto constraints."""
     if not review:
