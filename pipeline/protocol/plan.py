@@ -125,15 +125,12 @@ class ProtocolPlan:
 
 
 def make_plan(design: Design, c: LabConstants, build_filter_csv: str | Path | None = None,
-              cycle: int | None = None, method: MethodChoice | str | None = None,
+              cycle: int | None = None, method: MethodChoice | None = None,
               constraints: list[dict] | None = None) -> ProtocolPlan:
     """Everything the lab needs for one design (see module docstring).
-    ``method``: the build method to follow (default stacked); both layering
-    plans are computed either way."""
-    if method is None:
-        method = MethodChoice()
-    elif isinstance(method, str):
-        method = MethodChoice(method, "command line" if method != "stacked" else "default")
+    ``method``: the build method to follow and why (default stacked); both
+    layering plans are computed either way."""
+    method = method or MethodChoice()
     oriented, R, how = orient_for_layering(design)
     verdict = check_design(oriented, rotations_tried=how.startswith("no rotation"))
     notes: list[str] = []
@@ -196,7 +193,8 @@ def layer_rows(plan: ProtocolPlan) -> list[dict]:
             last = i == len(items) - 1
             cmin, cmax, cc = b.cardiac_min_um, b.cardiac_max_um, b.cardiac_centroid_um
             rows.append({
-                "method": method, "chosen": "yes" if method == plan.build_method else "no", "layer": b.index, "z_first": b.z_first, "z_last": b.z_last,
+                "method": method, "chosen": "yes" if method == plan.build_method else "no",
+                "layer": b.index, "z_first": b.z_first, "z_last": b.z_last,
                 "thickness_vox": b.thickness_vox, "thickness_um": _f(b.thickness_um),
                 "z_bottom_um": _f(b.z_bottom_um), "z_top_um": _f(b.z_top_um), "tissue": b.tissue,
                 "donor": b.donor, "passive_voxels": b.passive_voxels, "contractile_voxels": b.contractile_voxels,
