@@ -28,7 +28,7 @@ from pipeline.protocol import figures
 from pipeline.protocol.imaging_plan import (IMAGE_NAME, LAB_DATA_ROOT, METADATA_FILE, ORGANISM_DIR, TRACK_COLUMNS,
                                             TRACK_NAME)
 from pipeline.protocol.layering import CARDIAC, EPIDERMIS
-from pipeline.protocol.plan import METHOD_SECTIONS, METHOD_TITLES, ProtocolPlan, budget_rows
+from pipeline.protocol.plan import METHOD_LETTERS, METHOD_SECTIONS, METHOD_TITLES, ProtocolPlan, budget_rows
 
 #: fixed creation date -> same plan, same PDF bytes (thesis publication, PNAS 2020-01-13)
 CREATION_DATE = _dt.datetime(2020, 1, 13, tzinfo=_dt.timezone.utc)
@@ -248,7 +248,7 @@ TEAL = (0, 110, 100)
 def _method_box(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
     """The build method to follow and why, framed, under the title."""
     m = plan.method
-    letter = {"stacked": "a", "dissociated": "b"}
+    letter = METHOD_LETTERS
     x, w, y0 = pdf.l_margin, pdf.epw, pdf.get_y()
     pdf.set_xy(x + 3, y0 + 2)
     pdf.set_font("DejaVu", "B", 12)

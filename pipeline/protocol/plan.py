@@ -32,6 +32,7 @@ log = logging.getLogger("xenoloop.protocol")
 BUILD_METHODS = ("stacked", "dissociated")
 METHOD_TITLES = {"stacked": "stacked tissue layers", "dissociated": "dissociated cells"}
 METHOD_SECTIONS = {"stacked": "4", "dissociated": "5"}
+METHOD_LETTERS = {"stacked": "a", "dissociated": "b"}   # "Layering (a)" / "(b)"
 
 
 @dataclass(frozen=True)
