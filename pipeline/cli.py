@@ -28,6 +28,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "virtual-lab": ("stages.virtual_lab", "synthetic lab data (pictures, tracks) from a design"),
     "view": ("stages.view", "browse candidate designs in a viser web viewer"),
 }
+#: the commands that simulate: each takes --backend/--threads (one choice,
+#: set once for the whole process, honoured by every simulate() call)
+SIMULATING = ("simulate", "evolve", "algorithm-check", "robustness", "transfer", "virtual-lab", "view")
 #: kept for tools that list the stage modules
 STAGE_MODULES = list(dict.fromkeys(m for m, _ in COMMANDS.values()))
 
@@ -50,6 +53,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     if command in COMMANDS:
         mod = importlib.import_module(COMMANDS[command][0])
         mod.register(sub)
+        if command in SIMULATING:
+            from pipeline.sim.backend import add_arguments
+            add_arguments(sub.choices[command])
         # the other commands, listed but not imported
         for name, (_, text) in COMMANDS.items():
             if name not in sub.choices:
@@ -70,6 +76,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
+        if args.command in SIMULATING:
+            from pipeline.sim.backend import configure
+            configure(args.backend, args.threads)
         return int(args.func(args) or 0)
     except (ValueError, OSError) as exc:
         # DesignError / EnvironmentError_ / config errors name the file and field

@@ -9,7 +9,10 @@ import pytest
 from pipeline.design import make_design
 from pipeline.lattice import rotate_grid
 from pipeline.sim import load_environment, simulate
-from pipeline.sim.engine import run_batch
+from pipeline.sim.run import run_batch
+
+# every check here runs on both backends
+pytestmark = pytest.mark.usefixtures("each_backend")
 
 RZ90 = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1]])
 MIRROR_X = np.diag([-1, 1, 1])
@@ -34,7 +37,7 @@ def water_short():
 
 
 @pytest.fixture(scope="module")
-def bars(water_short):
+def bars(water_short, each_backend):
     d = wave_bar()
     return simulate([d, transformed(d, MIRROR_X, "mirror")], water_short)
 

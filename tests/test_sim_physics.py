@@ -10,7 +10,11 @@ import pytest
 
 from pipeline.design import make_design
 from pipeline.sim import load_environment, simulate
-from pipeline.sim.engine import Constants, run_batch
+from pipeline.sim.engine import Constants
+from pipeline.sim.run import run_batch
+
+# every check here runs on both backends
+pytestmark = pytest.mark.usefixtures("each_backend")
 
 DATA = Path(__file__).parent / "data" / "voxelyze"
 UNIT = json.loads((DATA / "unit_checks.voxelyze.json").read_text())

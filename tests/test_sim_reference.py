@@ -12,7 +12,10 @@ import pytest
 
 from pipeline.design import load_design
 from pipeline.sim import load_environment
-from pipeline.sim.engine import _com, run_batch
+from pipeline.sim.run import com as _com, run_batch
+
+# the Voxelyze reference on both backends
+pytestmark = pytest.mark.usefixtures("each_backend")
 
 DATA = Path(__file__).parent / "data" / "voxelyze"
 LAND_CASES = ["cube2_breathe", "cube2_antiphase", "bar422_wave", "rand443_land"]
@@ -40,7 +43,7 @@ def _run(names, collisions=False):
 
 
 @pytest.fixture(scope="module")
-def land_batch():
+def land_batch(each_backend):
     # the four land cases share every parameter: one batch
     return _run(LAND_CASES)
 

@@ -22,68 +22,20 @@ the design's voxels in body order (C order over ``body[x][y][z]``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Sequence
 
-import numpy as np
-
 from pipeline.design import Design
+from pipeline.sim.backend import resolve
 from pipeline.sim.environment import Environment, load_environment
+from pipeline.sim.results import SimResult, Trajectory  # noqa: F401  (re-exported)
 
-#: designs are simulated in chunks of about this many voxels: a step costs
-#: ~1 ms of NumPy call overhead whatever its size, so chunks must be large;
-#: beyond this the step streams from memory either way and nothing is gained
-#: (measured with bench/bench_sim.py, see bench/RESULTS.md)
+#: the NumPy backend simulates designs in chunks of about this many voxels:
+#: a step costs ~1 ms of NumPy call overhead whatever its size, so chunks
+#: must be large; beyond this the step streams from memory either way and
+#: nothing is gained (measured with bench/bench_sim.py, see bench/RESULTS.md).
+#: The compiled backend steps each design on its own and takes the whole
+#: list as one batch, so that its threads share the work evenly.
 DEFAULT_CHUNK_VOXELS = 16384
-
-
-@dataclass
-class Trajectory:
-    t: np.ndarray      # (T,)
-    com: np.ndarray    # (T, 3)
-    pos: np.ndarray    # (T, N, 3)
-
-    def save(self, path) -> None:
-        from pipeline.io import atomic_path
-        with atomic_path(path, suffix=".npz") as tmp:
-            np.savez_compressed(tmp, t=self.t, com=self.com, pos=self.pos.astype(np.float32))
-
-
-@dataclass
-class SimResult:
-    id: str
-    displacement: float
-    displacement_xy: tuple[float, float]
-    com_initial: tuple[float, float, float]
-    com_start: tuple[float, float, float]
-    com_end: tuple[float, float, float]
-    contact_fraction: float
-    steps: int
-    settle_steps: int
-    dt: float
-    stable: bool
-    n_voxels: int
-    error: str | None = None
-    trajectory: Trajectory | None = field(default=None, repr=False)
-
-    def to_dict(self) -> dict:
-        d = {
-            "id": self.id,
-            "displacement": self.displacement,
-            "displacement_xy": list(self.displacement_xy),
-            "com_initial": list(self.com_initial),
-            "com_start": list(self.com_start),
-            "com_end": list(self.com_end),
-            "contact_fraction": self.contact_fraction,
-            "steps": self.steps,
-            "settle_steps": self.settle_steps,
-            "dt": self.dt,
-            "stable": self.stable,
-            "n_voxels": self.n_voxels,
-        }
-        if self.error:
-            d["error"] = self.error
-        return d
 
 
 def _chunks(designs: Sequence[Design], chunk_voxels: int) -> list[list[int]]:
@@ -104,7 +56,8 @@ def _chunks(designs: Sequence[Design], chunk_voxels: int) -> list[list[int]]:
 
 def simulate(designs: Sequence[Design] | Design, env: Environment | str | None = None, *,
              seconds: float | None = None, settle: float | None = None,
-             record: float | None = None, chunk_voxels: int = DEFAULT_CHUNK_VOXELS,
+             record: float | None = None, chunk_voxels: int | None = None,
+             backend: str | None = None, threads: int | None = None,
              progress: bool = False) -> list[SimResult]:
     """Simulate designs as one batch (thesis S3, S5.2; PHYSICS.md).
 
@@ -116,14 +69,22 @@ def simulate(designs: Sequence[Design] | Design, env: Environment | str | None =
     settle : settle time override (s)
     record : trajectory sample rate in Hz, or None for no trajectory
     chunk_voxels : voxels per simulated chunk (performance only; results do
-        not depend on it: a design gives the same numbers alone or in a batch)
+        not depend on it: a design gives the same numbers alone or in a
+        batch). Default: DEFAULT_CHUNK_VOXELS on numpy, one batch on numba
+    backend : ``auto`` (numba when it imports, else numpy), ``numba`` or
+        ``numpy``; None: the process-wide choice (``--backend``, default auto)
+    threads : threads for the numba backend (default: the CPUs this
+        process may use); results do not depend on it
 
     Returns
     -------
     list of SimResult, in input order.
     """
-    from pipeline.sim.engine import run_batch
+    from pipeline.sim.run import run_batch
 
+    choice = resolve(backend, threads)
+    if chunk_voxels is None:
+        chunk_voxels = DEFAULT_CHUNK_VOXELS if choice.backend == "numpy" else 1 << 62
     if isinstance(designs, Design):
         designs = [designs]
     env = load_environment(env)
@@ -133,6 +94,7 @@ def simulate(designs: Sequence[Design] | Design, env: Environment | str | None =
         env = env.with_(settle_time=float(settle))
     results: list[SimResult | None] = [None] * len(designs)
     for idx in _chunks(designs, chunk_voxels):
-        for i, r in zip(idx, run_batch([designs[i] for i in idx], env, record=record)):
+        for i, r in zip(idx, run_batch([designs[i] for i in idx], env, record=record,
+                                           backend=choice.backend, threads=choice.threads)):
             results[i] = r
     return results  # type: ignore[return-value]

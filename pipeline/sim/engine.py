@@ -40,7 +40,6 @@ except ImportError:  # pragma: no cover - private API moved
 
 from pipeline.design import Design
 from pipeline.sim._alloc import tune_allocator
-from pipeline.sim.api import SimResult, Trajectory
 from pipeline.sim.environment import Environment
 from pipeline.sim.quaternion import (align_to_x, from_rotation_vector, mat_t_vec, mat_vec, qmul,
                                      qmul_conj, qmul_x0, rotate_inv, rotation_matrix,
@@ -584,105 +583,69 @@ def _check_stability(st: BatchState, dt: float) -> None:
     st.large = np.flatnonzero(st.large_mask)
 
 
-def run_batch(designs: list[Design], env: Environment, record: float | None = None,
-              observer=None, external_force: np.ndarray | None = None) -> list[SimResult]:
-    """Simulate designs together for settle + evaluation steps (S5.2).
+class NumpyStepper:
+    """The NumPy backend behind :func:`pipeline.sim.run.run_batch`: one
+    :class:`BatchState` and its per-step loop (PHYSICS 2.6 order)."""
 
-    ``observer(k, state)`` is called before step k (and once after the last
-    step with k = total) and may read or set the state (tests use it to set
-    initial velocities). ``external_force`` (3, N) is a constant world-frame
-    force per voxel (F_ext of PHYSICS.md 2.4; the friction checks use it)."""
-    tune_allocator()
-    topo = build_topology(designs)
-    st = BatchState(topo, env)
-    dt = env.time_step
-    n_settle, n_eval = env.settle_steps, env.eval_steps
-    total = n_settle + n_eval
-    B = topo.n_designs
-    from pipeline.sim.collisions import Collider
-    collider = Collider(st) if env.collisions else None
-    use_extra = collider is not None or env.drag.enabled or external_force is not None
-    extra = np.zeros((3, topo.n_voxels)) if use_extra else None
-    # floor-contact samples at contact_sample_rate over the evaluation period
-    n_samples = int(math.floor(env.eval_time * env.contact_sample_rate + 1e-9))
-    sample_steps = {n_settle + int(round(j / env.contact_sample_rate / dt)) for j in range(n_samples)}
-    sample_steps = {k for k in sample_steps if k < total}
-    contact_hits = np.zeros(B)
-    n_contact_samples = 0
-    rec_steps: list[int] = []
-    if record:
-        every = 1.0 / (record * dt)
-        rec_steps = sorted({int(round(j * every)) for j in range(int(total / every) + 1)
-                            if int(round(j * every)) <= total} | {total})  # always the final state
-    rec_set = set(rec_steps)
-    rec_pos: list[np.ndarray] = []
-    act = topo.actuated
-    ph = topo.phase_cycles[act]
-    cos_ph, sin_ph = np.cos(2.0 * np.pi * ph), np.sin(2.0 * np.pi * ph)
-    amp = env.edge_amplitude
-    L = env.voxel_size
-    com_initial = _com(st)
-    com_start = com_initial.copy()
-    dt_prev = dt
-    with np.errstate(all="ignore"):
-        for k in range(total + 1):
-            if k in rec_set:
-                rec_pos.append(st.x.T.copy())
-            if observer is not None:
-                observer(k, st)
-            if k == n_settle:
-                com_start = _com(st)
-            if k == total:
-                break
-            t = k * dt
-            # volumetric actuation: s = L (1 + A sin(2 pi (f t + phi)))  (2.8)
-            if env.actuation_from_t0 or k >= n_settle:
-                if act.any():
-                    # sin(wt + 2 pi phi) by angle addition: no per-voxel sin per step
-                    wt = 2.0 * np.pi * env.freq * t
-                    st.s[act] = L * (1.0 + amp * (math.sin(wt) * cos_ph + math.cos(wt) * sin_ph))
-            if k in sample_steps and env.floor:
-                pen = 0.5 * (st.s - L) - st.x[2]
-                contact_hits += _per_design_any(pen >= 0.0, topo.offsets, B)
-                n_contact_samples += 1
-            loads = st.link_forces(dt_prev)
-            # start-of-step orientations as matrices: face normals for drag,
-            # body-to-world for the link loads
-            R = rotation_matrix((st.q[0], st.q[1], st.q[2], st.q[3]))
-            v = st.p * (1.0 / st.c.m)     # start-of-step velocity (Voxelyze: linMom * massInverse)
-            if extra is not None:
-                if external_force is not None:
-                    extra[:] = external_force
-                else:
-                    extra.fill(0.0)
-                if collider is not None:
-                    collider.add_forces(extra)
-                if env.drag.enabled:
-                    _drag_force(st, extra, R, v)
-            _voxel_update(st, loads, dt, extra, R, v)
-            dt_prev = dt
-            if k % CHECK_EVERY == CHECK_EVERY - 1 or k == total - 1:
-                _check_stability(st, dt)
-    com_end = _com(st)
-    results = []
-    for b, d in enumerate(designs):
-        ok = not st.unstable[b]
-        dxy = (com_end[b, :2] - com_start[b, :2]) if ok else np.zeros(2)
-        traj = None
-        if record:
-            sl = slice(topo.offsets[b], topo.offsets[b + 1])
-            pos = np.stack([p[sl] for p in rec_pos]) if rec_pos else np.zeros((0, d.n_voxels, 3))
-            traj = Trajectory(t=np.asarray(rec_steps[:len(rec_pos)], float) * dt,
-                              com=pos.mean(axis=1), pos=pos)
-        results.append(SimResult(
-            id=d.id,
-            displacement=float(np.hypot(dxy[0], dxy[1])),
-            displacement_xy=(float(dxy[0]), float(dxy[1])),
-            com_initial=tuple(float(v) for v in com_initial[b]),
-            com_start=tuple(float(v) for v in com_start[b]),
-            com_end=tuple(float(v) for v in com_end[b]),
-            contact_fraction=(float(contact_hits[b] / n_contact_samples) if n_contact_samples else 0.0),
-            steps=total, settle_steps=n_settle, dt=dt, stable=ok, n_voxels=d.n_voxels,
-            error=None if ok else f"unstable: {st.unstable_reason[b]}",
-            trajectory=traj))
-    return results
+    backend = "numpy"
+
+    def __init__(self, topo: Topology, env: Environment, external_force: np.ndarray | None = None):
+        tune_allocator()
+        self.state = st = BatchState(topo, env)
+        self.dt = env.time_step
+        self.n_settle = env.settle_steps
+        self.total = env.settle_steps + env.eval_steps
+        from pipeline.sim.collisions import Collider
+        self.collider = Collider(st) if env.collisions else None
+        self.external_force = external_force
+        use_extra = self.collider is not None or env.drag.enabled or external_force is not None
+        self.extra = np.zeros((3, topo.n_voxels)) if use_extra else None
+        act = topo.actuated
+        self.act = act
+        ph = topo.phase_cycles[act]
+        self.cos_ph, self.sin_ph = np.cos(2.0 * np.pi * ph), np.sin(2.0 * np.pi * ph)
+        self.sample_steps: set[int] = set()
+        self.contact_hits = np.zeros(topo.n_designs)
+        self.unstable = st.unstable
+
+    def set_samples(self, steps) -> None:
+        self.sample_steps = set(steps)
+
+    def unstable_reason(self, b: int) -> str | None:
+        return self.state.unstable_reason[b]
+
+    def advance(self, k0: int, k1: int) -> None:
+        """Steps k0 .. k1 - 1."""
+        st, env, topo = self.state, self.state.env, self.state.topo
+        dt, act, extra = self.dt, self.act, self.extra
+        amp, L = env.edge_amplitude, env.voxel_size
+        with np.errstate(all="ignore"):
+            for k in range(k0, k1):
+                t = k * dt
+                # volumetric actuation: s = L (1 + A sin(2 pi (f t + phi)))  (2.8)
+                if env.actuation_from_t0 or k >= self.n_settle:
+                    if act.any():
+                        # sin(wt + 2 pi phi) by angle addition: no per-voxel sin per step
+                        wt = 2.0 * np.pi * env.freq * t
+                        st.s[act] = L * (1.0 + amp * (math.sin(wt) * self.cos_ph + math.cos(wt) * self.sin_ph))
+                if k in self.sample_steps and env.floor:
+                    pen = 0.5 * (st.s - L) - st.x[2]
+                    self.contact_hits += _per_design_any(pen >= 0.0, topo.offsets, topo.n_designs)
+                loads = st.link_forces(dt)
+                # start-of-step orientations as matrices: face normals for drag,
+                # body-to-world for the link loads
+                R = rotation_matrix((st.q[0], st.q[1], st.q[2], st.q[3]))
+                v = st.p * (1.0 / st.c.m)     # start-of-step velocity (Voxelyze: linMom * massInverse)
+                if extra is not None:
+                    if self.external_force is not None:
+                        extra[:] = self.external_force
+                    else:
+                        extra.fill(0.0)
+                    if self.collider is not None:
+                        self.collider.add_forces(extra)
+                    if env.drag.enabled:
+                        _drag_force(st, extra, R, v)
+                _voxel_update(st, loads, dt, extra, R, v)
+                if k % CHECK_EVERY == CHECK_EVERY - 1 or k == self.total - 1:
+                    _check_stability(st, dt)
+        self.unstable = st.unstable

@@ -1,0 +1,217 @@
+"""The compiled backend's state and stepping (thesis S3; docs/simulator.md).
+
+:class:`NumbaState` holds a batch in the same structure-of-arrays voxel
+layout as :class:`pipeline.sim.engine.BatchState` (``x``, ``p``, ``q``,
+``h``, ``s``, ``static`` as (3|4, N) / (N,) float arrays, ``c``, ``topo``),
+so observers and the driver read and write either the same way. Links are
+re-ordered so that each design's links are contiguous; link state
+(``Zp``, ``t1p``, ``large``, ``strain``) is per link, row-major.
+
+Designs are independent, so :meth:`NumbaState.advance` splits them into
+``threads`` groups of about equal voxel count and steps each group in its
+own Python thread through the GIL-free kernel. A design's doubles do not
+depend on which group or thread ran it, nor on what else is in the batch.
+"""
+
+from __future__ import annotations
+
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from pipeline.sim import numba_kernels as K
+from pipeline.sim.collisions import LIST_RADIUS, REBUILD_MOVE, candidate_pairs
+from pipeline.sim.engine import CHECK_EVERY, Constants, PoissonEffects
+from pipeline.sim.environment import Environment
+from pipeline.sim.topology import Topology
+
+_REASONS = {K.R_STATE: "non-finite state or runaway speed", K.R_FLOOR: "voxel passed through the floor",
+            K.R_STRAIN: "axial strain > 100"}
+_pools: dict[int, ThreadPoolExecutor] = {}
+_pool_lock = threading.Lock()
+
+
+def _pool(n: int) -> ThreadPoolExecutor:
+    with _pool_lock:
+        if n not in _pools:
+            _pools[n] = ThreadPoolExecutor(max_workers=n, thread_name_prefix="xenoloop-sim")
+        return _pools[n]
+
+
+def pack_params(c: Constants, env: Environment, dt: float) -> np.ndarray:
+    prm = np.zeros(K.N_PARAMS)
+    prm[K.P_L], prm[K.P_M], prm[K.P_MINV], prm[K.P_I], prm[K.P_IINV] = c.L, c.m, 1.0 / c.m, c.I, 1.0 / c.I
+    prm[K.P_CM], prm[K.P_CI] = c.cM, c.cI
+    prm[K.P_A1], prm[K.P_A2], prm[K.P_B1], prm[K.P_B2], prm[K.P_B3] = c.a1, c.a2, c.b1, c.b2, c.b3
+    prm[K.P_SA1], prm[K.P_SB1], prm[K.P_SB2], prm[K.P_SA2], prm[K.P_SB3] = c.sA1, c.sB1, c.sB2, c.sA2, c.sB3
+    prm[K.P_KFLOOR], prm[K.P_KCOLL], prm[K.P_CCOLL] = c.k_floor, c.k_collision, c.c_collision
+    prm[K.P_EHAT], prm[K.P_NU], prm[K.P_E] = c.E_hat, c.nu, c.E
+    prm[K.P_DT], prm[K.P_ZINT], prm[K.P_ZGLOB], prm[K.P_ZCOLL] = dt, env.zeta_internal, env.zeta_global, env.zeta_collision
+    prm[K.P_MUS], prm[K.P_MUK], prm[K.P_GRAV] = env.mu_static, env.mu_kinetic, env.gravity
+    prm[K.P_FREQ], prm[K.P_AMP], prm[K.P_DRAGC] = env.freq, env.edge_amplitude, env.drag.coefficient
+    prm[K.P_LISTR2], prm[K.P_MOVER2] = (LIST_RADIUS * c.L) ** 2, (REBUILD_MOVE * c.L) ** 2
+    return prm
+
+
+def balanced_groups(sizes: np.ndarray, n: int) -> list[np.ndarray]:
+    """Split design indices into at most n groups of about equal total size
+    (largest first onto the lightest group); each group in index order."""
+    n = max(1, min(n, len(sizes)))
+    loads = np.zeros(n)
+    groups: list[list[int]] = [[] for _ in range(n)]
+    for b in np.argsort(-np.asarray(sizes), kind="stable"):
+        g = int(np.argmin(loads))
+        groups[g].append(int(b))
+        loads[g] += sizes[b]
+    return [np.array(sorted(g), np.int64) for g in groups if g]
+
+
+class NumbaState:
+    """One batch on the compiled backend."""
+
+    backend = "numba"
+
+    def __init__(self, topo: Topology, env: Environment, external_force: np.ndarray | None = None,
+                 threads: int = 1):
+        self.topo, self.env = topo, env
+        self.c = c = Constants(env)
+        N, B = topo.n_voxels, topo.n_designs
+        L = env.voxel_size
+        self.dt = dt = env.time_step
+        self.total = env.settle_steps + env.eval_steps
+        # voxel state, the engine's layout
+        self.pos0 = np.ascontiguousarray(topo.lattice.T.astype(np.float64) * L)
+        self.x = self.pos0.copy()
+        self.p = np.zeros((3, N))
+        self.q = np.zeros((4, N))
+        self.q[0] = 1.0
+        self.h = np.zeros((3, N))
+        self.s = np.full(N, L)
+        self.hs = np.full(N, 0.5 * L)
+        self.static = np.ones(N, np.bool_)
+        self.hold = topo.fixed.astype(np.bool_).copy()
+        self.act = topo.actuated.astype(np.bool_)
+        ph = topo.phase_cycles
+        self.cos_ph = np.where(self.act, np.cos(2.0 * np.pi * ph), 0.0)
+        self.sin_ph = np.where(self.act, np.sin(2.0 * np.pi * ph), 0.0)
+        ex = topo.exposed.astype(float)
+        self.drag_A = np.ascontiguousarray(0.5 * (ex[1::2] - ex[0::2]))
+        self.drag_B = np.ascontiguousarray(-0.5 * (ex[0::2] + ex[1::2]))
+        self.ext = (np.ascontiguousarray(external_force, dtype=np.float64) if external_force is not None
+                    else np.zeros((3, 1)))
+        # links, each design's contiguous (within a design: by axis, then Neg voxel)
+        axis = np.zeros(len(topo.neg), np.int64)
+        for a, sl in enumerate(topo.axis_slices):
+            axis[sl] = a
+        order = np.argsort(topo.link_design, kind="stable")
+        self.lneg = np.ascontiguousarray(topo.neg[order], dtype=np.int64)
+        self.lpos = np.ascontiguousarray(topo.pos[order], dtype=np.int64)
+        self.laxis = np.ascontiguousarray(axis[order])
+        Lk = len(order)
+        self.loff = np.searchsorted(topo.link_design[order], np.arange(B + 1)).astype(np.int64)
+        self.voff = np.asarray(topo.offsets, np.int64)
+        self.slot = np.full((N, 6), Lk, np.int64)     # Lk: the all-zero load row
+        self.slot[self.lneg, self.laxis] = np.arange(Lk)
+        self.slot[self.lpos, 3 + self.laxis] = np.arange(Lk)
+        self.large = np.zeros(Lk, np.bool_)
+        self.t1p = np.zeros((Lk, 2))
+        self.Zp = np.zeros((Lk, 8))
+        self.strain = np.zeros(Lk + 1)                # [Lk] stays 0 (missing links)
+        self.loads = np.zeros((Lk + 1, 12))
+        # per design
+        self.first = np.ones(B, np.bool_)
+        self.Dprev = np.zeros(B)
+        self.unstable = np.zeros(B, np.bool_)
+        self.reason = np.zeros(B, np.int64)
+        self.hits = np.zeros(B, np.int64)
+        # self-collision (collisions.Collider's broad phase, per design)
+        if env.collisions:
+            ci, cj, cd = candidate_pairs(topo)
+            self.ci, self.cj = ci.astype(np.int64), cj.astype(np.int64)
+            self.cand_off = np.searchsorted(cd, np.arange(B + 1)).astype(np.int64)
+        else:
+            self.ci = self.cj = np.zeros(0, np.int64)
+            self.cand_off = np.zeros(B + 1, np.int64)
+        self.plist = np.zeros(len(self.ci), np.int64)
+        self.plen = np.zeros(B, np.int64)
+        self.built = np.zeros(B, np.bool_)
+        self.ref_pos = self.x.copy()
+        self.surface = (topo.n_links_of < 6).astype(np.bool_)
+        self.accI = np.zeros((3, N))
+        self.accJ = np.zeros((3, N))
+        # Poisson volume effects (nu != 0)
+        if env.poisson:
+            pe = PoissonEffects(topo, c)
+            self.count = np.ascontiguousarray(pe.count)
+            self.tension = np.ascontiguousarray(pe.tension, dtype=np.bool_)
+            self.all_tension = np.ascontiguousarray(pe.all_tension, dtype=np.bool_)
+            self.ev = np.zeros((3, N))
+        else:
+            self.count, self.ev = np.zeros((3, 1)), np.zeros((3, 1))
+            self.tension = np.zeros((3, 1), np.bool_)
+            self.all_tension = np.zeros(1, np.bool_)
+        self.prm = pack_params(c, env, dt)
+        self.flg = np.zeros(K.N_FLAGS, np.int64)
+        self.flg[K.F_FLOOR] = env.floor
+        self.flg[K.F_DRAG] = env.drag.enabled
+        self.flg[K.F_COLL] = env.collisions
+        self.flg[K.F_POISSON] = bool(env.poisson)
+        self.flg[K.F_EXT] = external_force is not None
+        self.flg[K.F_ACT_T0] = env.actuation_from_t0
+        self.flg[K.F_NSETTLE], self.flg[K.F_TOTAL], self.flg[K.F_CHECK] = env.settle_steps, self.total, CHECK_EVERY
+        self.sample_at = np.zeros(max(self.total, 1), np.bool_)
+        self.groups = balanced_groups(np.diff(topo.offsets), threads)
+
+    # ------------------------------------------------------------------
+    def set_samples(self, steps) -> None:
+        self.sample_at[:] = False
+        for k in steps:
+            self.sample_at[k] = True
+
+    def _run(self, designs: np.ndarray, k0: int, k1: int) -> None:
+        K.advance(designs, k0, k1, self.flg, self.prm, self.sample_at, self.voff, self.loff,
+                  self.x, self.p, self.q, self.h, self.s, self.hs, self.static, self.hold, self.pos0,
+                  self.act, self.cos_ph, self.sin_ph, self.drag_A, self.drag_B, self.ext,
+                  self.slot, self.lneg, self.lpos, self.laxis, self.large, self.t1p, self.Zp,
+                  self.strain, self.loads, self.first, self.Dprev, self.unstable, self.reason, self.hits,
+                  self.ci, self.cj, self.cand_off, self.plist, self.plen, self.built, self.ref_pos,
+                  self.surface, self.accI, self.accJ, self.count, self.tension, self.all_tension, self.ev)
+
+    def advance(self, k0: int, k1: int) -> None:
+        """Steps k0 .. k1 - 1 of every design."""
+        if k1 <= k0:
+            return
+        if len(self.groups) == 1:
+            self._run(self.groups[0], k0, k1)
+            return
+        futs = [_pool(len(self.groups)).submit(self._run, g, k0, k1) for g in self.groups]
+        for f in futs:
+            f.result()
+
+    @property
+    def contact_hits(self) -> np.ndarray:
+        return self.hits.astype(float)
+
+    def unstable_reason(self, b: int) -> str | None:
+        return _REASONS.get(int(self.reason[b])) if self.unstable[b] else None
+
+
+def warm_up() -> float:
+    """Compile (or load from the cache) the kernel once; returns seconds."""
+    import time
+
+    from pipeline.design import make_design
+    from pipeline.sim.environment import load_environment
+    from pipeline.sim.topology import build_topology
+    t0 = time.perf_counter()
+    body = np.ones((2, 2, 2), int)
+    body[0, 0, 0] = 2
+    topo = build_topology([make_design(body)])
+    env = load_environment("water").with_(settle_time=0.0, eval_time=2 * 0.0032)
+    st = NumbaState(topo, env)
+    st.advance(0, 1)
+    return time.perf_counter() - t0
+
+
+__all__ = ["NumbaState", "balanced_groups", "pack_params", "warm_up"]

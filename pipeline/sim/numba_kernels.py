@@ -1,0 +1,732 @@
+"""The time step compiled with Numba: the same Voxelyze 0.9.92 model as
+:mod:`pipeline.sim.engine`, written as fused loops (thesis S3, chapter 2;
+docs/physics.md).
+
+The NumPy engine makes ~45 passes over the links of the whole batch per step
+and streams each from memory. Here one call advances a set of designs by a
+range of steps, and each design is stepped on its own: its few hundred
+voxels and links stay in cache for the whole range, and designs are
+independent work items for threads (:mod:`pipeline.sim.numba_engine`). Per
+design and step the order is the engine's:
+
+1. actuation (edge lengths), contact sampling,
+2. one pass over the design's links: kinematics, small/large-angle mode with
+   hysteresis, elastic and bond-damping loads, back-transform,
+3. self-collision forces from start-of-step positions,
+4. one pass over the design's voxels: link loads summed in the engine's
+   order, drag, global damping, gravity, floor contact and friction,
+   semi-implicit Euler update,
+5. stability checks every ``CHECK_EVERY`` steps.
+
+Every expression keeps the engine's operation order (and so its rounding);
+the link loads are summed per voxel in the order of the engine's CSR
+product. Where the two differ at all it is in libm's last bit of acos, sin
+and cos (NumPy may use its own SIMD versions), which tests/test_sim_backends.py
+bounds at 1e-9.
+
+All functions are compiled with ``error_model="numpy"`` (a division by zero
+gives inf/nan as in NumPy, which the mode test and the stability check rely
+on), without fastmath (no reassociation, no FMA contraction), ``nogil`` so
+that Python threads run designs in parallel, and ``cache=True`` so that a
+machine compiles once.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from pipeline.sim.quaternion import (DBL_EPSILONx24, DISCARD_ANGLE_RAD, PI, SLTHRESH_ACOS2SQRT,
+                                     SMALL_ANGLE_RAD)
+
+_JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath=False)
+
+# indices into the float parameter vector (see numba_engine.pack_params)
+P_L, P_M, P_MINV, P_I, P_IINV, P_CM, P_CI = 0, 1, 2, 3, 4, 5, 6
+P_A1, P_A2, P_B1, P_B2, P_B3 = 7, 8, 9, 10, 11
+P_SA1, P_SB1, P_SB2, P_SA2, P_SB3 = 12, 13, 14, 15, 16
+P_KFLOOR, P_KCOLL, P_CCOLL, P_EHAT, P_NU, P_E = 17, 18, 19, 20, 21, 22
+P_DT, P_ZINT, P_ZGLOB, P_ZCOLL, P_MUS, P_MUK, P_GRAV = 23, 24, 25, 26, 27, 28, 29
+P_FREQ, P_AMP, P_DRAGC, P_LISTR2, P_MOVER2 = 30, 31, 32, 33, 34
+N_PARAMS = 35
+# integer flags
+F_FLOOR, F_DRAG, F_COLL, F_POISSON, F_EXT, F_ACT_T0, F_NSETTLE, F_TOTAL, F_CHECK = 0, 1, 2, 3, 4, 5, 6, 7, 8
+N_FLAGS = 9
+
+SA_BOND_BEND_RAD = 0.05
+SA_BOND_EXT_PERC = 0.50
+HYSTERESIS_FACTOR = 1.2
+MAX_STRAIN = 100.0
+_BEND_HI = HYSTERESIS_FACTOR * SA_BOND_BEND_RAD
+_EXT_HI = HYSTERESIS_FACTOR * SA_BOND_EXT_PERC
+
+# unstable reasons (numba_engine maps them to the engine's words)
+R_STATE, R_FLOOR, R_STRAIN = 1, 2, 3
+
+
+def _acos_series() -> tuple[float, ...]:
+    """acos(1 - t) = sqrt(2 t) sum_n a_n (t/2)^n, a_n = (2n)! / (4^n n!^2 (2n + 1))
+    (the asin series at sqrt(t/2)); coefficients of t^n."""
+    from fractions import Fraction
+    from math import factorial
+    return tuple(float(Fraction(factorial(2 * n), 4 ** n * factorial(n) ** 2 * (2 * n + 1)) / 2 ** n)
+                 for n in range(14))
+
+
+_AC = _acos_series()
+#: the series is used for w >= this (t = 1 - w <= 0.15, truncation < 1e-17
+#: relative with 14 terms); libm's acos elsewhere
+ACOS_SERIES_MIN_W = 0.85
+
+
+@njit(**_JIT)
+def _acos(w):
+    """acos(w) within 2 ulp (libm: 0.5 ulp; NumPy's SIMD arccos: 0.8 ulp).
+    Nearly every link takes ToRotationVector's acos branch every step, and
+    the series costs a third of a libm call. t = 1 - w is exact there."""
+    if w < ACOS_SERIES_MIN_W:
+        return math.acos(w)
+    t = 1.0 - w
+    P = _AC[13]
+    P = _AC[12] + t * P
+    P = _AC[11] + t * P
+    P = _AC[10] + t * P
+    P = _AC[9] + t * P
+    P = _AC[8] + t * P
+    P = _AC[7] + t * P
+    P = _AC[6] + t * P
+    P = _AC[5] + t * P
+    P = _AC[4] + t * P
+    P = _AC[3] + t * P
+    P = _AC[2] + t * P
+    P = _AC[1] + t * P
+    P = _AC[0] + t * P
+    return math.sqrt(2.0 * t) * P
+
+
+@njit(**_JIT)
+def _to_rotation_vector_factor(w):
+    """Quat3D::ToRotationVector's scale f (rotation vector = (x, y, z) f),
+    as quaternion.to_rotation_vector computes it."""
+    S = 1.0 - w * w
+    if S <= 0.0:
+        return 0.0
+    if S >= SLTHRESH_ACOS2SQRT:
+        return 2.0 * _acos(w) / math.sqrt(S)
+    return math.sqrt((1.0 - w) * 8.0 / S)
+
+
+@njit(**_JIT)
+def _angle_to_pos_x(vx, vy, vz):
+    """Quat3D::FromAngleToPosX as quaternion.angle_to_pos_x: (w, y, z)."""
+    n = math.sqrt(vx * vx + vy * vy + vz * vz)
+    if n == 0.0:
+        return 1.0, 0.0, 0.0
+    yx = vy / vx
+    zx = vz / vx
+    if abs(yx) < SMALL_ANGLE_RAD and abs(zx) < SMALL_ANGLE_RAD:
+        sy = 0.5 * zx
+        sz = -0.5 * yx
+        return 1.0 + 0.5 * (-sy * sy - sz * sz), sy, sz
+    inv = 1.0 / n
+    nx, ny, nz = vx * inv, vy * inv, vz * inv
+    theta = math.acos(min(max(nx, -1.0), 1.0))
+    if theta > (PI - DISCARD_ANGLE_RAD):
+        return 0.0, 1.0, 0.0
+    axis_inv = 1.0 / math.sqrt(nz * nz + ny * ny)
+    a = 0.5 * theta
+    s = math.sin(a)
+    return math.cos(a), nz * axis_inv * s, -ny * axis_inv * s
+
+
+@njit(**_JIT)
+def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
+               strain, loads, prm, poisson, ev):
+    """PHYSICS 2.2-2.3 for links lo..hi of one design: loads of each link end
+    in its voxel's body frame, 12 per link (F1, -F2, M1, M2 in the link's
+    canonical frame), and the link state for the next step."""
+    L = prm[P_L]
+    b1, b2, b3, a2c = prm[P_B1], prm[P_B2], prm[P_B3], prm[P_A2]
+    kA1, kB1, kB2 = hD * prm[P_SA1], hD * prm[P_SB1], hD * prm[P_SB2]
+    kA2, kB2m, kB3 = 0.5 * hD * prm[P_SA2], 0.5 * hD * prm[P_SB2], 0.5 * hD * prm[P_SB3]
+    EL2 = prm[P_E] * L * L
+    nu = prm[P_NU]
+    rescale = (not first) and hD != Dprev
+    scale = hD / Dprev if rescale else 1.0
+    for j in range(lo, hi):
+        a = lneg[j]
+        b = lpos[j]
+        ax = laxis[j]
+        # relabelled d = x2 - x1 and orientations (PHYSICS 2.2 step 1):
+        # Y: (x, y, z) -> (y, -x, z); Z: (x, y, z) -> (z, y, -x)
+        if ax == 0:
+            dx = x[0, b] - x[0, a]
+            dy = x[1, b] - x[1, a]
+            dz = x[2, b] - x[2, a]
+            q1w, q1x, q1y, q1z = q[0, a], q[1, a], q[2, a], q[3, a]
+            q2w, q2x, q2y, q2z = q[0, b], q[1, b], q[2, b], q[3, b]
+        elif ax == 1:
+            dx = x[1, b] - x[1, a]
+            dy = (-x[0, b]) - (-x[0, a])
+            dz = x[2, b] - x[2, a]
+            q1w, q1x, q1y, q1z = q[0, a], q[2, a], -q[1, a], q[3, a]
+            q2w, q2x, q2y, q2z = q[0, b], q[2, b], -q[1, b], q[3, b]
+        else:
+            dx = x[2, b] - x[2, a]
+            dy = x[1, b] - x[1, a]
+            dz = (-x[0, b]) - (-x[0, a])
+            q1w, q1x, q1y, q1z = q[0, a], q[3, a], q[2, a], -q[1, a]
+            q2w, q2x, q2y, q2z = q[0, b], q[3, b], q[2, b], -q[1, b]
+        # conj(q1) d q1 (RotateVec3DInv)
+        tw = q1x * dx + q1y * dy + q1z * dz
+        tx = q1w * dx - q1y * dz + q1z * dy
+        ty = q1w * dy + q1x * dz - q1z * dx
+        tz = q1w * dz - q1x * dy + q1y * dx
+        px = tw * q1x + tx * q1w + ty * q1z - tz * q1y
+        py = tw * q1y - tx * q1z + ty * q1w + tz * q1x
+        pz = tw * q1z + tx * q1y - ty * q1x + tz * q1w
+        # conj(q1) q2
+        aw = q1w * q2w + q1x * q2x + q1y * q2y + q1z * q2z
+        axq = q1w * q2x - q1x * q2w - q1y * q2z + q1z * q2y
+        ayq = q1w * q2y + q1x * q2z - q1y * q2w - q1z * q2x
+        azq = q1w * q2z - q1x * q2y + q1y * q2x - q1z * q2w
+        l0 = hs[a] + hs[b]
+        turn = (abs(pz) + abs(py)) / px
+        stretch = abs(px / l0 - 1.0)
+        was = large[j]
+        if was:
+            lm = not ((turn < SA_BOND_BEND_RAD) and (stretch < SA_BOND_EXT_PERC))
+        else:
+            lm = (turn > _BEND_HI) or (stretch > _EXT_HI)
+        switched = lm != was
+        large[j] = lm
+        ux = px - l0
+        uy = py
+        uz = pz
+        gy = 0.0
+        gz = 0.0
+        qaw = 1.0
+        qay = 0.0
+        qaz = 0.0
+        if lm:
+            # large-angle mode: align d with +X (qa), fold qa into angle2
+            n = math.sqrt(px * px + py * py + pz * pz)
+            inv = 1.0 / n
+            nx, ny, nz = px * inv, py * inv, pz * inv
+            if (not (nx > -0.9)) or (ny * ny + nz * nz < 1e-3):
+                qaw, qay, qaz = _angle_to_pos_x(px, py, pz)
+            else:
+                qaw = math.sqrt(0.5 + 0.5 * nx)
+                hh = 0.5 / qaw
+                qay = nz * hh
+                qaz = -ny * hh
+            fr = _to_rotation_vector_factor(qaw)
+            gy = qay * fr
+            gz = qaz * fr
+            nw = qaw * aw - qay * ayq - qaz * azq
+            nxq = qaw * axq + qay * azq - qaz * ayq
+            nyq = qaw * ayq + qay * aw + qaz * axq
+            nzq = qaw * azq - qay * axq + qaz * aw
+            aw, axq, ayq, azq = nw, nxq, nyq, nzq
+            ux = n - l0
+            uy = 0.0
+            uz = 0.0
+        f = _to_rotation_vector_factor(aw)
+        t2x = axq * f
+        t2y = ayq * f
+        t2z = azq * f
+        s_now = ux / l0
+        strain[j] = s_now      # last step's strains were read by _voxel_strains
+        # bond damping terms P(u, theta2) of this step (2.3)
+        Bz = kB2m * uz
+        By = kB2m * uy
+        z0 = ux * kA1
+        z1 = uy * kB1 - kB2 * t2z
+        z2 = uz * kB1 + kB2 * t2y
+        z3 = t2x * kA2
+        z4 = t2y * (-kB3) - Bz
+        z5 = t2z * (-kB3) + By
+        z6 = t2y * (-2.0 * kB3) - Bz
+        z7 = t2z * (-2.0 * kB3) + By
+        if first or switched:     # no damping on a first or mode-switch step
+            p0, p1, p2, p3, p4, p5, p6, p7 = z0, z1, z2, z3, z4, z5, z6, z7
+        else:
+            p0, p1, p2, p3 = Zp[j, 0], Zp[j, 1], Zp[j, 2], Zp[j, 3]
+            p4, p5, p6, p7 = Zp[j, 4], Zp[j, 5], Zp[j, 6], Zp[j, 7]
+            if rescale:
+                p0 *= scale
+                p1 *= scale
+                p2 *= scale
+                p3 *= scale
+                p4 *= scale
+                p5 *= scale
+                p6 *= scale
+                p7 *= scale
+        Zp[j, 0], Zp[j, 1], Zp[j, 2], Zp[j, 3] = z0, z1, z2, z3
+        Zp[j, 4], Zp[j, 5], Zp[j, 6], Zp[j, 7] = z4, z5, z6, z7
+        if poisson:
+            f1x = _poisson_axial(ev, a, b, ax, s_now, L, nu, prm[P_EHAT])
+        else:
+            f1x = s_now * EL2
+        f1x = f1x + z0 - p0
+        f1y = uy * (b1 + kB1) - (b2 + kB2) * t2z - p1
+        f1z = uz * (b1 + kB1) + (b2 + kB2) * t2y - p2
+        m1x = t2x * (a2c + kA2) - p3
+        Az = (-(b2 + kB2m)) * uz
+        Ay = (b2 + kB2m) * uy
+        m1y = t2y * (-(b3 + kB3)) + Az - p4
+        m1z = t2z * (-(b3 + kB3)) + Ay - p5
+        m2y = (-2.0 * (b3 + kB3)) * t2y + Az - p6
+        m2z = (-2.0 * (b3 + kB3)) * t2z + Ay - p7
+        if lm or was:
+            # theta1 terms of links large now (elastic, damping) or last step (damping)
+            cy = b2 * gz
+            cz = b2 * gy
+            my1, mz1 = (2.0 * b3) * gy, (2.0 * b3) * gz
+            my2, mz2 = b3 * gy, b3 * gz
+            if not first:
+                ey = gy - t1p[j, 0]
+                ez = gz - t1p[j, 1]
+                if switched:
+                    ey = ey * 0.0
+                    ez = ez * 0.0
+                cy += kB2 * ez
+                cz += kB2 * ey
+                my1 += (2.0 * kB3) * ey
+                mz1 += (2.0 * kB3) * ez
+                my2 += kB3 * ey
+                mz2 += kB3 * ez
+            f1y -= cy
+            f1z += cz
+            m1y -= my1
+            m1z -= mz1
+            m2y -= my2
+            m2z -= mz2
+            t1p[j, 0] = gy          # 0 unless large now
+            t1p[j, 1] = gz
+        # back to each voxel's body frame: -F2 = R2^T F1, M2 = R2^T (-M1x, M2y, M2z)
+        ww, xx, yy, zz = aw * aw, axq * axq, ayq * ayq, azq * azq
+        x2, y2, z2_ = axq + axq, ayq + ayq, azq + azq
+        xy, xz, yz = axq * y2, axq * z2_, ayq * z2_
+        wx, wy, wz = aw * x2, aw * y2, aw * z2_
+        r0, r1, r2 = ww + xx - yy - zz, xy - wz, xz + wy
+        r3, r4, r5 = xy + wz, ww - xx + yy - zz, yz - wx
+        r6, r7, r8 = xz - wy, yz + wx, ww - xx - yy + zz
+        loads[j, 3] = r0 * f1x + r3 * f1y + r6 * f1z
+        loads[j, 4] = r1 * f1x + r4 * f1y + r7 * f1z
+        loads[j, 5] = r2 * f1x + r5 * f1y + r8 * f1z
+        loads[j, 9] = r3 * m2y + r6 * m2z - r0 * m1x
+        loads[j, 10] = r4 * m2y + r7 * m2z - r1 * m1x
+        loads[j, 11] = r5 * m2y + r8 * m2z - r2 * m1x
+        if lm:
+            # F1, M1 of a large link by qa^-1 (rotation_matrix_x0 transposed)
+            ww, yy, zz = qaw * qaw, qay * qay, qaz * qaz
+            y2, z2_ = qay + qay, qaz + qaz
+            yz, wy, wz = qay * z2_, qaw * y2, qaw * z2_
+            r0, r1, r2 = ww - yy - zz, -wz, wy
+            r3, r4, r5 = wz, ww + yy - zz, yz
+            r6, r7, r8 = -wy, yz, ww - yy + zz
+            fx = r0 * f1x + r3 * f1y + r6 * f1z
+            fy = r1 * f1x + r4 * f1y + r7 * f1z
+            fz = r2 * f1x + r5 * f1y + r8 * f1z
+            mx = r0 * m1x + r3 * m1y + r6 * m1z
+            my = r1 * m1x + r4 * m1y + r7 * m1z
+            mz = r2 * m1x + r5 * m1y + r8 * m1z
+            f1x, f1y, f1z, m1x, m1y, m1z = fx, fy, fz, mx, my, mz
+        loads[j, 0] = f1x
+        loads[j, 1] = f1y
+        loads[j, 2] = f1z
+        loads[j, 6] = m1x
+        loads[j, 7] = m1y
+        loads[j, 8] = m1z
+
+
+@njit(**_JIT)
+def _poisson_axial(ev, a, b, ax, s_now, L, nu, E_hat):
+    """sigma A_t with sigma = E_hat((1 - nu) eps + nu S_t) (PHYSICS 2.10)."""
+    tb = 1 if ax == 0 else 0
+    tc = 1 if ax == 2 else 2
+    eb_n, ec_n = ev[tb, a], ev[tc, a]
+    eb_p, ec_p = ev[tb, b], ev[tc, b]
+    At = 0.5 * (L * L) * ((1 + eb_n) * (1 + ec_n) + (1 + eb_p) * (1 + ec_p))
+    St = 0.5 * ((eb_n + ec_n) + (eb_p + ec_p))
+    return E_hat * ((1.0 - nu) * s_now + nu * St) * At
+
+
+@njit(**_JIT)
+def _voxel_strains(v0, v1, slot, strain_prev, count, tension, all_tension, nu, ev):
+    """Per-voxel strains of each axis from last step's link strains, with
+    the lateral strain of free axes (PHYSICS 2.10)."""
+    for i in range(v0, v1):
+        tsum = 0.0
+        for ax in range(3):
+            # the link where i is the Pos end comes first; a missing link
+            # reads the zero past the last link
+            s = 0.0 + strain_prev[slot[i, 3 + ax]] + strain_prev[slot[i, ax]]
+            e = s / count[ax, i] if count[ax, i] > 0 else 0.0
+            ev[ax, i] = e
+            tsum += e * (1.0 if tension[ax, i] else 0.0)
+        lateral = (1.0 + tsum) ** (-nu) - 1.0
+        if not all_tension[i]:
+            for ax in range(3):
+                if not tension[ax, i]:
+                    ev[ax, i] = lateral
+
+
+# per-voxel link slots: 0-2 = links where the voxel is the Neg end (X, Y, Z),
+# 3-5 = the Pos end; a missing link points at the all-zero load row past the
+# last link, so the sums need no branches (adding +-0.0 changes no value).
+# The engine's CSR product sums, per output component, the Neg terms then
+# the Pos terms, each in this (slot axis, input component, sign) order:
+#   Fx/Mx: (X, 0, +) (Y, 1, -) (Z, 2, -)
+#   Fy/My: (Y, 0, +) (X, 1, +) (Z, 1, +)
+#   Fz/Mz: (Z, 0, +) (X, 2, +) (Y, 2, +)
+# and -F2 (rows 3-5) enters with one more minus sign.
+@njit(**_JIT)
+def _sum_loads(slot, i, loads):
+    jx, jy, jz = slot[i, 0], slot[i, 1], slot[i, 2]
+    kx, ky, kz = slot[i, 3], slot[i, 4], slot[i, 5]
+    fx = 0.0 + loads[jx, 0] - loads[jy, 1] - loads[jz, 2] - loads[kx, 3] + loads[ky, 4] + loads[kz, 5]
+    fy = 0.0 + loads[jy, 0] + loads[jx, 1] + loads[jz, 1] - loads[ky, 3] - loads[kx, 4] - loads[kz, 4]
+    fz = 0.0 + loads[jz, 0] + loads[jx, 2] + loads[jy, 2] - loads[kz, 3] - loads[kx, 5] - loads[ky, 5]
+    mx = 0.0 + loads[jx, 6] - loads[jy, 7] - loads[jz, 8] + loads[kx, 9] - loads[ky, 10] - loads[kz, 11]
+    my = 0.0 + loads[jy, 6] + loads[jx, 7] + loads[jz, 7] + loads[ky, 9] + loads[kx, 10] + loads[kz, 10]
+    mz = 0.0 + loads[jz, 6] + loads[jx, 8] + loads[jy, 8] + loads[kz, 9] + loads[kx, 11] + loads[ky, 11]
+    return fx, fy, fz, mx, my, mz
+
+
+@njit(**_JIT)
+def _collisions(b, x, p, s, ci, cj, cand_off, plist, plen, built, ref_pos, surface, voff,
+                prm, accI, accJ):
+    """Broad phase refresh and contact forces of one design (PHYSICS 2.9),
+    as collisions.Collider: per voxel, the sum over pairs where it is j and
+    the sum where it is i, each in pair order (np.bincount's order)."""
+    c0, c1 = cand_off[b], cand_off[b + 1]
+    v0, v1 = voff[b], voff[b + 1]
+    for i in range(v0, v1):
+        accI[0, i] = 0.0
+        accI[1, i] = 0.0
+        accI[2, i] = 0.0
+        accJ[0, i] = 0.0
+        accJ[1, i] = 0.0
+        accJ[2, i] = 0.0
+    if c1 == c0:
+        return False
+    need = not built[b]
+    if not need:
+        mr2 = prm[P_MOVER2]
+        for i in range(v0, v1):
+            if surface[i]:
+                ddx = x[0, i] - ref_pos[0, i]
+                ddy = x[1, i] - ref_pos[1, i]
+                ddz = x[2, i] - ref_pos[2, i]
+                if ddx * ddx + ddy * ddy + ddz * ddz > mr2:
+                    need = True
+                    break
+    if need:
+        lr2 = prm[P_LISTR2]
+        n = 0
+        for k in range(c0, c1):
+            i, j = ci[k], cj[k]
+            ddx = x[0, j] - x[0, i]
+            ddy = x[1, j] - x[1, i]
+            ddz = x[2, j] - x[2, i]
+            if ddx * ddx + ddy * ddy + ddz * ddz < lr2:
+                plist[c0 + n] = k
+                n += 1
+        plen[b] = n
+        for i in range(v0, v1):
+            ref_pos[0, i] = x[0, i]
+            ref_pos[1, i] = x[1, i]
+            ref_pos[2, i] = x[2, i]
+        built[b] = True
+    m = prm[P_M]
+    kc, cc = prm[P_KCOLL], prm[P_CCOLL]
+    hit = False
+    for t in range(c0, c0 + plen[b]):
+        k = plist[t]
+        i, j = ci[k], cj[k]
+        r0 = 0.625 * (s[i] + s[j])
+        ox = np.float32(x[0, j] - x[0, i])
+        oy = np.float32(x[1, j] - x[1, i])
+        oz = np.float32(x[2, j] - x[2, i])
+        d32 = np.sqrt(ox * ox + oy * oy + oz * oz)
+        if not (np.float32(r0) - d32 > np.float32(0.0)):
+            continue
+        hit = True
+        dvx = x[0, j] - x[0, i]
+        dvy = x[1, j] - x[1, i]
+        dvz = x[2, j] - x[2, i]
+        d = math.sqrt(dvx * dvx + dvy * dvy + dvz * dvz)
+        nx, ny, nz = dvx / d, dvy / d, dvz / d
+        vrx = (p[0, i] - p[0, j]) / m
+        vry = (p[1, i] - p[1, j]) / m
+        vrz = (p[2, i] - p[2, j]) / m
+        f = kc * (r0 - d) + cc * (vrx * nx + vry * ny + vrz * nz)
+        fx, fy, fz = f * nx, f * ny, f * nz
+        accJ[0, j] += fx
+        accJ[1, j] += fy
+        accJ[2, j] += fz
+        accI[0, i] += fx
+        accI[1, i] += fy
+        accI[2, i] += fz
+    return hit
+
+
+@njit(**_JIT)
+def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A, drag_B,
+                ext, use_ext, coll_hit, accI, accJ, floor, drag, prm):
+    """PHYSICS 2.4-2.6 for voxels v0..v1 in Voxelyze's order (timeStep of
+    0.9.92), as engine._drag_force and engine._voxel_update."""
+    m, minv, I = prm[P_M], prm[P_MINV], prm[P_I]
+    cM, cI = prm[P_CM], prm[P_CI]
+    zg = prm[P_ZGLOB]
+    zc = prm[P_ZCOLL]
+    k_floor = prm[P_KFLOOR]
+    mu_s, mu_k = prm[P_MUS], prm[P_MUK]
+    grav = prm[P_GRAV]
+    L = prm[P_L]
+    dragc = prm[P_DRAGC]
+    kz = zg * cM
+    kr = zg * cI / I
+    dt_minv = dt * minv
+    dt_iinv = dt * (1.0 / I)
+    for i in range(v0, v1):
+        qw, qx, qy, qz = q[0, i], q[1, i], q[2, i], q[3, i]
+        # rotation matrix of the start-of-step orientation (quaternion.rotation_matrix)
+        ww, xx, yy, zz = qw * qw, qx * qx, qy * qy, qz * qz
+        x2, y2, z2 = qx + qx, qy + qy, qz + qz
+        xy, xz, yz = qx * y2, qx * z2, qy * z2
+        wx, wy, wz = qw * x2, qw * y2, qw * z2
+        r0, r1, r2 = ww + xx - yy - zz, xy - wz, xz + wy
+        r3, r4, r5 = xy + wz, ww - xx + yy - zz, yz - wx
+        r6, r7, r8 = xz - wy, yz + wx, ww - xx - yy + zz
+        vx = p[0, i] * minv
+        vy = p[1, i] * minv
+        vz = p[2, i] * minv
+        # link loads of this voxel in its body frame (the CSR order, see above)
+        lfx, lfy, lfz, lmx, lmy, lmz = _sum_loads(slot, i, loads)
+        # extra world-frame force: external, self-collision, drag (in the engine's order)
+        if use_ext:
+            ex, ey, ez = ext[0, i], ext[1, i], ext[2, i]
+        else:
+            ex, ey, ez = 0.0, 0.0, 0.0
+        if coll_hit:
+            ex += accJ[0, i] - accI[0, i]
+            ey += accJ[1, i] - accI[1, i]
+            ez += accJ[2, i] - accI[2, i]
+        if drag:
+            vnx = r0 * vx + r3 * vy + r6 * vz
+            vny = r1 * vx + r4 * vy + r7 * vz
+            vnz = r2 * vx + r5 * vy + r8 * vz
+            CA = s[i] * s[i] * dragc
+            mx = (np.sign(vnx) * drag_B[0, i] + drag_A[0, i]) * CA * vnx * vnx
+            my = (np.sign(vny) * drag_B[1, i] + drag_A[1, i]) * CA * vny * vny
+            mz = (np.sign(vnz) * drag_B[2, i] + drag_A[2, i]) * CA * vnz * vnz
+            ex += r0 * mx + r1 * my + r2 * mz
+            ey += r3 * mx + r4 * my + r5 * mz
+            ez += r6 * mx + r7 * my + r8 * mz
+        Fx = r0 * lfx + r1 * lfy + r2 * lfz
+        Fy = r3 * lfx + r4 * lfy + r5 * lfz
+        Fz = r6 * lfx + r7 * lfy + r8 * lfz
+        Mx = r0 * lmx + r1 * lmy + r2 * lmz
+        My = r3 * lmx + r4 * lmy + r5 * lmz
+        Mz = r6 * lmx + r7 * lmy + r8 * lmz
+        if zg:
+            Fx -= kz * vx
+            Fy -= kz * vy
+            Fz -= kz * vz
+            Mx -= kr * h[0, i]
+            My -= kr * h[1, i]
+            Mz -= kr * h[2, i]
+        Fz += m * grav
+        Fx += ex
+        Fy += ey
+        Fz += ez
+        contact = False
+        sc = False
+        ffx = 0.0
+        ffy = 0.0
+        if floor:
+            pen = hs[i] - 0.5 * L
+            pen -= x[2, i]
+            if pen >= 0.0:
+                contact = True
+                sc = static[i]
+                Nf = k_floor * pen
+                Fz += Nf - zc * cM * vz
+                mu_s_N = mu_s * Nf
+                breakout = sc and (Fx * Fx + Fy * Fy > mu_s_N * mu_s_N)
+                vh = math.sqrt(vx * vx + vy * vy)
+                fk = mu_k * Nf / vh if ((not sc) and vh > 0) else 0.0
+                ffx = -fk * vx
+                ffy = -fk * vy
+                Fx = Fx + ffx
+                Fy = Fy + ffy
+                sc = sc and not breakout
+        px_ = p[0, i] + Fx * dt
+        py_ = p[1, i] + Fy * dt
+        pz_ = p[2, i] + Fz * dt
+        dx = px_ * dt_minv
+        dy = py_ * dt_minv
+        dz = pz_ * dt_minv
+        if contact:
+            # work-energy stop test with the friction force only
+            sc = sc or (0.5 * minv * (px_ * px_ + py_ * py_) + ffx * dx + ffy * dy <= 0.0)
+            if sc:
+                px_ = 0.0
+                py_ = 0.0
+                dx = 0.0
+                dy = 0.0
+        static[i] = sc
+        hx = h[0, i] + Mx * dt
+        hy = h[1, i] + My * dt
+        hz = h[2, i] + Mz * dt
+        if hold[i]:
+            x[0, i], x[1, i], x[2, i] = pos0[0, i], pos0[1, i], pos0[2, i]
+            p[0, i] = 0.0
+            p[1, i] = 0.0
+            p[2, i] = 0.0
+            h[0, i] = 0.0
+            h[1, i] = 0.0
+            h[2, i] = 0.0
+            q[0, i], q[1, i], q[2, i], q[3, i] = 1.0, 0.0, 0.0, 0.0
+            continue
+        p[0, i], p[1, i], p[2, i] = px_, py_, pz_
+        x[0, i] += dx
+        x[1, i] += dy
+        x[2, i] += dz
+        h[0, i], h[1, i], h[2, i] = hx, hy, hz
+        # quaternion.from_rotation_vector of r = h dt / I, then dq * q
+        tx = hx * dt_iinv * 0.5
+        ty = hy * dt_iinv * 0.5
+        tz = hz * dt_iinv * 0.5
+        m2 = tx * tx + ty * ty + tz * tz
+        if m2 >= 2.5e-4:
+            mm = math.sqrt(m2)
+            dw = math.cos(mm)
+            ds = math.sin(mm) / mm
+        elif m2 * m2 < DBL_EPSILONx24:
+            dw = 1.0 - 0.5 * m2
+            ds = 1.0 - m2 * (1.0 / 6.0)
+        else:
+            dw = 1.0 + m2 * (-0.5 + m2 * (1.0 / 24.0 + m2 * (-1.0 / 720.0)))
+            ds = 1.0 + m2 * (-1.0 / 6.0 + m2 * (1.0 / 120.0 + m2 * (-1.0 / 5040.0)))
+        dqx, dqy, dqz = tx * ds, ty * ds, tz * ds
+        q[0, i] = dw * qw - dqx * qx - dqy * qy - dqz * qz
+        q[1, i] = dw * qx + dqx * qw + dqy * qz - dqz * qy
+        q[2, i] = dw * qy - dqx * qz + dqy * qw + dqz * qx
+        q[3, i] = dw * qz + dqx * qy - dqy * qx + dqz * qw
+
+
+@njit(**_JIT)
+def _check_and_freeze(b, v0, v1, lo, hi, dt, floor, x, p, q, h, pos0, strain, Zp, t1p, large,
+                      hold, unstable, reason, prm):
+    """engine._check_stability for one design: mark it unstable (NaN,
+    runaway speed, through the floor, strain > 100) and freeze it."""
+    L, m = prm[P_L], prm[P_M]
+    speed_lim = 0.5 * L / dt
+    lim2 = speed_lim * speed_lim
+    m2 = m * m
+    why = 0
+    for i in range(v0, v1):
+        ok = (np.isfinite(x[0, i]) and np.isfinite(x[1, i]) and np.isfinite(x[2, i])
+              and np.isfinite(p[0, i]) and np.isfinite(p[1, i]) and np.isfinite(p[2, i])
+              and np.isfinite(q[0, i]) and np.isfinite(q[1, i]) and np.isfinite(q[2, i])
+              and np.isfinite(q[3, i]))
+        v2 = (p[0, i] * p[0, i] + p[1, i] * p[1, i] + p[2, i] * p[2, i]) / m2
+        if not ok or v2 > lim2:
+            why = R_STATE
+            break
+    if why == 0 and floor:
+        for i in range(v0, v1):
+            if x[2, i] < -1.5 * L:
+                why = R_FLOOR
+                break
+    if why == 0:
+        for j in range(lo, hi):
+            sj = strain[j]
+            if not np.isfinite(sj) or sj > MAX_STRAIN:
+                why = R_STRAIN
+                break
+    if why == 0:
+        return
+    unstable[b] = True
+    reason[b] = why
+    for i in range(v0, v1):
+        hold[i] = True
+        x[0, i], x[1, i], x[2, i] = pos0[0, i], pos0[1, i], pos0[2, i]
+        p[0, i] = 0.0
+        p[1, i] = 0.0
+        p[2, i] = 0.0
+        h[0, i] = 0.0
+        h[1, i] = 0.0
+        h[2, i] = 0.0
+        q[0, i], q[1, i], q[2, i], q[3, i] = 1.0, 0.0, 0.0, 0.0
+    for j in range(lo, hi):
+        for r in range(8):
+            Zp[j, r] = 0.0
+        t1p[j, 0] = 0.0
+        t1p[j, 1] = 0.0
+        large[j] = False
+
+
+@njit(**_JIT)
+def advance(designs, k0, k1, flg, prm, sample_at, voff, loff,
+            x, p, q, h, s, hs, static, hold, pos0, act, cos_ph, sin_ph, drag_A, drag_B, ext,
+            slot, lneg, lpos, laxis, large, t1p, Zp, strain, loads,
+            first, Dprev, unstable, reason, hits,
+            ci, cj, cand_off, plist, plen, built, ref_pos, surface, accI, accJ,
+            count, tension, all_tension, ev):
+    """Advance each design in ``designs`` from step k0 to k1 (exclusive)."""
+    floor = flg[F_FLOOR] != 0
+    drag = flg[F_DRAG] != 0
+    coll = flg[F_COLL] != 0
+    poisson = flg[F_POISSON] != 0
+    use_ext = flg[F_EXT] != 0
+    act_t0 = flg[F_ACT_T0] != 0
+    n_settle, total, check_every = flg[F_NSETTLE], flg[F_TOTAL], flg[F_CHECK]
+    dt = prm[P_DT]
+    L = prm[P_L]
+    amp = prm[P_AMP]
+    # D = 2 sqrt(m) zeta / dt_prev, times the halves of the increments (2.3)
+    hD = math.sqrt(prm[P_M]) * prm[P_ZINT] / dt
+    for bi in range(designs.shape[0]):
+        b = designs[bi]
+        v0, v1 = voff[b], voff[b + 1]
+        lo, hi = loff[b], loff[b + 1]
+        for k in range(k0, k1):
+            t = k * dt
+            # volumetric actuation: s = L (1 + A sin(2 pi (f t + phi)))  (2.8)
+            if act_t0 or k >= n_settle:
+                wt = 2.0 * np.pi * prm[P_FREQ] * t
+                sw, cw = math.sin(wt), math.cos(wt)
+                for i in range(v0, v1):
+                    if act[i]:
+                        s[i] = L * (1.0 + amp * (sw * cos_ph[i] + cw * sin_ph[i]))
+            if sample_at[k] and floor:
+                for i in range(v0, v1):
+                    if 0.5 * (s[i] - L) - x[2, i] >= 0.0:
+                        hits[b] += 1
+                        break
+            if unstable[b]:
+                continue            # frozen at rest: nothing else changes
+            for i in range(v0, v1):
+                hs[i] = s[i] * 0.5
+            if poisson:
+                _voxel_strains(v0, v1, slot, strain, count, tension, all_tension, prm[P_NU], ev)
+            _link_pass(lo, hi, first[b], hD, Dprev[b], x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
+                       strain, loads, prm, poisson, ev)
+            first[b] = False
+            Dprev[b] = hD
+            hit = False
+            if coll:
+                hit = _collisions(b, x, p, s, ci, cj, cand_off, plist, plen, built, ref_pos, surface,
+                                  voff, prm, accI, accJ)
+            _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A, drag_B,
+                        ext, use_ext, hit, accI, accJ, floor, drag, prm)
+            if k % check_every == check_every - 1 or k == total - 1:
+                _check_and_freeze(b, v0, v1, lo, hi, dt, floor, x, p, q, h, pos0, strain, Zp, t1p,
+                                  large, hold, unstable, reason, prm)
