@@ -1,0 +1,220 @@
+"""The compiled backend gives the reference backend's physics.
+
+numba vs numpy on the Voxelyze reference cases and on random batches (land
+and water, collisions on and off, a clamped cantilever, a floor bounce, a
+push against static friction, Poisson): every voxel position of every
+recorded frame within 1e-9 L, and displacements within 1e-9 relative. The
+two are not bit-identical: NumPy's own SIMD arccos differs from libm's in
+the last bit on ~9 % of arguments on AVX-512 machines, and the compiled
+backend evaluates acos near 1 by its series (within 2 ulp); observed
+differences are 1e-16 .. 3e-12. Within the compiled backend, results are
+bit-identical for any thread count and batch composition.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from pipeline.design import load_design, make_design
+from pipeline.sim import load_environment, simulate
+from pipeline.sim import backend as sim_backend
+from pipeline.sim.run import run_batch
+
+pytest.importorskip("numba")
+
+DATA = Path(__file__).parent / "data" / "voxelyze"
+TOL = 1e-9
+
+
+def blobs(n, seed=7, shape=(6, 6, 5)):
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        f = ndimage.gaussian_filter(rng.standard_normal(shape), 1.1)
+        body = (f > np.quantile(f, 0.45)).astype(int)
+        occ = body > 0
+        body[occ] = np.where(rng.random(occ.sum()) < 0.5, 2, 1)
+        d = make_design(body, rng.uniform(-np.pi / 2, np.pi / 2, shape), id=f"blob{len(out)}")
+        if d.n_voxels >= 40:
+            out.append(d)
+    return out
+
+
+def both(designs, env, rate=20.0, **kw):
+    ref = run_batch(designs, env, record=rate, backend="numpy", **kw)
+    new = run_batch(designs, env, record=rate, backend="numba", **kw)
+    return ref, new
+
+
+def assert_agree(ref, new, L):
+    for a, b in zip(ref, new):
+        assert b.backend == "numba" and a.backend == "numpy"
+        assert a.stable == b.stable, (a.id, a.error, b.error)
+        assert a.error == b.error
+        pa, pb = a.trajectory.pos, b.trajectory.pos
+        assert pa.shape == pb.shape
+        assert np.abs(pa - pb).max() <= TOL * L, (a.id, np.abs(pa - pb).max() / L)
+        if a.displacement > 1e-3 * L:
+            assert abs(a.displacement - b.displacement) <= TOL * a.displacement, a.id
+        assert a.contact_fraction == b.contact_fraction
+
+
+def _reference_case(name):
+    ref = json.loads((DATA / f"{name}.voxelyze.json").read_text())
+    env = load_environment(DATA / f"{name}.env.json").with_(dt=ref["dt"])
+    return load_design(DATA / f"{name}.design.json"), env
+
+
+CASES = sorted(p.name[: -len(".design.json")] for p in DATA.glob("*.design.json"))
+
+
+@pytest.mark.parametrize("name,collisions", [(n, False) for n in CASES]
+                         + [(n, True) for n in CASES if n in ("rand443_land", "rand443_water")])
+def test_voxelyze_reference_cases_agree(name, collisions):
+    d, env = _reference_case(name)
+    env = env.with_(collisions=collisions)
+    assert_agree(*both([d], env), env.voxel_size)
+
+
+@pytest.mark.parametrize("preset", ["land", "water"])
+@pytest.mark.parametrize("collisions", [False, True])
+def test_random_batches_agree(preset, collisions):
+    env = load_environment(preset).with_(collisions=collisions, settle_time=0.1, eval_time=0.6)
+    assert_agree(*both(blobs(5), env), env.voxel_size)
+
+
+def test_soft_body_with_large_angle_links_agrees():
+    # soft (E = 1e5) and fully actuated from t0: many links switch between
+    # small and large mode, which the hysteresis and theta1 terms handle
+    env = load_environment("land").with_(E=1e5, dt=None, collisions=True, settle_time=0.0,
+                                         eval_time=0.8, actuation_from_t0=True)
+    d = make_design(np.full((4, 4, 3), 2), np.zeros((4, 4, 3)), id="soft")
+    counts = []
+    from pipeline.sim.numba_engine import NumbaState
+    from pipeline.sim.topology import build_topology
+    st = NumbaState(build_topology([d]), env)
+    for k in range(0, env.settle_steps + env.eval_steps, 50):
+        st.advance(k, k + 50)
+        counts.append(int(st.large.sum()))
+    assert max(counts) > 0, "the case must exercise large-angle mode"
+    assert_agree(*both([d], env), env.voxel_size)
+
+
+def test_clamped_cantilever_and_poisson_agree():
+    d = make_design(np.ones((8, 1, 1), int), id="beam")
+    d.fixed = [(0, 0, 0)]
+    env = load_environment("land").with_(density=1000.0, E=1e6, floor=False, collisions=False,
+                                         drag={"enabled": False}, dt=None, settle_time=0.0,
+                                         eval_time=0.05, poisson=0.3)
+    assert_agree(*both([d, blobs(1)[0]], env, rate=500.0), env.voxel_size)
+
+
+def test_floor_bounce_and_static_friction_agree():
+    one = make_design(np.ones((1, 1, 1), int), id="cube")
+    env = load_environment("land").with_(zeta_global=0.0, collisions=False, settle_time=0.0, eval_time=0.3)
+    m = env.mass
+    F = np.zeros((3, 1))
+    F[0, 0] = 0.9 * env.mu_static * m * 9.81        # held by static friction
+    F2 = F.copy()
+    F2[0, 0] = 1.5 * env.mu_static * m * 9.81       # breaks free and slides
+
+    def lift(k, st):
+        if k == 0:
+            st.x[2, 0] += 0.02
+    for force in (None, F, F2):
+        ref, new = both([one], env, rate=200.0, observer=lift, external_force=force)
+        assert_agree(ref, new, env.voxel_size)
+    assert new[0].displacement > 0.001
+
+
+def test_unstable_designs_are_caught_the_same_way():
+    env = load_environment("land").with_(dt=4e-3, collisions=False, settle_time=0.0, eval_time=0.2)
+    designs = blobs(2)
+    ref, new = both(designs, env)
+    assert not any(r.stable for r in ref)
+    # a diverging run amplifies rounding, so only the verdicts and the frozen
+    # final state (the design reset to rest) can agree
+    for a, b in zip(ref, new):
+        assert (a.stable, a.error, a.displacement) == (b.stable, b.error, b.displacement) == (False, a.error, 0.0)
+        np.testing.assert_array_equal(a.trajectory.pos[-1], b.trajectory.pos[-1])
+        np.testing.assert_array_equal(a.trajectory.pos[-1], a.trajectory.pos[0])
+
+
+def _exact(results):
+    return [(r.displacement, r.com_end, r.contact_fraction, r.stable, r.trajectory.pos.tobytes())
+            for r in results]
+
+
+def test_threads_and_batch_composition_do_not_change_a_single_double():
+    env = load_environment("water").with_(settle_time=0.2, eval_time=0.5)
+    ds = blobs(5, seed=3)
+    one = _exact(run_batch(ds, env, record=10.0, backend="numba", threads=1))
+    for threads in (2, 3, 8):
+        assert _exact(run_batch(ds, env, record=10.0, backend="numba", threads=threads)) == one
+    alone = [_exact(run_batch([d], env, record=10.0, backend="numba", threads=2))[0] for d in ds]
+    assert alone == one
+    # and in another order, inside a bigger batch
+    mixed = _exact(run_batch(ds[::-1] + blobs(2, seed=9), env, record=10.0, backend="numba", threads=2))
+    assert mixed[:5][::-1] == one
+
+
+def test_balanced_groups_cover_every_design_once():
+    from pipeline.sim.numba_engine import balanced_groups
+    sizes = np.array([300, 20, 250, 250, 10, 90, 5])
+    for n in (1, 2, 3, 7, 20):
+        groups = balanced_groups(sizes, n)
+        assert sorted(np.concatenate(groups).tolist()) == list(range(len(sizes)))
+        assert len(groups) == min(n, len(sizes))
+    loads = [sizes[g].sum() for g in balanced_groups(sizes, 2)]
+    assert max(loads) - min(loads) <= sizes.max()
+
+
+# --- choosing a backend -------------------------------------------------------
+def test_auto_prefers_numba_and_falls_back_to_numpy_with_one_warning(monkeypatch, capsys):
+    assert sim_backend.resolve("auto").backend == "numba"
+    monkeypatch.setattr(sim_backend, "numba_available", lambda: False)
+    monkeypatch.setattr(sim_backend, "_warned", False)
+    assert sim_backend.resolve("auto").backend == "numpy"
+    assert sim_backend.resolve("auto").backend == "numpy"
+    err = capsys.readouterr().err
+    assert err.count("numba is not installed") == 1
+    with pytest.raises(sim_backend.BackendError, match="numba is not installed"):
+        sim_backend.resolve("numba")
+    r = simulate(blobs(1)[0], load_environment("water").with_(settle_time=0.0, eval_time=0.05))
+    assert r[0].backend == "numpy"
+
+
+@pytest.mark.parametrize("backend,threads,match", [("nmuba", None, "expected one of"),
+                                                   ("numba", 0, "whole number"),
+                                                   ("numba", True, "whole number")])
+def test_bad_backend_settings_are_named(backend, threads, match):
+    with pytest.raises(sim_backend.BackendError, match=match):
+        sim_backend.resolve(backend, threads)
+
+
+def test_threads_default_to_the_cpus_this_process_may_use(monkeypatch):
+    monkeypatch.setattr(sim_backend.os, "sched_getaffinity", lambda pid: {0, 3, 5})
+    assert sim_backend.resolve("numba").threads == 3
+    assert sim_backend.resolve("numba", 2).threads == 2
+    assert sim_backend.resolve("numpy", 4).threads == 1
+
+
+def test_cli_backend_flag_reaches_the_simulator(tmp_path, capsys):
+    from pipeline.cli import main
+    d = blobs(1)[0]
+    path = tmp_path / "b.design.json"
+    d.save(path)
+    try:
+        for be in ("numpy", "numba"):
+            assert main(["simulate", str(path), "--seconds", "0.1", "--backend", be, "--threads", "1"]) == 0
+            out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+            assert out["backend"] == be and out["stable"]
+        assert main(["simulate", str(path), "--threads", "0"]) == 1
+        assert "whole number" in capsys.readouterr().err
+    finally:
+        sim_backend.configure(None, None)
