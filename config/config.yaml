@@ -4,6 +4,10 @@
 workspace: results          # where results/cycle{N}/... are written
 cycles: 1                   # design-manufacture cycles to run
 environment: water          # land | water | path to an environment file
+simulator:                  # every stage that simulates (docs/simulator.md)
+  backend: auto             # auto (numba when installed, else numpy) | numba (compiled) | numpy (reference)
+  threads: null             # threads per simulating job; null = the cores Snakemake gives the run
+                            #   (--cores), at most the CPUs the process may use. Results do not depend on it
 
 generator:                  # thesis S4, S5 (stages/evolve.py; keys in pipeline/evolve/config.py)
   runs: 4                   # independent runs, seeds 1..runs; paper 100

@@ -36,6 +36,30 @@ validate(config, schema="../schemas/config.schema.yaml")
 WS = config.get("workspace", "results")
 CYCLES = int(config.get("cycles", 1))
 
+
+def _simulator_threads():
+    """Threads of a simulating job: simulator.threads, or the cores this
+    run has (--cores), at most the CPUs this process may use; 1 on numpy.
+    Snakemake never gives a job more than --cores, so jobs x threads never
+    exceeds the cores."""
+    from pipeline.sim.backend import available_cpus
+
+    sim = config.get("simulator") or {}
+    if sim.get("backend") == "numpy":
+        return 1
+    if sim.get("threads"):
+        return int(sim["threads"])
+    return max(1, min(int(workflow.cores or 1), available_cpus()))
+
+
+SIM_THREADS = _simulator_threads()
+
+
+def simulator_args(wildcards, threads):
+    """' --backend B --threads N' for a simulating job (N = its threads)."""
+    backend = (config.get("simulator") or {}).get("backend", "auto")
+    return f" --backend {backend} --threads {threads}"
+
 # rule modules in loop order (thesis Fig. 7.1)
 STAGE_RULE_FILES = [
     "workflow/rules/simulate.smk",

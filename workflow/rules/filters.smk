@@ -20,15 +20,16 @@ rule robustness_filter:
     wildcard_constraints:
         cycle=r"\d+",
     params:
+        sim=simulator_args,
         env=config.get("environment", "water"),
         args=_robustness_args(),
-    threads: 1
+    threads: SIM_THREADS
     resources:
         mem_mb=2000,
         runtime=120,
     shell:
         "xenoloop robustness {input.designs} --out {output.table} --copies-out {output.copies}"
-        " --plot {output.plot} --env {params.env}{params.args} 2> {log}"
+        " --plot {output.plot} --env {params.env}{params.args}{params.sim} 2> {log}"
 
 
 checkpoint build_filter:

@@ -21,16 +21,17 @@ rule evolve_run:
         cycle=r"\d+",
         seed=r"\d+",
     params:
+        sim=simulator_args,
         settings=_generator_settings(),
         constraints=constraints_arg,
         out=_generator_run_dir,
-    threads: 1
+    threads: SIM_THREADS
     resources:
         mem_mb=2000,
         runtime=_generator_runtime,
     shell:
         "xenoloop evolve --seed {wildcards.seed} --cycle {wildcards.cycle} --out {params.out}"
-        " --config-json {params.settings:q}{params.constraints} 2> {log}"
+        " --config-json {params.settings:q}{params.constraints}{params.sim} 2> {log}"
 
 
 rule gather_champions:
@@ -72,11 +73,12 @@ rule algorithm_check:
     benchmark:
         "benchmarks/algorithm_check/algorithm_check.tsv"
     params:
+        sim=simulator_args,
         out=output_ancestor("summary"),
         env=config.get("environment", "water"),
-    threads: 1
+    threads: SIM_THREADS
     resources:
         mem_mb=2000,
         runtime=60,
     shell:
-        "xenoloop algorithm-check --out {params.out} --env {params.env} 2> {log}"
+        "xenoloop algorithm-check --out {params.out} --env {params.env}{params.sim} 2> {log}"

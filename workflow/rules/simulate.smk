@@ -11,10 +11,11 @@ rule simulate_example:
     benchmark:
         "benchmarks/simulate_example/{name}.tsv"
     params:
+        sim=simulator_args,
         env=config.get("environment", "water"),
-    threads: 1
+    threads: SIM_THREADS
     resources:
         mem_mb=1000,
         runtime=10,
     shell:
-        "xenoloop simulate {input.design} --env {params.env} > {output} 2> {log}"
+        "xenoloop simulate {input.design} --env {params.env}{params.sim} > {output} 2> {log}"

@@ -44,16 +44,17 @@ rule transfer_silico:
         cycle=r"\d+",
         design_id=r"[^/]+",
     params:
+        sim=simulator_args,
         lab=lambda wc: transfer_lab_dir(wc.cycle),
         out=lambda wc: f"{WS}/cycle{wc.cycle}/transfer",
         cfg=TRANSFER_CONFIG_JSON,
-    threads: 1
+    threads: SIM_THREADS
     resources:
         mem_mb=2000,
         runtime=120,
     shell:
         "xenoloop transfer {params.lab} --designs {input.design} --out {params.out}"
-        " --step silico --design-id {wildcards.design_id} --config-json '{params.cfg}' 2> {log}"
+        " --step silico --design-id {wildcards.design_id} --config-json '{params.cfg}'{params.sim} 2> {log}"
 
 
 rule transfer:

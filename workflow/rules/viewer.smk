@@ -14,13 +14,14 @@ rule viewer_trajectories:
     wildcard_constraints:
         cycle=r"\d+",
     params:
+        sim=simulator_args,
         cycle_dir=output_ancestor("trajectories", up=2),
         env=config.get("environment", "water"),
         args=_viewer_args(),
-    threads: 1
+    threads: SIM_THREADS
     resources:
         mem_mb=2000,
         runtime=60,
     shell:
         "xenoloop view {params.cycle_dir} --prepare {output.trajectories} --env {params.env}"
-        "{params.args} > {log} 2>&1"
+        "{params.args}{params.sim} > {log} 2>&1"

@@ -22,6 +22,16 @@ properties:
     type: string
     default: water
     description: "simulation environment: land (pass 1), water (pass 2, S6) or an environment file"
+  simulator:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: "the simulator every simulating stage uses (docs/simulator.md)"
+    properties:
+      backend: {type: string, enum: [auto, numba, numpy], default: auto,
+                description: "auto: numba when installed, else numpy (one warning); results agree to 1e-9"}
+      threads: {oneOf: [{type: "null"}, {type: integer, minimum: 1}], default: null,
+                description: "threads per simulating job; null = Snakemake's --cores, at most the CPUs available"}
   generator:
     type: object
     additionalProperties: false
