@@ -24,6 +24,19 @@ for _smk in STAGE_RULE_FILES:
         include: _smk
 
 
+onstart:
+    # compile the simulator once (or load it from numba's cache) before jobs
+    # start in parallel, so that they do not each compile it
+    if (config.get("simulator") or {}).get("backend", "auto") != "numpy":
+        from pipeline.sim.backend import numba_available
+
+        if numba_available():
+            from pipeline.sim.numba_engine import warm_up
+
+            print(f"xenoloop: simulator ready ({warm_up():.1f} s: compiled or loaded from numba's cache)",
+                  file=sys.stderr)
+
+
 rule all:
     default_target: True
     input:

@@ -1,24 +1,29 @@
 #!/usr/bin/env python
-"""Simulator throughput benchmark (issue 2, section 6).
+"""Simulator throughput benchmark.
 
 Simulates a fixed, seeded population of random 8x8x7 xenobot-like designs
 (smooth blobs of about 250 voxels, 40 % contractile, phases U(-pi/2, pi/2))
 in the water preset and reports voxel-steps per second
 (voxels x steps / wall seconds), median of --repeats runs, for batch sizes
-B = 1, 16, 51, 128, with collisions off and on. Alongside it measures a
-frozen, deliberately naive NumPy kernel (bench/naive_sim.py) on the first
---naive-designs designs in the same run, collisions off, and prints each
-measurement's ratio to it. The baseline is a self-contained naive port of
-the same physics, written the way a first port usually is: one design at a
-time, array-of-structures arrays, np.where branches, link loads summed to
-voxels with np.add.at. It imports nothing from the engine, so engine
-optimisations cannot move it; tests/test_bench_naive.py checks that it
-gives the engine's displacements (to 1e-6 relative).
+B = 1, 16, 51, 128, with collisions off and on, for each backend asked for
+(--backend numpy|numba|all) and, on numba, each thread count (--threads).
 
-Run single-threaded as a whole process::
+Baselines measured in the same run: the frozen naive NumPy kernel
+(bench/naive_sim.py) on the first --naive-designs designs, collisions off,
+and - with --backend numba - the NumPy engine at the same B, so every
+compiled figure has its ratio to the NumPy engine beside it. The naive
+baseline is a self-contained plain port of the same physics, written the
+way a first port usually is: one design at a time, array-of-structures
+arrays, np.where branches, link loads summed to voxels with np.add.at. It
+imports nothing from the engine, so engine optimisations cannot move it;
+tests/test_bench_naive.py checks that it gives the engine's displacements
+(to 1e-6 relative).
 
-    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python bench/bench_sim.py
-    python bench/bench_sim.py --steps 600 --repeats 5      # shorter
+The compiled kernel is compiled (or loaded from its cache) before timing;
+the compile time is reported on its own line.
+
+    python bench/bench_sim.py --backend numba --batches 51 --collisions off --threads 1 2
+    python bench/bench_sim.py --steps 600 --repeats 5      # shorter, both backends
 
 Output: one JSON line per measurement plus a summary table.
 """
@@ -87,7 +92,15 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--naive-designs", type=int, default=4, help="designs for the naive baseline")
     ap.add_argument("--collisions", choices=["off", "on", "both"], default="both")
+    ap.add_argument("--backend", choices=["numpy", "numba", "all"], default="all",
+                    help="numba: the compiled backend, with the NumPy engine as the same-run baseline")
+    ap.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="numba thread counts")
     args = ap.parse_args(argv)
+    kernels = [("numpy", 1)]
+    if args.backend in ("numba", "all"):
+        from pipeline.sim.numba_engine import warm_up
+        print(json.dumps({"kernel": "numba", "compile_or_cache_load_s": warm_up()}), flush=True)
+        kernels += [("numba", t) for t in args.threads]
 
     pop = population(max(args.batches))
     dt = 0.0032
@@ -109,17 +122,24 @@ def main(argv=None) -> int:
         for B in args.batches:
             ds = pop[:B]
             nv = sum(d.n_voxels for d in ds)
-            med, ts = measure(lambda: simulate(ds, env), args.repeats)
-            rate = nv * args.steps / med
-            rows.append({"kernel": "xenoloop", "B": B, "collisions": coll, "voxels": nv,
-                         "steps": args.steps, "median_s": med, "runs_s": ts,
-                         "voxel_steps_per_s": rate, "ratio_vs_naive": rate / naive_rate})
-            print(json.dumps(rows[-1]), flush=True)
+            numpy_rate = None
+            for backend, threads in kernels:
+                med, ts = measure(lambda: simulate(ds, env, backend=backend, threads=threads), args.repeats)
+                rate = nv * args.steps / med
+                if backend == "numpy":
+                    numpy_rate = rate
+                rows.append({"kernel": backend, "threads": threads, "B": B, "collisions": coll, "voxels": nv,
+                             "steps": args.steps, "median_s": med, "runs_s": ts,
+                             "voxel_steps_per_s": rate, "ratio_vs_naive": rate / naive_rate,
+                             "ratio_vs_numpy": rate / numpy_rate})
+                print(json.dumps(rows[-1]), flush=True)
     print()
-    print(f"{'kernel':9} {'B':>4} {'coll':>5} {'voxels':>7} {'median s':>9} {'voxel-steps/s':>14} {'x naive':>8}")
+    print(f"{'kernel':7} {'thr':>3} {'B':>4} {'coll':>5} {'voxels':>7} {'median s':>9} {'voxel-steps/s':>14} "
+          f"{'x naive':>8} {'x numpy':>8}")
     for r in rows:
-        print(f"{r['kernel']:9} {r['B']:>4} {str(r['collisions']):>5} {r['voxels']:>7} {r['median_s']:>9.2f} "
-              f"{r['voxel_steps_per_s']:>14.3e} {r.get('ratio_vs_naive', 1.0):>8.2f}")
+        print(f"{r['kernel']:7} {r.get('threads', 1):>3} {r['B']:>4} {str(r['collisions']):>5} {r['voxels']:>7} "
+              f"{r['median_s']:>9.2f} {r['voxel_steps_per_s']:>14.3e} {r.get('ratio_vs_naive', 1.0):>8.2f} "
+              f"{r.get('ratio_vs_numpy', float('nan')):>8.2f}")
     return 0
 
 

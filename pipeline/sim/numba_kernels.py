@@ -1,6 +1,6 @@
 """The time step compiled with Numba: the same Voxelyze 0.9.92 model as
 :mod:`pipeline.sim.engine`, written as fused loops (thesis S3, chapter 2;
-docs/physics.md).
+docs/simulator.md).
 
 The NumPy engine makes ~45 passes over the links of the whole batch per step
 and streams each from memory. Here one call advances a set of designs by a
@@ -144,7 +144,7 @@ def _angle_to_pos_x(vx, vy, vz):
 @njit(**_JIT)
 def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
                strain, loads, prm, poisson, ev):
-    """PHYSICS 2.2-2.3 for links lo..hi of one design: loads of each link end
+    """Beam forces (Voxelyze CVX_Link) for links lo..hi of one design: loads of each link end
     in its voxel's body frame, 12 per link (F1, -F2, M1, M2 in the link's
     canonical frame), and the link state for the next step."""
     L = prm[P_L]
@@ -159,7 +159,7 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
         a = lneg[j]
         b = lpos[j]
         ax = laxis[j]
-        # relabelled d = x2 - x1 and orientations (PHYSICS 2.2 step 1):
+        # relabelled d = x2 - x1 and orientations (Voxelyze's fixed 90-degree relabelling):
         # Y: (x, y, z) -> (y, -x, z); Z: (x, y, z) -> (z, y, -x)
         if ax == 0:
             dx = x[0, b] - x[0, a]
@@ -239,7 +239,7 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
         t2z = azq * f
         s_now = ux / l0
         strain[j] = s_now      # last step's strains were read by _voxel_strains
-        # bond damping terms P(u, theta2) of this step (2.3)
+        # bond damping terms P(u, theta2) of this step (Voxelyze CVX_Link)
         Bz = kB2m * uz
         By = kB2m * uy
         z0 = ux * kA1
@@ -345,7 +345,7 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
 
 @njit(**_JIT)
 def _poisson_axial(ev, a, b, ax, s_now, L, nu, E_hat):
-    """sigma A_t with sigma = E_hat((1 - nu) eps + nu S_t) (PHYSICS 2.10)."""
+    """sigma A_t with sigma = E_hat((1 - nu) eps + nu S_t) (Voxelyze 0.9.92 volume effects)."""
     tb = 1 if ax == 0 else 0
     tc = 1 if ax == 2 else 2
     eb_n, ec_n = ev[tb, a], ev[tc, a]
@@ -358,7 +358,7 @@ def _poisson_axial(ev, a, b, ax, s_now, L, nu, E_hat):
 @njit(**_JIT)
 def _voxel_strains(v0, v1, slot, strain_prev, count, tension, all_tension, nu, ev):
     """Per-voxel strains of each axis from last step's link strains, with
-    the lateral strain of free axes (PHYSICS 2.10)."""
+    the lateral strain of free axes (Voxelyze 0.9.92 volume effects)."""
     for i in range(v0, v1):
         tsum = 0.0
         for ax in range(3):
@@ -400,7 +400,7 @@ def _sum_loads(slot, i, loads):
 @njit(**_JIT)
 def _collisions(b, x, p, s, ci, cj, cand_off, plist, plen, built, ref_pos, surface, voff,
                 prm, accI, accJ):
-    """Broad phase refresh and contact forces of one design (PHYSICS 2.9),
+    """Broad phase refresh and contact forces of one design (Voxelyze CVX_Collision),
     as collisions.Collider: per voxel, the sum over pairs where it is j and
     the sum where it is i, each in pair order (np.bincount's order)."""
     c0, c1 = cand_off[b], cand_off[b + 1]
@@ -478,7 +478,7 @@ def _collisions(b, x, p, s, ci, cj, cand_off, plist, plen, built, ref_pos, surfa
 @njit(**_JIT)
 def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A, drag_B,
                 ext, use_ext, coll_hit, accI, accJ, floor, drag, prm):
-    """PHYSICS 2.4-2.6 for voxels v0..v1 in Voxelyze's order (timeStep of
+    """Voxel update (Voxelyze CVX_Voxel) for voxels v0..v1 in Voxelyze's order (timeStep of
     0.9.92), as engine._drag_force and engine._voxel_update."""
     m, minv, I = prm[P_M], prm[P_MINV], prm[P_I]
     cM, cI = prm[P_CM], prm[P_CI]
@@ -691,7 +691,7 @@ def advance(designs, k0, k1, flg, prm, sample_at, voff, loff,
     dt = prm[P_DT]
     L = prm[P_L]
     amp = prm[P_AMP]
-    # D = 2 sqrt(m) zeta / dt_prev, times the halves of the increments (2.3)
+    # D = 2 sqrt(m) zeta / dt_prev, times the halves of the increments (Voxelyze CVX_Link)
     hD = math.sqrt(prm[P_M]) * prm[P_ZINT] / dt
     for bi in range(designs.shape[0]):
         b = designs[bi]
@@ -699,7 +699,7 @@ def advance(designs, k0, k1, flg, prm, sample_at, voff, loff,
         lo, hi = loff[b], loff[b + 1]
         for k in range(k0, k1):
             t = k * dt
-            # volumetric actuation: s = L (1 + A sin(2 pi (f t + phi)))  (2.8)
+            # volumetric actuation: s = L (1 + A sin(2 pi (f t + phi)))  (thesis S3)
             if act_t0 or k >= n_settle:
                 wt = 2.0 * np.pi * prm[P_FREQ] * t
                 sw, cw = math.sin(wt), math.cos(wt)
