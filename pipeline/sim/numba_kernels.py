@@ -20,9 +20,9 @@ design and step the order is the engine's:
 
 Every expression keeps the engine's operation order (and so its rounding);
 the link loads are summed per voxel in the order of the engine's CSR
-product. Where the two differ at all it is in libm's last bit of acos, sin
-and cos (NumPy may use its own SIMD versions), which tests/test_sim_backends.py
-bounds at 1e-9.
+product. Where the two differ at all it is in the last bit of acos: NumPy
+uses its own SIMD arccos, this backend the C library's (tests/test_sim_backends.py
+bounds the difference at 1e-9; it stays at rounding level).
 
 All functions are compiled with ``error_model="numpy"`` (a division by zero
 gives inf/nan as in NumPy, which the mode test and the stability check rely
@@ -66,46 +66,6 @@ _EXT_HI = HYSTERESIS_FACTOR * SA_BOND_EXT_PERC
 R_STATE, R_FLOOR, R_STRAIN = 1, 2, 3
 
 
-def _acos_series() -> tuple[float, ...]:
-    """acos(1 - t) = sqrt(2 t) sum_n a_n (t/2)^n, a_n = (2n)! / (4^n n!^2 (2n + 1))
-    (the asin series at sqrt(t/2)); coefficients of t^n."""
-    from fractions import Fraction
-    from math import factorial
-    return tuple(float(Fraction(factorial(2 * n), 4 ** n * factorial(n) ** 2 * (2 * n + 1)) / 2 ** n)
-                 for n in range(14))
-
-
-_AC = _acos_series()
-#: the series is used for w >= this (t = 1 - w <= 0.15, truncation < 1e-17
-#: relative with 14 terms); libm's acos elsewhere
-ACOS_SERIES_MIN_W = 0.85
-
-
-@njit(**_JIT)
-def _acos(w):
-    """acos(w) within 2 ulp (libm: 0.5 ulp; NumPy's SIMD arccos: 0.8 ulp).
-    Nearly every link takes ToRotationVector's acos branch every step, and
-    the series costs a third of a libm call. t = 1 - w is exact there."""
-    if w < ACOS_SERIES_MIN_W:
-        return math.acos(w)
-    t = 1.0 - w
-    P = _AC[13]
-    P = _AC[12] + t * P
-    P = _AC[11] + t * P
-    P = _AC[10] + t * P
-    P = _AC[9] + t * P
-    P = _AC[8] + t * P
-    P = _AC[7] + t * P
-    P = _AC[6] + t * P
-    P = _AC[5] + t * P
-    P = _AC[4] + t * P
-    P = _AC[3] + t * P
-    P = _AC[2] + t * P
-    P = _AC[1] + t * P
-    P = _AC[0] + t * P
-    return math.sqrt(2.0 * t) * P
-
-
 @njit(**_JIT)
 def _to_rotation_vector_factor(w):
     """Quat3D::ToRotationVector's scale f (rotation vector = (x, y, z) f),
@@ -114,7 +74,7 @@ def _to_rotation_vector_factor(w):
     if S <= 0.0:
         return 0.0
     if S >= SLTHRESH_ACOS2SQRT:
-        return 2.0 * _acos(w) / math.sqrt(S)
+        return 2.0 * math.acos(w) / math.sqrt(S)
     return math.sqrt((1.0 - w) * 8.0 / S)
 
 
