@@ -31,13 +31,14 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
 
-from pipeline.io import write_json_atomic
+from pipeline.io import InputFileError, read_text, write_json_atomic
 from pipeline.lattice import largest_component
 
 FORMAT = "xenoloop.design/1"
@@ -45,6 +46,8 @@ EMPTY, PASSIVE, CONTRACTILE = 0, 1, 2
 TISSUE_NAMES = {PASSIVE: "passive", CONTRACTILE: "contractile"}
 DEFAULT_WORKSPACE = (8, 8, 7)
 _KNOWN = {"format", "id", "body", "phase", "provenance", "fixed"}
+#: design ids become file names: letters, digits and . _ + - only (see validate_design_id)
+ID_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+-]{0,127}")
 
 
 class DesignError(ValueError):
@@ -187,6 +190,53 @@ def _nested_shape(value: Any, src: str | None, field_name: str) -> tuple[int, in
     return nx, int(ny), int(nz)  # type: ignore[arg-type]
 
 
+def _kind(v: Any) -> str:
+    if isinstance(v, bool):
+        return f"{str(v).lower()} (a boolean)"
+    if isinstance(v, str):
+        return f"{v!r} (a string)"
+    if v is None:
+        return "null"
+    if isinstance(v, (list, dict)):
+        return f"a {'list' if isinstance(v, list) else 'mapping'}"
+    return repr(v)
+
+
+def _cells(value: list, src: str | None, field_name: str, *, integer: bool) -> list[float]:
+    """Flatten a validated x/y/z nesting, accepting only JSON numbers: for
+    ``body`` the integers 0, 1, 2; for ``phase`` finite numbers. Booleans
+    and strings are rejected (no coercion of ``true`` or ``"1"``); the error
+    names the field and the cell's index."""
+    out: list[float] = []
+    for ix, plane in enumerate(value):
+        for iy, row in enumerate(plane):
+            for iz, v in enumerate(row):
+                where = f"[{ix}][{iy}][{iz}]"
+                if isinstance(v, bool) or not isinstance(v, (int, float)):
+                    want = "an integer 0, 1 or 2" if integer else "a number (radians)"
+                    raise DesignError(src, field_name, f"cell {where} is {_kind(v)}; must be {want}")
+                if integer and (not isinstance(v, int) or v not in (EMPTY, PASSIVE, CONTRACTILE)):
+                    raise DesignError(src, field_name, f"cell {where} = {v!r}; allowed values are the "
+                                                       "integers 0 (empty), 1 (passive), 2 (contractile)")
+                if not integer and not math.isfinite(v):
+                    raise DesignError(src, field_name, f"cell {where} is not finite ({v!r})")
+                out.append(v)
+    return out
+
+
+def validate_design_id(value: Any, source: str | os.PathLike | None = None) -> str:
+    """A design id is used in file names (trajectories, protocols, exports),
+    so it must be 1-128 characters from ``A-Z a-z 0-9 . _ + -`` starting
+    with a letter or digit: never a path (``/``, ``..``) or blank."""
+    src = str(source) if source is not None else None
+    if not isinstance(value, str):
+        raise DesignError(src, "id", f"must be a string, got {_kind(value)}")
+    if not ID_PATTERN.fullmatch(value):
+        raise DesignError(src, "id", f"{value!r} is not a safe id: use 1-128 characters from "
+                                     "A-Z a-z 0-9 . _ + -, starting with a letter or digit")
+    return value
+
+
 def design_from_dict(data: Any, source: str | os.PathLike | None = None,
                      keep_largest: bool = True) -> Design:
     """Validate a parsed design document and build a :class:`Design`.
@@ -207,29 +257,13 @@ def design_from_dict(data: Any, source: str | os.PathLike | None = None,
     for key in ("id", "body", "phase"):
         if key not in data:
             raise DesignError(src, key, "missing")
-    did = data["id"]
-    if not isinstance(did, str) or not did.strip():
-        raise DesignError(src, "id", "must be a non-empty string")
+    did = validate_design_id(data["id"], src)
     bshape = _nested_shape(data["body"], src, "body")
     pshape = _nested_shape(data["phase"], src, "phase")
     if bshape != pshape:
         raise DesignError(src, "phase", f"shape {pshape} does not match body shape {bshape}")
-    try:
-        body_f = np.array(data["body"], dtype=float)
-    except (TypeError, ValueError):
-        raise DesignError(src, "body", "cells must be numbers 0, 1 or 2") from None
-    bad = ~np.isin(body_f, (0, 1, 2))
-    if bad.any():
-        idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise DesignError(src, "body", f"cell {list(idx)} = {body_f[idx]!r}; allowed values are 0, 1, 2")
-    try:
-        phase = np.array(data["phase"], dtype=float)
-    except (TypeError, ValueError):
-        raise DesignError(src, "phase", "cells must be numbers (radians)") from None
-    if not np.isfinite(phase).all():
-        idx = tuple(int(i) for i in np.argwhere(~np.isfinite(phase))[0])
-        raise DesignError(src, "phase", f"cell {list(idx)} is not finite ({phase[idx]!r})")
-    body = body_f.astype(np.int8)
+    body = np.array(_cells(data["body"], src, "body", integer=True), dtype=np.int8).reshape(bshape)
+    phase = np.array(_cells(data["phase"], src, "phase", integer=False), dtype=float).reshape(pshape)
     prov = data.get("provenance", {})
     if prov is None:
         prov = {}
@@ -273,11 +307,9 @@ def load_design(path: str | os.PathLike, keep_largest: bool = True) -> Design:
     """
     p = Path(path)
     try:
-        text = p.read_text()
-    except FileNotFoundError:
-        raise DesignError(p, "<file>", "no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DesignError(p, "<file>", f"cannot read: {exc}") from None
+        text = read_text(p)
+    except InputFileError as exc:
+        raise DesignError(p, exc.where, exc.problem) from None
     if not text.strip():
         raise DesignError(p, "<file>", "file is empty")
     try:

@@ -1,5 +1,15 @@
-"""Atomic file output: every stage writes to a temp name, then renames, so a
-killed job never leaves a half-written file behind (DESIGN.md principles)."""
+"""Files in and out, each rule in one place (DESIGN.md principles).
+
+Out: every stage writes to a temp name, then renames, so a killed job never
+leaves a half-written file behind; a name derived from data (a design id)
+goes through :func:`output_path`, which refuses to leave its folder.
+
+In: every file the program reads goes through :func:`read_text`,
+:func:`load_yaml`, :func:`load_json` or :func:`load_mapping`; whatever goes
+wrong (missing, a folder, unreadable, not UTF-8, invalid YAML/JSON) is an
+:class:`InputFileError` whose message names the file, the place in it and
+the problem, never a traceback.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +20,102 @@ import os
 import tempfile
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Sequence
+
+
+class InputFileError(ValueError):
+    """A file the program needs cannot be used. ``str(exc)`` is
+    ``"FILE: WHERE: PROBLEM"`` (``WHERE`` is a key, ``line L column C`` or
+    ``<file>``)."""
+
+    def __init__(self, path: str | os.PathLike, where: str, problem: str):
+        self.path, self.where, self.problem = str(path), where, problem
+        super().__init__(f"{self.path}: {where}: {problem}")
+
+
+def read_text(path: str | os.PathLike) -> str:
+    """The whole text of a UTF-8 file (a BOM is dropped).
+
+    Raises :class:`InputFileError` for a missing file, a folder, an
+    unreadable file and bytes that are not UTF-8 (naming the line and the
+    byte offset of the first bad byte)."""
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise InputFileError(p, "<file>", "no such file") from None
+    except IsADirectoryError:
+        raise InputFileError(p, "<file>", "is a folder, not a file") from None
+    except OSError as exc:
+        raise InputFileError(p, "<file>", f"cannot be read ({exc.strerror or exc})") from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        raise InputFileError(p, f"line {line}", f"is not UTF-8 text (byte 0x{data[exc.start]:02x} at "
+                                                f"offset {exc.start}); save the file as UTF-8") from None
+
+
+def _yaml_where(exc: Exception) -> str:
+    mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+    return f"line {mark.line + 1} column {mark.column + 1}" if mark is not None else "<yaml>"
+
+
+def parse_yaml(text: str, source: str | os.PathLike) -> Any:
+    """YAML text to data (``yaml.safe_load``); a syntax error becomes an
+    :class:`InputFileError` naming ``source`` and the line."""
+    import yaml
+
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        problem = " ".join(str(getattr(exc, "problem", None) or exc).split())
+        ctx = getattr(exc, "context", None)
+        raise InputFileError(source, _yaml_where(exc), f"invalid YAML: {problem}"
+                                                       + (f" ({ctx})" if ctx else "")) from None
+
+
+def load_yaml(path: str | os.PathLike) -> Any:
+    """Parsed content of a YAML file (see :func:`read_text`, :func:`parse_yaml`)."""
+    return parse_yaml(read_text(path), path)
+
+
+def load_json(path: str | os.PathLike) -> Any:
+    """Parsed content of a JSON file; errors name the line and column."""
+    text = read_text(path)
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputFileError(path, f"line {exc.lineno} column {exc.colno}", f"invalid JSON: {exc.msg}") from None
+
+
+def load_mapping(path: str | os.PathLike, *, empty_ok: bool = True) -> dict:
+    """A YAML or JSON file (by suffix; ``.json`` is JSON, anything else YAML,
+    of which JSON is a subset) whose top level is a mapping. An empty file
+    is ``{}`` when ``empty_ok``."""
+    p = Path(path)
+    data = load_json(p) if p.suffix.lower() == ".json" else load_yaml(p)
+    if data is None and empty_ok:
+        return {}
+    if not isinstance(data, dict):
+        raise InputFileError(p, "<top level>", f"must be a mapping of keys to values, "
+                                               f"not {type(data).__name__}")
+    return data
+
+
+def output_path(folder: str | os.PathLike, name: str | os.PathLike) -> Path:
+    """``folder / name``, refusing any ``name`` that would leave ``folder``
+    (absolute, ``..``, or through a link), so a name taken from data (a
+    design id, an organism folder) can never write elsewhere."""
+    base = Path(folder)
+    rel = Path(name)
+    if not str(name) or rel.is_absolute() or ".." in rel.parts:
+        raise InputFileError(base, "<output>", f"refusing to write {str(name)!r}: it would leave the folder")
+    dest = base / rel
+    root = base.resolve()
+    if dest.resolve() != root and root not in dest.resolve().parents:
+        raise InputFileError(base, "<output>", f"refusing to write {str(name)!r}: it resolves to "
+                                               f"{dest.resolve()}, outside the folder")
+    return dest
 
 
 @contextlib.contextmanager

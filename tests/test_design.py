@@ -89,3 +89,59 @@ def test_fixed_cells_and_extra_fields_preserved(tmp_path):
     out = d.save(tmp_path / "o.design.json")
     again = json.loads(out.read_text())
     assert again["fixed"] == [[0, 0, 0]] and again["genome"] == {"nodes": 3}
+
+
+# -- only JSON numbers: no coercion of booleans or strings ------------------
+@pytest.mark.parametrize("field,value,index,words", [
+    ("body", True, "[1][0][1]", "true (a boolean)"),
+    ("body", "1.0", "[1][0][1]", "'1.0' (a string)"),
+    ("body", "2", "[1][0][1]", "'2' (a string)"),
+    ("body", 1.0, "[1][0][1]", "allowed values are the integers"),
+    ("body", 3, "[1][0][1]", "allowed values are the integers"),
+    ("phase", "2", "[1][0][1]", "'2' (a string)"),
+    ("phase", False, "[1][0][1]", "false (a boolean)"),
+    ("phase", None, "[1][0][1]", "null"),
+])
+def test_cells_must_be_json_numbers(tmp_path, field, value, index, words):
+    doc = _doc(np.ones((2, 2, 2), int))
+    doc[field][1][0][1] = value
+    p = _write(tmp_path, doc)
+    with pytest.raises(DesignError) as ei:
+        load_design(p)
+    msg = str(ei.value)
+    assert ei.value.field == field
+    assert str(p) in msg and f"'{field}'" in msg and index in msg and words in msg
+
+
+def test_integer_cells_and_numeric_phase_still_load(tmp_path):
+    doc = _doc(np.array([[[1, 2], [0, 1]], [[2, 1], [1, 1]]]))
+    doc["phase"][0][0][1] = 1      # an integer phase is a number too
+    d = load_design(_write(tmp_path, doc))
+    assert d.body.dtype == np.int8 and d.phase[0, 0, 1] == 1.0
+
+
+# -- ids are file names: a safe character set, checked where designs load ---
+@pytest.mark.parametrize("bad", ["../../x", "a/b", "..", ".hidden", "", " ", "a b", "x\n", "-x", "é", 7, None,
+                                 "x" * 129])
+def test_unsafe_ids_are_rejected_naming_the_file(tmp_path, bad):
+    p = _write(tmp_path, _doc(np.ones((2, 2, 2), int), id=bad))
+    with pytest.raises(DesignError) as ei:
+        load_design(p)
+    assert ei.value.field == "id" and str(p) in str(ei.value)
+
+
+@pytest.mark.parametrize("good", ["c1-r052", "blob-example", "bar+1", "A.b_c-9", "x" * 128])
+def test_safe_ids_load(tmp_path, good):
+    assert load_design(_write(tmp_path, _doc(np.ones((2, 2, 2), int), id=good))).id == good
+
+
+def test_make_design_validates_the_id_too():
+    with pytest.raises(DesignError, match="not a safe id"):
+        make_design(np.ones((2, 2, 2), int), id="../evil")
+
+
+def test_non_utf8_design_file_is_a_named_error(tmp_path):
+    p = tmp_path / "d.design.json"
+    p.write_bytes(b'{"id": "\xff"}')
+    with pytest.raises(DesignError, match="not UTF-8"):
+        load_design(p)

@@ -1,0 +1,60 @@
+"""pipeline/io.py: the one file loader and the one output-path rule."""
+
+import os
+
+import pytest
+
+from pipeline.io import InputFileError, load_json, load_mapping, load_yaml, output_path, read_text
+
+
+def test_output_path_stays_inside_its_folder(tmp_path):
+    assert output_path(tmp_path, "a.npz") == tmp_path / "a.npz"
+    assert output_path(tmp_path, "sub/a.npz") == tmp_path / "sub" / "a.npz"
+    for bad in ("../a.npz", "../../x/a.npz", "sub/../../a", "/etc/passwd", ""):
+        with pytest.raises(InputFileError, match="refusing to write"):
+            output_path(tmp_path, bad)
+
+
+def test_output_path_refuses_a_link_out_of_the_folder(tmp_path):
+    out, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
+    out.mkdir(), elsewhere.mkdir()
+    os.symlink(elsewhere, out / "link")
+    with pytest.raises(InputFileError, match="outside the folder"):
+        output_path(out, "link/a.npz")
+
+
+def test_read_text_names_file_and_problem(tmp_path):
+    with pytest.raises(InputFileError, match="no such file"):
+        read_text(tmp_path / "missing.yaml")
+    with pytest.raises(InputFileError, match="is a folder"):
+        read_text(tmp_path)
+    p = tmp_path / "latin1.yaml"
+    p.write_bytes(b"a: 1\nname: caf\xe9\n")
+    with pytest.raises(InputFileError) as ei:
+        read_text(p)
+    assert str(p) in str(ei.value) and "line 2" in str(ei.value) and "not UTF-8" in str(ei.value)
+    q = tmp_path / "bom.yaml"
+    q.write_bytes(b"\xef\xbb\xbfa: 1\n")
+    assert read_text(q) == "a: 1\n"
+
+
+def test_yaml_and_json_errors_name_the_line(tmp_path):
+    p = tmp_path / "bad.yaml"
+    p.write_text("a: 1\nb: [1, 2\nc: 3\n")
+    with pytest.raises(InputFileError) as ei:
+        load_yaml(p)
+    assert str(p) in str(ei.value) and "invalid YAML" in str(ei.value) and "line " in ei.value.where
+    j = tmp_path / "bad.json"
+    j.write_text('{"a": 1,\n "b": }')
+    with pytest.raises(InputFileError, match=r"line 2 column \d+: invalid JSON"):
+        load_json(j)
+
+
+def test_load_mapping_wants_a_mapping(tmp_path):
+    p = tmp_path / "list.yaml"
+    p.write_text("- 1\n- 2\n")
+    with pytest.raises(InputFileError, match="must be a mapping"):
+        load_mapping(p)
+    e = tmp_path / "empty.yaml"
+    e.write_text("")
+    assert load_mapping(e) == {}
