@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
 from pipeline.design import DesignError, load_design
+from pipeline.io import output_path
 from pipeline.sim import load_environment, simulate
 
 
@@ -33,12 +35,17 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _traj_path(template: Path, design_id: str, n: int) -> Path:
+    """Where one design's trajectory goes: ``template`` itself (one design,
+    a ``.npz`` name), the template with ``{id}`` filled in, or
+    ``template/{id}.trajectory.npz``; the id never leads out of the folder
+    the user named (:func:`pipeline.io.output_path`)."""
     s = str(template)
     if "{id}" in s:
-        return Path(s.replace("{id}", design_id))
+        folder = os.path.dirname(s[:s.index("{id}")])
+        return output_path(folder or ".", s[len(folder):].lstrip("/").replace("{id}", design_id))
     if n == 1 and template.suffix == ".npz":
         return template
-    return template / f"{design_id}.trajectory.npz"
+    return output_path(template, f"{design_id}.trajectory.npz")
 
 
 def main(args: argparse.Namespace) -> int:

@@ -50,7 +50,7 @@ from pipeline.feedback.constraints import (Evidence, apply_review, derive_constr
                                            write_constraints, write_next_config)
 from pipeline.imaging.autocrop import AutocropError
 from pipeline.imaging.structure import PoseGrid, save_overlay, score_picture
-from pipeline.io import write_csv_atomic, write_json_atomic, write_text_atomic
+from pipeline.io import output_path, write_csv_atomic, write_json_atomic, write_text_atomic
 from pipeline.labdata.loader import LabFileError, load_cycle, load_organism
 
 log = logging.getLogger("xenoloop.transfer")
@@ -190,11 +190,11 @@ def score_organism(folder: Path, designs: dict[str, Design], tc: TransferConfig,
             entry = {"image": im.name, "file": im.path, "orientation": im.orientation,
                      "declared": own.to_dict(), "ranking": [s.to_dict() for s in scores]}
             if tc.overlays:
-                op = out / "overlays" / org.name / (Path(im.name).stem + ".png")
+                op = output_path(out, f"overlays/{org.name}/{Path(im.name).stem}.png")
                 save_overlay(op, pic, own, title=f"{org.name} / {im.name}")
                 entry["overlay"] = str(op.relative_to(out))
             result["images"].append(entry)
-    write_json_atomic(out / "organisms" / folder.name / "structure.json", result, indent=1)
+    write_json_atomic(output_path(out, f"organisms/{folder.name}/structure.json"), result, indent=1)
     return result
 
 
@@ -204,7 +204,7 @@ def silico_for(design: Design, tc: TransferConfig, out: Path) -> SilicoBehaviour
     sb = simulate_behaviour(design, env=tc.environment, runs=tc.runs, seconds=tc.seconds, settle=tc.settle,
                             sigma=tc.sigma, seed=tc.seed, voxel_um=tc.voxel_um, invert_axis=tc.invert_axis,
                             record_hz=tc.record_hz)
-    write_json_atomic(out / "silico" / f"{design.id}.json", sb.to_dict())
+    write_json_atomic(output_path(out, f"silico/{design.id}.json"), sb.to_dict())
     return sb
 
 
@@ -340,7 +340,7 @@ def gather(lab_dir: Path, designs: dict[str, Design], design_errors: list[LabFil
     stats: dict[str, Any] = {"lab_dir": str(lab_dir), "smooth_sigma_s": tc.smooth_sigma_s, "designs": {}}
     beh_rows, silico_rows = [], []
     for did, orgs in sorted(by_design.items()):
-        sb = load_silico(out / "silico" / f"{did}.json", tc)
+        sb = load_silico(output_path(out, f"silico/{did}.json"), tc)
         if sb is None and compute_missing and tc.runs > 0:
             sb = silico_for(designs[did], tc, out)
         st, rows = behaviour_stats(did, orgs, sb, tc)
@@ -352,7 +352,7 @@ def gather(lab_dir: Path, designs: dict[str, Design], design_errors: list[LabFil
                                     "displacement_um": round(r.displacement_um, 3), "dx_um": round(r.dx_um, 3),
                                     "dy_um": round(r.dy_um, 3), "heading_deg": round(r.heading_deg, 2),
                                     "contact_fraction": round(r.contact_fraction, 4), "stable": r.stable})
-        plot_transfer(out / "plots" / f"fig74_{did}.png",
+        plot_transfer(output_path(out, f"plots/fig74_{did}.png"),
                       [r.xy_um for r in sb.of("upright")] if sb else [],
                       [r.xy_um for r in sb.of("inverted")] if sb else [],
                       [r["_xy"] for r in rows if r["orientation"] == "upright"],

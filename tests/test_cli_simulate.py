@@ -79,3 +79,27 @@ def test_console_script_runs():
     p = subprocess.run([sys.executable, "-m", "pipeline", "simulate", str(BAR), "--seconds", "0.1",
                         "--settle", "0.05"], capture_output=True, text=True, check=True)
     assert json.loads(p.stdout)["id"] == "bar422-wave"
+
+
+def test_unsafe_design_id_writes_nothing_outside_the_trajectory_folder(capsys, tmp_path):
+    doc = json.loads(BAR.read_text())
+    doc["id"] = "../../escaped"
+    bad = tmp_path / "bad.design.json"
+    bad.write_text(json.dumps(doc))
+    out = tmp_path / "a" / "b" / "traj"
+    code, rows = run_cli(capsys, bad, BAR, "--seconds", "0.1", "--settle", "0.1", "--trajectory", out)
+    assert code == 1 and "'id'" in rows[0]["error"] and "not a safe id" in rows[0]["error"]
+    assert sorted(p.name for p in out.iterdir()) == ["bar422-wave.trajectory.npz"]
+    assert not list(tmp_path.rglob("escaped*"))
+
+
+def test_trajectory_paths_go_through_the_one_output_rule(tmp_path):
+    from stages.simulate import _traj_path
+
+    assert _traj_path(tmp_path / "t_{id}.npz", "c1-r001", 2) == tmp_path / "t_c1-r001.npz"
+    assert _traj_path(tmp_path, "c1-r001", 2) == tmp_path / "c1-r001.trajectory.npz"
+    for bad in ("../x", "a/../../x"):   # an id made in memory, not loaded from a file
+        with pytest.raises(ValueError, match="refusing to write"):
+            _traj_path(tmp_path / "{id}.npz", bad, 2)
+        with pytest.raises(ValueError, match="refusing to write"):
+            _traj_path(tmp_path, bad, 2)

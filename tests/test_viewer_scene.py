@@ -359,3 +359,21 @@ def test_diverged_frames_freeze_instead_of_nan():
     assert np.isfinite(anim.centres).all() and np.isfinite(anim.com).all()
     np.testing.assert_allclose(anim.centres[3, 1], anim.centres[1, 1])
     assert all(np.isfinite(v).all() for v in anim.frame_vertices(3))
+
+
+def test_prepare_and_export_refuse_ids_that_leave_their_folder(tmp_path):
+    """An id set in memory (bypassing the loader's check) still cannot make
+    view --prepare or the viewer's export write outside their folder."""
+    from pipeline.design import load_design
+    from pipeline.io import output_path
+    from pipeline.viewer.catalog import Candidate
+    from pipeline.viewer.prepare import prepare_trajectories
+
+    d = load_design(Path(__file__).parents[1] / "examples/designs/bar422-wave.design.json")
+    d.id = "../../escaped"
+    out = tmp_path / "deep" / "er" / "traj"
+    with pytest.raises(ValueError, match="refusing to write"):
+        prepare_trajectories([Candidate(key="k", id=d.id, path=None, design=d)], out, seconds=0.05)
+    assert not list(tmp_path.rglob("escaped*"))
+    with pytest.raises(ValueError, match="refusing to write"):
+        output_path(tmp_path / "exports", f"{d.id}.glb")

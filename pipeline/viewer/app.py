@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.design import Design
+from pipeline.io import output_path
 from pipeline.viewer import scene as S
 from pipeline.viewer.catalog import VERDICTS, Candidate, Catalog
 
@@ -656,7 +657,7 @@ class ViewerApp:
             self.g_export.content = "nothing to export"
             return
         try:
-            p = S.export_design(c.design, self.export_dir / f"{c.id}.{fmt}")
+            p = S.export_design(c.design, output_path(self.export_dir, f"{c.design.id}.{fmt}"))
             self.g_export.content = f"wrote `{p}` (1 unit = 1 voxel)"
             log.info("exported %s", p)
         except Exception as exc:

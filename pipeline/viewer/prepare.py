@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.design import CONTRACTILE, Design
-from pipeline.io import atomic_path
+from pipeline.io import atomic_path, output_path
 from pipeline.viewer.catalog import Candidate, Catalog
 from pipeline.viewer.scene import invert_body
 
@@ -57,28 +57,28 @@ def prepare_trajectories(cands: list[Candidate], out_dir: str | Path, env: str =
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    jobs: list[tuple[str, Design]] = []
+    jobs: list[tuple[Path, Design]] = []   # every destination checked before anything runs
     for c in cands:
         d = c.design
-        jobs.append((f"{d.id}.trajectory.npz", d))
-        jobs.append((f"{d.id}.inverted.trajectory.npz",
+        jobs.append((output_path(out, f"{d.id}.trajectory.npz"), d))
+        jobs.append((output_path(out, f"{d.id}.inverted.trajectory.npz"),
                      d.with_body(invert_body(d.body), invert_body(d.phase), id=f"{d.id}-inverted")))
         for i in range(noisy):
-            jobs.append((f"{d.id}.noisy{i:02d}.trajectory.npz",
+            jobs.append((output_path(out, f"{d.id}.noisy{i:02d}.trajectory.npz"),
                          d.with_phase(noisy_phase(d, i, sigma, seed), id=f"{d.id}-n{i}")))
     if not jobs:
         return []
     results = simulate([d for _, d in jobs], env, seconds=seconds, record=record_hz)
     written = []
-    for (name, d), r in zip(jobs, results):
+    for (dest, d), r in zip(jobs, results):
         if r.trajectory is None:
             log.warning("%s: no trajectory (%s)", d.id, r.error or "unstable")
             continue
         tr = r.trajectory
-        with atomic_path(out / name, suffix=".npz") as tmp:
+        with atomic_path(dest, suffix=".npz") as tmp:
             np.savez_compressed(tmp, t=np.asarray(tr.t), com=np.asarray(tr.com),
                                 pos=np.asarray(tr.pos, np.float32), body=d.body)
         if not r.stable:
             log.warning("%s: simulation unstable (%s); replay kept for inspection", d.id, r.error)
-        written.append(out / name)
+        written.append(dest)
     return written
