@@ -38,7 +38,7 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from pipeline.io import InputFileError, read_text, write_json_atomic
+from pipeline.io import InputFileError, read_text, where_text, write_json_atomic
 from pipeline.lattice import largest_component
 
 FORMAT = "xenoloop.design/1"
@@ -58,7 +58,7 @@ class DesignError(ValueError):
         self.source = str(source) if source is not None else "<design>"
         self.field = field
         self.problem = problem
-        super().__init__(f"{self.source}: field '{field}': {problem}")
+        super().__init__(f"{self.source}: {where_text(field, 'field')}: {problem}")
 
 
 @dataclass

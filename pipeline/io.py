@@ -32,6 +32,12 @@ class InputFileError(ValueError):
         super().__init__(f"{self.path}: {where}: {problem}")
 
 
+def where_text(where: str, noun: str = "key") -> str:
+    """``key 'x'`` for a key, the position itself for ``line L ...`` or
+    ``<file>``-style places (for the error classes of the loaders)."""
+    return where if where.startswith(("<", "line ")) else f"{noun} '{where}'"
+
+
 def read_text(path: str | os.PathLike) -> str:
     """The whole text of a UTF-8 file (a BOM is dropped).
 

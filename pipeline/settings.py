@@ -25,8 +25,6 @@ import os
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
-import yaml
-
 
 class SettingError(ValueError):
     """A bad option value; names where it came from and the key."""
@@ -159,11 +157,9 @@ class Settings:
             self._set(str(k), self.check(str(k), v, source), source)
 
     def update_file(self, path: str | os.PathLike) -> None:
-        try:
-            with open(path) as fh:
-                data = yaml.safe_load(fh)
-        except yaml.YAMLError as exc:
-            raise SettingError(path, "<yaml>", f"invalid YAML: {exc}") from None
+        from pipeline.io import load_yaml
+
+        data = load_yaml(path)   # names the file and line of any problem
         if isinstance(data, Mapping) and self.section not in data and not set(map(str, data)) & set(self.options):
             data = {}   # a workflow config without this stage's section (else: the section alone)
         self.update(data, str(path))

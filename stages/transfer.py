@@ -39,7 +39,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from pipeline.behaviour.silico import SilicoBehaviour, simulate_behaviour
 from pipeline.behaviour.stats import (TestResult, benjamini_hochberg, displacement_test, heading_test,
@@ -50,7 +49,7 @@ from pipeline.feedback.constraints import (Evidence, apply_review, derive_constr
                                            write_constraints, write_next_config)
 from pipeline.imaging.autocrop import AutocropError
 from pipeline.imaging.structure import PoseGrid, save_overlay, score_picture
-from pipeline.io import output_path, write_csv_atomic, write_json_atomic, write_text_atomic
+from pipeline.io import load_mapping, load_yaml, output_path, write_csv_atomic, write_json_atomic, write_text_atomic
 from pipeline.labdata.loader import LabFileError, load_cycle, load_organism
 
 log = logging.getLogger("xenoloop.transfer")
@@ -370,7 +369,7 @@ def gather(lab_dir: Path, designs: dict[str, Design], design_errors: list[LabFil
     constraints, quiet = derive_constraints(evidence, cfg)
     rv = None
     if review is not None and review.exists():
-        rv = yaml.safe_load(review.read_text())
+        rv = load_yaml(review)
         constraints = apply_review(constraints, rv, str(review))
     stats["evidence"] = {k: {"value": v.value, "organisms": v.organisms, "detail": v.detail}
                          for k, v in evidence.items()}
@@ -503,9 +502,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _load_cfg(args: argparse.Namespace) -> dict:
     cfg: dict = {}
     if args.config and args.config.exists():
-        cfg = yaml.safe_load(args.config.read_text()) or {}
-        if not isinstance(cfg, dict):
-            raise ValueError(f"{args.config}: must be a YAML mapping")
+        cfg = load_mapping(args.config)
     if args.config_json:
         try:
             over = json.loads(args.config_json)

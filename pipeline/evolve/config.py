@@ -221,12 +221,12 @@ def _objectives(src, key, v) -> tuple[tuple[str, str], ...]:
 
 def read_yaml(path: str | os.PathLike) -> Any:
     p = Path(path)
+    from pipeline.io import InputFileError, read_text
+
     try:
-        text = p.read_text()
-    except FileNotFoundError:
-        raise ConfigError(p, "<file>", "no such file") from None
-    except OSError as exc:
-        raise ConfigError(p, "<file>", f"cannot read: {exc}") from None
+        text = read_text(p)   # missing, unreadable, not UTF-8: named
+    except InputFileError as exc:
+        raise ConfigError(p, "<file>", str(exc)[len(str(p)) + 2:]) from None
     try:
         return yaml.safe_load(text)
     except yaml.YAMLError as exc:

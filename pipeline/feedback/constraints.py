@@ -239,8 +239,11 @@ def write_constraints(path, constraints: list[dict], not_triggered: list[dict], 
 
 
 def read_constraints(path) -> list[dict]:
-    with open(path) as fh:
-        data = yaml.safe_load(fh)
+    """The constraints of a ``constraints.yaml``; a missing, unreadable or
+    invalid file is a :class:`pipeline.io.InputFileError` naming it."""
+    from pipeline.io import load_yaml
+
+    data = load_yaml(path)
     if not isinstance(data, dict) or not isinstance(data.get("constraints"), list):
         raise ValueError(f"{path}: key 'constraints': must be a list")
     for i, c in enumerate(data["constraints"]):

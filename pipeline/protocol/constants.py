@@ -115,12 +115,12 @@ class LabConstants:
 
 
 def _read(path: Path, kind: str) -> dict:
+    from pipeline.io import InputFileError, read_text
+
     try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ProtocolConfigError(path, "<file>", "no such file") from None
-    except OSError as exc:
-        raise ProtocolConfigError(path, "<file>", f"cannot read: {exc}") from None
+        text = read_text(path)   # missing, unreadable, not UTF-8: named
+    except InputFileError as exc:
+        raise ProtocolConfigError(path, "<file>", str(exc)[len(str(path)) + 2:]) from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:

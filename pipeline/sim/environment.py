@@ -50,7 +50,6 @@ contact_sample_rate    Hz at which floor contact is sampled (100, S6)
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -65,7 +64,9 @@ class EnvironmentError_(ValueError):
 
     def __init__(self, source: str | None, key: str, problem: str):
         self.source, self.key, self.problem = source or "<environment>", key, problem
-        super().__init__(f"{self.source}: key '{key}': {problem}")
+        from pipeline.io import where_text
+
+        super().__init__(f"{self.source}: {where_text(key)}: {problem}")
 
 
 @dataclass(frozen=True)
@@ -253,19 +254,13 @@ def load_environment(spec: str | os.PathLike | Environment | None = None, **over
     elif str(spec) in PRESETS:
         env = PRESETS[str(spec)]
     else:
+        from pipeline.io import InputFileError, load_json, load_yaml
+
         p = Path(spec)
         try:
-            text = p.read_text()
-        except OSError as exc:
-            raise EnvironmentError_(str(p), "<file>", f"cannot read ({exc.strerror or exc})") from None
-        try:
-            if p.suffix.lower() in (".yaml", ".yml"):
-                import yaml
-                data = yaml.safe_load(text) or {}
-            else:
-                data = json.loads(text)
-        except Exception as exc:  # yaml/json parse errors
-            raise EnvironmentError_(str(p), "<syntax>", f"cannot parse: {exc}") from None
+            data = (load_yaml(p) if p.suffix.lower() in (".yaml", ".yml") else load_json(p)) or {}
+        except InputFileError as exc:   # missing, unreadable, not UTF-8, bad syntax
+            raise EnvironmentError_(str(p), exc.where, exc.problem) from None
         env = environment_from_dict(data, source=str(p))
     if overrides:
         env = env.with_(**overrides)
