@@ -38,6 +38,44 @@ def where_text(where: str, noun: str = "key") -> str:
     return where if where.startswith(("<", "line ")) else f"{noun} '{where}'"
 
 
+def closest_key(name: str, known: Iterable[str]) -> str | None:
+    """The known key most like ``name`` (a typo's likely intent), or None."""
+    import difflib
+
+    known = list(known)
+    norm = {k.strip().lower(): k for k in known}
+    if str(name).strip().lower() in norm:
+        return norm[str(name).strip().lower()]
+    hit = difflib.get_close_matches(str(name).strip().lower(), list(norm), n=1, cutoff=0.6)
+    return norm[hit[0]] if hit else None
+
+
+def yaml_key_lines(text: str) -> dict[tuple, int]:
+    """Line (1-based) of every mapping key in a YAML document, keyed by its
+    path: ``("images", 0, "file")``. Empty when the text does not compose."""
+    import yaml
+
+    out: dict[tuple, int] = {}
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError:
+        return out
+
+    def walk(node: Any, path: tuple) -> None:
+        if isinstance(node, yaml.MappingNode):
+            for k, v in node.value:
+                key = (path + (k.value,))
+                out[key] = k.start_mark.line + 1
+                walk(v, key)
+        elif isinstance(node, yaml.SequenceNode):
+            for i, v in enumerate(node.value):
+                out[path + (i,)] = v.start_mark.line + 1
+                walk(v, path + (i,))
+
+    walk(root, ())
+    return out
+
+
 def read_text(path: str | os.PathLike) -> str:
     """The whole text of a UTF-8 file (a BOM is dropped).
 

@@ -42,7 +42,7 @@ import numpy as np
 
 from pipeline.behaviour.silico import SilicoBehaviour, simulate_behaviour
 from pipeline.behaviour.stats import (TestResult, benjamini_hochberg, displacement_test, heading_test,
-                                      pair_vivo)
+                                      pair_silico, pair_vivo)
 from pipeline.behaviour.tracks import direction4, mean_heading, summarise
 from pipeline.design import Design, DesignError, load_design
 from pipeline.feedback.constraints import (Evidence, apply_review, derive_constraints, evidence_text,
@@ -50,7 +50,7 @@ from pipeline.feedback.constraints import (Evidence, apply_review, derive_constr
 from pipeline.imaging.autocrop import AutocropError
 from pipeline.imaging.structure import PoseGrid, save_overlay, score_picture
 from pipeline.io import load_mapping, load_yaml, output_path, write_csv_atomic, write_json_atomic, write_text_atomic
-from pipeline.labdata.loader import LabFileError, load_cycle, load_organism
+from pipeline.labdata.loader import LabFileError, load_cycle, load_organism, organism_folders
 
 log = logging.getLogger("xenoloop.transfer")
 
@@ -171,7 +171,8 @@ def score_organism(folder: Path, designs: dict[str, Design], tc: TransferConfig,
     ``out/organisms/{name}/structure.json``."""
     org, errs = load_organism(folder, designs.keys())
     result: dict[str, Any] = {"organism": folder.name, "design_id": org.design_id if org else None,
-                              "images": [], "errors": [e.to_dict() for e in errs]}
+                              "images": [], "errors": [e.to_dict() for e in errs],
+                              "warnings": list(org.warnings) if org else []}
     if org is not None:
         grid = PoseGrid.from_dict(tc.pose_grid)
         declared = designs[org.design_id]
@@ -228,8 +229,8 @@ def behaviour_stats(design_id: str, organisms: list, silico: SilicoBehaviour | N
     """The three S9.1 tests for one design + per-track rows."""
     rows = []
     predicted = None
-    if silico is not None:
-        up = silico.of("upright")
+    if silico is not None:   # an unstable run predicts nothing (its displacement is not 0 but unknown)
+        up = [r for r in silico.of("upright") if r.stable]
         predicted = mean_heading(np.array([[r.dx_um, r.dy_um] for r in up])) if up else None
     k = n = 0
     vivo_pairs: list[tuple[float, float]] = []
@@ -259,15 +260,22 @@ def behaviour_stats(design_id: str, organisms: list, silico: SilicoBehaviour | N
              displacement_test("displacement upright vs inverted, in vivo",
                                [u for u, _ in vivo_pairs], [v for _, v in vivo_pairs])]
     if silico is not None:
-        up, down = silico.of("upright"), silico.of("inverted")
-        m = min(len(up), len(down))
-        tests.append(displacement_test("displacement upright vs inverted, in silico",
-                                       [r.displacement_um for r in up[:m]], [r.displacement_um for r in down[:m]]))
+        pairs, excluded = pair_silico([(r.displacement_um, r.stable) for r in silico.of("upright")],
+                                      [(r.displacement_um, r.stable) for r in silico.of("inverted")])
+        t3 = displacement_test("displacement upright vs inverted, in silico",
+                               [u for u, _ in pairs], [v for _, v in pairs])
+        t3.detail["excluded_unstable_pairs"] = excluded
+        t3.detail["unstable_runs"] = sum(not r.stable for r in silico.runs)
+        if excluded:
+            t3.note = "; ".join(x for x in (f"{excluded} of {len(pairs) + excluded} pairs excluded "
+                                            "(a run of the pair went unstable)", t3.note) if x)
+        tests.append(t3)
     else:
         tests.append(TestResult("displacement upright vs inverted, in silico", "scipy.stats.wilcoxon", 0, None,
                                 note="no simulation"))
     benjamini_hochberg(tests)
-    contact_silico = float(np.mean([r.contact_fraction for r in silico.of("upright")])) if silico and silico.of("upright") else None
+    stable_up = [r for r in silico.of("upright") if r.stable] if silico else []
+    contact_silico = float(np.mean([r.contact_fraction for r in stable_up])) if stable_up else None
     given = [o.contact_fraction for o in organisms if o.contact_fraction is not None]
     contact_vivo = float(np.mean(given)) if given else 1.0
     out = {"design": design_id, "organisms": sorted(o.name for o in organisms),
@@ -279,8 +287,8 @@ def behaviour_stats(design_id: str, organisms: list, silico: SilicoBehaviour | N
                        "vivo_source": "metadata contact_fraction" if given else
                        "assumed 1.0: deciliated organisms always keep their ventral surface on the dish (S6)"},
            "displacement": {
-               "silico_upright_median_um": float(np.median([r.displacement_um for r in silico.of("upright")]))
-               if silico and silico.of("upright") else None,
+               "silico_upright_median_um": float(np.median([r.displacement_um for r in stable_up]))
+               if stable_up else None,
                "silico_seconds": silico.seconds if silico else None,
                "vivo_upright_median_um": float(np.median([r["displacement_um"] for r in rows
                                                           if r["orientation"] == "upright"]))
@@ -290,17 +298,29 @@ def behaviour_stats(design_id: str, organisms: list, silico: SilicoBehaviour | N
 
 # -- gather ------------------------------------------------------------------
 def gather(lab_dir: Path, designs: dict[str, Design], design_errors: list[LabFileError], tc: TransferConfig,
-           out: Path, cfg: dict, cycle: int | None, review: Path | None, compute_missing: bool = True) -> int:
+           out: Path, cfg: dict, cycle: int | None, review: Path | None, compute_missing: bool = True,
+           reuse: bool = True) -> int:
+    """Everything from the per-organism and per-design results (reused from
+    ``out`` when ``reuse``, else recomputed), then the tables, statistics,
+    constraints and report (S9). A lab folder that is missing, holds no
+    organism or none that can be read is a :class:`LabFileError`."""
     from pipeline.behaviour.plot import plot_transfer
 
+    folders = organism_folders(lab_dir)   # missing or empty: an error, not an empty constraints.yaml
     lab = load_cycle(lab_dir, designs.keys())
+    if not lab.organisms:
+        first = lab.errors[0] if lab.errors else "no metadata.yaml could be read"
+        raise LabFileError(lab_dir, "organisms", f"none of its {len(folders)} organism folder(s) could be read "
+                                                 f"({len(lab.errors)} error(s); first: {first})")
     errors = [e.to_dict() for e in design_errors] + [e.to_dict() for e in lab.errors]
+    warnings = [w for o in lab.organisms for w in o.warnings]
+    for w in warnings:
+        log.warning("%s", w)
     cache: dict = {}
     structure_rows, struct_all = [], []
-    for folder in sorted(p for p in lab_dir.iterdir() if p.is_dir() and not p.name.startswith((".", "_"))) \
-            if lab_dir.is_dir() else []:
+    for folder in folders:
         sp = out / "organisms" / folder.name / "structure.json"
-        res = json.loads(sp.read_text()) if sp.exists() else (
+        res = json.loads(sp.read_text()) if reuse and sp.exists() else (
             score_organism(folder, designs, tc, out, cache) if compute_missing else None)
         if res is None:
             continue
@@ -339,7 +359,7 @@ def gather(lab_dir: Path, designs: dict[str, Design], design_errors: list[LabFil
     stats: dict[str, Any] = {"lab_dir": str(lab_dir), "smooth_sigma_s": tc.smooth_sigma_s, "designs": {}}
     beh_rows, silico_rows = [], []
     for did, orgs in sorted(by_design.items()):
-        sb = load_silico(output_path(out, f"silico/{did}.json"), tc)
+        sb = load_silico(output_path(out, f"silico/{did}.json"), tc) if reuse else None
         if sb is None and compute_missing and tc.runs > 0:
             sb = silico_for(designs[did], tc, out)
         st, rows = behaviour_stats(did, orgs, sb, tc)
@@ -379,7 +399,7 @@ def gather(lab_dir: Path, designs: dict[str, Design], design_errors: list[LabFil
     write_next_config({k: cfg.get(k) for k in ("environment", "generator", "build_filter", "protocol")
                        if k in cfg}, out / "constraints.yaml", out / "next_cycle.yaml")
     write_json_atomic(out / "errors.json", errors, indent=1)
-    _report(out / "report.md", lab, structure_rows, stats, constraints, errors)
+    _report(out / "report.md", lab, structure_rows, stats, constraints, errors, warnings)
     log.info("transfer: %d organisms, %d pictures scored, %d tracks, %d bad files, %d constraints -> %s",
              len(lab.organisms), len(structure_rows), len(beh_rows), len(errors), len(constraints), out)
     return 0
@@ -436,7 +456,7 @@ def _clean(o: Any) -> Any:
 
 
 def _report(path: Path, lab, structure_rows: list[dict], stats: dict, constraints: list[dict],
-            errors: list[dict]) -> None:
+            errors: list[dict], warnings: list[str] = ()) -> None:
     L = ["# Transferability filter report (thesis S9)", "",
          f"Lab folder: `{lab.root}`; organisms read: {len(lab.organisms)}; pictures scored: "
          f"{len(structure_rows)}; tracks: {sum(len(o.tracks) for o in lab.organisms)}.", ""]
@@ -446,6 +466,9 @@ def _report(path: Path, lab, structure_rows: list[dict], stats: dict, constraint
         L += [f"| `{e['file']}` | {e['field']} | {e['problem'].replace('|', '/')} |" for e in errors]
     else:
         L.append("None.")
+    if warnings:
+        L += ["", "## Files not listed in metadata.yaml (not scored)", ""]
+        L += [f"- `{w.split(': ', 1)[0]}`" for w in warnings]
     L += ["", "## Structure (S9.1, Fig. S8)", ""]
     if structure_rows:
         errs = [r["structural_error_um"] for r in structure_rows]
@@ -520,6 +543,8 @@ def main(args: argparse.Namespace) -> int:
     cfg = _load_cfg(args)
     tc = TransferConfig.from_config(cfg, str(args.config))
     designs, derr = find_designs(list(args.designs))
+    if args.step != "silico":
+        organism_folders(args.lab_dir)   # missing or empty lab folder: error before anything is written
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     cycle = args.cycle
@@ -529,7 +554,11 @@ def main(args: argparse.Namespace) -> int:
     if args.step == "structure":
         if not args.organism:
             raise ValueError("--step structure needs --organism NAME")
-        score_organism(args.lab_dir / args.organism, designs, tc, out)
+        folder = next((f for f in organism_folders(args.lab_dir) if f.name == args.organism), None)
+        if folder is None:
+            raise LabFileError(args.lab_dir / args.organism, "folder", "is not an organism folder of "
+                                                                       f"{args.lab_dir}")
+        score_organism(folder, designs, tc, out)
         return 0
     if args.step == "silico":
         if not args.design_id or args.design_id not in designs:
@@ -537,10 +566,6 @@ def main(args: argparse.Namespace) -> int:
         silico_for(designs[args.design_id], tc, out)
         return 0
     review = args.review or (args.lab_dir / "constraints.review.yaml")
-    if args.step == "all":
-        # recompute everything (stale per-organism results would otherwise be reused)
-        for f in sorted((out / "organisms").glob("*/structure.json")):
-            f.unlink()
-        for f in sorted((out / "silico").glob("*.json")):
-            f.unlink()
-    return gather(args.lab_dir, designs, derr, tc, out, cfg, cycle, review)
+    # step all recomputes everything; earlier per-organism and silico results
+    # are replaced file by file (atomically), never deleted up front
+    return gather(args.lab_dir, designs, derr, tc, out, cfg, cycle, review, reuse=args.step != "all")

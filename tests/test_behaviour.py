@@ -140,3 +140,46 @@ def test_silico_runs_short():
     assert np.allclose(r.xy_um[0], 0.0)
     again = type(sb).from_dict(sb.to_dict())
     assert again.runs[1].displacement_um == pytest.approx(sb.runs[1].displacement_um)
+
+
+# -- unstable silico runs are left out of test 3, and counted ---------------
+def _silico(disp_up, disp_down, unstable=()):
+    from pipeline.behaviour.silico import SilicoBehaviour, SilicoRun
+
+    runs = []
+    for orient, disps in (("upright", disp_up), ("inverted", disp_down)):
+        for i, d in enumerate(disps):
+            ok = (orient, i) not in unstable
+            runs.append(SilicoRun(run=i, orientation=orient, displacement_um=d if ok else 0.0,
+                                  dx_um=d if ok else 0.0, dy_um=0.0, heading_deg=0.0, contact_fraction=0.9,
+                                  stable=ok, xy_um=np.zeros((2, 2))))
+    return SilicoBehaviour("blob-example", runs, 60.0, 0.4 * math.pi, 0, 1.0)
+
+
+def test_unstable_silico_pairs_are_excluded_not_scored_as_zero():
+    from stages.transfer import TransferConfig, behaviour_stats
+
+    up = [100.0 + i for i in range(10)]
+    down = [10.0 + 2 * i for i in range(10)]
+    bad = {("upright", 2), ("inverted", 5), ("inverted", 7)}
+    st, _ = behaviour_stats("blob-example", [], _silico(up, down, bad), TransferConfig())
+    t3 = st["tests"][2]
+    keep = [i for i in range(10) if i not in (2, 5, 7)]
+    ref = displacement_test("ref", [up[i] for i in keep], [down[i] for i in keep])
+    assert t3["n"] == 7 and t3["p"] == pytest.approx(ref.p) and t3["statistic"] == ref.statistic
+    assert t3["excluded_unstable_pairs"] == 3 and t3["unstable_runs"] == 3
+    assert "3 of 10 pairs excluded" in t3["note"]
+    # the zeros the simulator recorded for unstable runs would have changed the answer
+    zeros = displacement_test("z", [0.0 if ("upright", i) in bad else up[i] for i in range(10)],
+                              [0.0 if ("inverted", i) in bad else down[i] for i in range(10)])
+    assert zeros.n == 10 and zeros.p != pytest.approx(ref.p)
+    assert st["displacement"]["silico_upright_median_um"] == pytest.approx(np.median([u for i, u in enumerate(up)
+                                                                                       if i != 2]))
+
+
+def test_all_stable_silico_runs_exclude_nothing():
+    from stages.transfer import TransferConfig, behaviour_stats
+
+    st, _ = behaviour_stats("blob-example", [], _silico([5.0, 6.0, 7.0], [1.0, 2.0, 3.5]), TransferConfig())
+    t3 = st["tests"][2]
+    assert t3["n"] == 3 and t3["excluded_unstable_pairs"] == 0 and "note" not in t3

@@ -107,7 +107,7 @@ def test_loader_is_strict_and_names_the_file(lab):
     assert "t_s" in msgs["nocols.csv"]
     meta_errors = [e for e in data.errors if e.path.endswith("metadata.yaml")]
     assert any("unknown design 'c9-r999'" in str(e) and "/unknown/" in e.path for e in meta_errors)
-    assert any("cannot be parsed" in str(e) and "/broken/" in e.path for e in meta_errors)
+    assert any("invalid YAML" in str(e) and "line " in str(e) and "/broken/" in e.path for e in meta_errors)
     for e in data.errors:
         assert str(e).startswith(e.path)  # every message names its file first
 

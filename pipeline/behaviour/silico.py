@@ -10,6 +10,10 @@ dorsal and ventral swap). Run i upright and run i inverted share the same
 per-cell noise (it travels with the cell), which pairs them for the
 signed-rank test.
 
+A run that goes unstable keeps ``stable: false`` (its displacement is
+recorded as 0 but means "unknown"); the statistics leave it out
+(``pipeline.behaviour.stats.pair_silico``).
+
 Positions are turned into micrometres with the voxel's real size
 (``voxel_um``: 1 voxel = 1/8 of the ~850 um body, S7.2) over the
 simulator's voxel size.

@@ -11,7 +11,11 @@
    two-sided, ``scipy.stats.wilcoxon``. In vivo, upright run i pairs with
    inverted run i of the same organism (by ``trial`` where given, else by
    order); an organism with a single inverted run pairs it with each of
-   its upright runs, as the paper did for two organisms.
+   its upright runs, as the paper did for two organisms. In silico, noisy
+   run i upright pairs with run i inverted (same noise); a pair in which
+   either simulation went unstable has no displacement at all (not 0) and
+   is left out, and the test reports how many pairs were excluded
+   (:func:`pair_silico`).
 
 Benjamini-Hochberg over the tests that could be run:
 ``scipy.stats.false_discovery_control(p, method="bh")``.
@@ -95,6 +99,16 @@ def benjamini_hochberg(results: Sequence[TestResult]) -> None:
     adj = stats.false_discovery_control([r.p for r in have], method="bh")
     for r, a in zip(have, np.atleast_1d(adj)):
         r.p_bh = float(a)
+
+
+def pair_silico(upright: Sequence[tuple[float, bool]], inverted: Sequence[tuple[float, bool]]
+                ) -> tuple[list[tuple[float, float]], int]:
+    """(upright, inverted) displacement pairs of the noisy silico runs from
+    (displacement, stable) lists in run order, and the number of pairs left
+    out because a run of the pair was unstable (S9.1 test 3)."""
+    m = min(len(upright), len(inverted))
+    pairs = [(u, v) for (u, su), (v, sv) in zip(upright[:m], inverted[:m]) if su and sv]
+    return pairs, m - len(pairs)
 
 
 def pair_vivo(upright: Sequence[tuple[int | None, float]], inverted: Sequence[tuple[int | None, float]]

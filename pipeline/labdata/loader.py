@@ -11,6 +11,14 @@ A bad picture or track is dropped and listed (an entry the realizability
 stage's template planned but whose file was never saved is reported as
 "does not exist"); a bad ``metadata.yaml`` drops that organism; nothing stops the other organisms (DESIGN.md: "one bad item
 never stops the others").
+
+Nothing is lost silently: a key ``metadata.yaml`` does not know (a typo
+such as ``imagse:``) is an error naming the file, its line and the closest
+known key (the keys are the realizability stage's template keys,
+``pipeline/protocol/imaging_plan.py``, plus the few below that only the
+reader uses); a file in ``images/`` or ``tracks/`` that no entry lists is a
+warning naming it; a cycle folder that is missing or holds no organism
+folder is an error (:func:`organism_folders`).
 """
 
 from __future__ import annotations
@@ -23,7 +31,9 @@ from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
-import yaml
+
+from pipeline.io import InputFileError, closest_key, parse_yaml, read_text, yaml_key_lines
+from pipeline.protocol.imaging_plan import IMAGE_DIR, IMAGE_KEYS, METADATA_KEYS, TRACK_DIR, TRACK_KEYS
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".tif", ".tiff"}
 #: a microscope frame is a few megapixels; beyond this it is not a picture
@@ -35,6 +45,10 @@ MIN_SIGNAL = 10.0
 TRACK_ORIENTATIONS = ("upright", "inverted")
 #: optional ``format`` key of metadata.yaml (the protocol stage's templates write it)
 LAB_DATA_FORMAT = "xenoloop.lab_data/1"
+#: keys of metadata.yaml: the template's (imaging_plan.py) plus the reader's own extras
+TOP_KEYS = (*METADATA_KEYS, "contact_fraction")
+IMAGE_ENTRY_KEYS = (*IMAGE_KEYS, "mirrored")
+TRACK_ENTRY_KEYS = (*TRACK_KEYS, "um_per_px")
 
 
 class LabFileError(ValueError):
@@ -86,6 +100,7 @@ class Organism:
     contact_fraction: float | None = None
     images: list[LabImage] = field(default_factory=list)
     tracks: list[Track] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)   # e.g. files no entry lists
 
 
 @dataclass
@@ -286,6 +301,51 @@ def _pos_float(v: Any, path: Path, fieldname: str) -> float | None:
     return f
 
 
+def unknown_keys(entry: dict, known: Iterable[str], path: Path, lines: dict[tuple, int],
+                 where: tuple = (), consequence: str = "the organism was skipped") -> list[LabFileError]:
+    """One error per key of ``entry`` that is not in ``known``, naming the
+    file, the key's line and the closest known key."""
+    known = tuple(known)
+    errs = []
+    for k in entry:
+        if k in known:
+            continue
+        line = lines.get(where + (str(k),))
+        near = closest_key(str(k), known)
+        hint = f"closest known key: {near!r}" if near else f"known keys: {', '.join(known)}"
+        prefix = "".join(f"[{w}]" if isinstance(w, int) else (f".{w}" if i else str(w))
+                         for i, w in enumerate(where))
+        errs.append(LabFileError(path, f"line {line}" if line else "key",
+                                 f"unknown key {(prefix + '.' if prefix else '') + str(k)!r} ({hint}); "
+                                 + consequence))
+    return errs
+
+
+def _listed_files(folder: Path, meta: dict) -> set[Path]:
+    out = set()
+    for key, names in (("images", ("file", "fitc", "tritc")), ("tracks", ("file",))):
+        for entry in meta.get(key) or []:
+            if isinstance(entry, dict):
+                out |= {(folder / str(entry[n])).resolve() for n in names if entry.get(n)}
+    return out
+
+
+def unlisted_files(folder: Path, meta: dict) -> list[str]:
+    """Files in the organism's ``images/`` and ``tracks/`` that no entry of
+    its ``metadata.yaml`` lists (they are not scored), as paths relative to
+    the folder, sorted."""
+    listed = _listed_files(folder, meta)
+    out = []
+    for sub in (IMAGE_DIR, TRACK_DIR):
+        d = folder / sub
+        if not d.is_dir():
+            continue
+        for f in sorted(d.rglob("*")):
+            if f.is_file() and not f.name.startswith(".") and f.resolve() not in listed:
+                out.append(str(f.relative_to(folder)))
+    return out
+
+
 def load_organism(folder: str | os.PathLike, known_designs: Iterable[str] | None = None
                   ) -> tuple[Organism | None, list[LabFileError]]:
     """Read one organism folder; returns (organism or None, errors)."""
@@ -295,11 +355,16 @@ def load_organism(folder: str | os.PathLike, known_designs: Iterable[str] | None
     if not meta_path.exists():
         return None, [LabFileError(meta_path, "file", "does not exist (every organism folder needs one)")]
     try:
-        meta = yaml.safe_load(meta_path.read_text())
-    except yaml.YAMLError as exc:
-        return None, [LabFileError(meta_path, "yaml", f"cannot be parsed: {exc}")]
+        text = read_text(meta_path)
+        meta = parse_yaml(text, meta_path)
+    except InputFileError as exc:
+        return None, [LabFileError(meta_path, exc.where, exc.problem)]
     if not isinstance(meta, dict):
         return None, [LabFileError(meta_path, "yaml", "must be a mapping of keys to values")]
+    lines = yaml_key_lines(text)
+    unknown = unknown_keys(meta, TOP_KEYS, meta_path, lines)
+    if unknown:   # a misspelt top-level key would silently lose its pictures or tracks
+        return None, unknown
     try:
         fmt = meta.get("format")
         if fmt is not None and fmt != LAB_DATA_FORMAT:
@@ -331,6 +396,11 @@ def load_organism(folder: str | os.PathLike, known_designs: Iterable[str] | None
         try:
             if not isinstance(entry, dict):
                 raise LabFileError(meta_path, where, "must be a mapping with at least 'file' or 'fitc'/'tritc'")
+            bad = unknown_keys(entry, IMAGE_ENTRY_KEYS, meta_path, lines, ("images", i),
+                               "this picture was not read")
+            if bad:
+                errors.extend(bad)
+                continue
             channels = str(entry.get("channels", "composite"))
             scale = _pos_float(entry.get("um_per_px"), meta_path, f"{where}.um_per_px") or default_scale
             if channels == "fitc+tritc" and entry.get("file") and not all(
@@ -357,6 +427,12 @@ def load_organism(folder: str | os.PathLike, known_designs: Iterable[str] | None
     for i, entry in enumerate(meta.get("tracks") or []):
         where = f"tracks[{i}]"
         try:
+            if isinstance(entry, dict):
+                bad = unknown_keys(entry, TRACK_ENTRY_KEYS, meta_path, lines, ("tracks", i),
+                                   "this track was not read")
+                if bad:
+                    errors.extend(bad)
+                    continue
             if not isinstance(entry, dict) or not entry.get("file"):
                 raise LabFileError(meta_path, f"{where}.file", "missing")
             orient = str(entry.get("orientation", ""))
@@ -381,7 +457,28 @@ def load_organism(folder: str | os.PathLike, known_designs: Iterable[str] | None
             errors.append(exc)
         except (TypeError, ValueError) as exc:
             errors.append(LabFileError(meta_path, where, str(exc)))
+    for name in unlisted_files(folder, meta):
+        msg = f"{folder / name}: not listed in {meta_path.name} (not scored); add an entry for it or remove it"
+        org.warnings.append(msg)
     return org, errors
+
+
+def organism_folders(root: str | os.PathLike) -> list[Path]:
+    """The organism folders of a cycle folder (sorted; names starting with
+    ``.`` or ``_`` are skipped). A folder that does not exist, or holds no
+    organism folder, is a :class:`LabFileError`: scoring nothing would
+    write an empty ``constraints.yaml`` as if the lab had found nothing."""
+    root = Path(root)
+    if not root.exists():
+        raise LabFileError(root, "folder", "does not exist (lab data for this cycle goes here; "
+                                           "layout: lab_data/README.md)")
+    if not root.is_dir():
+        raise LabFileError(root, "folder", "is a file, not a lab cycle folder")
+    found = sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith((".", "_")))
+    if not found:
+        raise LabFileError(root, "folder", "holds no organism folder ({organism}/metadata.yaml; "
+                                           "layout: lab_data/README.md)")
+    return found
 
 
 def load_cycle(root: str | os.PathLike, known_designs: Iterable[str] | None = None) -> LabData:
@@ -389,11 +486,13 @@ def load_cycle(root: str | os.PathLike, known_designs: Iterable[str] | None = No
     name, so reports are deterministic)."""
     root = Path(root)
     data = LabData(root=str(root))
-    if not root.is_dir():
-        data.errors.append(LabFileError(root, "folder", "does not exist"))
+    try:
+        folders = organism_folders(root)
+    except LabFileError as exc:
+        data.errors.append(exc)
         return data
     known = list(known_designs) if known_designs is not None else None
-    for folder in sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith((".", "_"))):
+    for folder in folders:
         org, errs = load_organism(folder, known)
         data.errors.extend(errs)
         if org is not None:
