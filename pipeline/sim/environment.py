@@ -35,8 +35,11 @@ floor                  floor plane on/off
 collisions             self-collision on/off
 dt                     fixed time step (s); null = dt_frac x recommended.
                        A file that changes dt_frac, voxel_size, E, density
-                       or poisson without giving dt gets dt = null
+                       or poisson without giving dt gets dt = null. A dt
+                       above the recommended stable step is refused (below)
 dt_frac                fraction of the recommended stable step
+allow_unstable_dt      true: accept a dt above the stable step anyway, with
+                       a warning on every load (default false)
 settle_time            seconds under gravity before evaluation
 eval_time              seconds of evaluation
 actuation_from_t0      true: actuate during settling too (reference cases);
@@ -46,10 +49,21 @@ drag.rho_fluid         fluid density (kg/m^3)
 drag.cd                drag coefficient
 contact_sample_rate    Hz at which floor contact is sampled (100, S6)
 =====================  =====================================================
+
+The stable step (PHYSICS.md 2.7, Voxelyze's ``recommendedTimeStep``) is
+``1 / (2 pi sqrt(k_ax / m))``. Above it the explicit integrator does not
+always blow up: it can stay bounded, so the run reports ``stable: true``,
+while the displacement is simply wrong (``examples/designs/bar422-wave``
+in water moves 0.205 m at dt = 0.0032 s but 0.081 m at dt = 0.005 s, 1.4 x
+the stable step, and still reports ``stable: true``). An explicit ``dt`` larger than
+the stable step is therefore an error naming the key, the step and the
+limit; ``allow_unstable_dt: true`` is the deliberate override (a warning is
+logged each time such an environment is built).
 """
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -107,6 +121,7 @@ class Environment:
     actuation_from_t0: bool = False
     drag: Drag = field(default_factory=lambda: Drag(enabled=True))
     contact_sample_rate: float = 100.0
+    allow_unstable_dt: bool = False
 
     # -- derived constants (PHYSICS.md 1, 2.1, 2.7) -----------------------
     @property
@@ -148,6 +163,21 @@ class Environment:
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
+    def _check_dt(self, source: str | None) -> None:
+        """An explicit dt above the stable step: refused, or with
+        ``allow_unstable_dt`` accepted with a warning (module docstring)."""
+        if self.dt is None or self.dt <= self.recommended_dt * (1.0 + 1e-12):
+            return
+        limit = (f"dt = {self.dt:g} s is above the stable step {self.recommended_dt:.6g} s of this "
+                 f"environment (voxel_size {self.voxel_size:g} m, E {self.E:g} Pa, density {self.density:g}, "
+                 f"poisson {self.poisson:g}; {self.dt / self.recommended_dt:.2f} x)")
+        if not self.allow_unstable_dt:
+            raise EnvironmentError_(source, "dt", f"{limit}: the physics would be wrong even where the run looks "
+                                                  f"stable. Use dt <= {self.recommended_dt:.6g}, dt: null "
+                                                  f"(dt_frac x the stable step), or allow_unstable_dt: true")
+        logging.getLogger("xenoloop.sim").warning("%s: %s; running anyway (allow_unstable_dt: true): "
+                                                  "displacements are not trustworthy", source or self.name, limit)
+
     def validate(self, source: str | None = None) -> None:
         positive = ("voxel_size", "E", "density", "freq", "dt_frac", "contact_sample_rate")
         for k in positive:
@@ -168,6 +198,7 @@ class Environment:
             raise EnvironmentError_(source, "dt", f"must be a positive number or null, got {self.dt!r}")
         if self.dt_frac > 1.0:
             raise EnvironmentError_(source, "dt_frac", f"must be <= 1 for stability, got {self.dt_frac!r}")
+        self._check_dt(source)
         if not math.isfinite(self.gravity):
             raise EnvironmentError_(source, "gravity", "must be finite")
         if self.drag.rho_fluid < 0 or self.drag.cd < 0:
