@@ -71,11 +71,12 @@ transfer:                   # thesis 7.4, S9 (stages/transfer.py); lab data layo
   threshold: 10.0           # autocrop threshold (/255) (S9.1)
   use_colour: true          # use the channel convention (green FITC passive, red TRITC cardiac) in label matching
   score_all_candidates: true  # also rank every other known design for each picture ("which one was built?")
-  pose_grid:                # perspectives searched (S9.1), degrees
+  pose_grid:                # perspectives searched (S9.1), degrees; preset paper = rotation 0..30 as published
     elevation: [-40, 60]
     azimuth: [-120, -60]
-    rotation: [0, 30]
+    rotation: [0, 360]      # every in-plane rotation: pictures may be taken at any orientation
     step: 10
+    mirror: false           # true: also match mirror images (microscopes that flip pictures)
   body_length_um: null      # organism diameter without a picture scale; null = build_filter.body_length_um
   environment: null         # null = the top-level environment
   overlays: true            # write overlays/{organism}/{picture}.png

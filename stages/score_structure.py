@@ -21,23 +21,30 @@ from pathlib import Path
 
 from pipeline.design import load_design
 from pipeline.imaging.autocrop import AutocropError
-from pipeline.imaging.structure import PoseGrid, save_overlay, score_picture
+from pipeline.imaging.structure import POSE_GRID_PRESETS, PoseGrid, save_overlay, score_picture
 from pipeline.labdata.loader import LabFileError, read_image
 
 
 def _grid_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--pose-grid", choices=sorted(POSE_GRID_PRESETS), default=None,
+                   help="perspective grid preset: all-rotations (default: every in-plane rotation) or "
+                        "paper (S9.1 as published: rotation 0..30 deg); the flags below override it")
+    p.add_argument("--mirror", action="store_true", default=None,
+                   help="also match mirror images (microscopes that flip pictures left-right)")
     p.add_argument("--elevation", nargs=2, type=float, default=None, metavar=("LO", "HI"),
                    help="elevation range in degrees (default -40 60, S9.1)")
     p.add_argument("--azimuth", nargs=2, type=float, default=None, metavar=("LO", "HI"),
                    help="azimuth range in degrees (default -120 -60)")
     p.add_argument("--rotation", nargs=2, type=float, default=None, metavar=("LO", "HI"),
-                   help="in-plane rotation range in degrees (default 0 30)")
+                   help="in-plane rotation range in degrees (default 0 360: the whole turn)")
     p.add_argument("--step", type=float, default=None, help="grid step in degrees (default 10)")
 
 
-def grid_from_args(args: argparse.Namespace, base: dict | None = None) -> PoseGrid:
-    d = dict(base or {})
-    for k in ("elevation", "azimuth", "rotation", "step"):
+def grid_from_args(args: argparse.Namespace, base: dict | str | None = None) -> PoseGrid:
+    d = {"preset": base} if isinstance(base, str) else dict(base or {})
+    if getattr(args, "pose_grid", None):
+        d["preset"] = args.pose_grid
+    for k in ("elevation", "azimuth", "rotation", "step", "mirror"):
         v = getattr(args, k, None)
         if v is not None:
             d[k] = v
@@ -73,6 +80,9 @@ def main(args: argparse.Namespace) -> int:
     except AutocropError as exc:
         print(json.dumps({"image": str(args.image), "error": f"{args.image}: {exc}", "scores": []}))
         return 1
+    if scores and scores[0].pose_on_edge:
+        print(f"xenoloop score-structure: warning: {args.image}: best pose of {scores[0].design} is on the edge "
+              f"of the searched range: {'; '.join(scores[0].pose_on_edge)} (widen it)", file=sys.stderr)
     if args.overlay and scores:
         save_overlay(args.overlay, pic, scores[0], title=str(args.image.name))
     print(json.dumps({"image": str(args.image), "scores": [s.to_dict() for s in scores]}))

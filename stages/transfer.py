@@ -70,7 +70,8 @@ class TransferConfig:
     threshold: float = 10.0           # S9.1 autocrop threshold (/255)
     use_colour: bool = True           # channel convention constrains label matching
     score_all_candidates: bool = True # rank every known design for every picture
-    pose_grid: dict = field(default_factory=dict)   # elevation, azimuth, rotation [lo, hi], step
+    pose_grid: dict | str = field(default_factory=dict)   # preset (all-rotations | paper) and/or
+                                                          # elevation, azimuth, rotation [lo, hi], step, mirror
     body_length_um: float | None = None   # null: build_filter.body_length_um (850)
     environment: str | None = None    # null: the top-level environment
     overlays: bool = True
@@ -187,6 +188,9 @@ def score_organism(folder: Path, designs: dict[str, Design], tc: TransferConfig,
                 result["errors"].append({"file": im.path, "field": "pixels", "problem": str(exc)})
                 continue
             own = next(s for s in scores if s.design == org.design_id)
+            if own.pose_on_edge:
+                log.warning("%s: best pose on the edge of the searched range: %s (widen transfer.pose_grid)",
+                            im.path, "; ".join(own.pose_on_edge))
             entry = {"image": im.name, "file": im.path, "orientation": im.orientation,
                      "declared": own.to_dict(), "ranking": [s.to_dict() for s in scores]}
             if tc.overlays:
@@ -336,6 +340,7 @@ def gather(lab_dir: Path, designs: dict[str, Design], design_errors: list[LabFil
                 "orientation": im["orientation"], "structural_error_um": d["structural_error_um"],
                 "error_fraction": d["error_fraction"], "elevation": d["pose"]["elevation"],
                 "azimuth": d["pose"]["azimuth"], "rotation": d["pose"]["rotation"],
+                "mirrored": d["pose"].get("mirrored", False), "pose_on_edge": "; ".join(d.get("pose_on_edge", [])),
                 "hausdorff_passive_um": d["hausdorff_um"]["passive"],
                 "hausdorff_contractile_um": d["hausdorff_um"]["contractile"],
                 "iou_passive": d["iou"]["passive"], "iou_contractile": d["iou"]["contractile"],
@@ -347,7 +352,7 @@ def gather(lab_dir: Path, designs: dict[str, Design], design_errors: list[LabFil
                 "best_candidate": best["design"], "best_candidate_error_um": best["structural_error_um"],
                 "overlay": im.get("overlay", "")})
     s_header = ["organism", "design", "image", "orientation", "structural_error_um", "error_fraction", "elevation",
-                "azimuth", "rotation", "hausdorff_passive_um", "hausdorff_contractile_um", "iou_passive",
+                "azimuth", "rotation", "mirrored", "pose_on_edge", "hausdorff_passive_um", "hausdorff_contractile_um", "iou_passive",
                 "iou_contractile", "missing_tissue", "um_per_px", "scale_source", "diameter_um", "concavity_fill",
                 "contractile_share_vivo", "contractile_share_silico", "best_candidate", "best_candidate_error_um",
                 "overlay"]
@@ -475,6 +480,11 @@ def _report(path: Path, lab, structure_rows: list[dict], stats: dict, constraint
         L.append(f"Mean structural error {np.mean(errs):.0f} um over {len(errs)} pictures "
                  f"({100 * np.mean([r['error_fraction'] for r in structure_rows]):.0f} % of the diameter; "
                  f"paper: 323 um, 38 %).")
+        edge = [r for r in structure_rows if r["pose_on_edge"]]
+        if edge:
+            L.append(f"{len(edge)} picture(s) scored best on the edge of the searched perspectives (the true "
+                     "one may lie outside; widen `transfer.pose_grid`): "
+                     + ", ".join(f"{r['organism']}/{r['image']} ({r['pose_on_edge']})" for r in edge) + ".")
         mism = [r for r in structure_rows if r["best_candidate"] != r["design"]]
         if mism:
             L.append(f"{len(mism)} picture(s) match another candidate design better than the declared one: "

@@ -134,13 +134,32 @@ def test_render_z_buffer_and_orientation():
     assert np.all(r[:10] == CONTRACTILE) and np.all(r[10:] == PASSIVE)
 
 
-def test_pose_grid_is_the_papers():
-    poses = PoseGrid().poses()
+def test_pose_grid_paper_preset_is_the_papers():
+    poses = PoseGrid.paper().poses()
     assert len(poses) == 11 * 7 * 4
     assert poses[0] == (-40.0, -120.0, 0.0) and poses[-1] == (60.0, -60.0, 30.0)
-    assert len(PoseGrid.from_dict({"step": 20}).poses()) == 6 * 4 * 2
+    assert PoseGrid.from_dict("paper") == PoseGrid.from_dict({"preset": "paper"}) == PoseGrid.paper()
+    assert len(PoseGrid.from_dict({"preset": "paper", "step": 20}).poses()) == 6 * 4 * 2
     with pytest.raises(ValueError, match="elevation"):
         PoseGrid.from_dict({"elevation": 5})
+    with pytest.raises(ValueError, match="preset"):
+        PoseGrid.from_dict("upright")
+    with pytest.raises(ValueError, match="unknown key 'rotaton'"):
+        PoseGrid.from_dict({"rotaton": [0, 90]})
+
+
+def test_default_grid_searches_every_in_plane_rotation_once():
+    g = PoseGrid()
+    rots = sorted({r for _, _, r in g.poses()})
+    assert rots == [10.0 * k for k in range(36)]          # 0..350: the whole turn, 360 = 0 not twice
+    assert len(g.poses()) == 11 * 7 * 36
+    assert len(PoseGrid.from_dict({"rotation": [-180, 180], "step": 30}).poses()) == 4 * 3 * 12
+    # a periodic range has no edge; the others do
+    assert g.on_edge({"elevation": 0, "azimuth": -90, "rotation": 0}) == []
+    assert g.on_edge({"elevation": 60, "azimuth": -120, "rotation": 350}) == [
+        "elevation 60 (high end of -40..60)", "azimuth -120 (low end of -120..-60)"]
+    assert PoseGrid.paper().on_edge({"elevation": 0, "azimuth": -90, "rotation": 30}) == [
+        "rotation 30 (high end of 0..30)"]
 
 
 # -- structural error ranks the built design first ------------------------
@@ -227,3 +246,69 @@ def test_fast_grid_search_equals_brute_force_hausdorff(candidates):
     i = int(np.argmin(errs))
     assert s.structural_error_um == pytest.approx(errs[i], rel=1e-9)
     assert (s.pose["elevation"], s.pose["azimuth"], s.pose["rotation"]) == views.poses[i]
+
+
+# -- pictures at any in-plane rotation, and mirrored ones ---------------------
+_ROT_CACHE: dict = {}
+
+
+@pytest.fixture(scope="module")
+def upright_picture():
+    blob = load_design(BLOB)
+    img, truth = fluorescence_picture(blob.body, np.random.default_rng(100))
+    return blob, img, (850 / 8) / truth.px_per_voxel
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_rotated_picture_scores_within_10_percent_of_upright(upright_picture, k):
+    blob, img, um = upright_picture
+    _, (up,) = score_picture(img, [blob], um_per_px=um, cache=_ROT_CACHE)
+    _, (rot,) = score_picture(np.rot90(img, k).copy(), [blob], um_per_px=um, cache=_ROT_CACHE)
+    assert rot.structural_error_um <= 1.10 * up.structural_error_um, (k, up.structural_error_um,
+                                                                     rot.structural_error_um)
+    assert (rot.pose["rotation"] - up.pose["rotation"]) % 360 == pytest.approx(90 * k)
+    # the paper's 0..30 deg grid cannot follow the turn (why the default changed)
+    if k in (1, 3):
+        _, (paper,) = score_picture(np.rot90(img, k).copy(), [blob], um_per_px=um, grid=PoseGrid.paper(),
+                                    cache=_ROT_CACHE)
+        assert paper.structural_error_um > 1.5 * up.structural_error_um
+
+
+def test_mirrored_picture_matches_with_the_mirror_search(upright_picture):
+    blob, img, um = upright_picture
+    grid = PoseGrid(mirror=True)
+    _, (up,) = score_picture(img, [blob], um_per_px=um, grid=grid, cache=_ROT_CACHE)
+    for flipped in (img[:, ::-1], img[::-1]):            # left-right and top-bottom flips
+        _, (m,) = score_picture(flipped.copy(), [blob], um_per_px=um, grid=grid, cache=_ROT_CACHE)
+        assert m.structural_error_um <= 1.10 * up.structural_error_um
+        assert m.pose["mirrored"] is True
+    assert up.pose["mirrored"] is False
+
+
+def test_mirrored_flag_in_metadata_flips_the_picture_back(tmp_path, upright_picture):
+    import cv2
+    import yaml
+
+    from pipeline.labdata.loader import load_organism
+
+    blob, img, um = upright_picture
+    (tmp_path / "images").mkdir()
+    cv2.imwrite(str(tmp_path / "images/up.png"), np.ascontiguousarray(img[..., ::-1]))
+    cv2.imwrite(str(tmp_path / "images/flip.png"), np.ascontiguousarray(img[:, ::-1, ::-1]))
+    (tmp_path / "metadata.yaml").write_text(yaml.safe_dump({"design_id": blob.id, "images": [
+        {"file": "images/up.png"}, {"file": "images/flip.png", "mirrored": True}]}))
+    org, errs = load_organism(tmp_path, [blob.id])
+    assert errs == [] and [i.mirrored for i in org.images] == [False, True]
+    np.testing.assert_array_equal(org.images[0].rgb, org.images[1].rgb)
+
+
+def test_best_pose_on_the_edge_of_the_searched_range_is_flagged():
+    """A picture taken from outside the azimuth range: the best pose ends
+    on the range's edge, and the score says so."""
+    bar = load_design(BAR)
+    img, _ = fluorescence_picture(bar.body, np.random.default_rng(5), pose=(50.0, -15.0, 0.0), warp=0.0)
+    grid = PoseGrid(elevation=(0.0, 20.0), azimuth=(-120.0, -60.0), step=20)
+    _, (s,) = score_picture(img, [bar], grid=grid)
+    assert s.pose_on_edge and any(e.startswith(("elevation 20", "azimuth -60", "azimuth -120"))
+                                  for e in s.pose_on_edge)
+    assert s.to_dict()["pose_on_edge"] == s.pose_on_edge

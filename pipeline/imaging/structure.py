@@ -7,8 +7,9 @@ For one picture and one design:
 2. classify its pixels with k-means, k = 3 (:mod:`segment`), then clean
    isolated stray pixels (majority filter; not in the paper);
 3. render the design over a grid of perspectives (elevation -40..60 deg,
-   azimuth -120..-60 deg, in-plane rotation 0..30 deg, 10 deg steps), each
-   silhouette stretched onto the same 50x50 frame as the crop;
+   azimuth -120..-60 deg, 10 deg steps; in-plane rotation over the whole
+   turn, see below), each silhouette stretched onto the same 50x50 frame as
+   the crop;
 4. per perspective, match the clusters to none/passive/contractile by the
    largest overlap, and measure per tissue the Hausdorff distance between
    the silico and vivo pixel sets in micrometres;
@@ -18,6 +19,28 @@ For one picture and one design:
 Reported beyond the paper: 2-D IoU per tissue at the best perspective, and
 the ranking of several candidate designs for the same picture ("which one
 was built?").
+
+In-plane rotation: the paper searched 0..30 deg only, which works for
+pictures taken with the organism in one orientation; a picture of the
+same organism turned 90 deg then scores several times worse. A lab cannot
+orient every organism, so the default grid (:meth:`PoseGrid.all_rotations`)
+searches the whole turn (0..350 deg in 10 deg steps, a periodic range with
+no edge); the paper's grid is the named preset ``paper``
+(:meth:`PoseGrid.paper`). A picture rotated by 90, 180 or 270 deg then
+scores within the grid step of the upright one (the same value when the
+step divides 90). When the best pose lies on the edge of a range that is
+not periodic (elevation, azimuth, a partial rotation range), the score
+lists it in ``pose_on_edge``: the true perspective may lie outside the
+searched grid, so widen that range.
+
+Mirrored pictures (microscopes with an odd number of mirrors in the light
+path flip the picture): a mirror image is not a perspective of the same
+body, so it is not matched by default (a mirror-image build of a chiral
+design is a real build error). Say ``mirrored: true`` for such a picture in
+``metadata.yaml`` and the reader flips it back (exact), or search both
+handednesses with ``PoseGrid(mirror=True)`` (``pose_grid: {mirror: true}``)
+when it is not known; the search then also tries each render flipped
+left-right and reports ``pose["mirrored"]``.
 
 Micrometres: a frame pixel spans ``bbox_w * um_per_px / 50`` along x and
 ``bbox_h * um_per_px / 50`` along y of the original picture. Without a
@@ -31,7 +54,7 @@ possible distance) and flagged, so it can never win the grid search.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Sequence
 
 import numpy as np
@@ -47,39 +70,103 @@ from pipeline.imaging.segment import (CONTRACTILE, PASSIVE, allowed_permutations
 TISSUES = {PASSIVE: "passive", CONTRACTILE: "contractile"}
 
 
+FULL_TURN = 360.0
+
+
 @dataclass(frozen=True)
 class PoseGrid:
-    """Perspectives searched (S9.1), degrees, inclusive ranges."""
+    """Perspectives searched (S9.1), degrees, inclusive ranges; a range that
+    spans a whole turn (``hi - lo >= 360``) is periodic: its values are
+    ``lo + k * step`` below ``lo + 360`` and it has no edge. ``mirror``
+    also tries every render flipped left-right (module docstring)."""
 
     elevation: tuple[float, float] = (-40.0, 60.0)
     azimuth: tuple[float, float] = (-120.0, -60.0)
-    rotation: tuple[float, float] = (0.0, 30.0)
+    rotation: tuple[float, float] = (0.0, FULL_TURN)
     step: float = 10.0
+    mirror: bool = False
 
     @classmethod
-    def from_dict(cls, d: dict | None) -> "PoseGrid":
+    def all_rotations(cls) -> "PoseGrid":
+        """The default: the paper's elevations and azimuths, every in-plane rotation."""
+        return cls()
+
+    @classmethod
+    def paper(cls) -> "PoseGrid":
+        """The grid as published (S9.1): in-plane rotation 0..30 deg only."""
+        return cls(rotation=(0.0, 30.0))
+
+    @classmethod
+    def from_dict(cls, d: dict | str | None) -> "PoseGrid":
+        """From a preset name (``all-rotations``, ``paper``) or a mapping of
+        ``preset``, ``elevation``/``azimuth``/``rotation`` ([low, high]),
+        ``step`` and ``mirror``; keys override the preset."""
+        if isinstance(d, str):
+            d = {"preset": d}
         d = dict(d or {})
-        kw = {}
+        unknown = sorted(set(d) - {"preset", "elevation", "azimuth", "rotation", "step", "mirror"})
+        if unknown:
+            raise ValueError(f"pose grid: unknown key {unknown[0]!r} (preset, elevation, azimuth, rotation, "
+                             "step, mirror)")
+        preset = d.pop("preset", "all-rotations")
+        if preset not in POSE_GRID_PRESETS:
+            raise ValueError(f"pose grid: preset must be one of {', '.join(POSE_GRID_PRESETS)}, got {preset!r}")
+        base = POSE_GRID_PRESETS[preset]()
+        kw: dict = {}
         for k in ("elevation", "azimuth", "rotation"):
             if k in d:
                 v = d[k]
-                if not (isinstance(v, (list, tuple)) and len(v) == 2):
+                if not (isinstance(v, (list, tuple)) and len(v) == 2
+                        and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
                     raise ValueError(f"pose grid: '{k}' must be [low, high] in degrees, got {v!r}")
+                if float(v[1]) < float(v[0]):
+                    raise ValueError(f"pose grid: '{k}' must have low <= high, got {v!r}")
                 kw[k] = (float(v[0]), float(v[1]))
         if "step" in d:
-            if float(d["step"]) <= 0:
-                raise ValueError(f"pose grid: 'step' must be > 0, got {d['step']!r}")
+            if isinstance(d["step"], bool) or not isinstance(d["step"], (int, float)) or float(d["step"]) <= 0:
+                raise ValueError(f"pose grid: 'step' must be a number > 0, got {d['step']!r}")
             kw["step"] = float(d["step"])
-        return cls(**kw)
+        if "mirror" in d:
+            if not isinstance(d["mirror"], bool):
+                raise ValueError(f"pose grid: 'mirror' must be true or false, got {d['mirror']!r}")
+            kw["mirror"] = d["mirror"]
+        return replace(base, **kw)
+
+    @staticmethod
+    def periodic(lo_hi: tuple[float, float]) -> bool:
+        return lo_hi[1] - lo_hi[0] >= FULL_TURN - 1e-9
 
     def _range(self, lo_hi: tuple[float, float]) -> np.ndarray:
         lo, hi = lo_hi
+        if self.periodic(lo_hi):
+            n = int(math.ceil(FULL_TURN / self.step - 1e-9))
+            return lo + self.step * np.arange(n)
         n = int(math.floor((hi - lo) / self.step + 1e-9)) + 1
         return lo + self.step * np.arange(max(n, 1))
 
     def poses(self) -> list[tuple[float, float, float]]:
+        """(elevation, azimuth, rotation) of every rendered perspective."""
         return [(float(e), float(a), float(r)) for e in self._range(self.elevation)
                 for a in self._range(self.azimuth) for r in self._range(self.rotation)]
+
+    def on_edge(self, pose: dict[str, float]) -> list[str]:
+        """The ranges whose first or last searched value the pose sits on
+        (periodic and single-valued ranges have no edge), e.g.
+        ``["azimuth -60 (high end of -120..-60)"]``."""
+        out = []
+        for name in ("elevation", "azimuth", "rotation"):
+            lo_hi = getattr(self, name)
+            vals = self._range(lo_hi)
+            if self.periodic(lo_hi) or len(vals) < 2:
+                continue
+            v = float(pose[name])
+            for end, ref in (("low", vals[0]), ("high", vals[-1])):
+                if abs(v - ref) < 1e-6:
+                    out.append(f"{name} {v:g} ({end} end of {lo_hi[0]:g}..{lo_hi[1]:g})")
+        return out
+
+
+POSE_GRID_PRESETS = {"all-rotations": PoseGrid.all_rotations, "paper": PoseGrid.paper}
 
 
 @dataclass
@@ -90,15 +177,31 @@ class DesignViews:
     poses: list[tuple[float, float, float]]
     labels: np.ndarray           # (P, size, size) int8
     length_voxels: float         # body length in voxels
+    grid: PoseGrid = PoseGrid()
+    mirrored: np.ndarray | None = None   # (P,) bool: render flipped left-right
+
+    def pose_dict(self, p: int) -> dict:
+        e, a, r = self.poses[p]
+        d: dict = {"elevation": e, "azimuth": a, "rotation": r}
+        if self.grid.mirror:
+            d["mirrored"] = bool(self.mirrored[p]) if self.mirrored is not None else False
+        return d
 
 
 def render_views(design: Design, grid: PoseGrid = PoseGrid(), size: int = DEFAULT_SIZE) -> DesignViews:
-    """Render ``design`` at every pose of ``grid`` (bbox-fitted frames)."""
+    """Render ``design`` at every pose of ``grid`` (bbox-fitted frames);
+    with ``grid.mirror`` every render is also kept flipped left-right (a
+    mirror image, not a perspective: no extra rendering)."""
     faces = exposed_faces(design.body)
     poses = grid.poses()
     labels = np.stack([render(design.body, e, a, r, size=(size, size), fit="bbox", faces=faces).labels
                        for e, a, r in poses])
-    return DesignViews(design.id, poses, labels, projected_extent(design.body))
+    mirrored = np.zeros(len(poses), bool)
+    if grid.mirror:
+        labels = np.concatenate([labels, labels[:, :, ::-1]])
+        poses = poses + poses
+        mirrored = np.r_[mirrored, np.ones(len(mirrored), bool)]
+    return DesignViews(design.id, poses, np.ascontiguousarray(labels), projected_extent(design.body), grid, mirrored)
 
 
 @dataclass
@@ -137,6 +240,7 @@ class StructureScore:
     concavity_px: int = 0            # silico concavity (hull minus silhouette), frame px
     concavity_fill: float | None = None   # share of it covered by tissue in vivo
     contractile_share: dict[str, float] = field(default_factory=dict)   # vivo / silico
+    pose_on_edge: list[str] = field(default_factory=list)   # searched ranges the best pose ends (PoseGrid.on_edge)
     # for the overlay picture
     vivo_labels: np.ndarray = field(repr=False, default=None)   # type: ignore[assignment]
     silico_labels: np.ndarray = field(repr=False, default=None)  # type: ignore[assignment]
@@ -152,7 +256,8 @@ class StructureScore:
                 "scale_source": self.scale_source, "diameter_um": round(self.diameter_um, 3),
                 "concavity_px": self.concavity_px,
                 "concavity_fill": None if self.concavity_fill is None else round(self.concavity_fill, 5),
-                "contractile_share": {k: round(v, 5) for k, v in self.contractile_share.items()}}
+                "contractile_share": {k: round(v, 5) for k, v in self.contractile_share.items()},
+                "pose_on_edge": list(self.pose_on_edge)}
 
 
 def concavity(silhouette: np.ndarray) -> np.ndarray:
@@ -240,7 +345,7 @@ def score_views(pic: VivoPicture, views: DesignViews, *, um_per_px: float | None
         a, b = vivo == t, sil == t
         u = np.count_nonzero(a | b)
         iou[name] = float(np.count_nonzero(a & b) / u) if u else 1.0
-    e, a, r = views.poses[p]
+    pose = views.pose_dict(p)
     diameter = crop.feret_px * scale
     conc = concavity(sil > 0)
     n_conc = int(np.count_nonzero(conc))
@@ -248,7 +353,7 @@ def score_views(pic: VivoPicture, views: DesignViews, *, um_per_px: float | None
     return StructureScore(
         design=views.design_id, structural_error_um=float(err),
         error_fraction=float(err / diameter) if diameter > 0 else math.nan,
-        pose={"elevation": e, "azimuth": a, "rotation": r},
+        pose=pose, pose_on_edge=views.grid.on_edge(pose),
         hausdorff_um={TISSUES[t]: float(min(h.distance, diag)) for t, h in hd.items()},
         iou=iou, missing_tissue=[TISSUES[t] for t, h in hd.items() if math.isinf(h.distance)],
         um_per_px=scale, scale_source=source, diameter_um=float(diameter),
@@ -268,7 +373,7 @@ def score_picture(image: np.ndarray, designs: Sequence[Design], *, um_per_px: fl
     pic = prepare_picture(image, threshold=threshold, size=size, seed=seed, use_colour=use_colour)
     scores = []
     for d in designs:
-        key = (d.id, d.body.tobytes(), d.body.shape, grid, size)
+        key = (d.id, d.body.tobytes(), d.body.shape, grid, size)   # grid is frozen: hashable
         views = cache.get(key) if cache is not None else None
         if views is None:
             views = render_views(d, grid, size)
@@ -321,7 +426,8 @@ def save_overlay(path, pic: VivoPicture, score: StructureScore, title: str = "")
     fig.suptitle((title + "\n" if title else "") +
                  f"design {score.design}: structural error {score.structural_error_um:.0f} um "
                  f"({100 * score.error_fraction:.0f}% of diameter), pose e={pose['elevation']:.0f} "
-                 f"a={pose['azimuth']:.0f} r={pose['rotation']:.0f}  (square = silico, circle = vivo)",
+                 f"a={pose['azimuth']:.0f} r={pose['rotation']:.0f}{' mirrored' if pose.get('mirrored') else ''}"
+                 "  (square = silico, circle = vivo)",
                  fontsize=8)
     fig.tight_layout()
     with atomic_path(path, suffix=".png") as tmp:

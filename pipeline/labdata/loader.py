@@ -72,6 +72,7 @@ class LabImage:
     orientation: str
     rgb: np.ndarray = field(repr=False)
     um_per_px: float | None
+    mirrored: bool = False           # the microscope flipped it; ``rgb`` is flipped back
 
 
 @dataclass
@@ -420,8 +421,13 @@ def load_organism(folder: str | os.PathLike, known_designs: Iterable[str] | None
                 p = folder / str(entry["file"])
                 rgb = read_image(p, channels)
                 name, path = Path(str(entry["file"])).name, str(p)
+            mirrored = entry.get("mirrored", False)
+            if not isinstance(mirrored, bool):
+                raise LabFileError(meta_path, f"{where}.mirrored", f"must be true or false, got {mirrored!r}")
+            if mirrored:   # undo the microscope's flip: exactly the unflipped picture (S9.1 scoring)
+                rgb = np.ascontiguousarray(rgb[:, ::-1])
             org.images.append(LabImage(name=name, path=path, orientation=str(entry.get("orientation", "")),
-                                       rgb=rgb, um_per_px=scale))
+                                       rgb=rgb, um_per_px=scale, mirrored=mirrored))
         except LabFileError as exc:
             errors.append(exc)
     for i, entry in enumerate(meta.get("tracks") or []):

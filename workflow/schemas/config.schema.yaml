@@ -129,13 +129,18 @@ properties:
       use_colour: {type: boolean, default: true}
       score_all_candidates: {type: boolean, default: true}
       pose_grid:
-        type: object
-        additionalProperties: false
-        properties:
-          elevation: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
-          azimuth: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
-          rotation: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
-          step: {type: number, exclusiveMinimum: 0}
+        description: "perspectives searched (S9.1): a preset name, or a mapping (keys override the preset)"
+        oneOf:
+          - enum: [all-rotations, paper]
+          - type: object
+            additionalProperties: false
+            properties:
+              preset: {enum: [all-rotations, paper], default: all-rotations, description: "all-rotations: every in-plane rotation; paper: rotation 0..30 deg as published"}
+              elevation: {type: array, items: {type: number}, minItems: 2, maxItems: 2, description: "degrees [low, high] (paper -40..60)"}
+              azimuth: {type: array, items: {type: number}, minItems: 2, maxItems: 2, description: "degrees [low, high] (paper -120..-60)"}
+              rotation: {type: array, items: {type: number}, minItems: 2, maxItems: 2, description: "in-plane rotation [low, high]; a span of 360 is the whole turn (paper 0..30)"}
+              step: {type: number, exclusiveMinimum: 0, description: "grid step in degrees (paper 10)"}
+              mirror: {type: boolean, default: false, description: "also match mirror images (microscopes that flip pictures)"}
       body_length_um: {oneOf: [{type: "null"}, {type: number, exclusiveMinimum: 0}], default: null}
       environment: {type: ["string", "null"], default: null}
       overlays: {type: boolean, default: true}
