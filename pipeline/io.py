@@ -104,13 +104,37 @@ def _yaml_where(exc: Exception) -> str:
     return f"line {mark.line + 1} column {mark.column + 1}" if mark is not None else "<yaml>"
 
 
+_LOADER: Any = None
+
+
+def _loader() -> Any:
+    """``yaml.SafeLoader`` that also reads ``5e6`` and ``1e-3`` as numbers
+    (YAML 1.2, JSON); PyYAML's YAML 1.1 rules make them strings, and a
+    modulus written ``E: 5e6`` would then be refused as "not a number"."""
+    global _LOADER
+    if _LOADER is None:
+        import re
+
+        import yaml
+
+        class Loader(yaml.SafeLoader):
+            pass
+
+        Loader.add_implicit_resolver(
+            "tag:yaml.org,2002:float",
+            re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+            list("-+0123456789."))
+        _LOADER = Loader
+    return _LOADER
+
+
 def parse_yaml(text: str, source: str | os.PathLike) -> Any:
-    """YAML text to data (``yaml.safe_load``); a syntax error becomes an
-    :class:`InputFileError` naming ``source`` and the line."""
+    """YAML text to data (safe loading; ``5e6`` is a number); a syntax
+    error becomes an :class:`InputFileError` naming ``source`` and the line."""
     import yaml
 
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_loader())  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
         problem = " ".join(str(getattr(exc, "problem", None) or exc).split())
         ctx = getattr(exc, "context", None)

@@ -58,3 +58,11 @@ def test_load_mapping_wants_a_mapping(tmp_path):
     e = tmp_path / "empty.yaml"
     e.write_text("")
     assert load_mapping(e) == {}
+
+
+def test_exponent_numbers_are_numbers(tmp_path):
+    """YAML 1.1 reads 5e6 as a string; the one loader reads it as JSON and
+    YAML 1.2 do (a modulus written E: 5e6 is a number), quoted stays text."""
+    p = tmp_path / "env.yaml"
+    p.write_text('E: 5e6\ndt: 1e-3\nlabel: "5e6"\nname: x1e3\n')
+    assert load_yaml(p) == {"E": 5e6, "dt": 1e-3, "label": "5e6", "name": "x1e3"}

@@ -31,7 +31,18 @@ def _typed(node):
 
 
 config.update(_typed(dict(config)))
-validate(config, schema="../schemas/config.schema.yaml")
+
+# start-up check (pipeline/workflow_config.py): a typo names the key, the closest
+# known key and what it means; `environment` must be land, water or an existing,
+# valid file; both stop the workflow here, before any job (or any rerun) starts
+sys.path.insert(0, str(Path(workflow.basedir)))
+from pipeline.workflow_config import config_problems, format_problems
+
+_config_problems = config_problems(config, Path(workflow.basedir) / "workflow/schemas/config.schema.yaml")
+if _config_problems:
+    print(format_problems(_config_problems), file=sys.stderr)
+    raise SystemExit(1)
+validate(config, schema="../schemas/config.schema.yaml")  # passes now; fills in the defaults
 
 WS = config.get("workspace", "results")
 CYCLES = int(config.get("cycles", 1))
