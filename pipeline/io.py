@@ -170,6 +170,18 @@ def load_mapping(path: str | os.PathLike, *, empty_ok: bool = True) -> dict:
     return data
 
 
+def load_csv_rows(path: str | os.PathLike) -> list[dict[str, str]]:
+    """Rows of a CSV file with a header line, as dicts (``csv.DictReader``);
+    unreadable, non-UTF-8 or malformed CSV is an :class:`InputFileError`."""
+    import io as _io
+
+    text = read_text(path)
+    try:
+        return list(csv.DictReader(_io.StringIO(text, newline="")))
+    except csv.Error as exc:
+        raise InputFileError(path, "<csv>", f"not valid CSV: {exc}") from None
+
+
 def output_path(folder: str | os.PathLike, name: str | os.PathLike) -> Path:
     """``folder / name``, refusing any ``name`` that would leave ``folder``
     (absolute, ``..``, or through a link), so a name taken from data (a

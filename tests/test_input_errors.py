@@ -46,3 +46,11 @@ def test_non_utf8_json_environment_file(capsys, tmp_path):
     f.write_bytes(b'{"base": "water", "name": "\xff"}')
     code, err = _run(capsys, ["simulate", BLOB, "--env", f])
     assert code == 1 and str(f) in err and "not UTF-8" in err
+
+
+def test_non_utf8_robustness_table_for_build_filter(capsys, tmp_path):
+    f = tmp_path / "robustness.csv"
+    f.write_bytes(b"id,rank\nblob-example,1\xe9\n")
+    code, err = _run(capsys, ["build-filter", BLOB, "--robustness", f, "--out", tmp_path / "bf.csv",
+                              "--selected-dir", tmp_path / "sel"])
+    assert code == 1 and str(f) in err and "not UTF-8" in err and "Traceback" not in err

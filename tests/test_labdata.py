@@ -113,3 +113,13 @@ def test_template_written_by_the_protocol_stage_has_only_known_keys(tmp_path):
     for e in meta["tracks"]:
         assert unknown_keys(e, TRACK_ENTRY_KEYS, Path("m.yaml"), {}) == []
     assert yaml.safe_load(yaml.safe_dump(meta)) == meta
+
+
+def test_non_utf8_track_names_the_track_and_line(tmp_path):
+    from pipeline.labdata.loader import read_track
+
+    p = tmp_path / "t.csv"
+    p.write_bytes(b"t_s,x_um,y_um\n0,0,0\n1,1,1 \xb5m\n")
+    with pytest.raises(LabFileError) as ei:
+        read_track(p)
+    assert ei.value.path == str(p) and ei.value.field == "line 3" and "not UTF-8" in str(ei.value)

@@ -8,7 +8,6 @@ message naming the file and field, so one bad file never stops the others.
 
 from __future__ import annotations
 
-import csv
 import os
 import re
 from dataclasses import dataclass
@@ -87,12 +86,13 @@ def design_run(design: Design | None, fallback_id: str | None = None) -> str:
 def read_robustness_order(path: str | os.PathLike) -> dict[str, dict[str, str]]:
     """Rows of a robustness CSV keyed by design id (and by resolved file
     path, for designs whose id could not be read)."""
+    from pipeline.io import InputFileError, load_csv_rows
+
     p = Path(path)
     try:
-        with open(p, newline="") as fh:
-            rows = list(csv.DictReader(fh))
-    except FileNotFoundError:
-        raise DesignError(p, "<file>", "no such robustness table") from None
+        rows = load_csv_rows(p)   # missing, unreadable, not UTF-8, bad CSV: named
+    except InputFileError as exc:
+        raise DesignError(p, exc.where, f"robustness table: {exc.problem}") from None
     if rows and "id" not in rows[0]:
         raise DesignError(p, "id", "robustness table has no 'id' column")
     out: dict[str, dict[str, str]] = {}

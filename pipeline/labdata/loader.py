@@ -246,8 +246,10 @@ def read_track(path: str | os.PathLike, *, um_per_px: float | None = None,
         raise LabFileError(p, "file", "does not exist")
     if p.stat().st_size == 0:
         raise LabFileError(p, "file", "is empty (0 bytes)")
-    with open(p, newline="", encoding="utf-8-sig") as fh:
-        text = fh.read()
+    try:
+        text = read_text(p)   # not UTF-8 (a spreadsheet's Latin-1 export): named, with the line
+    except InputFileError as exc:
+        raise LabFileError(p, exc.where, exc.problem) from None
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     # comma by default; semicolon or tab exports (spreadsheets, Ethovision) too
     delim = max((",", ";", "\t"), key=lambda d: lines[0].count(d)) if lines else ","
