@@ -1,4 +1,4 @@
-"""Files in and out, each rule in one place (DESIGN.md principles).
+"""Files in and out, each rule in one place.
 
 Out: every stage writes to a temp name, then renames, so a killed job never
 leaves a half-written file behind; a name derived from data (a design id)

@@ -171,6 +171,7 @@ def score_organism(folder: Path, designs: dict[str, Design], tc: TransferConfig,
     """Score every picture of one organism; the result is also written to
     ``out/organisms/{name}/structure.json``."""
     org, errs = load_organism(folder, designs.keys())
+    cache = {} if cache is None else cache   # each design is rendered once for all of its pictures
     result: dict[str, Any] = {"organism": folder.name, "design_id": org.design_id if org else None,
                               "images": [], "errors": [e.to_dict() for e in errs],
                               "warnings": list(org.warnings) if org else []}

@@ -1,4 +1,4 @@
-"""Environment files and the time step (thesis S3, S6; PHYSICS.md 2.7):
+"""Environment files and the time step (thesis S3, S6; Voxelyze stable step):
 an explicit dt above the stable step is refused unless overridden."""
 
 from __future__ import annotations

@@ -388,3 +388,22 @@ def test_reads_the_protocol_stage_templates_once_filled(tmp_path):
     assert not [e for e in data.errors if f"/{org}/" in e.path]
     others = [e for e in data.errors if f"/{org}/" not in e.path]
     assert others and all("does not exist" in str(e) for e in others)
+
+
+def test_score_structure_pose_grid_presets_and_mirror_flag(tmp_path, capsys):
+    from pipeline.cli import main
+
+    blob = load_design(BLOB)
+    img, truth = fluorescence_picture(blob.body, np.random.default_rng(11))
+    p = tmp_path / "pic.png"
+    _png(p, np.rot90(img).copy())
+    um = str((850 / 8) / truth.px_per_voxel)
+    runs = {}
+    for name, extra in (("all", []), ("paper", ["--pose-grid", "paper"]), ("mirror", ["--mirror"])):
+        assert main(["score-structure", str(p), "--design", str(BLOB), "--um-per-px", um, "--step", "30",
+                     *extra]) == 0
+        runs[name] = json.loads(capsys.readouterr().out)["scores"][0]
+    assert runs["paper"]["pose"]["rotation"] <= 30 < runs["all"]["pose"]["rotation"]
+    assert runs["all"]["structural_error_um"] < runs["paper"]["structural_error_um"]
+    assert "mirrored" in runs["mirror"]["pose"] and "mirrored" not in runs["all"]["pose"]
+    assert isinstance(runs["paper"]["pose_on_edge"], list)

@@ -50,7 +50,7 @@ drag.cd                drag coefficient
 contact_sample_rate    Hz at which floor contact is sampled (100, S6)
 =====================  =====================================================
 
-The stable step (PHYSICS.md 2.7, Voxelyze's ``recommendedTimeStep``) is
+The stable step (Voxelyze's ``recommendedTimeStep``, thesis S3) is
 ``1 / (2 pi sqrt(k_ax / m))``. Above it the explicit integrator does not
 always blow up: it can stay bounded, so the run reports ``stable: true``,
 while the displacement is simply wrong (``examples/designs/bar422-wave``
