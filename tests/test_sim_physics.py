@@ -205,7 +205,7 @@ def test_divergence_is_detected_and_isolated():
     root = Path(__file__).parents[1]
     good = load_design(root / "examples/designs/bar422-wave.design.json")
     env = load_environment("land").with_(eval_time=0.3)
-    bad_env = env.with_(dt=8 * env.time_step)
+    bad_env = env.with_(dt=8 * env.time_step, allow_unstable_dt=True)   # deliberately oversized
     # a step 8x too large explodes: reported, scored 0, never NaN
     r = simulate([good], bad_env)[0]
     assert not r.stable and r.displacement == 0.0 and "unstable" in r.error
