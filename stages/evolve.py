@@ -32,7 +32,7 @@ from pathlib import Path
 from pipeline.design import DesignError, load_design
 from pipeline.evolve.config import ConfigError, apply_constraints, generator_config, load_config
 from pipeline.evolve.run import run_evolution
-from pipeline.io import write_csv_atomic
+from pipeline.io import output_path, write_csv_atomic
 from pipeline.sim import load_environment
 
 log = logging.getLogger("xenoloop.evolve")
@@ -142,7 +142,7 @@ def main_champions(args: argparse.Namespace) -> int:
             continue
         prov = d.provenance
         cycle = args.cycle if args.cycle is not None else prov.get("cycle", 1)
-        dest = out / "designs" / f"{d.id}.design.json"
+        dest = output_path(out / "designs", f"{d.id}.design.json")
         d.save(dest)
         rows.append({"id": d.id, "cycle": cycle, "run": prov.get("run"), "seed": prov.get("seed"),
                      "generation": prov.get("generation"), "fitness": prov.get("fitness"),
