@@ -5,8 +5,9 @@ leaves a half-written file behind; a name derived from data (a design id)
 goes through :func:`output_path`, which refuses to leave its folder.
 
 In: every file the program reads goes through :func:`read_text`,
-:func:`load_yaml`, :func:`load_json` or :func:`load_mapping`; whatever goes
-wrong (missing, a folder, unreadable, not UTF-8, invalid YAML/JSON) is an
+:func:`load_yaml`, :func:`load_json`, :func:`load_mapping` or
+:func:`load_csv_rows`; whatever goes wrong (missing, a folder, unreadable,
+not UTF-8, invalid YAML/JSON/CSV) is an
 :class:`InputFileError` whose message names the file, the place in it and
 the problem, never a traceback.
 """
