@@ -49,7 +49,8 @@ from pipeline.feedback.constraints import (Evidence, apply_review, derive_constr
                                            write_constraints, write_next_config)
 from pipeline.imaging.autocrop import AutocropError
 from pipeline.imaging.structure import PoseGrid, save_overlay, score_picture
-from pipeline.io import load_mapping, load_yaml, output_path, write_csv_atomic, write_json_atomic, write_text_atomic
+from pipeline.io import (load_json, load_mapping, load_yaml, output_path, write_csv_atomic, write_json_atomic,
+                         write_text_atomic)
 from pipeline.labdata.loader import LabFileError, load_cycle, load_organism, organism_folders
 
 log = logging.getLogger("xenoloop.transfer")
@@ -216,7 +217,7 @@ def silico_for(design: Design, tc: TransferConfig, out: Path) -> SilicoBehaviour
 def load_silico(path: Path, tc: TransferConfig) -> SilicoBehaviour | None:
     if not path.exists():
         return None
-    sb = SilicoBehaviour.from_dict(json.loads(path.read_text()))
+    sb = SilicoBehaviour.from_dict(load_json(path))
     if (sb.seed != tc.seed or abs(sb.seconds - tc.seconds) > 1e-9 or abs(sb.sigma - tc.sigma) > 1e-12
             or len(sb.of("upright")) != tc.runs or abs(sb.um_per_m - tc.voxel_um / _voxel_size(tc)) > 1e-6):
         return None  # made with other settings: recompute
@@ -325,7 +326,7 @@ def gather(lab_dir: Path, designs: dict[str, Design], design_errors: list[LabFil
     structure_rows, struct_all = [], []
     for folder in folders:
         sp = out / "organisms" / folder.name / "structure.json"
-        res = json.loads(sp.read_text()) if reuse and sp.exists() else (
+        res = load_json(sp) if reuse and sp.exists() else (
             score_organism(folder, designs, tc, out, cache) if compute_missing else None)
         if res is None:
             continue
@@ -353,7 +354,8 @@ def gather(lab_dir: Path, designs: dict[str, Design], design_errors: list[LabFil
                 "best_candidate": best["design"], "best_candidate_error_um": best["structural_error_um"],
                 "overlay": im.get("overlay", "")})
     s_header = ["organism", "design", "image", "orientation", "structural_error_um", "error_fraction", "elevation",
-                "azimuth", "rotation", "mirrored", "pose_on_edge", "hausdorff_passive_um", "hausdorff_contractile_um", "iou_passive",
+                "azimuth", "rotation", "mirrored", "pose_on_edge", "hausdorff_passive_um", "hausdorff_contractile_um",
+                "iou_passive",
                 "iou_contractile", "missing_tissue", "um_per_px", "scale_source", "diameter_um", "concavity_fill",
                 "contractile_share_vivo", "contractile_share_silico", "best_candidate", "best_candidate_error_um",
                 "overlay"]
