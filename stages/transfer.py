@@ -355,8 +355,7 @@ def gather(lab_dir: Path, designs: dict[str, Design], design_errors: list[LabFil
                 "overlay": im.get("overlay", "")})
     s_header = ["organism", "design", "image", "orientation", "structural_error_um", "error_fraction", "elevation",
                 "azimuth", "rotation", "mirrored", "pose_on_edge", "hausdorff_passive_um", "hausdorff_contractile_um",
-                "iou_passive",
-                "iou_contractile", "missing_tissue", "um_per_px", "scale_source", "diameter_um", "concavity_fill",
+                "iou_passive", "iou_contractile", "missing_tissue", "um_per_px", "scale_source", "diameter_um", "concavity_fill",
                 "contractile_share_vivo", "contractile_share_silico", "best_candidate", "best_candidate_error_um",
                 "overlay"]
     write_csv_atomic(out / "structure.csv", s_header, structure_rows)
