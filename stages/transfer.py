@@ -406,6 +406,8 @@ def gather(lab_dir: Path, designs: dict[str, Design], design_errors: list[LabFil
     write_next_config({k: cfg.get(k) for k in ("environment", "generator", "build_filter", "protocol")
                        if k in cfg}, out / "constraints.yaml", out / "next_cycle.yaml")
     write_json_atomic(out / "errors.json", errors, indent=1)
+    for e in errors:   # not only in report.md: what was skipped is said where the command runs
+        log.error("not used: %s: %s: %s", e["file"], e["field"], e["problem"])
     _report(out / "report.md", lab, structure_rows, stats, constraints, errors, warnings)
     log.info("transfer: %d organisms, %d pictures scored, %d tracks, %d bad files, %d constraints -> %s",
              len(lab.organisms), len(structure_rows), len(beh_rows), len(errors), len(constraints), out)
