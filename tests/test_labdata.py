@@ -123,3 +123,16 @@ def test_non_utf8_track_names_the_track_and_line(tmp_path):
     with pytest.raises(LabFileError) as ei:
         read_track(p)
     assert ei.value.path == str(p) and ei.value.field == "line 3" and "not UTF-8" in str(ei.value)
+
+
+def test_transfer_says_on_stderr_which_organism_a_typo_skipped(tmp_path, picture, capsys, caplog):
+    lab = tmp_path / "cycle1"
+    _write(lab / "good", "design_id: blob-example\nimages:\n  - file: images/a.png\n", picture)
+    _write(lab / "typo", "design_id: blob-example\nimagse:\n  - file: images/a.png\n", picture)
+    rc, _ = _transfer(lab, tmp_path / "out", capsys)
+    assert rc == 0
+    errs = [r.getMessage() for r in caplog.records if r.levelname == "ERROR"]
+    assert any("typo/metadata.yaml: line 2: unknown key 'imagse'" in m and "'images'" in m for m in errs)
+    assert "imagse" in (tmp_path / "out" / "report.md").read_text()
+    rows = (tmp_path / "out" / "structure.csv").read_text().splitlines()
+    assert len(rows) == 2 and rows[1].startswith("good,")
