@@ -132,7 +132,8 @@ def test_floor_bounce_and_static_friction_agree():
 
 
 def test_unstable_designs_are_caught_the_same_way():
-    env = load_environment("land").with_(dt=4e-3, collisions=False, settle_time=0.0, eval_time=0.2)
+    env = load_environment("land").with_(dt=4e-3, allow_unstable_dt=True, collisions=False, settle_time=0.0,
+                                         eval_time=0.2)
     designs = blobs(2)
     ref, new = both(designs, env)
     assert not any(r.stable for r in ref)
