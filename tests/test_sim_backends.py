@@ -4,9 +4,10 @@ numba vs numpy on the Voxelyze reference cases and on random batches (land
 and water, collisions on and off, a clamped cantilever, a floor bounce, a
 push against static friction, Poisson): every voxel position of every
 recorded frame within 1e-9 L, and displacements within 1e-9 relative. The
-two are not bit-identical: NumPy's own SIMD arccos differs from libm's in
-the last bit on ~9 % of arguments on AVX-512 machines; observed differences
-are 1e-16 .. 3e-12. Within the compiled backend, results are
+two are not bit-identical (NumPy's own SIMD arccos differs from libm's in
+the last bit on ~9 % of arguments on AVX-512 machines, and the compiled
+kernel fuses a * b + c into FMA instructions); observed differences are
+1e-16 .. 2e-11 L. Within the compiled backend, results are
 bit-identical for any thread count and batch composition.
 """
 

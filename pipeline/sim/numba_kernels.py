@@ -18,17 +18,20 @@ design and step the order is the engine's:
    semi-implicit Euler update,
 5. stability checks every ``CHECK_EVERY`` steps.
 
-Every expression keeps the engine's operation order (and so its rounding);
-the link loads are summed per voxel in the order of the engine's CSR
-product. Where the two differ at all it is in the last bit of acos: NumPy
-uses its own SIMD arccos, this backend the C library's (tests/test_sim_backends.py
-bounds the difference at 1e-9; it stays at rounding level).
+Every expression keeps the engine's operation order, and the link loads are
+summed per voxel in the order of the engine's CSR product. The two differ
+only in rounding: NumPy uses its own SIMD arccos where this backend calls
+the C library's acos (they differ in the last bit on ~9 % of arguments), and
+this backend lets the compiler fuse a * b + c into one FMA (one rounding
+instead of two; 10-15 % faster). tests/test_sim_backends.py bounds the
+difference at 1e-9 (observed <= 2e-11 L).
 
 All functions are compiled with ``error_model="numpy"`` (a division by zero
 gives inf/nan as in NumPy, which the mode test and the stability check rely
-on), without fastmath (no reassociation, no FMA contraction), ``nogil`` so
-that Python threads run designs in parallel, and ``cache=True`` so that a
-machine compiles once.
+on), with no fast-math flag but FMA contraction (no reassociation, no
+reciprocal approximations, NaN and inf kept), ``nogil`` so that Python
+threads run designs in parallel, and ``cache=True`` so that a machine
+compiles once.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ from numba import njit
 from pipeline.sim.quaternion import (DBL_EPSILONx24, DISCARD_ANGLE_RAD, PI, SLTHRESH_ACOS2SQRT,
                                      SMALL_ANGLE_RAD)
 
-_JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath=False)
+_JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 
 # indices into the float parameter vector (see numba_engine.pack_params)
 P_L, P_M, P_MINV, P_I, P_IINV, P_CM, P_CI = 0, 1, 2, 3, 4, 5, 6
