@@ -1,5 +1,7 @@
-"""The time step: Voxelyze 0.9.92's soft-voxel model, batched over designs
-(thesis S3 and chapter 2; Hiller & Lipson 2014; PHYSICS.md sections 2.1-2.11).
+"""The NumPy backend's time step: Voxelyze 0.9.92's soft-voxel model,
+batched over designs (thesis S3 and chapter 2; Hiller & Lipson 2014;
+docs/simulator.md). The reference implementation: the compiled backend
+(pipeline.sim.numba_kernels) is held to it by tests/test_sim_backends.py.
 
 Every voxel is a point mass with rotational inertia and an orientation
 quaternion; every face-adjacent pair is joined by an Euler-Bernoulli beam.
@@ -532,14 +534,6 @@ def _per_design_any(flags: np.ndarray, offsets: np.ndarray, n: int) -> np.ndarra
         red = np.logical_or.reduceat(flags, offsets[:-1][nonempty])
         out[nonempty] = red
     return out
-
-
-def _com(st: BatchState) -> np.ndarray:
-    """(B, 3) centre of mass (plain mean of voxel centres: equal masses)."""
-    topo = st.topo
-    n = np.diff(topo.offsets).astype(float)
-    return np.stack([np.bincount(topo.design_of, weights=st.x[k], minlength=topo.n_designs) / n
-                     for k in range(3)], axis=1)
 
 
 def _check_stability(st: BatchState, dt: float) -> None:
