@@ -439,6 +439,19 @@ def _collisions(b, x, p, s, ci, cj, cand_off, plist, plen, built, ref_pos, surfa
 
 
 @njit(**_JIT)
+def _reset_voxel(i, x, p, h, q, pos0):
+    """A held voxel (clamped, or of a frozen design) at rest where it started."""
+    x[0, i], x[1, i], x[2, i] = pos0[0, i], pos0[1, i], pos0[2, i]
+    p[0, i] = 0.0
+    p[1, i] = 0.0
+    p[2, i] = 0.0
+    h[0, i] = 0.0
+    h[1, i] = 0.0
+    h[2, i] = 0.0
+    q[0, i], q[1, i], q[2, i], q[3, i] = 1.0, 0.0, 0.0, 0.0
+
+
+@njit(**_JIT)
 def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A, drag_B,
                 ext, use_ext, coll_hit, accI, accJ, floor, drag, prm):
     """Voxel update (Voxelyze CVX_Voxel) for voxels v0..v1 in Voxelyze's order (timeStep of
@@ -548,14 +561,7 @@ def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, 
         hy = h[1, i] + My * dt
         hz = h[2, i] + Mz * dt
         if hold[i]:
-            x[0, i], x[1, i], x[2, i] = pos0[0, i], pos0[1, i], pos0[2, i]
-            p[0, i] = 0.0
-            p[1, i] = 0.0
-            p[2, i] = 0.0
-            h[0, i] = 0.0
-            h[1, i] = 0.0
-            h[2, i] = 0.0
-            q[0, i], q[1, i], q[2, i], q[3, i] = 1.0, 0.0, 0.0, 0.0
+            _reset_voxel(i, x, p, h, q, pos0)
             continue
         p[0, i], p[1, i], p[2, i] = px_, py_, pz_
         x[0, i] += dx
@@ -620,14 +626,7 @@ def _check_and_freeze(b, v0, v1, lo, hi, dt, floor, x, p, q, h, pos0, strain, Zp
     reason[b] = why
     for i in range(v0, v1):
         hold[i] = True
-        x[0, i], x[1, i], x[2, i] = pos0[0, i], pos0[1, i], pos0[2, i]
-        p[0, i] = 0.0
-        p[1, i] = 0.0
-        p[2, i] = 0.0
-        h[0, i] = 0.0
-        h[1, i] = 0.0
-        h[2, i] = 0.0
-        q[0, i], q[1, i], q[2, i], q[3, i] = 1.0, 0.0, 0.0, 0.0
+        _reset_voxel(i, x, p, h, q, pos0)
     for j in range(lo, hi):
         for r in range(8):
             Zp[j, r] = 0.0
