@@ -3,7 +3,7 @@
 Candidates are pairs of surface voxels (fewer than 6 links) of the same
 design that are more than 5 links apart along the link graph (or not
 connected at all). That exclusion is static, so it is computed once per
-design by breadth-first search. The watched pair list is a broad phase
+design (neighbourhoods grown hop by hop). The watched pair list is a broad phase
 only: a design's list is rebuilt when any of its surface voxels has moved
 more than 0.5 L since that design's last rebuild, and holds the candidate
 pairs whose centres are closer than 2.5 L. Between rebuilds an unlisted pair
@@ -20,8 +20,7 @@ and no moment.
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import shortest_path
+from scipy.sparse import csr_matrix, identity
 
 #: pairs at most this many links apart never collide
 EXCLUDE_HOPS = 5
@@ -29,6 +28,19 @@ EXCLUDE_HOPS = 5
 LIST_RADIUS = 2.5
 #: ... and rebuild once any surface voxel moved this far (in L)
 REBUILD_MOVE = 0.5
+
+
+def _within_hops(a: np.ndarray, c: np.ndarray, n: int, hops: int):
+    """Boolean sparse (n x n): pairs joined by a path of at most ``hops``
+    links (a voxel reaches itself in 0). Grown one hop at a time by a
+    sparse product, so it costs what the neighbourhoods hold, not n^2 as an
+    all-pairs search does."""
+    adj = csr_matrix((np.ones(2 * len(a), bool), (np.concatenate([a, c]), np.concatenate([c, a]))),
+                     shape=(n, n))
+    reach = identity(n, dtype=bool, format="csr")
+    for _ in range(hops):
+        reach = reach + reach @ adj
+    return reach
 
 
 def candidate_pairs(topo) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -42,13 +54,11 @@ def candidate_pairs(topo) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             continue
         sel = (topo.link_design == b)
         a, c = topo.neg[sel] - lo, topo.pos[sel] - lo
-        g = csr_matrix((np.ones(len(a)), (a, c)), shape=(n, n))
         surf = np.flatnonzero(surface[lo:hi])
         if len(surf) < 2:
             continue
-        dist = shortest_path(g, method="D", directed=False, unweighted=True,
-                             indices=surf)[:, surf]
-        ii, jj = np.nonzero(np.triu(dist > EXCLUDE_HOPS, k=1))
+        near = _within_hops(a, c, n, EXCLUDE_HOPS)[surf][:, surf].toarray()
+        ii, jj = np.nonzero(np.triu(~near, k=1))
         ci.append(surf[ii] + lo)
         cj.append(surf[jj] + lo)
         cd.append(np.full(len(ii), b))
