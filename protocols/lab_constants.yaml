@@ -84,12 +84,15 @@ donors:
     unit: heart fields
     source: '7.4: the presumptive heart-field of a stage 23-24 tdTomato embryo, placed between two caps.'
   cells_per_heart_field:
-    value: null
+    value: 2500
     unit: cells
     source: >-
-      Not in the thesis. Set it to your lab's count to get the number of heart
-      fields for the dissociated-cell method; until then the protocol plans one
-      heart field per organism (as in the stacked method) and says so.
+      Not stated in the thesis; replace it with your lab's count. Derived: the
+      stacked recipe uses one presumptive heart field per organism (7.4), whose
+      final body holds about 5,000 cells (Fig. S18) and is at most 50 %
+      contractile (build filter B3, S7.2), so one heart field supplies about
+      5,000 x 0.5 = 2,500 cardiac cells. Set it to null to plan one heart field
+      per organism regardless of the cardiac volume.
   safety_margin:
     value: 0.5
     unit: fraction

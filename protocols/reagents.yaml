@@ -80,16 +80,16 @@ items:
     item: NotchICD cilia-inhibiting construct mRNA (epidermis donors)
     supplier: "Deblandre GA, et al. 1999. Development. 1;126(21):4715-28"
     catalog: ""
-    composition: "370 pg mRNA per embryo, delivered to all four cells at the 4-cell stage"
+    composition: "370 pg mRNA per embryo, delivered to all four cells at the 4-cell stage (with GFPIII)"
     amount: "370 pg per embryo"
     source: "Table S1 item 7; 7.4"
   - category: biological
     item: GFPIII lineage tracer mRNA (epidermis, for structure imaging)
     supplier: "Zernicka-Goetz M, et al. 1996. Development. 1;122(12):3719-24"
     catalog: ""
-    composition: "dose not given in the thesis"
-    amount: ""
-    source: "Table S1 item 6; S9.1 (GFPIII expressing passive epidermis tissue)"
+    composition: "co-injected with Notch ICD into the epidermis donors at the 4-cell stage, all four cells; dose not given in the thesis (370 pg, the dose of the other transcripts, is a lab choice)"
+    amount: "370 pg per embryo (lab choice)"
+    source: "Table S1 item 6; S9.1 (GFPIII expressing passive epidermis tissue, imaged with the FITC filter set); Video S2"
   - category: biological
     item: mMESSAGE mRNA transcription kit
     supplier: ThermoFisher Scientific

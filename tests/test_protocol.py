@@ -35,8 +35,8 @@ def test_every_constant_cites_the_thesis_or_says_it_is_not_there():
     assert C["donors.animal_caps_pooled"] == 5 and C["build.well_diameter_um"] == 1000
     assert C["build.healing_time_h"] == 1 and C["build.healing_temperature_C"] == 22
     assert C["cells.cell_diameter_um"] == 30 and C["build.electrode_tip_um"] == 13
-    assert C["donors.cells_per_heart_field"] is None
-    assert "Not in the thesis" in C.cite("donors.cells_per_heart_field")
+    assert C["donors.cells_per_heart_field"] == 2500
+    assert "Not stated in the thesis" in C.cite("donors.cells_per_heart_field")
 
 
 def test_bad_constant_names_file_and_field(tmp_path):
@@ -80,15 +80,61 @@ def test_scale_volumes_and_cell_counts_follow_from_constants():
     assert b.body_cells == round(80 * per_voxel)
     assert b.contractile_cells == round(8 * per_voxel)
     assert b.aggregate_cells == round(plan.shaping.aggregate.mask.sum() * per_voxel)
-    stacked, diss = b.donors
+    d = b.donors
+    assert d.method == "stacked"
     # stacked: the thesis's 2 caps + 1 heart field unless more cells are needed
-    caps_needed = math.ceil((b.aggregate_cells - b.contractile_cells) / 2000)
-    assert stacked.caps_per_organism == max(2, caps_needed)
-    assert stacked.heart_fields_per_organism == 1
-    assert diss.caps_per_organism == caps_needed
+    epi = round((plan.shaping.aggregate.volume_um3 - 8 * vv) * per_voxel / vv)
+    assert d.epidermis_cells == epi and d.cardiac_cells == b.contractile_cells
+    assert d.caps_per_organism == max(2, math.ceil(epi / 2000))
+    assert d.heart_fields_per_organism == math.ceil(b.contractile_cells / 2500)
     # batch of 6 organisms (S9.1) with the 50 % margin, rounded up
-    assert stacked.caps_total == math.ceil(stacked.caps_per_organism * 6 * 1.5)
-    assert stacked.tdtomato_embryos == 9
+    assert d.caps_total == math.ceil(d.caps_per_organism * 6 * 1.5)
+    assert d.cardiac_donor_embryos == 9 and d.epidermis_donor_embryos == d.caps_total
+
+
+def _budget_of(body, method="stacked"):
+    from pipeline.protocol.plan import MethodChoice, budget_rows
+    plan = make_plan(make_design(body, id="b"), C, method=MethodChoice(method))
+    return plan, {r[0]: r for r in budget_rows(plan)}
+
+
+@pytest.mark.parametrize("method", ["stacked", "dissociated"])
+@pytest.mark.parametrize("kind", ["all-passive", "all-contractile", "mixed"])
+def test_material_budget_adds_up_from_the_tissue_volumes(kind, method):
+    """Epidermis cells = (aggregate - contractile volume) x density, cardiac
+    cells = contractile volume x density; caps and heart fields follow from
+    each with its own basis (Fig. S18, 7.4)."""
+    body = np.ones((6, 6, 4), np.int8)
+    if kind == "all-contractile":
+        body[:] = 2
+    elif kind == "mixed":
+        body[1:5, 1:5, 1:3] = 2
+    plan, rows = _budget_of(body, method)
+    b, d = plan.budget, plan.budget.donors
+    rho = b.cells_per_um3
+    v_c = (body == 2).sum() * plan.scale.voxel_volume_um3
+    assert d.method == method
+    assert d.cardiac_cells == round(v_c * rho)
+    assert d.epidermis_cells == round((plan.shaping.aggregate.volume_um3 - v_c) * rho)
+    caps = math.ceil(d.epidermis_cells / 2000)
+    assert d.caps_per_organism == (max(2, caps) if method == "stacked" else caps)
+    assert d.heart_fields_per_organism == math.ceil(d.cardiac_cells / 2500)
+    assert d.heart_fields_total == math.ceil(d.heart_fields_per_organism * 6 * 1.5)
+    if kind == "all-passive":
+        assert d.cardiac_cells == 0 and d.heart_fields_per_organism == 0 and d.cardiac_donor_embryos == 0
+        assert "no contractile tissue" in rows["heart fields per organism"][3]
+    if kind == "all-contractile":        # the epidermis is only the tissue that shaping removes
+        assert d.epidermis_cells == b.removed_cells + (b.body_cells - b.contractile_cells)
+        assert d.heart_fields_per_organism > 1
+    # every row its own basis: caps from epidermis cells, heart fields from cardiac cells
+    caps_b, hf_b = rows["animal caps per organism"][3], rows["heart fields per organism"][3]
+    assert caps_b != hf_b
+    assert f"{d.epidermis_cells} epidermis cells" in caps_b
+    if d.cardiac_cells:
+        assert f"{d.cardiac_cells} cardiac cells / 2500 cells per heart field" in hf_b
+    bases = [r[3] for r in rows.values()]
+    assert len(bases) == len(set(bases)), "two budget rows share a basis"
+    assert rows["epidermis-donor embryos to inject (Notch ICD + GFPIII)"][1] == str(d.caps_total)
 
 
 def test_thesis_scale_packing_reproduces_10000_cells_in_a_750um_sphere():
@@ -243,24 +289,113 @@ def test_silhouettes_have_view_shapes_and_highlight_cuts():
 
 # -- schedule ------------------------------------------------------------------
 def test_schedule_order_and_temperatures_match_the_thesis():
-    steps = {s.id: s for s in build_schedule(C)}
-    order = [s.id for s in build_schedule(C)]
-    for a, b in [("inject", "animal_caps"), ("animal_caps", "heal"), ("heart_fields", "heal"),
-                 ("heal", "aggregate"), ("aggregate", "culture"), ("culture", "shaping"),
-                 ("shaping", "raise"), ("raise", "imaging")]:
-        assert order.index(a) < order.index(b), (a, b)
-    assert steps["inject"].stage == "4-cell" and steps["inject"].start_h == 0
-    assert steps["animal_caps"].stage == "9-10" and steps["animal_caps"].start_h == 24   # "Twenty four hours after injection"
-    assert steps["heart_fields"].stage == "23-24"
-    assert steps["heal"].duration_h == 1 and steps["heal"].temperature_C == 22
-    assert steps["aggregate"].duration_h == 24 and steps["aggregate"].temperature_C == 14
-    assert steps["shaping"].start_h - steps["aggregate"].start_h == 48                  # 48 h after re-aggregation
-    assert steps["shaping"].duration_h == 3
-    assert steps["culture"].temperature_C == 14 and steps["raise"].temperature_C == 14
-    assert "gentamicin" in steps["culture"].medium and "0.75x MMR" in steps["culture"].medium
-    assert steps["imaging"].temperature_C == 20
-    assert "370 pg" in steps["inject"].instructions
-    assert steps["shaping"].day == 3
+    for method in ("stacked", "dissociated"):
+        steps = {s.id: s for s in build_schedule(C, method)}
+        order = [s.id for s in build_schedule(C, method)]
+        assemble = "stack" if method == "stacked" else "place_cells"
+        for a, b in [("inject", "animal_caps"), ("animal_caps", assemble), ("heart_fields", assemble),
+                     (assemble, "culture"), ("culture", "shaping"), ("shaping", "raise"), ("raise", "imaging")]:
+            assert order.index(a) < order.index(b), (method, a, b)
+        assert steps["inject"].stage == "4-cell" and steps["inject"].start_h == 0
+        assert steps["animal_caps"].stage == "9-10" and steps["animal_caps"].start_h == 24   # "Twenty four hours after injection"
+        assert steps["heart_fields"].stage == "23-24"
+        assert steps["rear_epidermis_donors"].temperature_C == 14      # Notch ICD embryos at 14 °C
+        assert steps["rear_cardiac_donors"].temperature_C == 22        # tdTomato embryos at 22 °C
+        assert steps["shaping"].duration_h == 3 and steps["shaping"].day == 3
+        assert steps["culture"].temperature_C == 14 and steps["raise"].temperature_C == 14
+        assert "gentamicin" in steps["culture"].medium and "0.75x MMR" in steps["culture"].medium
+        assert steps["imaging"].temperature_C == 20
+        assert "370 pg" in steps["inject"].instructions
+    stacked = {s.id: s for s in build_schedule(C, "stacked")}
+    assert stacked["heal"].duration_h == 1 and stacked["heal"].temperature_C == 22    # 7.4, three layers
+    diss = {s.id: s for s in build_schedule(C, "dissociated")}
+    assert diss["reaggregate"].duration_h == 24 and diss["reaggregate"].temperature_C == 14
+    assert diss["shaping"].start_h - diss["reaggregate"].start_h == 48                 # 48 h after re-aggregation
+
+
+def test_each_build_method_has_its_own_timeline():
+    """One method, one timeline (S8.2): the stacked protocol never re-aggregates
+    a sphere and the dissociated one never stacks caps; a step shared by both
+    ('both') is the same step, at the same time, in both."""
+    st, di = build_schedule(C, "stacked"), build_schedule(C, "dissociated")
+    ids_st, ids_di = {s.id for s in st}, {s.id for s in di}
+    assert {"stack", "heal"} <= ids_st and not {"dissociate", "place_cells", "reaggregate"} & ids_st
+    assert {"dissociate", "place_cells", "reaggregate"} <= ids_di and not {"stack", "heal"} & ids_di
+    assert {s.method for s in st} == {"both", "stacked"} and {s.method for s in di} == {"both", "dissociated"}
+    for s in st:
+        if s.method == "both":
+            (t,) = [x for x in di if x.id == s.id]
+            assert (t.start_h, t.duration_h, t.temperature_C, t.medium, t.instructions) == (
+                s.start_h, s.duration_h, s.temperature_C, s.medium, s.instructions), s.id
+    # where the methods differ, each has its own variant of the step, marked with its method
+    for sid in ("culture", "shaping"):
+        a, b = (next(x for x in sch if x.id == sid) for sch in (st, di))
+        assert (a.method, b.method) == ("stacked", "dissociated") and a.source != b.source
+    # the plan follows the chosen method only
+    from pipeline.protocol.plan import MethodChoice, schedule_rows
+    for m in ("stacked", "dissociated"):
+        rows = schedule_rows(make_plan(make_design(sandwich(), id="s"), C, method=MethodChoice(m)))
+        assert {r["method"] for r in rows} == {"both", m}
+
+
+def test_schedule_temperature_is_a_number_or_empty():
+    for m in ("stacked", "dissociated"):
+        for s in build_schedule(C, m):
+            assert s.temperature_C is None or isinstance(s.temperature_C, float), s.id
+    from pipeline.protocol.plan import MethodChoice, schedule_rows
+    for r in schedule_rows(make_plan(make_design(sandwich(), id="s"), C, method=MethodChoice("stacked"))):
+        assert r["temperature_C"] == "" or float(r["temperature_C"]) == float(r["temperature_C"]), r
+        assert "notes" in r
+
+
+def _edited_schedule(tmp_path, edit):
+    d = tmp_path / "p"
+    shutil.copytree(C.directory, d, ignore=shutil.ignore_patterns("*.md"))
+    doc = yaml.safe_load((d / "schedule.yaml").read_text())
+    edit(doc)
+    (d / "schedule.yaml").write_text(yaml.safe_dump(doc, allow_unicode=True))
+    return d
+
+
+def test_text_in_the_temperature_column_is_rejected(tmp_path):
+    def edit(doc):
+        next(s for s in doc["steps"] if s["id"] == "rear_cardiac_donors")["temperature_C"] = "tdTomato 22; Notch ICD 14"
+    with pytest.raises(ProtocolConfigError, match=r"schedule.yaml: field 'steps\[2\].temperature_C'.*number"):
+        load_constants(_edited_schedule(tmp_path, edit))
+
+
+def test_a_shared_step_that_differs_between_methods_is_rejected(tmp_path):
+    """Moving the stacked shaping by an hour moves 'raise' in one method only:
+    then 'raise' is not one step of both methods."""
+    def edit(doc):
+        next(s for s in doc["steps"] if s["id"] == "shaping" and s["method"] == "stacked")["offset_h"] = 49
+    with pytest.raises(ProtocolConfigError, match=r"\(raise\).*starts at 76 h in the stacked and 75 h"):
+        load_constants(_edited_schedule(tmp_path, edit))
+
+
+# -- injections and imaging channels (7.4, S9.1) -------------------------------
+def test_every_imaging_channel_has_an_injected_reporter():
+    """The imaging plan's FITC (GFPIII, epidermis) and TRITC (tdTomato, cardiac)
+    channels (S9.1) each need their reporter injected into the donors of their
+    tissue, named in the day-0 instructions and listed among the reagents."""
+    channels = C.img("channels")
+    assert {v["reporter"] for v in channels.values()} == {"GFPIII", "tdTomato"}
+    inject = next(s for s in build_schedule(C, "stacked") if s.id == "inject")
+    reagents = " ".join(r["item"] for r in C.reagents if r["category"] == "biological")
+    for name, spec in channels.items():
+        cohorts = [co for co in C.injections if co["tissue"] == spec["tissue"]]
+        assert any(m["name"] == spec["reporter"] for co in cohorts for m in co["mrnas"]), name
+        assert spec["reporter"] in inject.instructions and spec["reporter"] in reagents
+    # and the cilia suppressor still goes into the epidermis (S8.1)
+    epi = next(co for co in C.injections if co["tissue"] == "passive")
+    assert [m["name"] for m in epi["mrnas"]] == ["Notch ICD", "GFPIII"]
+
+
+def test_a_channel_without_an_injected_reporter_is_an_error(tmp_path):
+    def edit(doc):
+        doc["injections"][0]["mrnas"] = [m for m in doc["injections"][0]["mrnas"] if m["name"] != "GFPIII"]
+    with pytest.raises(ProtocolConfigError, match=r"imaging.yaml: field 'channels.FITC.reporter'.*'GFPIII'"):
+        load_constants(_edited_schedule(tmp_path, edit))
 
 
 def test_reagents_quote_the_thesis_media():

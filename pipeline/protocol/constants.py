@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -84,6 +84,8 @@ class LabConstants:
     reagents: list[dict]
     imaging: dict[str, Constant]
     files: dict[str, Path] = field(default_factory=dict)
+    #: donor cohorts injected at the 4-cell stage (``schedule.yaml`` injections)
+    injections: list[dict] = field(default_factory=list)
 
     def __getitem__(self, name: str) -> Any:
         return self.values[name].value
@@ -111,7 +113,7 @@ class LabConstants:
             vals[name] = Constant(v, old.unit, f"override (was {old.value!r}; {old.source})")
             _check_number(vals[name].value, "<override>", name,
                           (NUMERIC | OPTIONAL_NUMERIC)[name], optional=name in OPTIONAL_NUMERIC)
-        return LabConstants(self.directory, vals, self.schedule, self.reagents, self.imaging, self.files)
+        return replace(self, values=vals)
 
 
 def _read(path: Path, kind: str) -> dict:
@@ -163,12 +165,26 @@ def _flatten(data: dict, path: Path) -> dict[str, Constant]:
 
 SCHEDULE_KEYS = ("id", "title", "duration_h", "temperature_C", "stage", "method", "medium",
                  "instructions", "source")
+#: the build methods a schedule step may belong to (S8.2); ``both`` = identical in both
+STEP_METHODS = ("stacked", "dissociated")
+
+
+def method_steps(steps: list[dict], method: str) -> list[dict]:
+    """The steps one build method follows, in template order (S8.2)."""
+    return [s for s in steps if s["method"] in ("both", method)]
+
+
+def step_starts(steps: list[dict]) -> dict[str, float]:
+    """Start (h from injection) of each step of ONE method's step list."""
+    start: dict[str, float] = {}
+    for s in steps:
+        start[s["id"]] = (start[s["after"]] + float(s["offset_h"])) if "after" in s else float(s["start_h"])
+    return start
 
 
 def _check_schedule(steps: Any, path: Path) -> list[dict]:
     if not isinstance(steps, list) or not steps:
         raise ProtocolConfigError(path, "steps", "must be a non-empty list")
-    seen: set[str] = set()
     out = []
     for i, s in enumerate(steps):
         where = f"steps[{i}]"
@@ -180,21 +196,94 @@ def _check_schedule(steps: Any, path: Path) -> list[dict]:
         sid = s["id"]
         if not isinstance(sid, str) or not sid:
             raise ProtocolConfigError(path, f"{where}.id", "must be a non-empty string")
-        if sid in seen:
-            raise ProtocolConfigError(path, f"{where}.id", f"duplicate step id {sid!r}")
-        seen.add(sid)
-        if "after" in s:
-            if s["after"] not in seen:
+        if s["method"] not in ("both",) + STEP_METHODS:
+            raise ProtocolConfigError(path, f"{where}.method", "must be both, stacked or dissociated")
+        # the same id in one method's steps twice, or an `after` not yet seen there
+        for m in STEP_METHODS:
+            if s["method"] not in ("both", m):
+                continue
+            seen = {t["id"] for t in out if t["method"] in ("both", m)}
+            if sid in seen:
+                raise ProtocolConfigError(path, f"{where}.id", f"duplicate step id {sid!r} in the {m} method's steps")
+            if "after" in s and s["after"] not in seen:
                 raise ProtocolConfigError(path, f"{where}.after",
-                                          f"{s['after']!r} is not an earlier step id")
+                                          f"{s['after']!r} is not an earlier step id of the {m} method")
+        if "after" in s:
             _check_number(s.get("offset_h"), path, f"{where}.offset_h", (0.0, None))
         else:
             _check_number(s.get("start_h"), path, f"{where}.start_h", (0.0, None))
         _check_number(s["duration_h"], path, f"{where}.duration_h", (0.0, None), optional=True)
-        if s["method"] not in ("both", "stacked", "dissociated"):
-            raise ProtocolConfigError(path, f"{where}.method", "must be both, stacked or dissociated")
-        out.append({k: (" ".join(str(v).split()) if isinstance(v, str) else v) for k, v in s.items()})
+        # a temperature, nothing else: notes about the incubation go in `notes`
+        _check_number(s["temperature_C"], path, f"{where}.temperature_C", (-5.0, 40.0), optional=True)
+        notes = s.get("notes", "")
+        if notes is not None and not isinstance(notes, str):
+            raise ProtocolConfigError(path, f"{where}.notes", f"must be text, got {notes!r}")
+        clean = {k: (" ".join(str(v).split()) if isinstance(v, str) else v) for k, v in s.items()}
+        clean["notes"] = " ".join(str(notes or "").split())
+        out.append(clean)
+    # a step shared by both methods must be the same step in both (time included)
+    starts = {m: step_starts(method_steps(out, m)) for m in STEP_METHODS}
+    for i, s in enumerate(out):
+        if s["method"] != "both":
+            continue
+        a, b = (starts[m][s["id"]] for m in STEP_METHODS)
+        if a != b:
+            raise ProtocolConfigError(path, f"steps[{i}] ({s['id']})",
+                                      f"method 'both' but it starts at {a:g} h in the stacked and {b:g} h in "
+                                      "the dissociated method: give each method its own variant of the step")
     return out
+
+
+def _check_injections(cohorts: Any, path: Path) -> list[dict]:
+    """Donor cohorts: {cohort, tissue, donor_tissue, mrnas: [{name, dose_pg, purpose, source}], source}."""
+    if not isinstance(cohorts, list) or not cohorts:
+        raise ProtocolConfigError(path, "injections", "must be a non-empty list of donor cohorts")
+    out = []
+    for i, co in enumerate(cohorts):
+        where = f"injections[{i}]"
+        if not isinstance(co, dict):
+            raise ProtocolConfigError(path, where, "must be a mapping")
+        for k in ("cohort", "tissue", "donor_tissue", "mrnas", "source"):
+            if k not in co:
+                raise ProtocolConfigError(path, f"{where}.{k}", "missing")
+        if co["tissue"] not in ("passive", "contractile"):
+            raise ProtocolConfigError(path, f"{where}.tissue", "must be passive or contractile")
+        if not isinstance(co["mrnas"], list) or not co["mrnas"]:
+            raise ProtocolConfigError(path, f"{where}.mrnas", "must be a non-empty list")
+        mrnas = []
+        for j, mr in enumerate(co["mrnas"]):
+            w = f"{where}.mrnas[{j}]"
+            if not isinstance(mr, dict) or not str(mr.get("name", "")).strip():
+                raise ProtocolConfigError(path, f"{w}.name", "missing")
+            if not str(mr.get("source", "")).strip():
+                raise ProtocolConfigError(path, f"{w}.source", "missing (thesis citation or 'not in the thesis')")
+            _check_number(mr.get("dose_pg"), path, f"{w}.dose_pg", (0.0, None), optional=True)
+            mrnas.append({"name": str(mr["name"]).strip(), "dose_pg": mr.get("dose_pg"),
+                          "purpose": " ".join(str(mr.get("purpose", "")).split()),
+                          "source": " ".join(str(mr["source"]).split())})
+        out.append({"cohort": str(co["cohort"]), "tissue": co["tissue"], "donor_tissue": str(co["donor_tissue"]),
+                    "mrnas": mrnas, "source": " ".join(str(co["source"]).split())})
+    return out
+
+
+def check_channels_injected(channels: dict, cohorts: list[dict], imaging_path: Path | str,
+                            schedule_path: Path | str) -> None:
+    """Every fluorescence channel the imaging plan asks for (S9.1: FITC for
+    GFPIII epidermis, TRITC for tdTomato cardiac tissue) needs its reporter
+    injected into a donor cohort of the channel's tissue."""
+    for name, spec in channels.items():
+        reporter = str(spec.get("reporter", "")).strip()
+        tissue = spec["tissue"]
+        if not reporter:
+            raise ProtocolConfigError(imaging_path, f"channels.{name}.reporter", "missing")
+        ok = any(co["tissue"] == tissue and any(m["name"] == reporter for m in co["mrnas"]) for co in cohorts)
+        if not ok:
+            have = "; ".join(f"{co['cohort']} ({co['tissue']}): " + ", ".join(m["name"] for m in co["mrnas"])
+                             for co in cohorts)
+            raise ProtocolConfigError(
+                imaging_path, f"channels.{name}.reporter",
+                f"{reporter!r} ({tissue} tissue) is injected into no {tissue}-tissue donor cohort of "
+                f"{schedule_path} injections ({have}): the {name} images would be dark")
 
 
 REAGENT_KEYS = ("category", "item", "supplier", "catalog", "composition", "amount", "source")
@@ -268,6 +357,8 @@ def load_constants(path: str | os.PathLike | None = None) -> LabConstants:
     if int(up) != up:
         raise ProtocolConfigError(files["constants"], "build.upsample", f"must be an integer, got {up!r}")
     schedule = _check_schedule(raw["schedule"].get("steps"), files["schedule"])
+    injections = _check_injections(raw["schedule"].get("injections"), files["schedule"])
     reagents = _check_reagents(raw["reagents"].get("items"), files["reagents"])
     imaging = _check_imaging(raw["imaging"], files["imaging"])
-    return LabConstants(directory, values, schedule, reagents, imaging, files)
+    check_channels_injected(imaging["channels"].value, injections, files["imaging"], files["schedule"])
+    return LabConstants(directory, values, schedule, reagents, imaging, files, injections)

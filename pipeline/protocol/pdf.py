@@ -28,6 +28,7 @@ from pipeline.protocol import figures
 from pipeline.protocol.imaging_plan import (IMAGE_NAME, LAB_DATA_ROOT, METADATA_FILE, ORGANISM_DIR, TRACK_COLUMNS,
                                             TRACK_NAME)
 from pipeline.protocol.layering import CARDIAC, EPIDERMIS
+from pipeline.protocol.schedule import dose_text
 from pipeline.protocol.plan import METHOD_LETTERS, METHOD_SECTIONS, METHOD_TITLES, ProtocolPlan, budget_rows
 
 #: fixed creation date -> same plan, same PDF bytes (thesis publication, PNAS 2020-01-13)
@@ -311,23 +312,46 @@ def _budget(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
         pdf.para("Note: " + n, size=8)
 
 
+def _deg(t: float | None) -> str:
+    return "" if t is None else f"{t:g} °C"
+
+
 def _schedule(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
     pdf.add_page()
-    pdf.h1("3  Schedule (day 0 = mRNA injection)")
+    pdf.h1(f"3  Schedule: {plan.method.title} (day 0 = mRNA injection)")
+    pdf.para(f"The timeline of the {plan.method.title} method only (S8.2); steps marked 'both' are the same in "
+             "either method. An empty temperature is not given in the thesis (see the step's note).", size=8)
+    d = plan.budget.donors
+    need = {"passive": (d.caps_total, "animal caps"), "contractile": (d.heart_fields_total, "heart fields")}
+    rows = []
+    for co in plan.constants.injections:
+        n, what = need[co["tissue"]]
+        rows.append([co["cohort"], f"{co['donor_tissue']} ({co['tissue']} tissue)",
+                     "; ".join(f"{m['name']} {dose_text(m['dose_pg'])}" for m in co["mrnas"]),
+                     "; ".join(m["purpose"] for m in co["mrnas"]),
+                     f"{n}" + (f" (one per {what[:-1]})" if n else " (none needed)")])
+    pdf.h2("Injections at the 4-cell stage")
+    pdf.table_rows(["cohort", "donor tissue", "mRNA per embryo", "what for", "embryos to inject"], rows,
+                   (24, 34, 36, 58, 28), size=6.8)
     rows = []
     for s in plan.schedule:
-        t = "" if s.temperature_C is None else f"{s.temperature_C} °C"
         dur = "" if s.duration_h is None else f"{s.duration_h:g} h"
-        rows.append([str(s.day), f"{s.start_h:g}", dur, s.title, s.stage or "", t, s.medium])
-    pdf.table_rows(["day", "start [h]", "duration", "step", "NF stage", "temperature", "medium"], rows,
-                   (9, 13, 15, 55, 22, 22, 44), size=6.8)
+        rows.append([str(s.day), f"{s.start_h:g}", dur, s.title, s.stage or "", _deg(s.temperature_C), s.medium,
+                     s.method])
+    pdf.h2("Timeline")
+    pdf.table_rows(["day", "start [h]", "duration", "step", "NF stage", "temperature", "medium", "method"], rows,
+                   (8, 12, 14, 52, 20, 18, 42, 14), size=6.8)
     day = None
     for s in plan.schedule:
         if s.day != day:
             day = s.day
             pdf.h2(f"Day {day}")
-        t = "" if s.temperature_C is None else f", {s.temperature_C} °C"
+        t = "" if s.temperature_C is None else f", {_deg(s.temperature_C)}"
         pdf.check(f"{s.title} (t = {s.start_h:g} h{t}). {s.instructions}")
+        if s.notes:
+            pdf.set_font("DejaVu", "", 7)
+            pdf.set_x(pdf.l_margin + 5)
+            pdf.multi_cell(pdf.epw - 5, 3.4, "Note: " + s.notes, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
         pdf.set_font("DejaVu", "", 6.5)
         pdf.set_text_color(90, 90, 90)
         pdf.set_x(pdf.l_margin + 5)

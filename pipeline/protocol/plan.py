@@ -20,7 +20,7 @@ from pipeline.io import write_csv_atomic
 from pipeline.protocol.buildability import Verdict, check_design, orient_for_layering, read_build_filter
 from pipeline.protocol.constants import LabConstants
 from pipeline.protocol.imaging_plan import ImagingPlan, imaging_plan
-from pipeline.protocol.layering import (EPIDERMIS, MIXED, Band, crop_design, dissociated_slices,
+from pipeline.protocol.layering import (Band, crop_design, dissociated_slices,
                                         footprint_diagonal_um, map_text, stacked_bands)
 from pipeline.protocol.scale import MaterialBudget, Scale, cells_per_um3, design_scale, material_budget
 from pipeline.protocol.schedule import Step, build_schedule
@@ -151,8 +151,8 @@ def make_plan(design: Design, c: LabConstants, build_filter_csv: str | Path | No
     slices = dissociated_slices(body, sc.um_per_voxel)
     shaping = plan_shaping(body, sc.um_per_voxel, int(c["build.upsample"]),
                            float(c["scale.min_concavity_um"]), float(c["scale.concavity_warn_factor"]))
-    n_epi = sum(1 for b in bands if b.tissue in (EPIDERMIS, MIXED))
-    budget = material_budget(body, sc, shaping.aggregate.volume_um3, shaping.aggregate.diameter_um, n_epi, c)
+    budget = material_budget(body, sc, shaping.aggregate.volume_um3, shaping.aggregate.diameter_um,
+                             method.method, c)
     cyc = cycle if cycle is not None else design.provenance.get("cycle", 1)
     try:
         cyc = int(cyc)
@@ -234,16 +234,19 @@ def cut_rows(plan: ProtocolPlan) -> list[dict]:
 
 
 SCHEDULE_COLUMNS = ("step", "id", "day", "start_h", "end_h", "duration_h", "temperature_C", "stage_NF",
-                    "method", "medium", "title", "instructions", "source")
+                    "method", "medium", "title", "instructions", "notes", "source")
 
 
 def schedule_rows(plan: ProtocolPlan) -> list[dict]:
+    """The chosen build method's timeline; ``method`` says whether a step is
+    that method's own or shared by both (S8.2); ``temperature_C`` is a number
+    or empty (not given in the thesis; see ``notes``)."""
     return [{"step": s.number, "id": s.id, "day": s.day, "start_h": f"{s.start_h:g}",
              "end_h": "" if s.end_h is None else f"{s.end_h:g}",
              "duration_h": "" if s.duration_h is None else f"{s.duration_h:g}",
-             "temperature_C": "" if s.temperature_C is None else str(s.temperature_C),
+             "temperature_C": "" if s.temperature_C is None else f"{s.temperature_C:g}",
              "stage_NF": s.stage or "", "method": s.method, "medium": s.medium, "title": s.title,
-             "instructions": s.instructions, "source": s.source} for s in plan.schedule]
+             "instructions": s.instructions, "notes": s.notes, "source": s.source} for s in plan.schedule]
 
 
 REAGENT_COLUMNS = ("category", "item", "supplier", "catalog_number", "composition", "amount", "source")
@@ -257,41 +260,59 @@ BUDGET_COLUMNS = ("quantity", "value", "unit", "basis")
 
 
 def budget_rows(plan: ProtocolPlan) -> list[tuple]:
-    b, c, sc = plan.budget, plan.constants, plan.scale
+    """The material budget of the chosen build method, one row per quantity,
+    each with its own basis (Fig. S18, 7.4, S8.2)."""
+    b, c, sc, d = plan.budget, plan.constants, plan.scale, plan.budget.donors
     ext = sc.extent_um
+    rho_mm3 = b.cells_per_um3 * 1e9
+    cohort = {co["tissue"]: co for co in c.injections}
+
+    def inj(tissue: str) -> str:
+        co = cohort.get(tissue)
+        return "" if co is None else f" ({' + '.join(m['name'] for m in co['mrnas'])})"
+
+    margin = f"x {b.organisms} organisms x (1 + {b.safety_margin:g} margin), rounded up"
     rows = [
         ("build method", plan.build_method, "", f"follow layering section {plan.method.section} "
          f"({plan.method.title}); chosen by {plan.method.why_short()}; reason on the PDF's front page"),
         ("body length (longest axis)", f"{sc.body_length_um:g}", "um", f"scale.body_length_um: {c.cite('scale.body_length_um')}"),
         ("um per voxel", f"{sc.um_per_voxel:.2f}", "um", f"body length / {sc.extent_vox[sc.longest_axis]} voxels along {'xyz'[sc.longest_axis]}"),
-        ("body extent x", f"{ext[0]:.0f}", "um", f"{sc.extent_vox[0]} voxels"),
-        ("body extent y", f"{ext[1]:.0f}", "um", f"{sc.extent_vox[1]} voxels"),
-        ("body extent z (ventral to dorsal)", f"{ext[2]:.0f}", "um", f"{sc.extent_vox[2]} voxels"),
-        ("voxels (passive / contractile)", f"{b.n_voxels} ({b.n_passive} / {b.n_contractile})", "voxels", "design"),
-        ("body volume", f"{b.body_volume_um3 / 1e9:.4f}", "mm3", "voxels x voxel volume"),
-        ("passive volume", f"{b.passive_volume_um3 / 1e9:.4f}", "mm3", f"fraction {b.passive_fraction:.3f}"),
-        ("contractile volume", f"{b.contractile_volume_um3 / 1e9:.4f}", "mm3", f"fraction {b.contractile_fraction:.3f}"),
-        ("cells per voxel", f"{b.cells_per_voxel:.1f}", "cells",
-         f"packing {c['cells.packing_fraction']:g} / (pi/6 x {c['cells.cell_diameter_um']:g} um)^3 x voxel volume"),
+        ("body extent x", f"{ext[0]:.0f}", "um", f"{sc.extent_vox[0]} voxels along x x {sc.um_per_voxel:.2f} um"),
+        ("body extent y", f"{ext[1]:.0f}", "um", f"{sc.extent_vox[1]} voxels along y x {sc.um_per_voxel:.2f} um"),
+        ("body extent z (ventral to dorsal)", f"{ext[2]:.0f}", "um", f"{sc.extent_vox[2]} voxels along z x {sc.um_per_voxel:.2f} um"),
+        ("voxels (passive / contractile)", f"{b.n_voxels} ({b.n_passive} / {b.n_contractile})", "voxels", "the design"),
+        ("cell density", f"{rho_mm3:.0f}", "cells/mm3",
+         f"packing {c['cells.packing_fraction']:g} / (pi/6 x ({c['cells.cell_diameter_um']:g} um)^3): "
+         f"cells.packing_fraction, cells.cell_diameter_um (Video S2)"),
+        ("passive volume", f"{b.passive_volume_um3 / 1e9:.4f}", "mm3",
+         f"{b.n_passive} passive voxels x ({sc.um_per_voxel:.2f} um)^3; fraction {b.passive_fraction:.3f}"),
+        ("contractile volume", f"{b.contractile_volume_um3 / 1e9:.4f}", "mm3",
+         f"{b.n_contractile} contractile voxels x ({sc.um_per_voxel:.2f} um)^3; fraction {b.contractile_fraction:.3f}"),
         ("cells in the body (passive / contractile)", f"{b.body_cells} ({b.passive_cells} / {b.contractile_cells})",
-         "cells", f"thesis: about {c['cells.final_body_cells']:.0f} cells (Fig. S18)"),
+         "cells", f"volumes x cell density; thesis: about {c['cells.final_body_cells']:.0f} cells (Fig. S18)"),
         ("aggregate diameter", f"{b.aggregate_diameter_um:.0f}", "um",
-         "smallest lattice sphere holding the design; thesis 650-750 um (Video S2)"),
-        ("aggregate volume", f"{b.aggregate_volume_um3 / 1e9:.4f}", "mm3", f"{plan.shaping.aggregate.mask.sum()} lattice cells"),
-        ("aggregate cells", f"{b.aggregate_cells}", "cells", f"thesis: ~{c['cells.aggregate_cells']:.0f} (Fig. S18)"),
-        ("cells removed by shaping", f"{b.removed_cells}", "cells", "aggregate minus body"),
+         "smallest sphere holding the design (tissue at the start of shaping); thesis 650-750 um (Video S2)"),
+        ("aggregate volume", f"{b.aggregate_volume_um3 / 1e9:.4f}", "mm3",
+         f"{plan.shaping.aggregate.mask.sum()} lattice cells of ({plan.shaping.aggregate.cell_um:.2f} um)^3"),
+        ("aggregate cells", f"{b.aggregate_cells}", "cells",
+         f"aggregate volume x cell density; thesis: ~{c['cells.aggregate_cells']:.0f} (Fig. S18)"),
+        ("cells removed by shaping", f"{b.removed_cells}", "cells", "aggregate cells minus body cells"),
+        ("epidermis cells per organism", f"{d.epidermis_cells}", "cells",
+         "(aggregate volume - contractile volume) x cell density: the design's passive tissue plus all tissue "
+         "that shaping removes"),
+        ("cardiac cells per organism", f"{d.cardiac_cells}", "cells", "contractile volume x cell density"),
+        ("animal caps per organism", f"{d.caps_per_organism}", "caps", d.caps_basis),
+        ("heart fields per organism", f"{d.heart_fields_per_organism}", "heart fields", d.heart_fields_basis),
         ("organisms to build", f"{b.organisms}", "organisms", c.cite("donors.organisms_per_design")),
         ("safety margin", f"{b.safety_margin:g}", "fraction", c.cite("donors.safety_margin")),
+        ("animal caps total", f"{d.caps_total}", "caps", f"{d.caps_per_organism} caps {margin}"),
+        ("heart fields total", f"{d.heart_fields_total}", "heart fields",
+         f"{d.heart_fields_per_organism} heart fields {margin}"),
+        (f"epidermis-donor embryos to inject{inj('passive')}", f"{d.epidermis_donor_embryos}", "embryos",
+         f"one animal cap per embryo: {d.caps_total} caps"),
+        (f"cardiac-donor embryos to inject{inj('contractile')}", f"{d.cardiac_donor_embryos}", "embryos",
+         f"one presumptive heart field per embryo: {d.heart_fields_total} heart fields"),
     ]
-    for d in b.donors:
-        rows += [(f"{d.method}: animal caps per organism", f"{d.caps_per_organism}", "caps", d.basis),
-                 (f"{d.method}: heart fields per organism", f"{d.heart_fields_per_organism}", "heart fields", d.basis),
-                 (f"{d.method}: animal caps total (with margin)", f"{d.caps_total}", "caps",
-                  f"{d.caps_per_organism} x {b.organisms} x (1 + {b.safety_margin:g}), rounded up"),
-                 (f"{d.method}: heart fields total (with margin)", f"{d.heart_fields_total}", "heart fields",
-                  f"{d.heart_fields_per_organism} x {b.organisms} x (1 + {b.safety_margin:g}), rounded up"),
-                 (f"{d.method}: Notch ICD embryos to inject", f"{d.notch_icd_embryos}", "embryos", "one animal cap per embryo"),
-                 (f"{d.method}: tdTomato embryos to inject", f"{d.tdtomato_embryos}", "embryos", "one heart field per embryo")]
     return rows
 
 

@@ -5,7 +5,8 @@ the body length at cutting (S7.2: 750±100 µm at initial cutting, 850±100 µm
 after four days). Cell counts follow from the cell diameter (~30 µm, Video S2)
 and a packing fraction: cells = packing · volume / (π/6 · d³). Donor material
 (animal caps for epidermis, presumptive heart fields for cardiac tissue, 7.4)
-is derived from those counts with a safety margin.
+is derived from those counts with a safety margin, for the one build method
+the protocol follows (S8.2).
 """
 
 from __future__ import annotations
@@ -60,21 +61,35 @@ def cells_in(volume_um3: float, c: LabConstants) -> int:
 
 @dataclass(frozen=True)
 class DonorNeeds:
-    """Donor tissue for one build method: per organism and for the batch."""
+    """Donor tissue of ONE build method (S8.2), from the cells it must supply:
+    epidermis (animal caps) for the design's passive tissue plus everything
+    shaping removes, cardiac tissue (heart fields) for its contractile tissue."""
 
     method: str
+    epidermis_cells: int             # per organism: (aggregate - contractile volume) x density
+    cardiac_cells: int               # per organism: contractile volume x density
     caps_per_organism: int
     heart_fields_per_organism: int
     caps_total: int                  # with safety margin, for all organisms
     heart_fields_total: int
-    notch_icd_embryos: int           # one animal cap per Notch ICD embryo
-    tdtomato_embryos: int            # one heart field per tdTomato embryo
-    basis: str                       # how the per-organism numbers were found
+    caps_basis: str
+    heart_fields_basis: str
+
+    @property
+    def epidermis_donor_embryos(self) -> int:
+        """One animal cap per epidermis-donor embryo."""
+        return self.caps_total
+
+    @property
+    def cardiac_donor_embryos(self) -> int:
+        """One presumptive heart field per cardiac-donor embryo."""
+        return self.heart_fields_total
 
 
 @dataclass(frozen=True)
 class MaterialBudget:
-    """Volumes, cell counts and donor material of one organism (S18, 7.4)."""
+    """Volumes, cell counts and donor material of one organism built with
+    one method (Fig. S18, 7.4, S8.2)."""
 
     scale: Scale
     n_voxels: int
@@ -85,6 +100,7 @@ class MaterialBudget:
     contractile_volume_um3: float
     passive_fraction: float
     contractile_fraction: float
+    cells_per_um3: float
     cells_per_voxel: float
     body_cells: int
     passive_cells: int
@@ -96,14 +112,53 @@ class MaterialBudget:
     removed_cells: int
     organisms: int
     safety_margin: float
-    donors: tuple[DonorNeeds, ...]
+    donors: DonorNeeds
     notes: tuple[str, ...]
 
 
+def _ceil(x: float) -> int:
+    return int(math.ceil(x - 1e-9))
+
+
+def donor_needs(method: str, epidermis_cells: int, cardiac_cells: int, c: LabConstants) -> DonorNeeds:
+    """Animal caps and heart fields per organism and for the batch (7.4, S8.2).
+
+    Caps = epidermis cells / cells per cap, heart fields = cardiac cells /
+    cells per heart field, each rounded up. The stacked method also needs at
+    least its recipe's two caps around at least one heart field (7.4:
+    "Presumptive heart tissue was then placed between two Notch ICD injected
+    animal caps")."""
+    per_cap = float(c["donors.cells_per_animal_cap"])
+    per_hf = c["donors.cells_per_heart_field"]
+    org, m = int(c["donors.organisms_per_design"]), float(c["donors.safety_margin"])
+    caps = _ceil(epidermis_cells / per_cap) if epidermis_cells > 0 else 0
+    caps_basis = f"{epidermis_cells} epidermis cells / {per_cap:g} cells per animal cap, rounded up"
+    if method == "stacked":
+        recipe = int(c["donors.animal_caps_per_stacked_organism"])
+        if caps < recipe:
+            caps_basis += f" = {caps}; the stacked recipe's {recipe} caps (one below, one above the heart tissue, 7.4)"
+            caps = recipe
+    if cardiac_cells == 0:
+        hf, hf_basis = 0, "the design has no contractile tissue"
+    elif per_hf is None:
+        hf = int(c["donors.heart_fields_per_stacked_organism"])
+        hf_basis = (f"{cardiac_cells} cardiac cells; cells per heart field not set (donors.cells_per_heart_field): "
+                    f"{hf} per organism as in the stacked recipe (7.4)")
+    else:
+        hf = _ceil(cardiac_cells / float(per_hf))
+        hf_basis = f"{cardiac_cells} cardiac cells / {float(per_hf):g} cells per heart field, rounded up"
+
+    def total(k: int) -> int:
+        return _ceil(k * org * (1.0 + m))
+
+    return DonorNeeds(method, epidermis_cells, cardiac_cells, caps, hf, total(caps), total(hf), caps_basis, hf_basis)
+
+
 def material_budget(body: np.ndarray, scale: Scale, aggregate_volume_um3: float,
-                    aggregate_diameter_um: float, n_epidermis_layers: int,
-                    c: LabConstants) -> MaterialBudget:
-    """Budget for one design; the aggregate comes from the shaping plan."""
+                    aggregate_diameter_um: float, method: str, c: LabConstants) -> MaterialBudget:
+    """Budget of one design built with one method; the aggregate (the tissue
+    at the start of shaping) comes from the shaping plan. Epidermis makes up
+    the aggregate except the design's cardiac tissue (S8.2, Fig. S6)."""
     b = np.asarray(body)
     n = int(np.count_nonzero(b))
     npas = int(np.count_nonzero(b == PASSIVE))
@@ -114,41 +169,11 @@ def material_budget(body: np.ndarray, scale: Scale, aggregate_volume_um3: float,
     pas_cells = int(round(npas * vv * rho))
     con_cells = int(round(ncon * vv * rho))
     agg_cells = int(round(aggregate_volume_um3 * rho))
-    agg_pas = max(agg_cells - con_cells, 0)
-    m = float(c["donors.safety_margin"])
-    org = int(c["donors.organisms_per_design"])
-    per_cap = float(c["donors.cells_per_animal_cap"])
-    per_hf = c["donors.cells_per_heart_field"]
+    agg_pas = int(round(max(aggregate_volume_um3 - ncon * vv, 0.0) * rho))
+    donors = donor_needs(method, agg_pas, con_cells, c)
     notes = []
-
-    def total(k: int) -> int:
-        return int(math.ceil(k * org * (1.0 + m) - 1e-9))
-
-    # dissociated cells (S8.2 first method): pool enough cells for the aggregate
-    caps_d = max(1, int(math.ceil(agg_pas / per_cap - 1e-9)))
-    if ncon == 0:
-        hf_d = 0
-        hf_basis = "no contractile tissue"
-    elif per_hf is None:
-        hf_d = int(c["donors.heart_fields_per_stacked_organism"])
-        hf_basis = ("cells per heart field not in the thesis (lab constant unset): "
-                    f"{hf_d} heart field per organism as in the stacked method")
-        notes.append("Set donors.cells_per_heart_field to size heart fields for the dissociated method.")
-    else:
-        hf_d = max(1, int(math.ceil(con_cells / float(per_hf) - 1e-9)))
-        hf_basis = f"{con_cells} cardiac cells / {per_hf:g} cells per heart field"
-    diss = DonorNeeds(
-        "dissociated", caps_d, hf_d, total(caps_d), total(hf_d), total(caps_d), total(hf_d),
-        f"{agg_pas} epidermis cells in the aggregate / {per_cap:g} cells per cap; {hf_basis}")
-    # stacked tissue layers (S8.2 second method, 7.4): heart field between two caps
-    caps_s = max(int(c["donors.animal_caps_per_stacked_organism"]), n_epidermis_layers,
-                 int(math.ceil(agg_pas / per_cap - 1e-9)))
-    hf_s = int(c["donors.heart_fields_per_stacked_organism"]) if ncon else 0
-    stk = DonorNeeds(
-        "stacked", caps_s, hf_s, total(caps_s), total(hf_s), total(caps_s), total(hf_s),
-        f"max(thesis {int(c['donors.animal_caps_per_stacked_organism'])} caps, "
-        f"{n_epidermis_layers} epidermis layer(s), {agg_pas} epidermis cells / {per_cap:g} per cap); "
-        f"{hf_s} heart field(s) (7.4)")
+    if donors.heart_fields_per_organism and c["donors.cells_per_heart_field"] is None:
+        notes.append("Set donors.cells_per_heart_field to size the heart fields from the cardiac volume.")
     ref_agg = float(c["cells.aggregate_cells"])
     if agg_cells > 1.5 * ref_agg:
         notes.append(f"The aggregate needed to contain this design holds ~{agg_cells} cells, "
@@ -157,8 +182,9 @@ def material_budget(body: np.ndarray, scale: Scale, aggregate_volume_um3: float,
         scale=scale, n_voxels=n, n_passive=npas, n_contractile=ncon,
         body_volume_um3=n * vv, passive_volume_um3=npas * vv, contractile_volume_um3=ncon * vv,
         passive_fraction=npas / n if n else 0.0, contractile_fraction=ncon / n if n else 0.0,
-        cells_per_voxel=vv * rho, body_cells=body_cells, passive_cells=pas_cells,
+        cells_per_um3=rho, cells_per_voxel=vv * rho, body_cells=body_cells, passive_cells=pas_cells,
         contractile_cells=con_cells, aggregate_volume_um3=aggregate_volume_um3,
         aggregate_diameter_um=aggregate_diameter_um, aggregate_cells=agg_cells,
         aggregate_passive_cells=agg_pas, removed_cells=max(agg_cells - body_cells, 0),
-        organisms=org, safety_margin=m, donors=(stk, diss), notes=tuple(notes))
+        organisms=int(c["donors.organisms_per_design"]), safety_margin=float(c["donors.safety_margin"]),
+        donors=donors, notes=tuple(notes))
