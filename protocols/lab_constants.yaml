@@ -132,3 +132,33 @@ build:
       Not in the thesis (plan resolution): the cautery plan is computed at
       design resolution (1) or on a finer lattice (k sub-voxels per edge);
       Fig. S18 notes designs can be upscaled while preserving geometry.
+
+# Tools of the cautery plan and their settings (7.4, Table S2, Video S2). The
+# rough shape is trimmed with the cautery, the final features with forceps.
+shaping:
+  cautery_tool:
+    value: MC-2010 micro cautery with a 13-Y1 13 µm wire-tip electrode (Protech International)
+    unit: ""
+    source: >-
+      7.4: "MC-2010 micro cautery instrument with 13 micron wire electrodes
+      (Protech International Inc., MC-2010, 13-Y1 wire tip cautery
+      electrode)"; Table S2 items 3-4; Video S2: "a microcautery device is
+      utilized to define the rough shape of the transferred design".
+  cautery_setting:
+    value: null
+    unit: ""
+    source: >-
+      Not in the thesis: the MC-2010's output setting is not given. Set the
+      lowest setting that cuts cleanly, write it here, and it is printed with
+      every cautery cut.
+  forceps_tool:
+    value: "Dumont 11241-30 #4 microsurgery forceps"
+    unit: ""
+    source: >-
+      7.4: "microsurgery forceps (Dumont, 11241-30 #4)"; Table S2 item 1;
+      Video S2: "microsurgery forceps are then used to sculpt the final
+      features".
+  forceps_setting:
+    value: tips freshly sharpened on the forceps sharpening stone (Fine Science Tools 29008-22)
+    unit: ""
+    source: "Table S2 item 2 (forceps sharpening stone); how often to sharpen is not in the thesis."

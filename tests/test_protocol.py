@@ -14,7 +14,7 @@ from pipeline.protocol.constants import ProtocolConfigError
 from pipeline.protocol.layering import CARDIAC, EPIDERMIS, MIXED, map_text, stacked_bands
 from pipeline.protocol.scale import design_scale
 from pipeline.protocol.schedule import build_schedule
-from pipeline.protocol.shaping import gap_widths, plan_shaping, silhouette, spherical_aggregate
+from pipeline.protocol.shaping import SIDES, gap_widths, landmarks, plan_shaping, silhouette, spherical_aggregate
 
 C = load_constants()
 
@@ -227,9 +227,116 @@ def test_removal_regions_plus_design_equal_the_aggregate(name, k):
     sub = agg.body[o[0]:o[0] + n[0], o[1]:o[1] + n[1], o[2]:o[2] + n[2]]
     assert np.array_equal(sub, body.repeat(k, 0).repeat(k, 1).repeat(k, 2))
     assert agg.body.sum() == sub.sum()
-    # outside-in, large first (enclosed voids last)
-    keys = [(c.side == "enclosed", c.min_depth_cells, -c.cells) for c in plan.cuts]
+    # trims first (dorsal, lateral, ventral), then features outside-in, large
+    # first, enclosed voids last
+    stages = [c.stage for c in plan.cuts]
+    assert stages == sorted(stages, key=["trim", "feature", "enclosed"].index)
+    trims = [c.approach for c in plan.cuts if c.stage == "trim"]
+    order = [n for n, *_ in SIDES]
+    assert trims == sorted(trims, key=order.index)
+    keys = [(c.min_depth_cells, -c.cells) for c in plan.cuts if c.stage == "feature"]
     assert keys == sorted(keys)
+
+
+def _random_designs(n=6, seed=11):
+    from pipeline.lattice import largest_component
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        b = (rng.random((6, 5, 5)) < 0.7).astype(np.int8)
+        b[rng.random(b.shape) < 0.3] *= 2
+        out.append(np.where(largest_component(b > 0), b, 0).astype(np.int8))
+    return out
+
+
+CUT_CASES = [(name, SHAPES[name]) for name in sorted(SHAPES)] + [
+    (f"random{i}", b) for i, b in enumerate(_random_designs())]
+
+
+@pytest.mark.parametrize("k", [1, 2])
+@pytest.mark.parametrize("name,body", CUT_CASES, ids=[n for n, _ in CUT_CASES])
+def test_a_cut_never_removes_tissue_the_design_keeps(name, body, k):
+    """Done in order, as written (trim planes relative to the centre, feature
+    regions from their approach side), the cuts leave exactly the design
+    (and any enclosed void, which is left alone)."""
+    plan = plan_shaping(body, 100.0, upsample_k=k)
+    agg = plan.aggregate
+    cell, centre = agg.cell_um, agg.centre
+    grid = np.indices(agg.mask.shape).astype(float)
+    tissue = agg.mask.copy()
+    for c in plan.cuts:
+        assert not (c.mask & agg.design).any(), f"cut {c.number} removes design tissue"
+        assert (c.mask <= tissue).all(), f"cut {c.number} removes tissue already gone"
+        if c.stage == "trim":
+            # the plane as printed: every design cell on the kept side, every cut cell beyond it
+            lo_um = (grid[c.axis] - centre[c.axis]) * cell          # lower face of each cell
+            hi_um = lo_um + cell
+            if c.sign > 0:
+                assert (hi_um[agg.design] <= c.plane_um + 1e-9).all()
+                assert (lo_um[c.mask] >= c.plane_um - 1e-9).all()
+            else:
+                assert (lo_um[agg.design] >= c.plane_um - 1e-9).all()
+                assert (hi_um[c.mask] <= c.plane_um + 1e-9).all()
+            # and it takes everything still there beyond the plane
+            beyond = (lo_um >= c.plane_um - 1e-9) if c.sign > 0 else (hi_um <= c.plane_um + 1e-9)
+            assert np.array_equal(c.mask, tissue & beyond)
+        elif c.stage == "feature":
+            # the way in from the approach side crosses no design tissue
+            d = np.moveaxis(agg.design, c.axis, 0)
+            blocked = (np.flip(np.cumsum(np.flip(d, 0), 0), 0) - d if c.sign > 0 else np.cumsum(d, 0) - d) > 0
+            assert not np.moveaxis(blocked, 0, c.axis)[c.mask].any(), f"cut {c.number} path crosses the design"
+        if c.stage != "enclosed":                  # a void cannot be carved: it stays
+            tissue &= ~c.mask
+    enclosed = np.zeros_like(tissue)
+    for c in plan.cuts:
+        if c.stage == "enclosed":
+            enclosed |= c.mask
+    assert np.array_equal(tissue, agg.design | enclosed), "after the cuts, more (or less) than the design is left"
+
+
+def test_trims_are_symmetric_about_the_centre_for_a_box():
+    plan = plan_shaping(np.ones((8, 6, 4), np.int8), 100.0)
+    planes = {c.approach: c.plane_um for c in plan.cuts if c.stage == "trim"}
+    assert planes["lateral +x"] == -planes["lateral -x"] == 400.0
+    assert planes["lateral +y"] == -planes["lateral -y"] == 300.0
+    assert planes["dorsal (+z)"] == -planes["ventral (-z)"] == 200.0
+    assert all(c.tool == "cautery" for c in plan.cuts)
+
+
+def test_landmarks_cardiac_patch_fixes_the_axis_or_a_nick_marks_it():
+    b = np.ones((8, 8, 4), np.int8)
+    b[5:7, 3:5, 1:3] = 2                         # patch 2 voxels toward +x of the centre
+    lm = landmarks(plan_shaping(b, 100.0), 100.0)
+    assert lm.axis_from_patch and lm.cardiac_angle_deg == pytest.approx(0.0)
+    assert lm.cardiac_centroid_um[:2] == pytest.approx((200.0, 0.0))
+    b = np.ones((8, 8, 4), np.int8)
+    b[3:5, 3:5, 1:3] = 2                         # centred patch: choose +x and nick it
+    plan = plan_shaping(b, 100.0)
+    lm = landmarks(plan, 100.0)
+    assert not lm.axis_from_patch and lm.cardiac_angle_deg is None and lm.nick_cut is not None
+    cut = plan.cuts[lm.nick_cut - 1]
+    idx = tuple(int(v) for v in np.floor(np.array(lm.nick_um) / plan.aggregate.cell_um + plan.aggregate.centre))
+    assert cut.mask[idx], "the +x nick lies in tissue its cut removes"
+    assert lm.nick_um[0] > 0 and abs(lm.nick_um[1]) <= 100.0
+
+
+def test_each_cut_names_its_tool_and_the_setting_from_the_lab_constants(tmp_path):
+    from pipeline.protocol.surgery import cut_instruction
+    plan = plan_shaping(SHAPES["slot"], 100.0)
+    trim = next(c for c in plan.cuts if c.stage == "trim")
+    feat = next(c for c in plan.cuts if c.stage == "feature")
+    assert "MC-2010" in cut_instruction(trim, C) and "not given in the thesis" in cut_instruction(trim, C)
+    assert "Dumont 11241-30 #4" in cut_instruction(feat, C) and "sharpened" in cut_instruction(feat, C)
+    d = tmp_path / "p"
+    shutil.copytree(C.directory, d, ignore=shutil.ignore_patterns("*.md"))
+    doc = yaml.safe_load((d / "lab_constants.yaml").read_text())
+    doc["shaping"]["cautery_setting"]["value"] = "output 3, foot pedal pulses"
+    (d / "lab_constants.yaml").write_text(yaml.safe_dump(doc, allow_unicode=True))
+    assert "setting: output 3, foot pedal pulses" in cut_instruction(trim, load_constants(d))
+    doc["shaping"]["cautery_tool"]["value"] = 3
+    (d / "lab_constants.yaml").write_text(yaml.safe_dump(doc, allow_unicode=True))
+    with pytest.raises(ProtocolConfigError, match="shaping.cautery_tool.*must be text"):
+        load_constants(d)
 
 
 def test_aggregate_is_the_smallest_sphere_containing_the_design():
@@ -244,11 +351,12 @@ def test_aggregate_is_the_smallest_sphere_containing_the_design():
     plan = plan_shaping(plate, 10.0)
     assert plan.aggregate.mask.sum() == 9 + 5 + 5
     assert plan.aggregate.diameter_um == pytest.approx((2 * math.sqrt(2) + 1) * 10.0)
-    assert [(c.side, c.cells) for c in plan.cuts] == [("dorsal", 5), ("ventral", 5)]
+    assert [(c.stage, c.side, c.cells) for c in plan.cuts] == [("trim", "dorsal", 5), ("trim", "ventral", 5)]
     top, bottom = plan.cuts
-    assert top.min_um == (0.0, 0.0, 10.0) and top.max_um == (30.0, 30.0, 20.0)
-    assert top.centroid_um == pytest.approx((15.0, 15.0, 15.0))
-    assert bottom.min_um == (0.0, 0.0, -10.0) and bottom.depth_um == 10.0
+    # positions are µm from the aggregate centre (the plate's middle)
+    assert top.min_um == (-15.0, -15.0, 5.0) and top.max_um == (15.0, 15.0, 15.0)
+    assert top.centroid_um == pytest.approx((0.0, 0.0, 10.0)) and top.plane_um == 5.0
+    assert bottom.min_um == (-15.0, -15.0, -15.0) and bottom.plane_um == -5.0 and bottom.depth_um == 10.0
 
 
 def test_concavity_warnings_against_the_100um_limit():

@@ -65,7 +65,7 @@ def test_pdf_pages_text_and_pictures(built):
     text = _text(pdf)
     for s in ("Realizability protocol", "c1-r007", "Scale and material budget", "Layering (a): stacked tissue",
               "Layering (b): dissociated cells", "Shaping (cautery) plan", "Media, reagents, tools",
-              "Imaging and tracking plan", "93.75 µm per voxel", "cardiac in epidermis", "Cut 1 from",
+              "Imaging and tracking plan", "93.75 µm per voxel", "cardiac in epidermis", "Cut 1. Trim from dorsal (+z)",
               "Heal 1 h at 22 °C", "50.3 mM NaCl", "lab_data/cycle1/", "370 pg", "gentamicin"):
         assert s in text, s
     assert "NOT BUILDABLE" not in text
@@ -75,7 +75,23 @@ def test_pdf_pages_text_and_pictures(built):
     # pictures: design render, layer maps, slice maps, silhouettes
     imgs = subprocess.run(["pdfimages", "-list", str(pdf)], capture_output=True, text=True,
                           check=True).stdout.splitlines()[2:]
-    assert len(imgs) >= 4
+    with open(built / "cuts.csv") as fh:
+        n_cuts = len(list(csv.DictReader(fh)))
+    assert len(imgs) >= 3 + n_cuts          # design, layer maps, slice maps + one two-view picture per cut
+
+
+@needs_poppler
+def test_stacked_protocol_never_follows_the_dissociated_timeline(built, tmp_path):
+    """One method, one timeline: a stacked protocol shapes the healed stack and
+    never re-aggregates a sphere; a dissociated one does (S8.2, 7.4)."""
+    text = " ".join(_text(built / "protocol.pdf").split())
+    assert "from the healed stack" in text and "Re-aggregate into a sphere" not in text
+    assert "GFPIII 370 pg" in text and "tdTomato 370 pg" in text and "Notch ICD 370 pg" in text
+    rc, out = _run(tmp_path, buildable(), "--build-method", "dissociated")
+    assert rc == 0
+    text = " ".join(_text(out / "protocol.pdf").split())
+    assert "from the spherical re-aggregate" in text and "Re-aggregate into a sphere" in text
+    assert "Stack the layers" not in text
 
 
 def test_csvs_stand_alone_with_units(built):

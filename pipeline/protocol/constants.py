@@ -55,6 +55,9 @@ NUMERIC = {
 }
 #: numbers that may be null ("not in the thesis; set by the lab")
 OPTIONAL_NUMERIC = {"donors.cells_per_heart_field": (1.0, None)}
+#: lab constants that are text (tool names); the settings may be null (not in the thesis)
+TEXT = ("shaping.cautery_tool", "shaping.forceps_tool")
+OPTIONAL_TEXT = ("shaping.cautery_setting", "shaping.forceps_setting")
 
 
 class ProtocolConfigError(ValueError):
@@ -353,6 +356,13 @@ def load_constants(path: str | os.PathLike | None = None) -> LabConstants:
         if name not in values:
             raise ProtocolConfigError(files["constants"], name, "missing (use value: null if unknown)")
         _check_number(values[name].value, files["constants"], name, bounds, optional=True)
+    for name in TEXT + OPTIONAL_TEXT:
+        if name not in values:
+            raise ProtocolConfigError(files["constants"], name, "missing" + (
+                " (use value: null if unknown)" if name in OPTIONAL_TEXT else ""))
+        v = values[name].value
+        if not (isinstance(v, str) and v.strip()) and not (v is None and name in OPTIONAL_TEXT):
+            raise ProtocolConfigError(files["constants"], name, f"must be text, got {v!r}")
     up = values["build.upsample"].value
     if int(up) != up:
         raise ProtocolConfigError(files["constants"], "build.upsample", f"must be an integer, got {up!r}")

@@ -19,15 +19,12 @@ from matplotlib.patches import Patch  # noqa: E402
 
 from pipeline.design import CONTRACTILE, PASSIVE  # noqa: E402
 from pipeline.protocol.layering import Band  # noqa: E402
-from pipeline.protocol.shaping import ShapingPlan, silhouette  # noqa: E402
+from pipeline.protocol.shaping import Landmarks, ShapingPlan  # noqa: E402
 
 PASSIVE_RGB = "#22c3b5"      # cyan/green epidermis
 CONTRACTILE_RGB = "#e0312b"  # red cardiac tissue
 EMPTY_RGB = "#ffffff"
-AGGREGATE_RGB = "#d9d9d9"
 TISSUE_CMAP = ListedColormap([EMPTY_RGB, PASSIVE_RGB, CONTRACTILE_RGB])
-CUT_COLOURS = ["#f4a261", "#8ecae6", "#ffd166", "#b5838d", "#90be6d", "#cdb4db", "#f28482",
-               "#84a59d", "#bde0fe", "#e9c46a"]
 _SAVE = {"dpi": 150, "metadata": {"Software": None}, "bbox_inches": "tight", "pad_inches": 0.05}
 plt.rcParams.update({"font.size": 8, "font.family": "DejaVu Sans", "svg.hashsalt": "xenoloop"})
 
@@ -97,48 +94,115 @@ def band_maps(bands: Sequence[Band], um_per_voxel: float, path: Path,
     return Path(path)
 
 
-def silhouettes(plan: ShapingPlan, path: Path) -> Path:
-    """Top, front and side silhouettes of the aggregate with the design and
-    numbered cut regions (thesis Fig. S6 D)."""
-    titles = {"top": ("top (from dorsal)", "x [µm]", "y [µm]"),
-              "front": ("front (from -y)", "x [µm]", "z [µm]"),
-              "side": ("side (from +x)", "y [µm]", "z [µm]")}
-    axes_of = {"top": (0, 1), "front": (0, 2), "side": (1, 2)}
+CUT_RGB = "#f08c00"          # tissue this cut removes
+LATER_RGB = "#c8c8c8"        # tissue later cuts remove
+#: the two views per cut: top (from dorsal) and the side view across the cut's approach
+_VIEW_AXES = {"top": (2, +1, 0, 1, "top, from dorsal", "x [µm]", "y [µm]"),
+              "front": (1, -1, 0, 2, "front, from -y", "x [µm]", "z [µm]"),
+              "side": (0, +1, 1, 2, "side, from +x", "y [µm]", "z [µm]")}
+
+
+def cut_views_of(cut_axis: int) -> tuple[str, str]:
+    """Top view plus the side view that shows the cut's depth best."""
+    return ("top", "side") if cut_axis == 1 else ("top", "front")
+
+
+def _nearest(vol: np.ndarray, ax: int, sg: int) -> np.ndarray:
+    v = np.moveaxis(vol, ax, -1)
+    if sg > 0:
+        v = v[..., ::-1]
+    has = v != 0
+    val = np.take_along_axis(v, np.argmax(has, axis=-1)[..., None], -1)[..., 0]
+    return np.where(has.any(-1), val, 0)
+
+
+def _outline(ax, m: np.ndarray, ext: tuple, cell: float, **kw) -> None:
+    """Draw the pixel-exact boundary of a 2-D mask (image axes: m[i, j] is
+    column i, row j) as line segments."""
+    from matplotlib.collections import LineCollection
+    p = np.pad(np.asarray(m, bool), 1)
+    x0, y0 = ext[0] - cell, ext[2] - cell
+    segs = []
+    vx = np.argwhere(p[1:, :] != p[:-1, :])          # boundary between columns i and i+1
+    for i, j in vx:
+        x = x0 + (i + 1) * cell
+        segs.append([(x, y0 + j * cell), (x, y0 + (j + 1) * cell)])
+    hy = np.argwhere(p[:, 1:] != p[:, :-1])          # boundary between rows j and j+1
+    for i, j in hy:
+        y = y0 + (j + 1) * cell
+        segs.append([(x0 + i * cell, y), (x0 + (i + 1) * cell, y)])
+    if segs:
+        ax.add_collection(LineCollection(segs, colors=kw.get("color"), linewidths=kw.get("lw", 0.8),
+                                         linestyles=kw.get("ls", "-")))
+
+
+def cut_picture(plan: ShapingPlan, number: int, path: Path, lm: Landmarks | None = None) -> Path:
+    """One cut from two views (thesis Fig. S6 D): tissue the design keeps
+    (cyan epidermis, red cardiac), tissue later cuts remove (grey), tissue
+    THIS cut removes (orange), tissue earlier cuts removed (gone; dotted
+    outline of the aggregate). Axes in µm from the aggregate centre; the
+    centre and the +x axis are marked."""
     agg = plan.aggregate
     cell = agg.cell_um
-    fig, axes = plt.subplots(1, 3, figsize=(7.4, 2.9))
-    for ax, view in zip(axes, ("top", "front", "side")):
-        s = silhouette(plan, view)
-        a0, a1 = axes_of[view]
-        img = np.ones(s["aggregate"].shape + (3,))
-        img[s["aggregate"]] = matplotlib.colors.to_rgb(AGGREGATE_RGB)
-        for c in plan.cuts:
-            sel = (s["cut"] == c.number) & (s["design"] == 0)
-            img[sel] = matplotlib.colors.to_rgb(CUT_COLOURS[(c.number - 1) % len(CUT_COLOURS)])
-        img[s["design"] == PASSIVE] = matplotlib.colors.to_rgb(PASSIVE_RGB)
-        img[s["design"] == CONTRACTILE] = matplotlib.colors.to_rgb(CONTRACTILE_RGB)
-        lo0, lo1 = -agg.offset[a0] * cell, -agg.offset[a1] * cell
-        ext = (lo0, lo0 + img.shape[0] * cell, lo1, lo1 + img.shape[1] * cell)
+    cut = plan.cuts[number - 1]
+    done = np.zeros(agg.mask.shape, bool)
+    for c in plan.cuts[:number - 1]:
+        done |= c.mask
+    later = agg.mask & ~agg.design & ~done & ~cut.mask
+    # codes: 1 passive, 2 contractile, 3 later removal, 4 this cut; in each
+    # view the kept design shows wherever it lies in the line of sight, then
+    # this cut, then what later cuts remove; this cut's whole extent is hatched
+    body = np.where(agg.body > 0, agg.body, 0).astype(np.int32)
+    rest = np.zeros(agg.mask.shape, np.int32)
+    rest[later] = 3
+    rest[cut.mask] = 4
+    rgb = {1: PASSIVE_RGB, 2: CONTRACTILE_RGB, 3: LATER_RGB, 4: CUT_RGB}
+    fig, axes = plt.subplots(1, 2, figsize=(5.4, 2.6))
+    for ax, view in zip(axes, cut_views_of(cut.axis)):
+        look, sg, a0, a1, title, xl, yl = _VIEW_AXES[view]
+        near = _nearest(body, look, sg)
+        near = np.where(near > 0, near, np.where(cut.mask.any(axis=look), 4, _nearest(rest, look, sg)))
+        img = np.ones(near.shape + (3,))
+        for code, col in rgb.items():
+            img[near == code] = matplotlib.colors.to_rgb(col)
+        c0, c1 = agg.centre[a0], agg.centre[a1]
+        ext = (-c0 * cell, (img.shape[0] - c0) * cell, -c1 * cell, (img.shape[1] - c1) * cell)
         ax.imshow(img.transpose(1, 0, 2), origin="lower", extent=ext, interpolation="nearest")
-        outline = np.pad(s["design"] > 0, 1).T.astype(float)   # padded: contour needs >= 2x2
-        ax.contour(ext[0] - cell / 2 + cell * np.arange(img.shape[0] + 2),
-                   ext[2] - cell / 2 + cell * np.arange(img.shape[1] + 2),
-                   outline, levels=[0.5], colors="#222222", linewidths=0.6)
+        xs = ext[0] - cell / 2 + cell * np.arange(img.shape[0] + 2)
+        ys = ext[2] - cell / 2 + cell * np.arange(img.shape[1] + 2)
+        _outline(ax, agg.mask.any(axis=look), ext, cell, color="#777777", lw=0.6, ls=":")
+        _outline(ax, agg.design.any(axis=look), ext, cell, color="#111111", lw=0.8)
+        ax.contourf(xs, ys, np.pad(cut.mask.any(axis=look), 1).T.astype(float), levels=[0.5, 1.5],
+                    colors="none", hatches=["////"])
+        _outline(ax, cut.mask.any(axis=look), ext, cell, color="#b35f00", lw=1.1)
+        if cut.plane_um is not None and cut.axis in (a0, a1):
+            if cut.axis == a0:
+                ax.axvline(cut.plane_um, color="#b35f00", lw=1.0, ls="--")
+            else:
+                ax.axhline(cut.plane_um, color="#b35f00", lw=1.0, ls="--")
+        ax.plot([0], [0], marker="+", color="#000000", ms=8, mew=1.2)
+        if view == "top":
+            r = 0.72 * ext[1]
+            ax.annotate("", xy=(r, 0), xytext=(0, 0), arrowprops={"arrowstyle": "->", "lw": 1.1, "color": "#000000"})
+            ax.text(r, 0, " +x", fontsize=7.5, ha="left", va="center", fontweight="bold")
+            if lm is not None and lm.cardiac_centroid_um is not None:
+                ax.plot([lm.cardiac_centroid_um[0]], [lm.cardiac_centroid_um[1]], marker="o", mfc="none",
+                        mec="#7a0000", ms=6, mew=1.0)
         ax.set_xlim(ext[0], ext[1])
         ax.set_ylim(ext[2], ext[3])
-        for c in plan.cuts[:20]:
-            sel = (s["cut"] == c.number) & (s["design"] == 0)
-            if sel.sum() == 0:
-                continue
-            ij = np.argwhere(sel).mean(0)
-            ax.text(lo0 + (ij[0] + 0.5) * cell, lo1 + (ij[1] + 0.5) * cell, str(c.number),
-                    ha="center", va="center", fontsize=7, fontweight="bold", color="#111111")
-        t, xl, yl = titles[view]
-        ax.set_title(t, fontsize=8)
-        ax.set_xlabel(xl, fontsize=7)
-        ax.set_ylabel(yl, fontsize=7)
-        ax.tick_params(labelsize=6)
-    fig.tight_layout(pad=0.5)
+        ax.set_aspect("equal")
+        ax.set_title(title, fontsize=8)
+        ax.set_xlabel(xl, fontsize=7.5, labelpad=1)
+        ax.set_ylabel(yl, fontsize=7.5, labelpad=1)
+        ax.tick_params(labelsize=7, length=2)
+    fig.suptitle(f"cut {cut.number}: {cut.stage} from {cut.approach}", fontsize=9, y=0.99)
+    fig.legend(handles=[Patch(color=CUT_RGB, label=f"removed by cut {cut.number}"),
+                        Patch(color=LATER_RGB, label="removed later"),
+                        Patch(color=PASSIVE_RGB, label="kept: epidermis"),
+                        Patch(color=CONTRACTILE_RGB, label="kept: cardiac")],
+               loc="lower center", ncol=4, frameon=False, fontsize=7, bbox_to_anchor=(0.5, -0.04),
+               handlelength=1.2, columnspacing=0.8)
+    fig.tight_layout(pad=0.3, rect=(0, 0.06, 1, 0.95))
     fig.savefig(path, **_SAVE)
     plt.close(fig)
     return Path(path)

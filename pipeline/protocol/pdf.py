@@ -28,8 +28,9 @@ from pipeline.protocol import figures
 from pipeline.protocol.imaging_plan import (IMAGE_NAME, LAB_DATA_ROOT, METADATA_FILE, ORGANISM_DIR, TRACK_COLUMNS,
                                             TRACK_NAME)
 from pipeline.protocol.layering import CARDIAC, EPIDERMIS
-from pipeline.protocol.schedule import dose_text
 from pipeline.protocol.plan import METHOD_LETTERS, METHOD_SECTIONS, METHOD_TITLES, ProtocolPlan, budget_rows
+from pipeline.protocol.schedule import dose_text
+from pipeline.protocol.surgery import cut_instruction, landmark_lines, tool_setting, tool_text, where_text
 
 #: fixed creation date -> same plan, same PDF bytes (thesis publication, PNAS 2020-01-13)
 CREATION_DATE = _dt.datetime(2020, 1, 13, tzinfo=_dt.timezone.utc)
@@ -114,7 +115,7 @@ class ProtocolPDF(FPDF):
         x, y = self.l_margin + indent, self.get_y()
         self.rect(x, y + 0.6, 3.2, 3.2)
         self.set_xy(x + 5, y)
-        self.multi_cell(self.epw - indent - 5, 4.4, text, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+        self.multi_cell(self.epw - indent - 5, 4.4, text, align="L", new_x=XPos.LMARGIN, new_y=YPos.NEXT)
         self.ln(0.6)
 
     def table_rows(self, header: list[str], rows: list[list], widths: tuple, size: float = 7.0,
@@ -428,37 +429,50 @@ def _dissociated(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
             pdf.check(f"Heal {c['build.healing_time_h']:g} h at {c['build.healing_temperature_C']:g} °C.", indent=6)
 
 
+PICTURE_MM = 128      # width of a cut's two-view picture (figure is 137 mm: ~100 % scale)
+
+
+def _aspect(path: Path) -> float:
+    from PIL import Image
+    with Image.open(path) as im:
+        return im.size[1] / im.size[0]
+
+
 def _shaping(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
     pdf.add_page()
     pdf.h1("6  Shaping (cautery) plan")
-    sh, c = plan.shaping, plan.constants
-    pdf.para(f"Start from the spherical re-aggregate ({sh.aggregate.diameter_um:.0f} µm diameter, "
-             f"≈{plan.budget.aggregate_cells} cells) 48 h after aggregation. Remove the tissue outside the design "
-             f"with microsurgery forceps and the MC-2010 micro cautery ({c['build.electrode_tip_um']:g} µm wire "
-             f"electrode), cut by cut in the order below (outside-in, large first); about "
-             f"{c['build.shaping_duration_h']:g} h (7.4). Plan resolution {sh.aggregate.cell_um:.1f} µm "
-             f"(upsample ×{sh.upsample}). Concavities below {sh.min_concavity_um:.0f} µm close (Fig. S7). "
-             "Positions in µm from the design's lower corner (negative = outside the design's box).")
+    sh, c, st = plan.shaping, plan.constants, plan.start
+    when = "" if st.start_h is None else f" at t = {st.start_h:g} h (day {int(st.start_h // 24)}, schedule)"
+    pdf.para(f"Start{when} from {st.description}. Carve the design out of it cut by cut in the order below: "
+             f"first trim the rough shape flat with the cautery, then sculpt the features with the forceps "
+             f"(Video S2); about {c['build.shaping_duration_h']:g} h (7.4). Concavities below "
+             f"{sh.min_concavity_um:.0f} µm close again (Fig. S7). Plan resolution {sh.aggregate.cell_um:.1f} µm "
+             f"(upsample ×{sh.upsample}).")
+    pdf.h2("Landmarks: the centre and the +x axis")
+    for line in landmark_lines(plan.landmarks):
+        pdf.para(line, size=8)
     rows = []
     for cut in sh.cuts:
-        rows.append([str(cut.number), cut.approach, f"{cut.volume_um3 / 1e6:.2f}",
-                     f"{cut.min_um[0]:.0f}…{cut.max_um[0]:.0f}", f"{cut.min_um[1]:.0f}…{cut.max_um[1]:.0f}",
-                     f"{cut.min_um[2]:.0f}…{cut.max_um[2]:.0f}", f"{cut.depth_um:.0f}",
+        tool, setting = tool_text(cut, c)
+        rows.append([str(cut.number), cut.stage, cut.approach, tool.split(" with ")[0], where_text(cut),
+                     f"{cut.depth_um:.0f}", f"{cut.volume_um3 / 1e6:.2f}",
                      "–" if cut.concavity_um is None else f"{cut.concavity_um:.0f}", cut.warning or "ok"])
-    pdf.table_rows(["cut", "approach", "vol [10⁶ µm³]", "x [µm]", "y [µm]", "z [µm]", "depth [µm]",
-                    "gap [µm]", "warning"], rows, (9, 20, 16, 19, 19, 19, 14, 12, 54), size=6.4)
-    img = figures.silhouettes(sh, tmp / "silhouettes.png")
-    pdf.para("Silhouettes: grey = aggregate, cyan/red = design (tissue nearest the viewer, outlined), "
-             "coloured and numbered = cut regions.", size=7.5)
-    pdf.picture(img, 180)
-    pdf.h2("Steps")
+    pdf.h2("Cuts in order (positions in µm from the centre)")
+    pdf.table_rows(["cut", "stage", "from", "tool", "where", "depth [µm]", "vol [10⁶ µm³]", "gap [µm]",
+                    "warning"], rows, (8, 13, 17, 24, 52, 12, 13, 10, 33), size=6.4)
+    pdf.para("Tools and settings (protocols/lab_constants.yaml): cautery = "
+             f"{c['shaping.cautery_tool']}, setting {tool_setting(c, 'cautery')}; forceps = "
+             f"{c['shaping.forceps_tool']}, setting {tool_setting(c, 'forceps')}.", size=7.5)
+    pdf.h2("Steps: one picture per cut")
+    pdf.para("Each picture: seen from dorsal (left) and from the side (right); cyan/red = tissue the design "
+             "keeps, orange = what this cut removes (hatched: its whole extent, also where kept tissue lies "
+             "behind it), grey = what later cuts remove, dotted = the aggregate before shaping, + = centre, "
+             "arrow = +x, circle = cardiac patch centre; dashed = a trim's plane.", size=7.5)
     for cut in sh.cuts:
-        txt = (f"Cut {cut.number} from {cut.approach}: remove {cut.volume_um3 / 1e6:.2f}×10⁶ µm³ at x "
-               f"{cut.min_um[0]:.0f}…{cut.max_um[0]:.0f}, y {cut.min_um[1]:.0f}…{cut.max_um[1]:.0f}, z "
-               f"{cut.min_um[2]:.0f}…{cut.max_um[2]:.0f} µm, up to {cut.depth_um:.0f} µm deep.")
-        if cut.warning:
-            txt += " WARNING: " + cut.warning
-        pdf.check(txt, size=7.8)
+        img = figures.cut_picture(sh, cut.number, tmp / f"cut{cut.number:02d}.png", plan.landmarks)
+        pdf.ensure(PICTURE_MM * _aspect(img) + 18)     # a cut's words and picture on one page
+        pdf.check(f"Cut {cut.number}. " + cut_instruction(cut, c), size=7.8)
+        pdf.picture(img, PICTURE_MM)
     pdf.check("Move to a clean 1% agarose dish with 10 ml 0.75x MMR + 5 µl gentamicin; raise at 14 °C.", size=7.8)
 
 

@@ -24,7 +24,9 @@ from pipeline.protocol.layering import (Band, crop_design, dissociated_slices,
                                         footprint_diagonal_um, map_text, stacked_bands)
 from pipeline.protocol.scale import MaterialBudget, Scale, cells_per_um3, design_scale, material_budget
 from pipeline.protocol.schedule import Step, build_schedule
-from pipeline.protocol.shaping import ShapingPlan, plan_shaping
+from pipeline.protocol.shaping import PATCH_AXIS_MIN_OFFSET_VOXELS, Landmarks, ShapingPlan, landmarks, plan_shaping
+from pipeline.protocol.start import ShapingStart, shaping_start
+from pipeline.protocol.surgery import cut_instruction, tool_text, where_text
 
 log = logging.getLogger("xenoloop.protocol")
 
@@ -119,6 +121,8 @@ class ProtocolPlan:
     printed_because: str = "Printed with --force."
     method: MethodChoice = field(default_factory=MethodChoice)
     constraints: list[dict] = field(default_factory=list)   # the constraints file, as this stage read it
+    start: ShapingStart | None = None    # the tissue when cautery begins (chosen method)
+    landmarks: Landmarks | None = None   # centre and +x axis the cuts are placed by
 
     @property
     def build_method(self) -> str:
@@ -165,12 +169,15 @@ def make_plan(design: Design, c: LabConstants, build_filter_csv: str | Path | No
                      + (" (dissociated is the build method chosen for this protocol)"
                         if method.method == "dissociated" else ""))
     notes.extend(budget.notes)
+    schedule = build_schedule(c, method.method)
     return ProtocolPlan(
         design=oriented, body=body, orientation=how, rotation=None if R is None else R.tolist(),
         verdict=verdict, constants=c, scale=sc, budget=budget, bands=bands, slices=slices,
-        shaping=shaping, schedule=build_schedule(c, method.method), reagents=list(c.reagents),
+        shaping=shaping, schedule=schedule, reagents=list(c.reagents),
         imaging=imaging_plan(design.id, cyc, c, build_method=method.method), cycle=cyc, footprint_um=foot,
-        notes=notes, method=method, constraints=list(constraints or []))
+        notes=notes, method=method, constraints=list(constraints or []),
+        start=shaping_start(method.method, budget, schedule),
+        landmarks=landmarks(shaping, PATCH_AXIS_MIN_OFFSET_VOXELS * sc.um_per_voxel))
 
 
 def _f(v: float | None, nd: int = 1) -> str:
@@ -211,25 +218,30 @@ def layer_rows(plan: ProtocolPlan) -> list[dict]:
     return rows
 
 
-CUT_COLUMNS = ("cut", "side", "approach", "cells_lattice", "volume_um3", "cells_est", "fraction_of_removal",
-               "x_min_um", "x_max_um", "y_min_um", "y_max_um", "z_min_um", "z_max_um", "centroid_x_um",
-               "centroid_y_um", "centroid_z_um", "depth_um", "concavity_um", "warning", "lattice_cell_um")
+CUT_COLUMNS = ("cut", "stage", "side", "approach", "tool", "tool_setting", "plane_axis", "plane_from_centre_um",
+               "depth_um", "x_min_um", "x_max_um", "y_min_um", "y_max_um", "z_min_um", "z_max_um",
+               "centroid_x_um", "centroid_y_um", "centroid_z_um", "volume_um3", "cells_lattice", "cells_est",
+               "concavity_um", "warning", "where", "instruction", "lattice_cell_um")
 
 
 def cut_rows(plan: ProtocolPlan) -> list[dict]:
-    total = sum(c.cells for c in plan.shaping.cuts) or 1
+    """The cuts in the order the surgeon makes them; positions are µm from
+    the aggregate's centre along the marked axes (z up = dorsal)."""
     rho = cells_per_um3(plan.constants)
     out = []
     for c in plan.shaping.cuts:
+        tool, setting = tool_text(c, plan.constants)
         out.append({
-            "cut": c.number, "side": c.side, "approach": c.approach, "cells_lattice": c.cells,
-            "volume_um3": f"{c.volume_um3:.0f}", "cells_est": int(round(c.volume_um3 * rho)),
-            "fraction_of_removal": f"{c.cells / total:.3f}",
+            "cut": c.number, "stage": c.stage, "side": c.side, "approach": c.approach, "tool": tool,
+            "tool_setting": setting, "plane_axis": "xyz"[c.axis] if c.plane_um is not None else "",
+            "plane_from_centre_um": _f(c.plane_um), "depth_um": _f(c.depth_um),
             "x_min_um": _f(c.min_um[0]), "x_max_um": _f(c.max_um[0]), "y_min_um": _f(c.min_um[1]),
             "y_max_um": _f(c.max_um[1]), "z_min_um": _f(c.min_um[2]), "z_max_um": _f(c.max_um[2]),
             "centroid_x_um": _f(c.centroid_um[0]), "centroid_y_um": _f(c.centroid_um[1]),
-            "centroid_z_um": _f(c.centroid_um[2]), "depth_um": _f(c.depth_um), "concavity_um": _f(c.concavity_um),
-            "warning": c.warning, "lattice_cell_um": _f(plan.shaping.aggregate.cell_um, 3)})
+            "centroid_z_um": _f(c.centroid_um[2]), "volume_um3": f"{c.volume_um3:.0f}", "cells_lattice": c.cells,
+            "cells_est": int(round(c.volume_um3 * rho)), "concavity_um": _f(c.concavity_um),
+            "warning": c.warning, "where": where_text(c), "instruction": cut_instruction(c, plan.constants),
+            "lattice_cell_um": _f(plan.shaping.aggregate.cell_um, 3)})
     return out
 
 

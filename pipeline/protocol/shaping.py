@@ -1,19 +1,32 @@
-"""Shaping by subtraction: the cautery plan (thesis 7.4, S8.2, Fig. S6 D, S7).
+"""Shaping by subtraction: the cautery plan (thesis 7.4, S8.2, Fig. S6 D, S7, Video S2).
 
-The lab starts from a spherical re-aggregate and carves the design out of it
-with microsurgery forceps and a 13 µm wire-tip micro-cautery electrode
-(7.4). Here the aggregate is the smallest lattice sphere (cells whose centres
-lie within radius R of the design's bounding-box centre) that contains every
+The lab starts from a rounded tissue body (the healed stack or the
+re-aggregate, see :mod:`pipeline.protocol.start`) and carves the design out
+of it with a 13 µm wire-tip micro-cautery electrode and microsurgery forceps
+(7.4): "a microcautery device is utilized to define the rough shape ... and
+microsurgery forceps are then used to sculpt the final features" (Video S2).
+Here that tissue is the smallest lattice sphere (cells whose centres lie
+within radius R of the design's bounding-box centre) that contains every
 design cell, so the tissue to remove is exactly ``aggregate \\ design`` and
 ``removal ∪ design == aggregate`` holds as a voxel-set identity.
 
-The removal is split into *cuts*: every removal cell is assigned the side it
-is approached from - the direction (dorsal +z, lateral ±x/±y, ventral -z)
-whose straight path to the outside crosses no design tissue and the fewest
-aggregate cells (ties prefer dorsal, then lateral, then ventral: the organism
-rests ventral side down). Cells with no free path (internal voids) are
-marked ``enclosed``. Face-connected groups of cells with the same side are
-one cut. Cuts are ordered outside-in (shallowest first), large first.
+Cuts are placed relative to landmarks a surgeon can see: the aggregate's
+centre (the origin of every position, µm) and a marked +x axis (see
+:func:`pipeline.protocol.shaping.landmarks`); z is up (dorsal). They come in
+the order the surgeon makes them:
+
+1. **trims** (rough shape, cautery): flat cuts along the six faces of the
+   design's bounding box, dorsal first, then the four lateral faces, then
+   ventral (the organism rests ventral side down). Each removes what is left
+   of the aggregate beyond its plane, and no design cell lies beyond it.
+2. **features** (final features, forceps): what is left inside the box
+   (notches, slots, concave corners). Every feature cell is approached from
+   the first side (dorsal +z, lateral +x, -x, +y, -y, ventral -z) whose
+   straight path to the outside crosses no design tissue; face-connected
+   groups with the same side are one cut, ordered outside-in (shallowest
+   first), large first.
+3. **enclosed** voids (no free straight path): reported; they cannot be
+   carved and will likely fill in.
 
 Concavities narrower than ~100 µm close again (S7.2, Fig. S7); every cut
 reports the narrowest gap it leaves between design tissue along x, y or z and
@@ -189,23 +202,45 @@ def gap_widths(design: np.ndarray) -> np.ndarray:
     return out
 
 
+#: stages of the cautery plan, in the order the surgeon works (Video S2)
+TRIM, FEATURE, ENCLOSED_STAGE = "trim", "feature", "enclosed"
+#: which tool each stage uses (Video S2: the cautery "define[s] the rough
+#: shape", forceps "sculpt the final features"); names and settings of the
+#: tools are lab constants (``shaping.*`` in ``protocols/lab_constants.yaml``)
+TOOL_FOR_STAGE = {TRIM: "cautery", FEATURE: "forceps", ENCLOSED_STAGE: ""}
+#: the cardiac patch fixes the +x axis when its centre is at least this many
+#: design voxels off the vertical axis (one voxel: the design's own resolution)
+PATCH_AXIS_MIN_OFFSET_VOXELS = 1.0
+
+
 @dataclass
 class Cut:
-    """One removal region (a single cautery cut series)."""
+    """One cut: a single removal the surgeon makes, in order.
+
+    Positions are µm from the aggregate's centre along the marked axes
+    (x, y; z up = dorsal); extents run between cell faces."""
 
     number: int
+    stage: str                 # trim | feature | enclosed
     side: str                  # dorsal | lateral | ventral | enclosed
     approach: str              # e.g. "lateral +x"
+    axis: int                  # axis of the approach (0 x, 1 y, 2 z); -1 enclosed
+    sign: int                  # +1 from the + side, -1 from the - side; 0 enclosed
     mask: np.ndarray = field(repr=False)
     cells: int
     volume_um3: float
-    min_um: tuple[float, float, float]       # extent (cell faces), µm from the design's lower corner
+    min_um: tuple[float, float, float]
     max_um: tuple[float, float, float]
     centroid_um: tuple[float, float, float]
-    depth_um: float            # deepest cutting distance from the aggregate surface along the approach
+    depth_um: float            # deepest cut below the current surface along the approach
     min_depth_cells: int
     concavity_um: float | None  # narrowest gap left between design tissue (None: none)
     warning: str
+    plane_um: float | None = None   # trims: the plane's position along ``axis`` from the centre
+
+    @property
+    def tool(self) -> str:
+        return TOOL_FOR_STAGE[self.stage]
 
 
 @dataclass
@@ -232,10 +267,35 @@ class ShapingPlan:
             raise AssertionError("cut regions + design differ from the aggregate")
 
 
+def _trims(agg: Aggregate) -> list[tuple[int, np.ndarray]]:
+    """Flat cuts along the design's bounding-box faces, in :data:`SIDES`
+    order: (side index, cells removed), skipping faces with nothing beyond."""
+    lo = agg.offset
+    hi = lo + np.array(np.argwhere(agg.design).max(0) + 1 - lo)
+    grid = np.indices(agg.mask.shape)
+    left = agg.mask & ~agg.design
+    out = []
+    for si, (_, _, ax, sg) in enumerate(SIDES):
+        beyond = grid[ax] >= hi[ax] if sg > 0 else grid[ax] < lo[ax]
+        m = left & beyond
+        if m.any():
+            out.append((si, m))
+            left &= ~m
+    return out
+
+
+def _position(agg: Aggregate, idx: np.ndarray) -> tuple[tuple, tuple, tuple]:
+    """min/max (cell faces) and centroid of cells, µm from the aggregate centre."""
+    cell, c = agg.cell_um, agg.centre
+    return (tuple(float(v) * cell for v in idx.min(0) - c), tuple(float(v) * cell for v in idx.max(0) + 1 - c),
+            tuple(float(v) * cell for v in idx.mean(0) + 0.5 - c))
+
+
 def plan_shaping(body: np.ndarray, um_per_voxel: float, upsample_k: int = 1,
                  min_concavity_um: float = 100.0, warn_factor: float = 1.5,
                  min_fragment: float = 0.02) -> ShapingPlan:
-    """Cautery plan for a design in build orientation (cropped or not)."""
+    """Cautery plan for a design in build orientation (cropped or not):
+    trims, then features, then enclosed voids (module docstring)."""
     k = int(upsample_k)
     b = np.asarray(body)
     occ = np.argwhere(b > 0)
@@ -243,9 +303,23 @@ def plan_shaping(body: np.ndarray, um_per_voxel: float, upsample_k: int = 1,
     b = b[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]]
     cell = float(um_per_voxel) / k
     agg = spherical_aggregate(upsample(b, k), cell)
-    side, _, free = approach_sides(agg)
     gaps = gap_widths(agg.design)
     limit, near = float(min_concavity_um), float(min_concavity_um) * float(warn_factor)
+    raw: list[tuple[str, int, np.ndarray, int, int]] = []      # stage, side, mask, min cost, max cost
+    tissue = agg.mask.copy()                                    # what is left of the aggregate
+    for si, m in _trims(agg):
+        _, _, ax, sg = SIDES[si]
+        cost = (_beyond(tissue, ax, sg) + 1)[m]
+        raw.append((TRIM, si, m, int(cost.min()), int(cost.max())))
+        tissue &= ~m
+    # features: what is left inside the bounding box
+    # each feature cell from the first side in SIDES order with a free path
+    # (dorsal first: the organism rests ventral side down)
+    inside = tissue & ~agg.design
+    _, _, free = approach_sides(agg)
+    free = free & inside
+    side = np.where(free.any(0), np.argmax(free, axis=0), ENCLOSED)
+    side = np.where(inside, side, -1)
     labels = np.zeros(agg.mask.shape, np.int32)
     sides: dict[int, int] = {}
     for si in range(len(SIDES) + 1):
@@ -253,47 +327,97 @@ def plan_shaping(body: np.ndarray, um_per_voxel: float, upsample_k: int = 1,
         for j in range(1, n + 1):
             sides[len(sides) + 1] = si
             labels[lab == j] = len(sides)
-    n_removal = int((side >= 0).sum())
+    n_removal = int(inside.sum())
     labels = _merge_fragments(labels, sides, free, max(2, int(math.ceil(min_fragment * n_removal))))
-    raw = []
+    feats = []
     for r in np.unique(labels[labels > 0]):
         m = labels == r
         si = sides[int(r)]
-        idx = np.argwhere(m)
-        c = np.zeros(len(idx)) if si == ENCLOSED else _side_costs(agg, si)[m]
-        raw.append((si == ENCLOSED, int(c.min()), -len(idx), si, tuple(idx[0]), m, idx, float(c.max())))
-    raw.sort(key=lambda t: t[:5])  # outside-in, large first, enclosed voids last
+        if si == ENCLOSED:
+            feats.append((True, 0, 0, si, tuple(np.argwhere(m)[0]), m, 0))
+            continue
+        _, _, ax, sg = SIDES[si]
+        c = (_beyond(tissue, ax, sg) + 1)[m]
+        feats.append((False, int(c.min()), -int(m.sum()), si, tuple(np.argwhere(m)[0]), m, int(c.max())))
+    feats.sort(key=lambda t: t[:5])  # outside-in, large first, enclosed voids last
+    raw += [(ENCLOSED_STAGE if enc else FEATURE, si, m, mn, mx) for enc, mn, _, si, _, m, mx in feats]
     cuts = []
-    for num, (_, mincost, _, si, _, m, idx, maxcost) in enumerate(raw, start=1):
-        rel = idx - agg.offset
+    for num, (stage, si, m, mincost, maxcost) in enumerate(raw, start=1):
+        idx = np.argwhere(m)
         g = float(gaps[m].min())
         conc = None if not math.isfinite(g) else g * cell
-        if si == ENCLOSED:
-            name, cls = "enclosed", "enclosed"
+        mn, mx, cen = _position(agg, idx)
+        if stage == ENCLOSED_STAGE:
+            name, cls, ax, sg = "enclosed", "enclosed", -1, 0
             warn = "internal void: no straight path avoids design tissue, cannot be carved (will likely fill in)"
         else:
-            name, cls = SIDES[si][0], SIDES[si][1]
+            name, cls, ax, sg = SIDES[si]
             warn = ""
-        if si == ENCLOSED:
-            pass  # the void note says it all; it is not a carved concavity
-        elif conc is not None and conc < limit:
-            warn = "; ".join(filter(None, [warn, f"leaves a {conc:.0f} µm concavity, below the "
-                                                  f"{limit:.0f} µm stability limit: expect it to close (Fig. S7)"]))
-        elif conc is not None and conc < near:
-            warn = "; ".join(filter(None, [warn, f"leaves a {conc:.0f} µm concavity, near the "
-                                                  f"{limit:.0f} µm stability limit"]))
+            if conc is not None and conc < limit:
+                warn = (f"leaves a {conc:.0f} µm concavity, below the {limit:.0f} µm stability limit: "
+                        "expect it to close (Fig. S7)")
+            elif conc is not None and conc < near:
+                warn = f"leaves a {conc:.0f} µm concavity, near the {limit:.0f} µm stability limit"
+        plane = None
+        if stage == TRIM:
+            plane = (mn[ax] if sg > 0 else mx[ax])
         cuts.append(Cut(
-            number=num, side=cls, approach=name, mask=m, cells=len(idx),
-            volume_um3=len(idx) * cell ** 3,
-            min_um=tuple(float(v) * cell for v in rel.min(0)),
-            max_um=tuple(float(v + 1) * cell for v in rel.max(0)),
-            centroid_um=tuple(float(v) for v in (rel.mean(0) + 0.5) * cell),
-            depth_um=maxcost * cell if si != ENCLOSED else 0.0,
-            min_depth_cells=mincost if si != ENCLOSED else 0,
-            concavity_um=conc, warning=warn))
+            number=num, stage=stage, side=cls, approach=name, axis=ax, sign=sg, mask=m, cells=len(idx),
+            volume_um3=len(idx) * cell ** 3, min_um=mn, max_um=mx, centroid_um=cen,
+            depth_um=maxcost * cell if stage != ENCLOSED_STAGE else 0.0,
+            min_depth_cells=mincost, concavity_um=conc, warning=warn, plane_um=plane))
     plan = ShapingPlan(agg, cuts, k, limit, float(warn_factor))
     plan.check_identity()
     return plan
+
+
+@dataclass(frozen=True)
+class Landmarks:
+    """What the surgeon lines the cuts up with (positions µm from the centre).
+
+    The aggregate's centre is the origin; z is up (dorsal, the organism rests
+    ventral side down). The +x axis is fixed by the cardiac patch (tdTomato,
+    red under the TRITC filter, seen through the epidermis, 7.4) when its
+    centre lies off the vertical axis; otherwise +x may point anywhere (a
+    rotation about the vertical axis does not change the design, S2) and is
+    marked with a shallow nick in tissue that a cut removes anyway."""
+
+    radius_um: float                        # aggregate radius (to the outer faces)
+    cardiac_centroid_um: tuple[float, float, float] | None
+    cardiac_offset_um: float                # distance of the patch centre from the vertical axis
+    cardiac_angle_deg: float | None         # direction of the patch centre, ° counter-clockwise from +x
+    axis_from_patch: bool                   # True: the patch fixes +x; False: choose and nick
+    nick_um: tuple[float, float, float] | None   # where to nick the +x mark
+    nick_cut: int | None                    # the cut that removes the nick
+    min_offset_um: float = 0.0              # the patch fixes +x from this far off the axis
+
+
+def landmarks(plan: ShapingPlan, min_offset_um: float) -> Landmarks:
+    """Landmarks of a shaping plan; the patch fixes +x if its centre is at
+    least ``min_offset_um`` off the vertical axis."""
+    agg, cell = plan.aggregate, plan.aggregate.cell_um
+    r_um = agg.diameter_um / 2.0
+    con = np.argwhere(agg.body == 2)
+    cen = off = ang = None
+    if len(con):
+        cen = tuple(float(v) * cell for v in con.mean(0) + 0.5 - agg.centre)
+        off = math.hypot(cen[0], cen[1])
+        ang = math.degrees(math.atan2(cen[1], cen[0])) % 360.0
+    from_patch = off is not None and off >= float(min_offset_um)
+    nick = nick_cut = None
+    if not from_patch and plan.cuts:
+        lab = np.zeros(agg.mask.shape, np.int32)
+        for c in plan.cuts:
+            if c.stage != ENCLOSED_STAGE:
+                lab[c.mask] = c.number
+        cand = np.argwhere(lab > 0)
+        if len(cand):
+            target = agg.centre + np.array([agg.radius_cells + 0.5, 0.0, 0.0])
+            best = cand[np.argmin(((cand + 0.5 - target) ** 2).sum(1))]
+            nick = tuple(float(v) * cell for v in best + 0.5 - agg.centre)
+            nick_cut = int(lab[tuple(best)])
+    return Landmarks(r_um, cen, off or 0.0, ang if from_patch else None, from_patch, nick, nick_cut,
+                     float(min_offset_um))
 
 
 VIEWS = {"top": (2, +1), "front": (1, -1), "side": (0, +1)}
