@@ -302,3 +302,65 @@ def test_bad_build_method_constraint_names_file_id_and_key(tmp_path, capsys):
     assert rc == 1 and not out.exists()
     assert "constraints.yaml" in err and "precise-build-method" in err and "'protocol.build_method'" in err
     assert "stacked" in err and "glued" in err
+
+
+# -------------------------------------------------- front page, maps, imaging page: readable
+def test_provenance_reads_as_lines_with_units():
+    from pipeline.protocol.provenance import provenance_lines, sig3
+    assert [sig3(v) for v in (1.23456, 1234.5, 0.012345, 9.999, 0.5)] == ["1.23", "1230", "0.0123", "10.0", "0.500"]
+    prov = {"cycle": 1, "run": 52, "seed": 52, "generation": 880, "generations": 1000, "fitness": 0.0123456,
+            "stage": "generator", "environment": "water",
+            "config": {"population": 50, "lattice": [8, 8, 7], "seconds": 10.0, "phase_range": [-1.5708, 1.5708],
+                       "objectives": [{"name": "displacement", "sense": "max"}]},
+            "constraints": [{"id": "more-passive", "key": "build_filter.passive_threshold", "value": 0.6,
+                             "applied": True}]}
+    lines = dict(provenance_lines(prov))
+    assert lines["origin"] == "cycle 1, run 52, seed 52, champion from generation 880 of 1000, written by the generator"
+    assert lines["fitness"].startswith("0.0123 m net planar displacement") and "over 10.0 s" in lines["fitness"]
+    assert "population 50" in lines["generator settings"] and "lattice 8×8×7" in lines["generator settings"]
+    assert "phase range -1.57 to 1.57" in lines["generator settings"]
+    assert lines["constraints"] == "more-passive (build_filter.passive_threshold = 0.600, applied)"
+    for text in lines.values():
+        assert not any(ch in text for ch in "{}[]'"), text
+
+
+@needs_poppler
+def test_front_page_is_readable(built):
+    front = _front(built / "protocol.pdf")
+    assert "fitness 1.23 m net planar displacement" in front
+    assert "origin cycle 1, run 7, seed 7" in front
+    assert "{" not in front and "provenance." not in front
+    # the 3-D picture is printed at least 150 mm wide (its µm labels stay readable)
+    lst = subprocess.run(["pdfimages", "-f", "1", "-l", "1", "-list", str(built / "protocol.pdf")],
+                         capture_output=True, text=True, check=True).stdout.splitlines()[2:]
+    width_mm = max(int(r.split()[3]) / int(r.split()[12]) * 25.4 for r in lst)
+    assert width_mm >= 150
+
+
+def test_tissue_maps_have_a_no_tissue_legend_and_print_at_full_size(tmp_path, monkeypatch):
+    from pipeline.protocol import figures
+    from pipeline.protocol.layering import stacked_bands
+    seen = []
+    monkeypatch.setattr(figures.plt, "close", lambda fig: seen.append(fig))
+    b = np.ones((4, 4, 3), np.int8)
+    b[1:3, 1:3, 1] = 2
+    b[0, 0, 2] = 0
+    bands = stacked_bands(b, 100.0)
+    figures.band_maps(bands, 100.0, tmp_path / "m.png", [str(x.index) for x in bands])
+    (fig,) = seen
+    labels = [t.get_text() for lg in fig.legends for t in lg.get_texts()]
+    assert labels == ["epidermis (passive)", "cardiac (contractile)", "no tissue"]
+    sizes = [t.get_fontsize() for ax in fig.axes for t in ax.get_xticklabels() + [ax.xaxis.label, ax.title]]
+    assert min(sizes) >= 7                          # points at the printed size (placed at 100 %)
+    from pipeline.protocol.pdf import _maps_width
+    w_in = fig.get_size_inches()[0]
+    assert _maps_width(len(bands)) == pytest.approx(w_in * 25.4)
+
+
+@needs_poppler
+def test_imaging_page_prints_real_file_names(built):
+    text = _text(built / "protocol.pdf")
+    page = text[text.index("Imaging and tracking plan"):]
+    assert "tracks/c1-r007-o01_upright_run01.csv" in page and "c1-r007-o01_inverted_run05.csv" in page
+    assert "images/c1-r007-o01_dorsal_FITC.png" in page
+    assert "{" not in page and "}" not in page

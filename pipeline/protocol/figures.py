@@ -29,13 +29,31 @@ _SAVE = {"dpi": 150, "metadata": {"Software": None}, "bbox_inches": "tight", "pa
 plt.rcParams.update({"font.size": 8, "font.family": "DejaVu Sans", "svg.hashsalt": "xenoloop"})
 
 
+def _um_ticks(ax, shape: tuple, um_per_voxel: float | None) -> None:
+    """Axis ticks of a voxel plot in µm (or voxels when no scale is known)."""
+    names = ("x", "y", "z (dorsal ↑)")
+    setters = ((ax.set_xticks, ax.set_xticklabels, ax.set_xlabel), (ax.set_yticks, ax.set_yticklabels, ax.set_ylabel),
+               (ax.set_zticks, ax.set_zticklabels, ax.set_zlabel))
+    for a, (ticks, labels, label) in enumerate(setters):
+        n = shape[a]
+        t = np.arange(0, n + 1, max(1, int(np.ceil(n / 4))))
+        ticks(t)
+        if um_per_voxel is None:
+            labels([str(int(v)) for v in t], fontsize=7)
+            label(f"{names[a]} [voxels]", fontsize=8, labelpad=2)
+        else:
+            labels([f"{v * um_per_voxel:.0f}" for v in t], fontsize=7)
+            label(f"{names[a]} [µm]", fontsize=8, labelpad=2)
+    ax.tick_params(pad=0)
+
+
 def render_design(body: np.ndarray, path: Path, um_per_voxel: float | None = None,
                   elev: float = 28, azim: float = -58) -> Path:
     """3-D voxel pictures of the design in build orientation (z up = dorsal):
     left opaque, right with the passive tissue translucent so that cardiac
     tissue inside the body shows."""
     b = np.asarray(body)
-    fig = plt.figure(figsize=(7.2, 3.4))
+    fig = plt.figure(figsize=(7.5, 3.7))
     for i, (alpha, title) in enumerate(((1.0, "design"), (0.12, "cardiac tissue inside (epidermis translucent)"))):
         ax = fig.add_subplot(1, 2, i + 1, projection="3d")
         if alpha == 1.0:
@@ -51,27 +69,37 @@ def render_design(body: np.ndarray, path: Path, um_per_voxel: float | None = Non
                           edgecolor=(0.2, 0.2, 0.2, 0.12), linewidth=0.3)
         ax.view_init(elev=elev, azim=azim)
         ax.set_box_aspect(b.shape)
-        unit = "voxels" if um_per_voxel is None else f"voxels ({um_per_voxel:.1f} µm each)"
-        ax.set_xlabel(f"x [{unit}]", labelpad=-4, fontsize=7)
-        ax.set_ylabel("y", labelpad=-4, fontsize=7)
-        ax.set_zlabel("z (dorsal ↑)", labelpad=-6, fontsize=7)
-        ax.tick_params(pad=-2, labelsize=6)
-        ax.set_title(title, fontsize=8)
+        _um_ticks(ax, b.shape, um_per_voxel)
+        ax.set_title(title, fontsize=9)
     fig.legend(handles=[Patch(color=PASSIVE_RGB, label="passive (epidermis)"),
                         Patch(color=CONTRACTILE_RGB, label="contractile (cardiac)")],
-               loc="upper center", bbox_to_anchor=(0.5, 0.02), ncol=2, frameon=False)
+               loc="upper center", bbox_to_anchor=(0.5, 0.04), ncol=2, frameon=False, fontsize=8.5)
     fig.savefig(path, **_SAVE)
     plt.close(fig)
     return Path(path)
 
 
+#: layer and slice maps: columns per row and the width of one map [inches]
+#: (3 x 2.3 in = 175 mm: placed at that width, the text prints at its
+#: nominal size, 7-8 pt, readable at 100 % zoom)
+MAP_COLUMNS, MAP_WIDTH_IN = 3, 2.3
+
+
+def tissue_legend() -> list[Patch]:
+    """Legend of the tissue maps, "no tissue" included."""
+    return [Patch(facecolor=PASSIVE_RGB, edgecolor="#444444", label="epidermis (passive)"),
+            Patch(facecolor=CONTRACTILE_RGB, edgecolor="#444444", label="cardiac (contractile)"),
+            Patch(facecolor=EMPTY_RGB, edgecolor="#444444", label="no tissue")]
+
+
 def band_maps(bands: Sequence[Band], um_per_voxel: float, path: Path,
-              labels: Sequence[str], ncols: int = 4) -> Path:
-    """Top-view maps (seen from dorsal; x right, y up) of bands or slices."""
+              labels: Sequence[str], ncols: int = MAP_COLUMNS) -> Path:
+    """Top-view maps (seen from dorsal; x right, y up) of bands or slices,
+    with a legend for epidermis, cardiac tissue and no tissue."""
     n = len(bands)
     ncols = min(ncols, n)
     nrows = int(np.ceil(n / ncols))
-    fig, axes = plt.subplots(nrows, ncols, figsize=(1.75 * ncols, 1.95 * nrows), squeeze=False)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(MAP_WIDTH_IN * ncols, 2.35 * nrows + 0.35), squeeze=False)
     h = float(um_per_voxel)
     for i, ax in enumerate(axes.ravel()):
         if i >= n:
@@ -84,11 +112,13 @@ def band_maps(bands: Sequence[Band], um_per_voxel: float, path: Path,
         ax.set_yticks(np.arange(m.shape[1] + 1) * h, minor=True)
         ax.grid(which="minor", color="#444444", lw=0.3, alpha=0.6)
         ax.tick_params(which="minor", length=0)
-        ax.set_title(labels[i], fontsize=6.5)
-        ax.tick_params(labelsize=5, length=2)
-        ax.set_xlabel("x [µm]", fontsize=5.5, labelpad=1)
-        ax.set_ylabel("y [µm]", fontsize=5.5, labelpad=1)
-    fig.tight_layout(pad=0.4)
+        ax.set_title(labels[i], fontsize=7.5)
+        ax.tick_params(labelsize=7, length=2)
+        ax.set_xlabel("x [µm]", fontsize=7.5, labelpad=1)
+        ax.set_ylabel("y [µm]", fontsize=7.5, labelpad=1)
+    fig.legend(handles=tissue_legend(), loc="lower center", ncol=3, frameon=False, fontsize=8,
+               bbox_to_anchor=(0.5, 0.0))
+    fig.tight_layout(pad=0.4, rect=(0, 0.35 / (2.35 * nrows + 0.35), 1, 1))
     fig.savefig(path, **_SAVE)
     plt.close(fig)
     return Path(path)

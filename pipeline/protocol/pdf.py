@@ -25,10 +25,10 @@ from fpdf.enums import XPos, YPos
 
 from pipeline.io import atomic_path
 from pipeline.protocol import figures
-from pipeline.protocol.imaging_plan import (IMAGE_NAME, LAB_DATA_ROOT, METADATA_FILE, ORGANISM_DIR, TRACK_COLUMNS,
-                                            TRACK_NAME)
+from pipeline.protocol.imaging_plan import COMPOSITE, METADATA_FILE, TRACK_COLUMNS
 from pipeline.protocol.layering import CARDIAC, EPIDERMIS
 from pipeline.protocol.plan import METHOD_LETTERS, METHOD_SECTIONS, METHOD_TITLES, ProtocolPlan, budget_rows
+from pipeline.protocol.provenance import provenance_lines
 from pipeline.protocol.schedule import dose_text
 from pipeline.protocol.surgery import cut_instruction, landmark_lines, tool_setting, tool_text, where_text
 
@@ -164,7 +164,7 @@ def render_pdf(plan: ProtocolPlan, path: Path, design_source: str = "") -> int:
     with tempfile.TemporaryDirectory(prefix="xenoloop-protocol-") as tmp:
         tmpd = Path(tmp)
         img = figures.render_design(plan.body, tmpd / "design.png", plan.scale.um_per_voxel)
-        for width in (170, 140, 110, 80):   # keep the front page on one page (long provenance)
+        for width in FRONT_PICTURE_MM:   # keep the front page on one page if the picture stays readable
             pdf = ProtocolPDF(plan.design.id, stamp, plan.build_method)
             _front(pdf, plan, img, width, design_source)
             if pdf.page_no() == 1:
@@ -179,6 +179,11 @@ def render_pdf(plan: ProtocolPlan, path: Path, design_source: str = "") -> int:
         with atomic_path(path) as out:
             pdf.output(str(out))
     return pdf.pages_count
+
+
+#: widths tried for the front page's 3-D picture (its figure is 190 mm wide:
+#: below ~150 mm its µm labels get too small to read, so the page may spill)
+FRONT_PICTURE_MM = (180, 165, 150)
 
 
 def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source: str) -> None:
@@ -206,13 +211,9 @@ def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source
         pdf.ln(2)
     _method_box(pdf, plan)
     pdf.picture(img, width)
-    prov = plan.design.provenance or {}
     rows = [["design id", plan.design.id], ["design file", source or (plan.design.source or "")],
             ["cycle", str(plan.cycle)]]
-    for k in sorted(prov):
-        v = prov[k]
-        text = str(v)
-        rows.append([f"provenance.{k}", text if len(text) <= 110 else text[:107] + "…"])
+    rows += [[label, text] for label, text in provenance_lines(plan.design.provenance or {})]
     rows.append(["build orientation", plan.orientation])
     rows.append(["build method", f"{plan.method.title} (section {plan.method.section}); chosen by "
                                  f"{plan.method.why_short()}"])
@@ -227,8 +228,8 @@ def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source
     rows += [["scale", f"{sc.um_per_voxel:.2f} µm per voxel (longest axis {sc.body_length_um:g} µm at cutting)"],
              ["body", f"{b.n_voxels} voxels, {b.passive_fraction:.0%} passive / {b.contractile_fraction:.0%} "
                       f"contractile, ≈{b.body_cells} cells"],
-             ["aggregate", f"{b.aggregate_diameter_um:.0f} µm sphere, ≈{b.aggregate_cells} cells; "
-                           f"{len(plan.shaping.cuts)} cuts"],
+             ["shaping start", f"{plan.start.name}, at least {b.aggregate_diameter_um:.0f} µm across, "
+                               f"≈{b.aggregate_cells} cells; {len(plan.shaping.cuts)} cuts (section 6)"],
              ["stacked layers", f"{len(plan.bands)} bands ventral → dorsal"
                                 + (" (the method to follow)" if plan.build_method == "stacked" else " (alternative)")],
              ["dissociated cells", f"{len(plan.slices)} slices ventral → dorsal"
@@ -240,8 +241,9 @@ def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source
              f"tissue layers{follow['stacked']} · 5 layering (b) dissociated cells{follow['dissociated']} · "
              "6 shaping (cautery) plan · 7 media, reagents, "
              "tools, imaging equipment · 8 imaging and tracking plan. Tick each box as the step is done. "
-             "Coordinates are µm from the lower corner of the design's bounding box; z = 0 is the ventral "
-             "surface (the side resting on the dish).", size=7.5, h=3.8)
+             "Layer positions are µm from the lower corner of the design's bounding box (z = 0 is the ventral "
+             "surface, the side resting on the dish); cut positions are µm from the centre of the tissue being "
+             "shaped (section 6).", size=7.5, h=3.8)
 
 
 TEAL = (0, 110, 100)
@@ -341,7 +343,7 @@ def _schedule(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
                      s.method])
     pdf.h2("Timeline")
     pdf.table_rows(["day", "start [h]", "duration", "step", "NF stage", "temperature", "medium", "method"], rows,
-                   (8, 12, 14, 52, 20, 18, 42, 14), size=6.8)
+                   (8, 12, 14, 50, 19, 21, 42, 14), size=6.8)
     day = None
     for s in plan.schedule:
         if s.day != day:
@@ -359,6 +361,11 @@ def _schedule(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
         pdf.multi_cell(pdf.epw - 5, 3.2, "Source: " + s.source, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
         pdf.set_text_color(0, 0, 0)
         pdf.ln(0.8)
+
+
+def _maps_width(n: int) -> float:
+    """PDF width of a row of n tissue maps at the figure's own size (100 %)."""
+    return min(figures.MAP_COLUMNS, n) * figures.MAP_WIDTH_IN * 25.4
 
 
 def _band_label(b) -> str:
@@ -388,7 +395,7 @@ def _stacked(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
     img = figures.band_maps(plan.bands, plan.scale.um_per_voxel, tmp / "bands.png",
                             [f"layer {b.index}: {_band_label(b)}" for b in plan.bands])
     pdf.para("Top views (seen from dorsal, x → right, y ↑): cyan = epidermis, red = cardiac tissue.", size=7.5)
-    pdf.picture(img, min(180, 45 * min(4, len(plan.bands))))
+    pdf.picture(img, _maps_width(len(plan.bands)))
     pdf.h2("Steps")
     for i, b in enumerate(plan.bands):
         what = {EPIDERMIS: "an animal cap (epidermis)", CARDIAC: "presumptive heart-field tissue"}.get(
@@ -420,7 +427,7 @@ def _dissociated(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
     labels = [f"slice {s.index} (z={s.z_first}): {int(round(s.passive_voxels * cpv))} P + "
               f"{int(round(s.contractile_voxels * cpv))} C cells" for s in plan.slices]
     img = figures.band_maps(plan.slices, plan.scale.um_per_voxel, tmp / "slices.png", labels)
-    pdf.picture(img, min(180, 45 * min(4, len(plan.slices))))
+    pdf.picture(img, _maps_width(len(plan.slices)))
     pdf.h2("Steps")
     for i, s in enumerate(plan.slices):
         pdf.check(f"Slice {s.index}: place ≈{int(round(s.passive_voxels * cpv))} epidermis and "
@@ -503,7 +510,9 @@ def _imaging(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
     pdf.add_page()
     ip = plan.imaging
     pdf.h1("8  Imaging and tracking plan")
-    ch = ", ".join(f"{k} ({v.get('reporter', '')}, {v['tissue']})" for k, v in ip.channels.items())
+    donors = {co["tissue"]: co["cohort"] for co in plan.constants.injections}
+    ch = ", ".join(f"{k} ({v.get('reporter', '')} in the {v['tissue']} tissue, injected into the "
+                   f"{donors.get(v['tissue'], '?')} on day 0)" for k, v in ip.channels.items())
     pdf.para(f"Build {len(ip.organisms)} organisms of this design. Image each live in {ip.medium} at "
              f"{ip.temperature_C:g} °C (Nikon SMZ-1500, QImaging Retiga 2000R): channels {ch}"
              f"{' plus an ImageJ composite' if ip.composite else ''}, in {len(ip.orientations)} orientations "
@@ -512,14 +521,24 @@ def _imaging(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
              f"transverse plane) of {ip.duration_s / 60:g} min at {ip.fps:g} fps and export raw x-y tracks "
              "(Noldus Ethovision 14) in µm. The transferability filter (S9) reads exactly these files.")
     pdf.h2("Where to save (the transfer stage reads this layout)")
-    lines = [f"{LAB_DATA_ROOT}/{ORGANISM_DIR.format(cycle=ip.cycle, organism='{organism}')}/",
-             f"    {METADATA_FILE}   (pre-filled template in lab_templates/; fill date, operator, um_per_px, "
-             "body_axis_deg)",
-             f"    images/{IMAGE_NAME}   channel = {', '.join(list(ip.channels) + (['composite'] if ip.composite else []))}",
-             f"    tracks/{TRACK_NAME}   orientation = upright | inverted; CSV columns {','.join(TRACK_COLUMNS)}"]
-    pdf.set_font("DejaVu", "", 7.2)
+    org = ip.organisms[0]
+    imgs = ip.image_entries(org)
+    tracks = ip.track_entries(org)
+    up = [t["file"] for t in tracks if t["orientation"] == "upright"]
+    inv = [t["file"] for t in tracks if t["orientation"] == "inverted"]
+    chans = ", ".join(list(ip.channels) + ([COMPOSITE] if ip.composite else []))
+    lines = [f"{ip.organism_dir(org)}/   (one folder per organism: {ip.organisms[0]} … {ip.organisms[-1]})",
+             f"    {METADATA_FILE}   pre-filled in lab_templates/; fill date, operator, um_per_px, body_axis_deg",
+             f"    {imgs[0]['fitc']}, {imgs[0]['tritc'].split('/')[-1]}, {imgs[0]['file'].split('/')[-1]}",
+             f"        … one set per orientation ({', '.join(ip.orientations)}); channels {chans}"]
+    if up:
+        lines.append(f"    {up[0]} … {up[-1].split('/')[-1]}   ({len(up)} upright runs)")
+    if inv:
+        lines.append(f"    {inv[0]} … {inv[-1].split('/')[-1]}   ({len(inv)} inverted runs)")
+    lines.append(f"        track CSV columns {','.join(TRACK_COLUMNS)} (µm, raw, unsmoothed)")
+    pdf.set_font("DejaVu", "", 7.6)
     for ln in lines:
-        pdf.multi_cell(0, 3.8, ln, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+        pdf.multi_cell(0, 4.0, ln, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
     pdf.ln(1)
     pdf.para("body_axis_deg: the angle (degrees, counter-clockwise) of the design's +x axis in the track's "
              "x-y frame, so the predicted heading can be compared (S9.1).", size=7.5)
