@@ -309,6 +309,13 @@ def test_landmarks_cardiac_patch_fixes_the_axis_or_a_nick_marks_it():
     lm = landmarks(plan_shaping(b, 100.0), 100.0)
     assert lm.axis_from_patch and lm.cardiac_angle_deg == pytest.approx(0.0)
     assert lm.cardiac_centroid_um[:2] == pytest.approx((200.0, 0.0))
+    from pipeline.protocol.surgery import landmark_lines
+    assert "+x points along that line" in " ".join(landmark_lines(lm))
+    b2 = np.ones((8, 8, 4), np.int8)
+    b2[3:5, 5:7, 1:3] = 2                        # patch toward +y: +x is 90° clockwise from it
+    lm2 = landmarks(plan_shaping(b2, 100.0), 100.0)
+    assert lm2.cardiac_angle_deg == pytest.approx(90.0)
+    assert "+x points 90° clockwise from that line" in " ".join(landmark_lines(lm2))
     b = np.ones((8, 8, 4), np.int8)
     b[3:5, 3:5, 1:3] = 2                         # centred patch: choose +x and nick it
     plan = plan_shaping(b, 100.0)

@@ -127,13 +127,13 @@ def band_maps(bands: Sequence[Band], um_per_voxel: float, path: Path,
 CUT_RGB = "#f08c00"          # tissue this cut removes
 LATER_RGB = "#c8c8c8"        # tissue later cuts remove
 #: the two views per cut: top (from dorsal) and the side view across the cut's approach
-_VIEW_AXES = {"top": (2, +1, 0, 1, "top, from dorsal", "x [µm]", "y [µm]"),
-              "front": (1, -1, 0, 2, "front, from -y", "x [µm]", "z [µm]"),
-              "side": (0, +1, 1, 2, "side, from +x", "y [µm]", "z [µm]")}
+_VIEW_AXES = {"top": (2, +1, 0, 1, "seen from dorsal", "x [µm]", "y [µm]"),
+              "front": (1, -1, 0, 2, "seen from -y", "x [µm]", "z [µm]"),
+              "side": (0, +1, 1, 2, "seen from +x", "y [µm]", "z [µm]")}
 
 
 def cut_views_of(cut_axis: int) -> tuple[str, str]:
-    """Top view plus the side view that shows the cut's depth best."""
+    """Top view plus the side section that shows the cut's depth best."""
     return ("top", "side") if cut_axis == 1 else ("top", "front")
 
 
@@ -167,11 +167,14 @@ def _outline(ax, m: np.ndarray, ext: tuple, cell: float, **kw) -> None:
 
 
 def cut_picture(plan: ShapingPlan, number: int, path: Path, lm: Landmarks | None = None) -> Path:
-    """One cut from two views (thesis Fig. S6 D): tissue the design keeps
-    (cyan epidermis, red cardiac), tissue later cuts remove (grey), tissue
-    THIS cut removes (orange), tissue earlier cuts removed (gone; dotted
-    outline of the aggregate). Axes in µm from the aggregate centre; the
-    centre and the +x axis are marked."""
+    """One cut in two views (thesis Fig. S6 D). Left: seen from dorsal, the
+    tissue as it lies before this cut (nearest tissue to the eye). Right: a
+    section through the cut's centre, across its approach. Colours: cyan /
+    red = tissue the design keeps (epidermis / cardiac), orange = tissue THIS
+    cut removes (its whole extent is also hatched in the left view), grey =
+    tissue later cuts remove, white = gone; dotted = the aggregate before
+    shaping, black = the design's outline. Axes in µm from the aggregate
+    centre; + marks the centre, the arrow +x, the circle the cardiac patch."""
     agg = plan.aggregate
     cell = agg.cell_um
     cut = plan.cuts[number - 1]
@@ -179,32 +182,37 @@ def cut_picture(plan: ShapingPlan, number: int, path: Path, lm: Landmarks | None
     for c in plan.cuts[:number - 1]:
         done |= c.mask
     later = agg.mask & ~agg.design & ~done & ~cut.mask
-    # codes: 1 passive, 2 contractile, 3 later removal, 4 this cut; in each
-    # view the kept design shows wherever it lies in the line of sight, then
-    # this cut, then what later cuts remove; this cut's whole extent is hatched
-    body = np.where(agg.body > 0, agg.body, 0).astype(np.int32)
-    rest = np.zeros(agg.mask.shape, np.int32)
-    rest[later] = 3
-    rest[cut.mask] = 4
+    # codes: 1 passive, 2 contractile, 3 later removal, 4 this cut
+    vol = np.where(agg.body > 0, agg.body, 0).astype(np.int32)
+    vol[later] = 3
+    vol[cut.mask] = 4
     rgb = {1: PASSIVE_RGB, 2: CONTRACTILE_RGB, 3: LATER_RGB, 4: CUT_RGB}
+    sect_view = cut_views_of(cut.axis)[1]
     fig, axes = plt.subplots(1, 2, figsize=(5.4, 2.6))
-    for ax, view in zip(axes, cut_views_of(cut.axis)):
+    for ax, view in zip(axes, ("top", sect_view)):
         look, sg, a0, a1, title, xl, yl = _VIEW_AXES[view]
-        near = _nearest(body, look, sg)
-        near = np.where(near > 0, near, np.where(cut.mask.any(axis=look), 4, _nearest(rest, look, sg)))
+        if view == "top":
+            near = _nearest(vol, look, sg)
+            shown = agg.mask.any(axis=look), agg.design.any(axis=look)
+        else:   # section through the cut's centre, perpendicular to the line of sight
+            k = int(np.clip(np.floor(cut.centroid_um[look] / cell + agg.centre[look]), 0, vol.shape[look] - 1))
+            near = np.take(vol, k, axis=look)
+            shown = np.take(agg.mask, k, axis=look), np.take(agg.design, k, axis=look)
+            title = f"section at {'xyz'[look]} = {(k + 0.5 - agg.centre[look]) * cell:+.0f} µm, {title}"
         img = np.ones(near.shape + (3,))
         for code, col in rgb.items():
             img[near == code] = matplotlib.colors.to_rgb(col)
         c0, c1 = agg.centre[a0], agg.centre[a1]
         ext = (-c0 * cell, (img.shape[0] - c0) * cell, -c1 * cell, (img.shape[1] - c1) * cell)
         ax.imshow(img.transpose(1, 0, 2), origin="lower", extent=ext, interpolation="nearest")
-        xs = ext[0] - cell / 2 + cell * np.arange(img.shape[0] + 2)
-        ys = ext[2] - cell / 2 + cell * np.arange(img.shape[1] + 2)
-        _outline(ax, agg.mask.any(axis=look), ext, cell, color="#777777", lw=0.6, ls=":")
-        _outline(ax, agg.design.any(axis=look), ext, cell, color="#111111", lw=0.8)
-        ax.contourf(xs, ys, np.pad(cut.mask.any(axis=look), 1).T.astype(float), levels=[0.5, 1.5],
-                    colors="none", hatches=["////"])
-        _outline(ax, cut.mask.any(axis=look), ext, cell, color="#b35f00", lw=1.1)
+        _outline(ax, shown[0], ext, cell, color="#777777", lw=0.6, ls=":")
+        _outline(ax, shown[1], ext, cell, color="#111111", lw=0.8)
+        if view == "top":
+            xs = ext[0] - cell / 2 + cell * np.arange(img.shape[0] + 2)
+            ys = ext[2] - cell / 2 + cell * np.arange(img.shape[1] + 2)
+            ax.contourf(xs, ys, np.pad(cut.mask.any(axis=look), 1).T.astype(float), levels=[0.5, 1.5],
+                        colors="none", hatches=["////"])
+            _outline(ax, cut.mask.any(axis=look), ext, cell, color="#b35f00", lw=1.1)
         if cut.plane_um is not None and cut.axis in (a0, a1):
             if cut.axis == a0:
                 ax.axvline(cut.plane_um, color="#b35f00", lw=1.0, ls="--")

@@ -108,6 +108,12 @@ class ProtocolPDF(FPDF):
         if self.get_y() + height > self.page_break_trigger:
             self.add_page()
 
+    def check_height(self, text: str, indent: float = 0.0, size: float = 8.5) -> float:
+        """Height (mm) that :meth:`check` will use for this text."""
+        self.set_font("DejaVu", "", size)
+        lines = self.multi_cell(self.epw - indent - 5, 4.4, text, align="L", dry_run=True, output="LINES")
+        return 4.4 * len(lines) + 0.6
+
     def check(self, text: str, indent: float = 0.0, size: float = 8.5) -> None:
         """A checkbox line: an empty square to tick, then the step text."""
         self.set_font("DejaVu", "", size)
@@ -471,14 +477,17 @@ def _shaping(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
              f"{c['shaping.cautery_tool']}, setting {tool_setting(c, 'cautery')}; forceps = "
              f"{c['shaping.forceps_tool']}, setting {tool_setting(c, 'forceps')}.", size=7.5)
     pdf.h2("Steps: one picture per cut")
-    pdf.para("Each picture: seen from dorsal (left) and from the side (right); cyan/red = tissue the design "
-             "keeps, orange = what this cut removes (hatched: its whole extent, also where kept tissue lies "
-             "behind it), grey = what later cuts remove, dotted = the aggregate before shaping, + = centre, "
-             "arrow = +x, circle = cardiac patch centre; dashed = a trim's plane.", size=7.5)
+    pdf.para("Each picture: left, the tissue seen from dorsal before the cut; right, a section through the "
+             "cut's centre. Cyan/red = tissue the design keeps (epidermis/cardiac), orange = what this cut removes "
+             "(hatched on the left: its whole extent, also where it lies over kept tissue), grey = what later "
+             "cuts remove, white = already removed; dotted = the aggregate before shaping, black line = the "
+             "design's outline, + = centre, arrow = +x, circle = cardiac patch centre, dashed = a trim's plane.",
+             size=7.5)
     for cut in sh.cuts:
         img = figures.cut_picture(sh, cut.number, tmp / f"cut{cut.number:02d}.png", plan.landmarks)
-        pdf.ensure(PICTURE_MM * _aspect(img) + 18)     # a cut's words and picture on one page
-        pdf.check(f"Cut {cut.number}. " + cut_instruction(cut, c), size=7.8)
+        text = f"Cut {cut.number}. " + cut_instruction(cut, c)
+        pdf.ensure(pdf.check_height(text, size=7.8) + PICTURE_MM * _aspect(img) + 3)   # words + picture together
+        pdf.check(text, size=7.8)
         pdf.picture(img, PICTURE_MM)
     pdf.check("Move to a clean 1% agarose dish with 10 ml 0.75x MMR + 5 µl gentamicin; raise at 14 °C.", size=7.8)
 

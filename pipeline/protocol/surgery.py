@@ -68,6 +68,15 @@ def cut_instruction(cut: Cut, c: LabConstants) -> str:
     return txt
 
 
+def _turn(patch_angle_deg: float) -> str:
+    """+x relative to the line towards the patch, which lies ``patch_angle_deg``
+    counter-clockwise from +x."""
+    rot = round(-patch_angle_deg) % 360
+    if rot == 0:
+        return "along that line"
+    return (f"{rot}° counter-clockwise from that line" if rot <= 180 else f"{360 - rot}° clockwise from that line")
+
+
 def landmark_lines(lm: Landmarks) -> list[str]:
     """How to find the centre and the +x axis on the aggregate."""
     lines = [f"Centre: the middle of the aggregate ({2 * lm.radius_um:.0f} µm across) seen from above, half-way "
@@ -81,8 +90,8 @@ def landmark_lines(lm: Landmarks) -> list[str]:
                      f"lies at x {cx:+.0f}, y {cy:+.0f}, z {cz:+.0f} µm, {lm.cardiac_offset_um:.0f} µm off the "
                      "vertical axis.")
     if lm.axis_from_patch:
-        lines.append(f"+x axis: turn the aggregate so that, seen from above, the cardiac patch's centre lies "
-                     f"{lm.cardiac_angle_deg:.0f}° counter-clockwise from +x; the patch fixes the axis.")
+        lines.append(f"+x axis: seen from above, draw the line from the centre to the cardiac patch's centre; +x "
+                     f"points {_turn(lm.cardiac_angle_deg)}. The patch fixes the axis.")
     else:
         why = (f"the cardiac patch's centre is within {lm.min_offset_um:.0f} µm (one design voxel) of the vertical "
                "axis, too close to fix a direction" if lm.cardiac_centroid_um is not None
