@@ -195,7 +195,10 @@ def test_dissociated_slices_count_cells_per_slice():
     from pipeline.protocol.plan import layer_rows
     rows = [r for r in layer_rows(plan) if r["method"] == "dissociated"]
     assert [r["contractile_cells_est"] for r in rows] == [0, round(4 * per), round(4 * per), 0, 0]
-    assert rows[0]["heal_after_h"] == "1" and rows[-1]["heal_after_h"] == ""
+    assert all(r["heal_after_h"] == "" for r in rows)             # cells re-aggregate instead (schedule)
+    stacked = [r for r in layer_rows(plan) if r["method"] == "stacked"]
+    # the stack heals once, after its last layer (7.4: "the three layers were allowed to heal for one hour")
+    assert [r["heal_after_h"] for r in stacked] == [""] * (len(stacked) - 1) + ["1"]
 
 
 # -- shaping -------------------------------------------------------------------

@@ -66,7 +66,7 @@ def test_pdf_pages_text_and_pictures(built):
     for s in ("Realizability protocol", "c1-r007", "Scale and material budget", "Layering (a): stacked tissue",
               "Layering (b): dissociated cells", "Shaping (cautery) plan", "Media, reagents, tools",
               "Imaging and tracking plan", "93.75 µm per voxel", "cardiac in epidermis", "Cut 1. Trim from dorsal (+z)",
-              "Heal 1 h at 22 °C", "50.3 mM NaCl", "lab_data/cycle1/", "370 pg", "gentamicin"):
+              "Heal the stack 1 h at 22 °C", "50.3 mM NaCl", "lab_data/cycle1/", "370 pg", "gentamicin"):
         assert s in text, s
     assert "NOT BUILDABLE" not in text
     # layer table rows: layer 1 ventral epidermis z 0-0, layer 2 cardiac z 1-2

@@ -349,7 +349,7 @@ def _schedule(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
                      s.method])
     pdf.h2("Timeline")
     pdf.table_rows(["day", "start [h]", "duration", "step", "NF stage", "temperature", "medium", "method"], rows,
-                   (8, 12, 14, 50, 19, 21, 42, 14), size=6.8)
+                   (8, 12, 14, 47, 19, 21, 42, 17), size=6.8)
     day = None
     for s in plan.schedule:
         if s.day != day:
@@ -386,8 +386,10 @@ def _stacked(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
     pdf.para("Stack tissue sheets from ventral (bottom, layer 1) to dorsal (S8.2, Fig. S6 B–C): epidermis "
              "layers are Notch ICD animal caps; cardiac progenitor tissue (tdTomato presumptive heart field) "
              "goes where the design is contractile, laid on the epidermis below it and covered by the next. "
-             f"Heal {c['build.healing_time_h']:g} h at {c['build.healing_temperature_C']:g} °C between layers. "
-             "Layers are bands of consecutive z-slices with the same tissues; positions in µm.")
+             f"Once all layers are placed, the stack heals {c['build.healing_time_h']:g} h at "
+             f"{c['build.healing_temperature_C']:g} °C (7.4: \"the three layers were allowed to heal for one hour\"). "
+             "Layers are bands of consecutive z-slices with the same tissues; positions in µm from the lower "
+             "corner of the design's bounding box.")
     rows = []
     for b in plan.bands:
         rows.append([str(b.index), f"{b.z_first}–{b.z_last}", f"{b.thickness_vox}", _um(b.thickness_um),
@@ -408,10 +410,8 @@ def _stacked(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
             b.tissue, "heart-field tissue at the red positions, surrounded by animal-cap epidermis")
         pdf.check(f"Layer {b.index} ({'ventral' if i == 0 else 'dorsal' if i == len(plan.bands) - 1 else 'middle'}): "
                   f"place {what}, {b.thickness_um:.0f} µm thick ({b.thickness_vox} voxel slices).")
-        if i < len(plan.bands) - 1:
-            pdf.check(f"Heal {c['build.healing_time_h']:g} h at {c['build.healing_temperature_C']:g} °C.", indent=6)
-    pdf.check(f"Final heal {c['build.healing_time_h']:g} h at {c['build.healing_temperature_C']:g} °C, then move to "
-              "the culture dish (schedule).")
+    pdf.check(f"Heal the stack {c['build.healing_time_h']:g} h at {c['build.healing_temperature_C']:g} °C, then "
+              "move it to the culture dish (schedule).")
 
 
 def _dissociated(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
@@ -421,7 +421,8 @@ def _dissociated(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
     c = plan.constants
     pdf.para(f"Dissociate caps and heart fields in Ca/Mg-free medium and place the cells slice by slice into a "
              f"{c['build.well_diameter_um'] / 1000:g} mm well by their design location (S8.2), ventral slice "
-             f"first. Cell counts are estimates ({plan.budget.cells_per_voxel:.1f} cells per voxel). Footprint "
+             f"first, one slice after another (Video S2: \"different cell types can be layer[ed] sequentially\"); "
+             f"then they re-aggregate. Cell counts are estimates ({plan.budget.cells_per_voxel:.1f} cells per voxel). Footprint "
              f"diagonal {plan.footprint_um:.0f} µm vs. well {c['build.well_diameter_um']:.0f} µm"
              f"{' — fits' if plan.footprint_um <= c['build.well_diameter_um'] else ' — DOES NOT FIT'}.")
     cpv = plan.budget.cells_per_voxel
@@ -438,8 +439,7 @@ def _dissociated(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
     for i, s in enumerate(plan.slices):
         pdf.check(f"Slice {s.index}: place ≈{int(round(s.passive_voxels * cpv))} epidermis and "
                   f"≈{int(round(s.contractile_voxels * cpv))} cardiac cells as in the map.")
-        if i < len(plan.slices) - 1:
-            pdf.check(f"Heal {c['build.healing_time_h']:g} h at {c['build.healing_temperature_C']:g} °C.", indent=6)
+    pdf.check("Leave the cells to re-aggregate (schedule: 24 h at 14 °C in the welled dish).")
 
 
 PICTURE_MM = 128      # width of a cut's two-view picture (figure is 137 mm: ~100 % scale)

@@ -198,7 +198,7 @@ def layer_rows(plan: ProtocolPlan) -> list[dict]:
     rows = []
     for method, items in (("stacked", plan.bands), ("dissociated", plan.slices)):
         for i, b in enumerate(items):
-            last = i == len(items) - 1
+            heal = method == "stacked" and i == len(items) - 1
             cmin, cmax, cc = b.cardiac_min_um, b.cardiac_max_um, b.cardiac_centroid_um
             rows.append({
                 "method": method, "chosen": "yes" if method == plan.build_method else "no",
@@ -213,7 +213,8 @@ def layer_rows(plan: ProtocolPlan) -> list[dict]:
                 "cardiac_z_min_um": _f(cmin and cmin[2]), "cardiac_z_max_um": _f(cmax and cmax[2]),
                 "cardiac_centroid_x_um": _f(cc and cc[0]), "cardiac_centroid_y_um": _f(cc and cc[1]),
                 "cardiac_centroid_z_um": _f(cc and cc[2]),
-                "heal_after_h": "" if last else f"{heal_h:g}", "heal_temperature_C": "" if last else f"{heal_t:g}",
+                # the stacked layers heal once, all together (7.4); dissociated cells re-aggregate instead
+                "heal_after_h": f"{heal_h:g}" if heal else "", "heal_temperature_C": f"{heal_t:g}" if heal else "",
                 "top_view_map": map_text(b.map)})
     return rows
 
