@@ -15,12 +15,13 @@ and nothing is written, unless ``--force``, which stamps every page
 Build method (thesis S8.2): ``stacked`` tissue layers (default; the
 thesis's method for movement assays, about ten times the organisms per unit
 time) or ``dissociated`` cells placed by design location in a 1 mm well
-(slower, more precise tissue placement). Both layering plans are printed;
-the front page names the one to follow and why (default, config, constraint
-id with its rationale and evidence, or the command line), its section is
-marked as the one to follow, ``layers.csv`` marks its rows ``chosen = yes``,
-``budget.csv`` opens with it and the lab-data templates record it
-(``build_method``).
+(slower, more precise tissue placement). The protocol follows one method:
+the schedule, the material budget and the shaping start (healed stack or
+re-aggregate) are that method's; both layering plans are printed, the
+chosen one marked as the one to follow. The front page names it and why
+(default, config, constraint id with its rationale and evidence, or the
+command line), ``layers.csv`` marks its rows ``chosen = yes``, ``budget.csv``
+opens with it and the lab-data templates record it (``build_method``).
 
 Options (``--constants``, ``--body-length-um``, ``--upsample``,
 ``--organisms``, ``--force``, ``--build-method``) come in layers, lowest

@@ -4,10 +4,14 @@ can follow to build it from Xenopus laevis tissue.
 
 Modules: ``constants`` (lab constants and templates from ``protocols/``),
 ``buildability`` (B1/B3 checks, build-filter verdict), ``scale`` (µm per
-voxel, volumes, cell counts, donor material), ``layering`` (stacked layers
-and dissociated-cell placement), ``shaping`` (cautery plan), ``schedule``,
-``imaging_plan`` (what to image/track and the ``lab_data/`` layout),
-``plan`` (assembly + CSVs), ``figures`` and ``pdf`` (rendering).
+voxel, volumes, cell counts, donor material of one build method),
+``layering`` (stacked layers and dissociated-cell placement), ``shaping``
+(cautery plan: trims, features, landmarks), ``surgery`` (the cuts as
+instructions with tools and settings), ``start`` (the tissue when cautery
+begins, per method), ``schedule`` (one method's timeline and the day-0
+injections), ``imaging_plan`` (what to image/track and the ``lab_data/``
+layout), ``provenance`` (a design's provenance as readable lines), ``plan``
+(assembly + CSVs), ``figures`` and ``pdf`` (rendering).
 """
 
 from pipeline.protocol.constants import LabConstants, ProtocolConfigError, load_constants
