@@ -316,7 +316,7 @@ def test_provenance_reads_as_lines_with_units():
                              "applied": True}]}
     lines = dict(provenance_lines(prov))
     assert lines["origin"] == "cycle 1, run 52, seed 52, champion from generation 880 of 1000, written by the generator"
-    assert lines["fitness"].startswith("0.0123 m net planar displacement") and "over 10.0 s" in lines["fitness"]
+    assert lines["fitness"].startswith("0.0123 m (12.3 mm) net planar displacement") and "over 10.0 s" in lines["fitness"]
     assert "population 50" in lines["generator settings"] and "lattice 8×8×7" in lines["generator settings"]
     assert "phase range -1.57 to 1.57" in lines["generator settings"]
     assert lines["constraints"] == "more-passive (build_filter.passive_threshold = 0.600, applied)"

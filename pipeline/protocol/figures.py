@@ -125,6 +125,7 @@ def band_maps(bands: Sequence[Band], um_per_voxel: float, path: Path,
 
 
 CUT_RGB = "#f08c00"          # tissue this cut removes
+CUT_PICTURE_IN = (5.4, 2.6)  # size of a cut's two-view figure [inches]
 LATER_RGB = "#c8c8c8"        # tissue later cuts remove
 #: the two views per cut: top (from dorsal) and the side view across the cut's approach
 _VIEW_AXES = {"top": (2, +1, 0, 1, "seen from dorsal", "x [µm]", "y [µm]"),
@@ -188,7 +189,7 @@ def cut_picture(plan: ShapingPlan, number: int, path: Path, lm: Landmarks | None
     vol[cut.mask] = 4
     rgb = {1: PASSIVE_RGB, 2: CONTRACTILE_RGB, 3: LATER_RGB, 4: CUT_RGB}
     sect_view = cut_views_of(cut.axis)[1]
-    fig, axes = plt.subplots(1, 2, figsize=(5.4, 2.6))
+    fig, axes = plt.subplots(1, 2, figsize=CUT_PICTURE_IN)
     for ax, view in zip(axes, ("top", sect_view)):
         look, sg, a0, a1, title, xl, yl = _VIEW_AXES[view]
         if view == "top":

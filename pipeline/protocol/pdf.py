@@ -442,7 +442,8 @@ def _dissociated(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
     pdf.check("Leave the cells to re-aggregate (schedule: 24 h at 14 °C in the welled dish).")
 
 
-PICTURE_MM = 128      # width of a cut's two-view picture (figure is 137 mm: ~100 % scale)
+#: width of a cut's two-view picture: the figure's own width, so its text prints at its nominal size
+PICTURE_MM = figures.CUT_PICTURE_IN[0] * 25.4
 
 
 def _aspect(path: Path) -> float:

@@ -82,8 +82,10 @@ def provenance_lines(prov: dict) -> list[tuple[str, str]]:
         out.append(("origin", ", ".join(origin)))
     if "fitness" in prov:
         f = prov["fitness"]
-        text = (f"{sig3(float(f))} m" if isinstance(f, (int, float)) and not isinstance(f, bool)
-                else value_text(f))
+        if isinstance(f, (int, float)) and not isinstance(f, bool):
+            text = f"{sig3(float(f))} m" + (f" ({sig3(float(f) * 1e3)} mm)" if 0 < abs(f) < 0.1 else "")
+        else:
+            text = value_text(f)
         cfg = prov.get("config") if isinstance(prov.get("config"), dict) else {}
         secs = cfg.get("seconds")
         text += " net planar displacement of the centre of mass in simulation"
