@@ -84,7 +84,7 @@ items:
     amount: "370 pg per embryo"
     source: "Table S1 item 7; 7.4"
   - category: biological
-    item: GFPIII lineage tracer mRNA (epidermis, for structure imaging)
+    item: GFPIII lineage tracer mRNA (epidermis donors, for the FITC images)
     supplier: "Zernicka-Goetz M, et al. 1996. Development. 1;122(12):3719-24"
     catalog: ""
     composition: "co-injected with Notch ICD into the epidermis donors at the 4-cell stage, all four cells; dose not given in the thesis (370 pg, the dose of the other transcripts, is a lab choice)"

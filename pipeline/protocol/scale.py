@@ -120,6 +120,11 @@ def _ceil(x: float) -> int:
     return int(math.ceil(x - 1e-9))
 
 
+def _first_sentence(c: LabConstants, name: str) -> str:
+    """``name: <first sentence of its source>`` - where a budget number comes from."""
+    return f"{name}: " + c.cite(name).split(". ")[0].rstrip(".")
+
+
 def donor_needs(method: str, epidermis_cells: int, cardiac_cells: int, c: LabConstants) -> DonorNeeds:
     """Animal caps and heart fields per organism and for the batch (7.4, S8.2).
 
@@ -132,7 +137,8 @@ def donor_needs(method: str, epidermis_cells: int, cardiac_cells: int, c: LabCon
     per_hf = c["donors.cells_per_heart_field"]
     org, m = int(c["donors.organisms_per_design"]), float(c["donors.safety_margin"])
     caps = _ceil(epidermis_cells / per_cap) if epidermis_cells > 0 else 0
-    caps_basis = f"{epidermis_cells} epidermis cells / {per_cap:g} cells per animal cap, rounded up"
+    caps_basis = (f"{epidermis_cells} epidermis cells / {per_cap:g} cells per animal cap, rounded up "
+                  f"({_first_sentence(c, 'donors.cells_per_animal_cap')})")
     if method == "stacked":
         recipe = int(c["donors.animal_caps_per_stacked_organism"])
         if caps < recipe:
@@ -146,7 +152,8 @@ def donor_needs(method: str, epidermis_cells: int, cardiac_cells: int, c: LabCon
                     f"{hf} per organism as in the stacked recipe (7.4)")
     else:
         hf = _ceil(cardiac_cells / float(per_hf))
-        hf_basis = f"{cardiac_cells} cardiac cells / {float(per_hf):g} cells per heart field, rounded up"
+        hf_basis = (f"{cardiac_cells} cardiac cells / {float(per_hf):g} cells per heart field, rounded up "
+                    f"({_first_sentence(c, 'donors.cells_per_heart_field')})")
 
     def total(k: int) -> int:
         return _ceil(k * org * (1.0 + m))
