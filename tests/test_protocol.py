@@ -14,7 +14,7 @@ from pipeline.protocol.constants import ProtocolConfigError
 from pipeline.protocol.layering import CARDIAC, EPIDERMIS, MIXED, map_text, stacked_bands
 from pipeline.protocol.scale import design_scale
 from pipeline.protocol.schedule import build_schedule
-from pipeline.protocol.shaping import SIDES, gap_widths, landmarks, plan_shaping, silhouette, spherical_aggregate
+from pipeline.protocol.shaping import SIDES, gap_widths, landmarks, plan_shaping, spherical_aggregate
 
 C = load_constants()
 
@@ -392,17 +392,6 @@ def test_gap_widths_on_a_notch():
     d[2, 0, 1:] = False
     g = gap_widths(d)
     assert g[2, 0, 1] == 1 and g[2, 0, 2] == 1 and np.isinf(g[0, 0, 0])
-
-
-def test_silhouettes_have_view_shapes_and_highlight_cuts():
-    plan = plan_shaping(SHAPES["slot"], 100.0)
-    sx, sy, sz = plan.aggregate.mask.shape
-    top, front, side = (silhouette(plan, v) for v in ("top", "front", "side"))
-    assert top["aggregate"].shape == (sx, sy) and front["aggregate"].shape == (sx, sz)
-    assert side["aggregate"].shape == (sy, sz)
-    # looking from dorsal onto the slot we see the slot's cut (no design on top of it)
-    assert (top["cut"] > 0).any() and (top["design"] > 0).any()
-    assert set(np.unique(top["cut"])) <= {0} | {c.number for c in plan.cuts}
 
 
 # -- schedule ------------------------------------------------------------------

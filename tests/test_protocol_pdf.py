@@ -72,7 +72,7 @@ def test_pdf_pages_text_and_pictures(built):
     # layer table rows: layer 1 ventral epidermis z 0-0, layer 2 cardiac z 1-2
     assert any(l.split()[:3] == ["1", "0–0", "1"] for l in text.splitlines())
     assert any(l.split()[:3] == ["2", "1–2", "2"] for l in text.splitlines())
-    # pictures: design render, layer maps, slice maps, silhouettes
+    # pictures: design render, layer maps, slice maps, one per cut
     imgs = subprocess.run(["pdfimages", "-list", str(pdf)], capture_output=True, text=True,
                           check=True).stdout.splitlines()[2:]
     with open(built / "cuts.csv") as fh:

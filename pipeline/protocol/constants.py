@@ -114,8 +114,11 @@ class LabConstants:
                 raise ProtocolConfigError("<override>", name, "unknown lab constant")
             old = vals[name]
             vals[name] = Constant(v, old.unit, f"override (was {old.value!r}; {old.source})")
-            _check_number(vals[name].value, "<override>", name,
-                          (NUMERIC | OPTIONAL_NUMERIC)[name], optional=name in OPTIONAL_NUMERIC)
+            if name in NUMERIC or name in OPTIONAL_NUMERIC:
+                _check_number(vals[name].value, "<override>", name,
+                              (NUMERIC | OPTIONAL_NUMERIC)[name], optional=name in OPTIONAL_NUMERIC)
+            elif not (isinstance(v, str) and v.strip()):
+                raise ProtocolConfigError("<override>", name, f"must be text, got {v!r}")
         return replace(self, values=vals)
 
 

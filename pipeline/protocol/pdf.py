@@ -30,7 +30,7 @@ from pipeline.protocol.layering import CARDIAC, EPIDERMIS
 from pipeline.protocol.plan import METHOD_LETTERS, METHOD_SECTIONS, METHOD_TITLES, ProtocolPlan, budget_rows
 from pipeline.protocol.provenance import provenance_lines
 from pipeline.protocol.schedule import dose_text
-from pipeline.protocol.surgery import cut_instruction, landmark_lines, tool_setting, tool_text, where_text
+from pipeline.protocol.surgery import cut_instruction, landmark_lines, tool_setting, where_text
 
 #: fixed creation date -> same plan, same PDF bytes (thesis publication, PNAS 2020-01-13)
 CREATION_DATE = _dt.datetime(2020, 1, 13, tzinfo=_dt.timezone.utc)
@@ -467,13 +467,12 @@ def _shaping(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
         pdf.para(line, size=8)
     rows = []
     for cut in sh.cuts:
-        tool, setting = tool_text(cut, c)
-        rows.append([str(cut.number), cut.stage, cut.approach, tool.split(" with ")[0], where_text(cut),
+        rows.append([str(cut.number), cut.stage, cut.approach, cut.tool or "–", where_text(cut),
                      f"{cut.depth_um:.0f}", f"{cut.volume_um3 / 1e6:.2f}",
                      "–" if cut.concavity_um is None else f"{cut.concavity_um:.0f}", cut.warning or "ok"])
     pdf.h2("Cuts in order (positions in µm from the centre)")
     pdf.table_rows(["cut", "stage", "from", "tool", "where", "depth [µm]", "vol [10⁶ µm³]", "gap [µm]",
-                    "warning"], rows, (8, 13, 17, 24, 52, 12, 13, 10, 33), size=6.4)
+                    "warning"], rows, (8, 13, 17, 14, 62, 12, 13, 10, 33), size=6.4)
     pdf.para("Tools and settings (protocols/lab_constants.yaml): cautery = "
              f"{c['shaping.cautery_tool']}, setting {tool_setting(c, 'cautery')}; forceps = "
              f"{c['shaping.forceps_tool']}, setting {tool_setting(c, 'forceps')}.", size=7.5)

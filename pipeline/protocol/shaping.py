@@ -115,31 +115,13 @@ def _beyond(a: np.ndarray, axis: int, sign: int) -> np.ndarray:
     return np.cumsum(x, axis) - x
 
 
-def approach_sides(agg: Aggregate) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per removal cell: side index (into SIDES, or ENCLOSED), the number of
-    aggregate cells cut through to reach it from the surface along that side
-    (inclusive), and the (6, ...) mask of sides with a free path.
-
-    A cell is approached from the free side that points most directly away
-    from the aggregate centre (so a convex design gives one cut per cap of
-    the sphere); ties go to the earlier side in :data:`SIDES`."""
+def free_sides(agg: Aggregate) -> np.ndarray:
+    """(6, X, Y, Z) bool: for each removal cell and each side of
+    :data:`SIDES`, whether the straight path from that side to the cell
+    crosses no design tissue."""
     d = agg.design
     removal = agg.mask & ~d
-    grid = np.indices(agg.mask.shape).astype(float) + 0.5
-    rel = grid - agg.centre.reshape(3, 1, 1, 1)
-    scores, costs, free = [], [], []
-    for _, _, ax, sg in SIDES:
-        ok = ~(_beyond(d, ax, sg) > 0)
-        free.append(ok)
-        scores.append(np.where(ok, sg * rel[ax], -np.inf))
-        costs.append((_beyond(agg.mask, ax, sg) + 1).astype(float))
-    scores_a, costs_a, free_a = np.stack(scores), np.stack(costs), np.stack(free)
-    side = np.argmax(scores_a, axis=0)
-    side = np.where(free_a.any(0), side, ENCLOSED)
-    cost = np.take_along_axis(costs_a, np.minimum(side, ENCLOSED - 1)[None], 0)[0]
-    side = np.where(removal, side, -1)
-    cost = np.where(removal & (side != ENCLOSED), cost, 0)
-    return side, cost, free_a & removal
+    return np.stack([removal & ~(_beyond(d, ax, sg) > 0) for _, _, ax, sg in SIDES])
 
 
 def _merge_fragments(labels: np.ndarray, sides: dict[int, int], free: np.ndarray,
@@ -177,12 +159,6 @@ def _merge_fragments(labels: np.ndarray, sides: dict[int, int], free: np.ndarray
             stuck.add(r)
             continue
         labels[m] = target
-
-
-def _side_costs(agg: Aggregate, si: int) -> np.ndarray:
-    """Aggregate cells cut through (inclusive) to reach each cell from side si."""
-    _, _, ax, sg = SIDES[si]
-    return (_beyond(agg.mask, ax, sg) + 1).astype(float)
 
 
 def gap_widths(design: np.ndarray) -> np.ndarray:
@@ -270,8 +246,8 @@ class ShapingPlan:
 def _trims(agg: Aggregate) -> list[tuple[int, np.ndarray]]:
     """Flat cuts along the design's bounding-box faces, in :data:`SIDES`
     order: (side index, cells removed), skipping faces with nothing beyond."""
-    lo = agg.offset
-    hi = lo + np.array(np.argwhere(agg.design).max(0) + 1 - lo)
+    occ = np.argwhere(agg.design)
+    lo, hi = occ.min(0), occ.max(0) + 1
     grid = np.indices(agg.mask.shape)
     left = agg.mask & ~agg.design
     out = []
@@ -316,8 +292,7 @@ def plan_shaping(body: np.ndarray, um_per_voxel: float, upsample_k: int = 1,
     # each feature cell from the first side in SIDES order with a free path
     # (dorsal first: the organism rests ventral side down)
     inside = tissue & ~agg.design
-    _, _, free = approach_sides(agg)
-    free = free & inside
+    free = free_sides(agg) & inside
     side = np.where(free.any(0), np.argmax(free, axis=0), ENCLOSED)
     side = np.where(inside, side, -1)
     labels = np.zeros(agg.mask.shape, np.int32)
@@ -418,33 +393,3 @@ def landmarks(plan: ShapingPlan, min_offset_um: float) -> Landmarks:
             nick_cut = int(lab[tuple(best)])
     return Landmarks(r_um, cen, off or 0.0, ang if from_patch else None, from_patch, nick, nick_cut,
                      float(min_offset_um))
-
-
-VIEWS = {"top": (2, +1), "front": (1, -1), "side": (0, +1)}
-"""Silhouette views: (axis looked along, side the viewer stands on).
-top: from +z (dorsal) onto the x-y plane; front: from -y onto x-z;
-side: from +x onto y-z."""
-
-
-def silhouette(plan: ShapingPlan, view: str) -> dict[str, np.ndarray]:
-    """Projected pictures for one view: 'aggregate' (bool), 'design' (tissue
-    of the design cell nearest the viewer, 0 none), 'cut' (number of the cut
-    whose cell is nearest the viewer among removal cells, 0 none). Arrays are
-    (horizontal, vertical) in the view's image axes."""
-    ax, sg = VIEWS[view]
-    agg = plan.aggregate
-    lab = np.zeros(agg.mask.shape, np.int32)
-    for c in plan.cuts:
-        lab[c.mask] = c.number
-
-    def nearest(vol: np.ndarray) -> np.ndarray:
-        v = np.moveaxis(vol, ax, -1)
-        if sg > 0:
-            v = v[..., ::-1]
-        has = v != 0
-        first = np.argmax(has, axis=-1)
-        val = np.take_along_axis(v, first[..., None], -1)[..., 0]
-        return np.where(has.any(-1), val, 0)
-
-    return {"aggregate": agg.mask.any(axis=ax), "design": nearest(agg.body.astype(np.int32)),
-            "cut": nearest(lab)}
