@@ -404,7 +404,8 @@ def test_schedule_order_and_temperatures_match_the_thesis():
                      (assemble, "culture"), ("culture", "shaping"), ("shaping", "raise"), ("raise", "imaging")]:
             assert order.index(a) < order.index(b), (method, a, b)
         assert steps["inject"].stage == "4-cell" and steps["inject"].start_h == 0
-        assert steps["animal_caps"].stage == "9-10" and steps["animal_caps"].start_h == 24   # "Twenty four hours after injection"
+        # "Twenty four hours after injection"
+        assert steps["animal_caps"].stage == "9-10" and steps["animal_caps"].start_h == 24
         assert steps["heart_fields"].stage == "23-24"
         assert steps["rear_epidermis_donors"].temperature_C == 14      # Notch ICD embryos at 14 °C
         assert steps["rear_cardiac_donors"].temperature_C == 22        # tdTomato embryos at 22 °C

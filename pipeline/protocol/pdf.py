@@ -422,7 +422,8 @@ def _dissociated(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
     pdf.para(f"Dissociate caps and heart fields in Ca/Mg-free medium and place the cells slice by slice into a "
              f"{c['build.well_diameter_um'] / 1000:g} mm well by their design location (S8.2), ventral slice "
              f"first, one slice after another (Video S2: \"different cell types can be layer[ed] sequentially\"); "
-             f"then they re-aggregate. Cell counts are estimates ({plan.budget.cells_per_voxel:.1f} cells per voxel). Footprint "
+             "then they re-aggregate. Cell counts are estimates "
+             f"({plan.budget.cells_per_voxel:.1f} cells per voxel). Footprint "
              f"diagonal {plan.footprint_um:.0f} µm vs. well {c['build.well_diameter_um']:.0f} µm"
              f"{' — fits' if plan.footprint_um <= c['build.well_diameter_um'] else ' — DOES NOT FIT'}.")
     cpv = plan.budget.cells_per_voxel
