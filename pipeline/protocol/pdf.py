@@ -170,9 +170,9 @@ def render_pdf(plan: ProtocolPlan, path: Path, design_source: str = "") -> int:
     with tempfile.TemporaryDirectory(prefix="xenoloop-protocol-") as tmp:
         tmpd = Path(tmp)
         img = figures.render_design(plan.body, tmpd / "design.png", plan.scale.um_per_voxel)
-        for width in FRONT_PICTURE_MM:   # keep the front page on one page if the picture stays readable
+        for width, size in FRONT_LAYOUTS:   # keep the front page on one page if it stays readable
             pdf = ProtocolPDF(plan.design.id, stamp, plan.build_method)
-            _front(pdf, plan, img, width, design_source)
+            _front(pdf, plan, img, width, design_source, size)
             if pdf.page_no() == 1:
                 break
         _budget(pdf, plan)
@@ -187,12 +187,13 @@ def render_pdf(plan: ProtocolPlan, path: Path, design_source: str = "") -> int:
     return pdf.pages_count
 
 
-#: widths tried for the front page's 3-D picture (its figure is 190 mm wide:
-#: below ~150 mm its µm labels get too small to read, so the page may spill)
-FRONT_PICTURE_MM = (180, 165, 150)
+#: (3-D picture width [mm], table font [pt]) tried in turn for the front page:
+#: below ~150 mm the picture's µm labels get too small to read and below 7 pt
+#: the table, so a very long front page spills onto page 2 instead
+FRONT_LAYOUTS = ((180, 7.5), (165, 7.5), (150, 7.5), (150, 7.0))
 
 
-def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source: str) -> None:
+def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source: str, size: float = 7.5) -> None:
     pdf.add_page()
     pdf.set_font("DejaVu", "B", 18)
     pdf.multi_cell(0, 9, "Realizability protocol", new_x=XPos.LMARGIN, new_y=YPos.NEXT)
@@ -217,8 +218,7 @@ def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source
         pdf.ln(2)
     _method_box(pdf, plan)
     pdf.picture(img, width)
-    rows = [["design id", plan.design.id], ["design file", source or (plan.design.source or "")],
-            ["cycle", str(plan.cycle)]]
+    rows = [["design", f"{plan.design.id} ({source or plan.design.source or 'no file'}), cycle {plan.cycle}"]]
     rows += [[label, text] for label, text in provenance_lines(plan.design.provenance or {})]
     rows.append(["build orientation", plan.orientation])
     rows.append(["build method", f"{plan.method.title} (section {plan.method.section}); chosen by "
@@ -229,27 +229,24 @@ def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source
     if plan.verdict.notes:
         rows.append(["build filter", "; ".join(plan.verdict.notes)])
     rows.append(["buildability (B1 layers, B3 passive)", "buildable" if not plan.verdict.failed
-                 else "; ".join(plan.verdict.reasons)])
+                 else f"{plan.verdict.stamp()}: the reasons are in the box above"])
     b, sc = plan.budget, plan.scale
-    rows += [["scale", f"{sc.um_per_voxel:.2f} µm per voxel (longest axis {sc.body_length_um:g} µm at cutting)"],
-             ["body", f"{b.n_voxels} voxels, {b.passive_fraction:.0%} passive / {b.contractile_fraction:.0%} "
-                      f"contractile, ≈{b.body_cells} cells"],
+    follow = {m: "the method to follow" if m == plan.build_method else "alternative"
+              for m in ("stacked", "dissociated")}
+    nb = len(plan.bands)
+    rows += [["scale and body", f"{sc.um_per_voxel:.2f} µm per voxel (longest axis {sc.body_length_um:g} µm at "
+                                f"cutting); {b.n_voxels} voxels, {b.passive_fraction:.0%} passive / "
+                                f"{b.contractile_fraction:.0%} contractile, ≈{b.body_cells} cells"],
              ["shaping start", f"{plan.start.name}, at least {b.aggregate_diameter_um:.0f} µm across, "
                                f"≈{b.aggregate_cells} cells; {len(plan.shaping.cuts)} cuts (section 6)"],
-             ["stacked layers", f"{len(plan.bands)} bands ventral → dorsal"
-                                + (" (the method to follow)" if plan.build_method == "stacked" else " (alternative)")],
-             ["dissociated cells", f"{len(plan.slices)} slices ventral → dorsal"
-                                   + (" (the method to follow)" if plan.build_method == "dissociated"
-                                      else " (alternative)")]]
-    pdf.table_rows(["item", "value"], rows, (45, 135), size=7.5)
+             ["layering", f"stacked: {nb} band{'s' if nb != 1 else ''} ventral → dorsal ({follow['stacked']}); "
+                          f"dissociated: {len(plan.slices)} slices ({follow['dissociated']})"]]
+    pdf.table_rows(["item", "value"], rows, (45, 135), size=size)
     follow = {m: " [follow]" if m == plan.build_method else " [alternative]" for m in ("stacked", "dissociated")}
-    pdf.para("Contents: 1 front page · 2 scale and material budget · 3 schedule · 4 layering (a) stacked "
-             f"tissue layers{follow['stacked']} · 5 layering (b) dissociated cells{follow['dissociated']} · "
-             "6 shaping (cautery) plan · 7 media, reagents, "
-             "tools, imaging equipment · 8 imaging and tracking plan. Tick each box as the step is done. "
-             "Layer positions are µm from the lower corner of the design's bounding box (z = 0 is the ventral "
-             "surface, the side resting on the dish); cut positions are µm from the centre of the tissue being "
-             "shaped (section 6).", size=7.5, h=3.8)
+    pdf.para(f"Contents: 2 budget · 3 schedule · 4 layering (a) stacked{follow['stacked']} · 5 layering (b) "
+             f"dissociated{follow['dissociated']} · 6 shaping · 7 reagents, tools · 8 imaging. Tick each box when "
+             "done. Layer positions: µm from the design's lower corner (z = 0 ventral, on the dish); cut "
+             "positions: µm from the centre of the tissue being shaped.", size=7.5, h=3.8)
 
 
 TEAL = (0, 110, 100)
