@@ -125,6 +125,7 @@ def band_maps(bands: Sequence[Band], um_per_voxel: float, path: Path,
 
 
 CUT_RGB = "#f08c00"          # tissue this cut removes
+VOID_RGB = "#e8d36a"         # enclosed void: no cut reaches it, it stays
 CUT_PICTURE_IN = (5.4, 2.6)  # size of a cut's two-view figure [inches]
 LATER_RGB = "#c8c8c8"        # tissue later cuts remove
 #: the two views per cut: top (from dorsal) and the side view across the cut's approach
@@ -182,12 +183,17 @@ def cut_picture(plan: ShapingPlan, number: int, path: Path, lm: Landmarks | None
     done = np.zeros(agg.mask.shape, bool)
     for c in plan.cuts[:number - 1]:
         done |= c.mask
-    later = agg.mask & ~agg.design & ~done & ~cut.mask
-    # codes: 1 passive, 2 contractile, 3 later removal, 4 this cut
+    voids = np.zeros(agg.mask.shape, bool)
+    for c in plan.cuts:
+        if c.stage == "enclosed":
+            voids |= c.mask
+    later = agg.mask & ~agg.design & ~done & ~cut.mask & ~voids
+    # codes: 1 passive, 2 contractile, 3 later removal, 4 this cut, 5 enclosed void (stays)
     vol = np.where(agg.body > 0, agg.body, 0).astype(np.int32)
     vol[later] = 3
     vol[cut.mask] = 4
-    rgb = {1: PASSIVE_RGB, 2: CONTRACTILE_RGB, 3: LATER_RGB, 4: CUT_RGB}
+    vol[voids] = 5
+    rgb = {1: PASSIVE_RGB, 2: CONTRACTILE_RGB, 3: LATER_RGB, 4: CUT_RGB, 5: VOID_RGB}
     sect_view = cut_views_of(cut.axis)[1]
     fig, axes = plt.subplots(1, 2, figsize=CUT_PICTURE_IN)
     for ax, view in zip(axes, ("top", sect_view)):
@@ -234,13 +240,16 @@ def cut_picture(plan: ShapingPlan, number: int, path: Path, lm: Landmarks | None
         ax.set_xlabel(xl, fontsize=7.5, labelpad=1)
         ax.set_ylabel(yl, fontsize=7.5, labelpad=1)
         ax.tick_params(labelsize=7, length=2)
-    fig.suptitle(f"cut {cut.number}: {cut.stage} from {cut.approach}", fontsize=9, y=0.99)
-    fig.legend(handles=[Patch(color=CUT_RGB, label=f"removed by cut {cut.number}"),
-                        Patch(color=LATER_RGB, label="removed later"),
-                        Patch(color=PASSIVE_RGB, label="kept: epidermis"),
-                        Patch(color=CONTRACTILE_RGB, label="kept: cardiac")],
-               loc="lower center", ncol=4, frameon=False, fontsize=7, bbox_to_anchor=(0.5, -0.04),
-               handlelength=1.2, columnspacing=0.8)
+    void = cut.stage == "enclosed"
+    fig.suptitle(f"cut {cut.number}: enclosed void, left in place" if void
+                 else f"cut {cut.number}: {cut.stage} from {cut.approach}", fontsize=9, y=0.99)
+    handles = [] if void else [Patch(color=CUT_RGB, label=f"removed by cut {cut.number}")]
+    handles += [Patch(color=LATER_RGB, label="removed later"), Patch(color=PASSIVE_RGB, label="kept: epidermis"),
+                Patch(color=CONTRACTILE_RGB, label="kept: cardiac")]
+    if voids.any():
+        handles.append(Patch(color=VOID_RGB, label="enclosed void (stays)"))
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), frameon=False, fontsize=7,
+               bbox_to_anchor=(0.5, -0.04), handlelength=1.2, columnspacing=0.8)
     fig.tight_layout(pad=0.3, rect=(0, 0.06, 1, 0.95))
     fig.savefig(path, **_SAVE)
     plt.close(fig)

@@ -479,8 +479,9 @@ def _shaping(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
              "cut's centre. Cyan/red = tissue the design keeps (epidermis/cardiac), orange = what this cut removes "
              "(hatched on the left: its whole extent, also where it lies over kept tissue), grey = what later "
              "cuts remove, white = already removed; dotted = the aggregate before shaping, black line = the "
-             "design's outline, + = centre, arrow = +x, circle = cardiac patch centre, dashed = a trim's plane.",
-             size=7.5)
+             "design's outline, + = centre, arrow = +x, circle = cardiac patch centre, dashed = a trim's plane"
+             + ("; yellow = an enclosed void, which no cut reaches (it stays)."
+                if any(cut.stage == "enclosed" for cut in sh.cuts) else "."), size=7.5)
     for cut in sh.cuts:
         img = figures.cut_picture(sh, cut.number, tmp / f"cut{cut.number:02d}.png", plan.landmarks)
         text = f"Cut {cut.number}. " + cut_instruction(cut, c)
