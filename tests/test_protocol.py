@@ -14,7 +14,7 @@ from pipeline.protocol.constants import ProtocolConfigError
 from pipeline.protocol.layering import CARDIAC, EPIDERMIS, MIXED, map_text, stacked_bands
 from pipeline.protocol.scale import design_scale
 from pipeline.protocol.schedule import build_schedule
-from pipeline.protocol.shaping import gap_widths, plan_shaping, silhouette, spherical_aggregate
+from pipeline.protocol.shaping import SIDES, gap_widths, landmarks, plan_shaping, spherical_aggregate
 
 C = load_constants()
 
@@ -35,8 +35,8 @@ def test_every_constant_cites_the_thesis_or_says_it_is_not_there():
     assert C["donors.animal_caps_pooled"] == 5 and C["build.well_diameter_um"] == 1000
     assert C["build.healing_time_h"] == 1 and C["build.healing_temperature_C"] == 22
     assert C["cells.cell_diameter_um"] == 30 and C["build.electrode_tip_um"] == 13
-    assert C["donors.cells_per_heart_field"] is None
-    assert "Not in the thesis" in C.cite("donors.cells_per_heart_field")
+    assert C["donors.cells_per_heart_field"] == 2500
+    assert "Not stated in the thesis" in C.cite("donors.cells_per_heart_field")
 
 
 def test_bad_constant_names_file_and_field(tmp_path):
@@ -80,15 +80,61 @@ def test_scale_volumes_and_cell_counts_follow_from_constants():
     assert b.body_cells == round(80 * per_voxel)
     assert b.contractile_cells == round(8 * per_voxel)
     assert b.aggregate_cells == round(plan.shaping.aggregate.mask.sum() * per_voxel)
-    stacked, diss = b.donors
+    d = b.donors
+    assert d.method == "stacked"
     # stacked: the thesis's 2 caps + 1 heart field unless more cells are needed
-    caps_needed = math.ceil((b.aggregate_cells - b.contractile_cells) / 2000)
-    assert stacked.caps_per_organism == max(2, caps_needed)
-    assert stacked.heart_fields_per_organism == 1
-    assert diss.caps_per_organism == caps_needed
+    epi = round((plan.shaping.aggregate.volume_um3 - 8 * vv) * per_voxel / vv)
+    assert d.epidermis_cells == epi and d.cardiac_cells == b.contractile_cells
+    assert d.caps_per_organism == max(2, math.ceil(epi / 2000))
+    assert d.heart_fields_per_organism == math.ceil(b.contractile_cells / 2500)
     # batch of 6 organisms (S9.1) with the 50 % margin, rounded up
-    assert stacked.caps_total == math.ceil(stacked.caps_per_organism * 6 * 1.5)
-    assert stacked.tdtomato_embryos == 9
+    assert d.caps_total == math.ceil(d.caps_per_organism * 6 * 1.5)
+    assert d.cardiac_donor_embryos == 9 and d.epidermis_donor_embryos == d.caps_total
+
+
+def _budget_of(body, method="stacked"):
+    from pipeline.protocol.plan import MethodChoice, budget_rows
+    plan = make_plan(make_design(body, id="b"), C, method=MethodChoice(method))
+    return plan, {r[0]: r for r in budget_rows(plan)}
+
+
+@pytest.mark.parametrize("method", ["stacked", "dissociated"])
+@pytest.mark.parametrize("kind", ["all-passive", "all-contractile", "mixed"])
+def test_material_budget_adds_up_from_the_tissue_volumes(kind, method):
+    """Epidermis cells = (aggregate - contractile volume) x density, cardiac
+    cells = contractile volume x density; caps and heart fields follow from
+    each with its own basis (Fig. S18, 7.4)."""
+    body = np.ones((6, 6, 4), np.int8)
+    if kind == "all-contractile":
+        body[:] = 2
+    elif kind == "mixed":
+        body[1:5, 1:5, 1:3] = 2
+    plan, rows = _budget_of(body, method)
+    b, d = plan.budget, plan.budget.donors
+    rho = b.cells_per_um3
+    v_c = (body == 2).sum() * plan.scale.voxel_volume_um3
+    assert d.method == method
+    assert d.cardiac_cells == round(v_c * rho)
+    assert d.epidermis_cells == round((plan.shaping.aggregate.volume_um3 - v_c) * rho)
+    caps = math.ceil(d.epidermis_cells / 2000)
+    assert d.caps_per_organism == (max(2, caps) if method == "stacked" else caps)
+    assert d.heart_fields_per_organism == math.ceil(d.cardiac_cells / 2500)
+    assert d.heart_fields_total == math.ceil(d.heart_fields_per_organism * 6 * 1.5)
+    if kind == "all-passive":
+        assert d.cardiac_cells == 0 and d.heart_fields_per_organism == 0 and d.cardiac_donor_embryos == 0
+        assert "no contractile tissue" in rows["heart fields per organism"][3]
+    if kind == "all-contractile":        # the epidermis is only the tissue that shaping removes
+        assert d.epidermis_cells == b.removed_cells + (b.body_cells - b.contractile_cells)
+        assert d.heart_fields_per_organism > 1
+    # every row its own basis: caps from epidermis cells, heart fields from cardiac cells
+    caps_b, hf_b = rows["animal caps per organism"][3], rows["heart fields per organism"][3]
+    assert caps_b != hf_b
+    assert f"{d.epidermis_cells} epidermis cells" in caps_b
+    if d.cardiac_cells:
+        assert f"{d.cardiac_cells} cardiac cells / 2500 cells per heart field" in hf_b
+    bases = [r[3] for r in rows.values()]
+    assert len(bases) == len(set(bases)), "two budget rows share a basis"
+    assert rows["epidermis-donor embryos to inject (Notch ICD + GFPIII)"][1] == str(d.caps_total)
 
 
 def test_thesis_scale_packing_reproduces_10000_cells_in_a_750um_sphere():
@@ -149,7 +195,10 @@ def test_dissociated_slices_count_cells_per_slice():
     from pipeline.protocol.plan import layer_rows
     rows = [r for r in layer_rows(plan) if r["method"] == "dissociated"]
     assert [r["contractile_cells_est"] for r in rows] == [0, round(4 * per), round(4 * per), 0, 0]
-    assert rows[0]["heal_after_h"] == "1" and rows[-1]["heal_after_h"] == ""
+    assert all(r["heal_after_h"] == "" for r in rows)             # cells re-aggregate instead (schedule)
+    stacked = [r for r in layer_rows(plan) if r["method"] == "stacked"]
+    # the stack heals once, after its last layer (7.4: "the three layers were allowed to heal for one hour")
+    assert [r["heal_after_h"] for r in stacked] == [""] * (len(stacked) - 1) + ["1"]
 
 
 # -- shaping -------------------------------------------------------------------
@@ -181,9 +230,123 @@ def test_removal_regions_plus_design_equal_the_aggregate(name, k):
     sub = agg.body[o[0]:o[0] + n[0], o[1]:o[1] + n[1], o[2]:o[2] + n[2]]
     assert np.array_equal(sub, body.repeat(k, 0).repeat(k, 1).repeat(k, 2))
     assert agg.body.sum() == sub.sum()
-    # outside-in, large first (enclosed voids last)
-    keys = [(c.side == "enclosed", c.min_depth_cells, -c.cells) for c in plan.cuts]
+    # trims first (dorsal, lateral, ventral), then features outside-in, large
+    # first, enclosed voids last
+    stages = [c.stage for c in plan.cuts]
+    assert stages == sorted(stages, key=["trim", "feature", "enclosed"].index)
+    trims = [c.approach for c in plan.cuts if c.stage == "trim"]
+    order = [n for n, *_ in SIDES]
+    assert trims == sorted(trims, key=order.index)
+    keys = [(c.min_depth_cells, -c.cells) for c in plan.cuts if c.stage == "feature"]
     assert keys == sorted(keys)
+
+
+def _random_designs(n=6, seed=11):
+    from pipeline.lattice import largest_component
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        b = (rng.random((6, 5, 5)) < 0.7).astype(np.int8)
+        b[rng.random(b.shape) < 0.3] *= 2
+        out.append(np.where(largest_component(b > 0), b, 0).astype(np.int8))
+    return out
+
+
+CUT_CASES = [(name, SHAPES[name]) for name in sorted(SHAPES)] + [
+    (f"random{i}", b) for i, b in enumerate(_random_designs())]
+
+
+@pytest.mark.parametrize("k", [1, 2])
+@pytest.mark.parametrize("name,body", CUT_CASES, ids=[n for n, _ in CUT_CASES])
+def test_a_cut_never_removes_tissue_the_design_keeps(name, body, k):
+    """Done in order, as written (trim planes relative to the centre, feature
+    regions from their approach side), the cuts leave exactly the design
+    (and any enclosed void, which is left alone)."""
+    plan = plan_shaping(body, 100.0, upsample_k=k)
+    agg = plan.aggregate
+    cell, centre = agg.cell_um, agg.centre
+    grid = np.indices(agg.mask.shape).astype(float)
+    tissue = agg.mask.copy()
+    for c in plan.cuts:
+        assert not (c.mask & agg.design).any(), f"cut {c.number} removes design tissue"
+        assert (c.mask <= tissue).all(), f"cut {c.number} removes tissue already gone"
+        if c.stage == "trim":
+            # the plane as printed: every design cell on the kept side, every cut cell beyond it
+            lo_um = (grid[c.axis] - centre[c.axis]) * cell          # lower face of each cell
+            hi_um = lo_um + cell
+            if c.sign > 0:
+                assert (hi_um[agg.design] <= c.plane_um + 1e-9).all()
+                assert (lo_um[c.mask] >= c.plane_um - 1e-9).all()
+            else:
+                assert (lo_um[agg.design] >= c.plane_um - 1e-9).all()
+                assert (hi_um[c.mask] <= c.plane_um + 1e-9).all()
+            # and it takes everything still there beyond the plane
+            beyond = (lo_um >= c.plane_um - 1e-9) if c.sign > 0 else (hi_um <= c.plane_um + 1e-9)
+            assert np.array_equal(c.mask, tissue & beyond)
+        elif c.stage == "feature":
+            # the way in from the approach side crosses no design tissue
+            d = np.moveaxis(agg.design, c.axis, 0)
+            blocked = (np.flip(np.cumsum(np.flip(d, 0), 0), 0) - d if c.sign > 0 else np.cumsum(d, 0) - d) > 0
+            assert not np.moveaxis(blocked, 0, c.axis)[c.mask].any(), f"cut {c.number} path crosses the design"
+        if c.stage != "enclosed":                  # a void cannot be carved: it stays
+            tissue &= ~c.mask
+    enclosed = np.zeros_like(tissue)
+    for c in plan.cuts:
+        if c.stage == "enclosed":
+            enclosed |= c.mask
+    assert np.array_equal(tissue, agg.design | enclosed), "after the cuts, more (or less) than the design is left"
+
+
+def test_trims_are_symmetric_about_the_centre_for_a_box():
+    plan = plan_shaping(np.ones((8, 6, 4), np.int8), 100.0)
+    planes = {c.approach: c.plane_um for c in plan.cuts if c.stage == "trim"}
+    assert planes["lateral +x"] == -planes["lateral -x"] == 400.0
+    assert planes["lateral +y"] == -planes["lateral -y"] == 300.0
+    assert planes["dorsal (+z)"] == -planes["ventral (-z)"] == 200.0
+    assert all(c.tool == "cautery" for c in plan.cuts)
+
+
+def test_landmarks_cardiac_patch_fixes_the_axis_or_a_nick_marks_it():
+    b = np.ones((8, 8, 4), np.int8)
+    b[5:7, 3:5, 1:3] = 2                         # patch 2 voxels toward +x of the centre
+    lm = landmarks(plan_shaping(b, 100.0), 100.0)
+    assert lm.axis_from_patch and lm.cardiac_angle_deg == pytest.approx(0.0)
+    assert lm.cardiac_centroid_um[:2] == pytest.approx((200.0, 0.0))
+    from pipeline.protocol.surgery import landmark_lines
+    assert "+x points along that line" in " ".join(landmark_lines(lm))
+    b2 = np.ones((8, 8, 4), np.int8)
+    b2[3:5, 5:7, 1:3] = 2                        # patch toward +y: +x is 90° clockwise from it
+    lm2 = landmarks(plan_shaping(b2, 100.0), 100.0)
+    assert lm2.cardiac_angle_deg == pytest.approx(90.0)
+    assert "+x points 90° clockwise from that line" in " ".join(landmark_lines(lm2))
+    b = np.ones((8, 8, 4), np.int8)
+    b[3:5, 3:5, 1:3] = 2                         # centred patch: choose +x and nick it
+    plan = plan_shaping(b, 100.0)
+    lm = landmarks(plan, 100.0)
+    assert not lm.axis_from_patch and lm.cardiac_angle_deg is None and lm.nick_cut is not None
+    cut = plan.cuts[lm.nick_cut - 1]
+    idx = tuple(int(v) for v in np.floor(np.array(lm.nick_um) / plan.aggregate.cell_um + plan.aggregate.centre))
+    assert cut.mask[idx], "the +x nick lies in tissue its cut removes"
+    assert lm.nick_um[0] > 0 and abs(lm.nick_um[1]) <= 100.0
+
+
+def test_each_cut_names_its_tool_and_the_setting_from_the_lab_constants(tmp_path):
+    from pipeline.protocol.surgery import cut_instruction
+    plan = plan_shaping(SHAPES["slot"], 100.0)
+    trim = next(c for c in plan.cuts if c.stage == "trim")
+    feat = next(c for c in plan.cuts if c.stage == "feature")
+    assert "MC-2010" in cut_instruction(trim, C) and "not given in the thesis" in cut_instruction(trim, C)
+    assert "Dumont 11241-30 #4" in cut_instruction(feat, C) and "sharpened" in cut_instruction(feat, C)
+    d = tmp_path / "p"
+    shutil.copytree(C.directory, d, ignore=shutil.ignore_patterns("*.md"))
+    doc = yaml.safe_load((d / "lab_constants.yaml").read_text())
+    doc["shaping"]["cautery_setting"]["value"] = "output 3, foot pedal pulses"
+    (d / "lab_constants.yaml").write_text(yaml.safe_dump(doc, allow_unicode=True))
+    assert "setting: output 3, foot pedal pulses" in cut_instruction(trim, load_constants(d))
+    doc["shaping"]["cautery_tool"]["value"] = 3
+    (d / "lab_constants.yaml").write_text(yaml.safe_dump(doc, allow_unicode=True))
+    with pytest.raises(ProtocolConfigError, match="shaping.cautery_tool.*must be text"):
+        load_constants(d)
 
 
 def test_aggregate_is_the_smallest_sphere_containing_the_design():
@@ -198,11 +361,12 @@ def test_aggregate_is_the_smallest_sphere_containing_the_design():
     plan = plan_shaping(plate, 10.0)
     assert plan.aggregate.mask.sum() == 9 + 5 + 5
     assert plan.aggregate.diameter_um == pytest.approx((2 * math.sqrt(2) + 1) * 10.0)
-    assert [(c.side, c.cells) for c in plan.cuts] == [("dorsal", 5), ("ventral", 5)]
+    assert [(c.stage, c.side, c.cells) for c in plan.cuts] == [("trim", "dorsal", 5), ("trim", "ventral", 5)]
     top, bottom = plan.cuts
-    assert top.min_um == (0.0, 0.0, 10.0) and top.max_um == (30.0, 30.0, 20.0)
-    assert top.centroid_um == pytest.approx((15.0, 15.0, 15.0))
-    assert bottom.min_um == (0.0, 0.0, -10.0) and bottom.depth_um == 10.0
+    # positions are µm from the aggregate centre (the plate's middle)
+    assert top.min_um == (-15.0, -15.0, 5.0) and top.max_um == (15.0, 15.0, 15.0)
+    assert top.centroid_um == pytest.approx((0.0, 0.0, 10.0)) and top.plane_um == 5.0
+    assert bottom.min_um == (-15.0, -15.0, -15.0) and bottom.plane_um == -5.0 and bottom.depth_um == 10.0
 
 
 def test_concavity_warnings_against_the_100um_limit():
@@ -230,37 +394,116 @@ def test_gap_widths_on_a_notch():
     assert g[2, 0, 1] == 1 and g[2, 0, 2] == 1 and np.isinf(g[0, 0, 0])
 
 
-def test_silhouettes_have_view_shapes_and_highlight_cuts():
-    plan = plan_shaping(SHAPES["slot"], 100.0)
-    sx, sy, sz = plan.aggregate.mask.shape
-    top, front, side = (silhouette(plan, v) for v in ("top", "front", "side"))
-    assert top["aggregate"].shape == (sx, sy) and front["aggregate"].shape == (sx, sz)
-    assert side["aggregate"].shape == (sy, sz)
-    # looking from dorsal onto the slot we see the slot's cut (no design on top of it)
-    assert (top["cut"] > 0).any() and (top["design"] > 0).any()
-    assert set(np.unique(top["cut"])) <= {0} | {c.number for c in plan.cuts}
-
-
 # -- schedule ------------------------------------------------------------------
 def test_schedule_order_and_temperatures_match_the_thesis():
-    steps = {s.id: s for s in build_schedule(C)}
-    order = [s.id for s in build_schedule(C)]
-    for a, b in [("inject", "animal_caps"), ("animal_caps", "heal"), ("heart_fields", "heal"),
-                 ("heal", "aggregate"), ("aggregate", "culture"), ("culture", "shaping"),
-                 ("shaping", "raise"), ("raise", "imaging")]:
-        assert order.index(a) < order.index(b), (a, b)
-    assert steps["inject"].stage == "4-cell" and steps["inject"].start_h == 0
-    assert steps["animal_caps"].stage == "9-10" and steps["animal_caps"].start_h == 24   # "Twenty four hours after injection"
-    assert steps["heart_fields"].stage == "23-24"
-    assert steps["heal"].duration_h == 1 and steps["heal"].temperature_C == 22
-    assert steps["aggregate"].duration_h == 24 and steps["aggregate"].temperature_C == 14
-    assert steps["shaping"].start_h - steps["aggregate"].start_h == 48                  # 48 h after re-aggregation
-    assert steps["shaping"].duration_h == 3
-    assert steps["culture"].temperature_C == 14 and steps["raise"].temperature_C == 14
-    assert "gentamicin" in steps["culture"].medium and "0.75x MMR" in steps["culture"].medium
-    assert steps["imaging"].temperature_C == 20
-    assert "370 pg" in steps["inject"].instructions
-    assert steps["shaping"].day == 3
+    for method in ("stacked", "dissociated"):
+        steps = {s.id: s for s in build_schedule(C, method)}
+        order = [s.id for s in build_schedule(C, method)]
+        assemble = "stack" if method == "stacked" else "place_cells"
+        for a, b in [("inject", "animal_caps"), ("animal_caps", assemble), ("heart_fields", assemble),
+                     (assemble, "culture"), ("culture", "shaping"), ("shaping", "raise"), ("raise", "imaging")]:
+            assert order.index(a) < order.index(b), (method, a, b)
+        assert steps["inject"].stage == "4-cell" and steps["inject"].start_h == 0
+        # "Twenty four hours after injection"
+        assert steps["animal_caps"].stage == "9-10" and steps["animal_caps"].start_h == 24
+        assert steps["heart_fields"].stage == "23-24"
+        assert steps["rear_epidermis_donors"].temperature_C == 14      # Notch ICD embryos at 14 °C
+        assert steps["rear_cardiac_donors"].temperature_C == 22        # tdTomato embryos at 22 °C
+        assert steps["shaping"].duration_h == 3 and steps["shaping"].day == 3
+        assert steps["culture"].temperature_C == 14 and steps["raise"].temperature_C == 14
+        assert "gentamicin" in steps["culture"].medium and "0.75x MMR" in steps["culture"].medium
+        assert steps["imaging"].temperature_C == 20
+        assert "370 pg" in steps["inject"].instructions
+    stacked = {s.id: s for s in build_schedule(C, "stacked")}
+    assert stacked["heal"].duration_h == 1 and stacked["heal"].temperature_C == 22    # 7.4, three layers
+    diss = {s.id: s for s in build_schedule(C, "dissociated")}
+    assert diss["reaggregate"].duration_h == 24 and diss["reaggregate"].temperature_C == 14
+    assert diss["shaping"].start_h - diss["reaggregate"].start_h == 48                 # 48 h after re-aggregation
+
+
+def test_each_build_method_has_its_own_timeline():
+    """One method, one timeline (S8.2): the stacked protocol never re-aggregates
+    a sphere and the dissociated one never stacks caps; a step shared by both
+    ('both') is the same step, at the same time, in both."""
+    st, di = build_schedule(C, "stacked"), build_schedule(C, "dissociated")
+    ids_st, ids_di = {s.id for s in st}, {s.id for s in di}
+    assert {"stack", "heal"} <= ids_st and not {"dissociate", "place_cells", "reaggregate"} & ids_st
+    assert {"dissociate", "place_cells", "reaggregate"} <= ids_di and not {"stack", "heal"} & ids_di
+    assert {s.method for s in st} == {"both", "stacked"} and {s.method for s in di} == {"both", "dissociated"}
+    for s in st:
+        if s.method == "both":
+            (t,) = [x for x in di if x.id == s.id]
+            assert (t.start_h, t.duration_h, t.temperature_C, t.medium, t.instructions) == (
+                s.start_h, s.duration_h, s.temperature_C, s.medium, s.instructions), s.id
+    # where the methods differ, each has its own variant of the step, marked with its method
+    for sid in ("culture", "shaping"):
+        a, b = (next(x for x in sch if x.id == sid) for sch in (st, di))
+        assert (a.method, b.method) == ("stacked", "dissociated") and a.source != b.source
+    # the plan follows the chosen method only
+    from pipeline.protocol.plan import MethodChoice, schedule_rows
+    for m in ("stacked", "dissociated"):
+        rows = schedule_rows(make_plan(make_design(sandwich(), id="s"), C, method=MethodChoice(m)))
+        assert {r["method"] for r in rows} == {"both", m}
+
+
+def test_schedule_temperature_is_a_number_or_empty():
+    for m in ("stacked", "dissociated"):
+        for s in build_schedule(C, m):
+            assert s.temperature_C is None or isinstance(s.temperature_C, float), s.id
+    from pipeline.protocol.plan import MethodChoice, schedule_rows
+    for r in schedule_rows(make_plan(make_design(sandwich(), id="s"), C, method=MethodChoice("stacked"))):
+        assert r["temperature_C"] == "" or float(r["temperature_C"]) == float(r["temperature_C"]), r
+        assert "notes" in r
+
+
+def _edited_schedule(tmp_path, edit):
+    d = tmp_path / "p"
+    shutil.copytree(C.directory, d, ignore=shutil.ignore_patterns("*.md"))
+    doc = yaml.safe_load((d / "schedule.yaml").read_text())
+    edit(doc)
+    (d / "schedule.yaml").write_text(yaml.safe_dump(doc, allow_unicode=True))
+    return d
+
+
+def test_text_in_the_temperature_column_is_rejected(tmp_path):
+    def edit(doc):
+        next(s for s in doc["steps"] if s["id"] == "rear_cardiac_donors")["temperature_C"] = "tdTomato 22; Notch ICD 14"
+    with pytest.raises(ProtocolConfigError, match=r"schedule.yaml: field 'steps\[2\].temperature_C'.*number"):
+        load_constants(_edited_schedule(tmp_path, edit))
+
+
+def test_a_shared_step_that_differs_between_methods_is_rejected(tmp_path):
+    """Moving the stacked shaping by an hour moves 'raise' in one method only:
+    then 'raise' is not one step of both methods."""
+    def edit(doc):
+        next(s for s in doc["steps"] if s["id"] == "shaping" and s["method"] == "stacked")["offset_h"] = 49
+    with pytest.raises(ProtocolConfigError, match=r"\(raise\).*starts at 76 h in the stacked and 75 h"):
+        load_constants(_edited_schedule(tmp_path, edit))
+
+
+# -- injections and imaging channels (7.4, S9.1) -------------------------------
+def test_every_imaging_channel_has_an_injected_reporter():
+    """The imaging plan's FITC (GFPIII, epidermis) and TRITC (tdTomato, cardiac)
+    channels (S9.1) each need their reporter injected into the donors of their
+    tissue, named in the day-0 instructions and listed among the reagents."""
+    channels = C.img("channels")
+    assert {v["reporter"] for v in channels.values()} == {"GFPIII", "tdTomato"}
+    inject = next(s for s in build_schedule(C, "stacked") if s.id == "inject")
+    reagents = " ".join(r["item"] for r in C.reagents if r["category"] == "biological")
+    for name, spec in channels.items():
+        cohorts = [co for co in C.injections if co["tissue"] == spec["tissue"]]
+        assert any(m["name"] == spec["reporter"] for co in cohorts for m in co["mrnas"]), name
+        assert spec["reporter"] in inject.instructions and spec["reporter"] in reagents
+    # and the cilia suppressor still goes into the epidermis (S8.1)
+    epi = next(co for co in C.injections if co["tissue"] == "passive")
+    assert [m["name"] for m in epi["mrnas"]] == ["Notch ICD", "GFPIII"]
+
+
+def test_a_channel_without_an_injected_reporter_is_an_error(tmp_path):
+    def edit(doc):
+        doc["injections"][0]["mrnas"] = [m for m in doc["injections"][0]["mrnas"] if m["name"] != "GFPIII"]
+    with pytest.raises(ProtocolConfigError, match=r"imaging.yaml: field 'channels.FITC.reporter'.*'GFPIII'"):
+        load_constants(_edited_schedule(tmp_path, edit))
 
 
 def test_reagents_quote_the_thesis_media():

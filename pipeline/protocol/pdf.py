@@ -25,10 +25,12 @@ from fpdf.enums import XPos, YPos
 
 from pipeline.io import atomic_path
 from pipeline.protocol import figures
-from pipeline.protocol.imaging_plan import (IMAGE_NAME, LAB_DATA_ROOT, METADATA_FILE, ORGANISM_DIR, TRACK_COLUMNS,
-                                            TRACK_NAME)
+from pipeline.protocol.imaging_plan import COMPOSITE, METADATA_FILE, TRACK_COLUMNS
 from pipeline.protocol.layering import CARDIAC, EPIDERMIS
 from pipeline.protocol.plan import METHOD_LETTERS, METHOD_SECTIONS, METHOD_TITLES, ProtocolPlan, budget_rows
+from pipeline.protocol.provenance import provenance_lines
+from pipeline.protocol.schedule import dose_text
+from pipeline.protocol.surgery import cut_instruction, landmark_lines, tool_setting, where_text
 
 #: fixed creation date -> same plan, same PDF bytes (thesis publication, PNAS 2020-01-13)
 CREATION_DATE = _dt.datetime(2020, 1, 13, tzinfo=_dt.timezone.utc)
@@ -106,6 +108,12 @@ class ProtocolPDF(FPDF):
         if self.get_y() + height > self.page_break_trigger:
             self.add_page()
 
+    def check_height(self, text: str, indent: float = 0.0, size: float = 8.5) -> float:
+        """Height (mm) that :meth:`check` will use for this text."""
+        self.set_font("DejaVu", "", size)
+        lines = self.multi_cell(self.epw - indent - 5, 4.4, text, align="L", dry_run=True, output="LINES")
+        return 4.4 * len(lines) + 0.6
+
     def check(self, text: str, indent: float = 0.0, size: float = 8.5) -> None:
         """A checkbox line: an empty square to tick, then the step text."""
         self.set_font("DejaVu", "", size)
@@ -113,7 +121,7 @@ class ProtocolPDF(FPDF):
         x, y = self.l_margin + indent, self.get_y()
         self.rect(x, y + 0.6, 3.2, 3.2)
         self.set_xy(x + 5, y)
-        self.multi_cell(self.epw - indent - 5, 4.4, text, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+        self.multi_cell(self.epw - indent - 5, 4.4, text, align="L", new_x=XPos.LMARGIN, new_y=YPos.NEXT)
         self.ln(0.6)
 
     def table_rows(self, header: list[str], rows: list[list], widths: tuple, size: float = 7.0,
@@ -162,9 +170,9 @@ def render_pdf(plan: ProtocolPlan, path: Path, design_source: str = "") -> int:
     with tempfile.TemporaryDirectory(prefix="xenoloop-protocol-") as tmp:
         tmpd = Path(tmp)
         img = figures.render_design(plan.body, tmpd / "design.png", plan.scale.um_per_voxel)
-        for width in (170, 140, 110, 80):   # keep the front page on one page (long provenance)
+        for width, size in FRONT_LAYOUTS:   # keep the front page on one page if it stays readable
             pdf = ProtocolPDF(plan.design.id, stamp, plan.build_method)
-            _front(pdf, plan, img, width, design_source)
+            _front(pdf, plan, img, width, design_source, size)
             if pdf.page_no() == 1:
                 break
         _budget(pdf, plan)
@@ -179,7 +187,13 @@ def render_pdf(plan: ProtocolPlan, path: Path, design_source: str = "") -> int:
     return pdf.pages_count
 
 
-def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source: str) -> None:
+#: (3-D picture width [mm], table font [pt]) tried in turn for the front page:
+#: below ~150 mm the picture's µm labels get too small to read and below 7 pt
+#: the table, so a very long front page spills onto page 2 instead
+FRONT_LAYOUTS = ((180, 7.5), (165, 7.5), (150, 7.5), (150, 7.0))
+
+
+def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source: str, size: float = 7.5) -> None:
     pdf.add_page()
     pdf.set_font("DejaVu", "B", 18)
     pdf.multi_cell(0, 9, "Realizability protocol", new_x=XPos.LMARGIN, new_y=YPos.NEXT)
@@ -204,13 +218,8 @@ def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source
         pdf.ln(2)
     _method_box(pdf, plan)
     pdf.picture(img, width)
-    prov = plan.design.provenance or {}
-    rows = [["design id", plan.design.id], ["design file", source or (plan.design.source or "")],
-            ["cycle", str(plan.cycle)]]
-    for k in sorted(prov):
-        v = prov[k]
-        text = str(v)
-        rows.append([f"provenance.{k}", text if len(text) <= 110 else text[:107] + "…"])
+    rows = [["design", f"{plan.design.id} ({source or plan.design.source or 'no file'}), cycle {plan.cycle}"]]
+    rows += [[label, text] for label, text in provenance_lines(plan.design.provenance or {})]
     rows.append(["build orientation", plan.orientation])
     rows.append(["build method", f"{plan.method.title} (section {plan.method.section}); chosen by "
                                  f"{plan.method.why_short()}"])
@@ -220,26 +229,24 @@ def _front(pdf: ProtocolPDF, plan: ProtocolPlan, img: Path, width: float, source
     if plan.verdict.notes:
         rows.append(["build filter", "; ".join(plan.verdict.notes)])
     rows.append(["buildability (B1 layers, B3 passive)", "buildable" if not plan.verdict.failed
-                 else "; ".join(plan.verdict.reasons)])
+                 else f"{plan.verdict.stamp()}: the reasons are in the box above"])
     b, sc = plan.budget, plan.scale
-    rows += [["scale", f"{sc.um_per_voxel:.2f} µm per voxel (longest axis {sc.body_length_um:g} µm at cutting)"],
-             ["body", f"{b.n_voxels} voxels, {b.passive_fraction:.0%} passive / {b.contractile_fraction:.0%} "
-                      f"contractile, ≈{b.body_cells} cells"],
-             ["aggregate", f"{b.aggregate_diameter_um:.0f} µm sphere, ≈{b.aggregate_cells} cells; "
-                           f"{len(plan.shaping.cuts)} cuts"],
-             ["stacked layers", f"{len(plan.bands)} bands ventral → dorsal"
-                                + (" (the method to follow)" if plan.build_method == "stacked" else " (alternative)")],
-             ["dissociated cells", f"{len(plan.slices)} slices ventral → dorsal"
-                                   + (" (the method to follow)" if plan.build_method == "dissociated"
-                                      else " (alternative)")]]
-    pdf.table_rows(["item", "value"], rows, (45, 135), size=7.5)
+    follow = {m: "the method to follow" if m == plan.build_method else "alternative"
+              for m in ("stacked", "dissociated")}
+    nb = len(plan.bands)
+    rows += [["scale and body", f"{sc.um_per_voxel:.2f} µm per voxel (longest axis {sc.body_length_um:g} µm at "
+                                f"cutting); {b.n_voxels} voxels, {b.passive_fraction:.0%} passive / "
+                                f"{b.contractile_fraction:.0%} contractile, ≈{b.body_cells} cells"],
+             ["shaping start", f"{plan.start.name}, at least {b.aggregate_diameter_um:.0f} µm across, "
+                               f"≈{b.aggregate_cells} cells; {len(plan.shaping.cuts)} cuts (section 6)"],
+             ["layering", f"stacked: {nb} band{'s' if nb != 1 else ''} ventral → dorsal ({follow['stacked']}); "
+                          f"dissociated: {len(plan.slices)} slices ({follow['dissociated']})"]]
+    pdf.table_rows(["item", "value"], rows, (45, 135), size=size)
     follow = {m: " [follow]" if m == plan.build_method else " [alternative]" for m in ("stacked", "dissociated")}
-    pdf.para("Contents: 1 front page · 2 scale and material budget · 3 schedule · 4 layering (a) stacked "
-             f"tissue layers{follow['stacked']} · 5 layering (b) dissociated cells{follow['dissociated']} · "
-             "6 shaping (cautery) plan · 7 media, reagents, "
-             "tools, imaging equipment · 8 imaging and tracking plan. Tick each box as the step is done. "
-             "Coordinates are µm from the lower corner of the design's bounding box; z = 0 is the ventral "
-             "surface (the side resting on the dish).", size=7.5, h=3.8)
+    pdf.para(f"Contents: 2 budget · 3 schedule · 4 layering (a) stacked{follow['stacked']} · 5 layering (b) "
+             f"dissociated{follow['dissociated']} · 6 shaping · 7 reagents, tools · 8 imaging. Tick each box when "
+             "done. Layer positions: µm from the design's lower corner (z = 0 ventral, on the dish); cut "
+             "positions: µm from the centre of the tissue being shaped.", size=7.5, h=3.8)
 
 
 TEAL = (0, 110, 100)
@@ -311,29 +318,57 @@ def _budget(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
         pdf.para("Note: " + n, size=8)
 
 
+def _deg(t: float | None) -> str:
+    return "" if t is None else f"{t:g} °C"
+
+
 def _schedule(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
     pdf.add_page()
-    pdf.h1("3  Schedule (day 0 = mRNA injection)")
+    pdf.h1(f"3  Schedule: {plan.method.title} (day 0 = mRNA injection)")
+    pdf.para(f"The timeline of the {plan.method.title} method only (S8.2); steps marked 'both' are the same in "
+             "either method. An empty temperature is not given in the thesis (see the step's note).", size=8)
+    d = plan.budget.donors
+    need = {"passive": (d.caps_total, "animal caps"), "contractile": (d.heart_fields_total, "heart fields")}
+    rows = []
+    for co in plan.constants.injections:
+        n, what = need[co["tissue"]]
+        rows.append([co["cohort"], f"{co['donor_tissue']} ({co['tissue']} tissue)",
+                     "; ".join(f"{m['name']} {dose_text(m['dose_pg'])}" for m in co["mrnas"]),
+                     "; ".join(m["purpose"] for m in co["mrnas"]),
+                     f"{n}" + (f" (one per {what[:-1]})" if n else " (none needed)")])
+    pdf.h2("Injections at the 4-cell stage")
+    pdf.table_rows(["cohort", "donor tissue", "mRNA per embryo", "what for", "embryos to inject"], rows,
+                   (24, 34, 36, 58, 28), size=6.8)
     rows = []
     for s in plan.schedule:
-        t = "" if s.temperature_C is None else f"{s.temperature_C} °C"
         dur = "" if s.duration_h is None else f"{s.duration_h:g} h"
-        rows.append([str(s.day), f"{s.start_h:g}", dur, s.title, s.stage or "", t, s.medium])
-    pdf.table_rows(["day", "start [h]", "duration", "step", "NF stage", "temperature", "medium"], rows,
-                   (9, 13, 15, 55, 22, 22, 44), size=6.8)
+        rows.append([str(s.day), f"{s.start_h:g}", dur, s.title, s.stage or "", _deg(s.temperature_C), s.medium,
+                     s.method])
+    pdf.h2("Timeline")
+    pdf.table_rows(["day", "start [h]", "duration", "step", "NF stage", "temperature", "medium", "method"], rows,
+                   (8, 12, 14, 47, 19, 21, 42, 17), size=6.8)
     day = None
     for s in plan.schedule:
         if s.day != day:
             day = s.day
             pdf.h2(f"Day {day}")
-        t = "" if s.temperature_C is None else f", {s.temperature_C} °C"
+        t = "" if s.temperature_C is None else f", {_deg(s.temperature_C)}"
         pdf.check(f"{s.title} (t = {s.start_h:g} h{t}). {s.instructions}")
+        if s.notes:
+            pdf.set_font("DejaVu", "", 7)
+            pdf.set_x(pdf.l_margin + 5)
+            pdf.multi_cell(pdf.epw - 5, 3.4, "Note: " + s.notes, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
         pdf.set_font("DejaVu", "", 6.5)
         pdf.set_text_color(90, 90, 90)
         pdf.set_x(pdf.l_margin + 5)
         pdf.multi_cell(pdf.epw - 5, 3.2, "Source: " + s.source, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
         pdf.set_text_color(0, 0, 0)
         pdf.ln(0.8)
+
+
+def _maps_width(n: int) -> float:
+    """PDF width of a row of n tissue maps at the figure's own size (100 %)."""
+    return min(figures.MAP_COLUMNS, n) * figures.MAP_WIDTH_IN * 25.4
 
 
 def _band_label(b) -> str:
@@ -348,8 +383,10 @@ def _stacked(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
     pdf.para("Stack tissue sheets from ventral (bottom, layer 1) to dorsal (S8.2, Fig. S6 B–C): epidermis "
              "layers are Notch ICD animal caps; cardiac progenitor tissue (tdTomato presumptive heart field) "
              "goes where the design is contractile, laid on the epidermis below it and covered by the next. "
-             f"Heal {c['build.healing_time_h']:g} h at {c['build.healing_temperature_C']:g} °C between layers. "
-             "Layers are bands of consecutive z-slices with the same tissues; positions in µm.")
+             f"Once all layers are placed, the stack heals {c['build.healing_time_h']:g} h at "
+             f"{c['build.healing_temperature_C']:g} °C (7.4: \"the three layers were allowed to heal for one hour\"). "
+             "Layers are bands of consecutive z-slices with the same tissues; positions in µm from the lower "
+             "corner of the design's bounding box.")
     rows = []
     for b in plan.bands:
         rows.append([str(b.index), f"{b.z_first}–{b.z_last}", f"{b.thickness_vox}", _um(b.thickness_um),
@@ -363,17 +400,15 @@ def _stacked(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
     img = figures.band_maps(plan.bands, plan.scale.um_per_voxel, tmp / "bands.png",
                             [f"layer {b.index}: {_band_label(b)}" for b in plan.bands])
     pdf.para("Top views (seen from dorsal, x → right, y ↑): cyan = epidermis, red = cardiac tissue.", size=7.5)
-    pdf.picture(img, min(180, 45 * min(4, len(plan.bands))))
+    pdf.picture(img, _maps_width(len(plan.bands)))
     pdf.h2("Steps")
     for i, b in enumerate(plan.bands):
         what = {EPIDERMIS: "an animal cap (epidermis)", CARDIAC: "presumptive heart-field tissue"}.get(
             b.tissue, "heart-field tissue at the red positions, surrounded by animal-cap epidermis")
         pdf.check(f"Layer {b.index} ({'ventral' if i == 0 else 'dorsal' if i == len(plan.bands) - 1 else 'middle'}): "
                   f"place {what}, {b.thickness_um:.0f} µm thick ({b.thickness_vox} voxel slices).")
-        if i < len(plan.bands) - 1:
-            pdf.check(f"Heal {c['build.healing_time_h']:g} h at {c['build.healing_temperature_C']:g} °C.", indent=6)
-    pdf.check(f"Final heal {c['build.healing_time_h']:g} h at {c['build.healing_temperature_C']:g} °C, then move to "
-              "the culture dish (schedule).")
+    pdf.check(f"Heal the stack {c['build.healing_time_h']:g} h at {c['build.healing_temperature_C']:g} °C, then "
+              "move it to the culture dish (schedule).")
 
 
 def _dissociated(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
@@ -383,7 +418,9 @@ def _dissociated(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
     c = plan.constants
     pdf.para(f"Dissociate caps and heart fields in Ca/Mg-free medium and place the cells slice by slice into a "
              f"{c['build.well_diameter_um'] / 1000:g} mm well by their design location (S8.2), ventral slice "
-             f"first. Cell counts are estimates ({plan.budget.cells_per_voxel:.1f} cells per voxel). Footprint "
+             f"first, one slice after another (Video S2: \"different cell types can be layer[ed] sequentially\"); "
+             "then they re-aggregate. Cell counts are estimates "
+             f"({plan.budget.cells_per_voxel:.1f} cells per voxel). Footprint "
              f"diagonal {plan.footprint_um:.0f} µm vs. well {c['build.well_diameter_um']:.0f} µm"
              f"{' — fits' if plan.footprint_um <= c['build.well_diameter_um'] else ' — DOES NOT FIT'}.")
     cpv = plan.budget.cells_per_voxel
@@ -395,46 +432,62 @@ def _dissociated(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
     labels = [f"slice {s.index} (z={s.z_first}): {int(round(s.passive_voxels * cpv))} P + "
               f"{int(round(s.contractile_voxels * cpv))} C cells" for s in plan.slices]
     img = figures.band_maps(plan.slices, plan.scale.um_per_voxel, tmp / "slices.png", labels)
-    pdf.picture(img, min(180, 45 * min(4, len(plan.slices))))
+    pdf.picture(img, _maps_width(len(plan.slices)))
     pdf.h2("Steps")
     for i, s in enumerate(plan.slices):
         pdf.check(f"Slice {s.index}: place ≈{int(round(s.passive_voxels * cpv))} epidermis and "
                   f"≈{int(round(s.contractile_voxels * cpv))} cardiac cells as in the map.")
-        if i < len(plan.slices) - 1:
-            pdf.check(f"Heal {c['build.healing_time_h']:g} h at {c['build.healing_temperature_C']:g} °C.", indent=6)
+    pdf.check("Leave the cells to re-aggregate (schedule: 24 h at 14 °C in the welled dish).")
+
+
+#: width of a cut's two-view picture: the figure's own width, so its text prints at its nominal size
+PICTURE_MM = figures.CUT_PICTURE_IN[0] * 25.4
+
+
+def _aspect(path: Path) -> float:
+    from PIL import Image
+    with Image.open(path) as im:
+        return im.size[1] / im.size[0]
 
 
 def _shaping(pdf: ProtocolPDF, plan: ProtocolPlan, tmp: Path) -> None:
     pdf.add_page()
     pdf.h1("6  Shaping (cautery) plan")
-    sh, c = plan.shaping, plan.constants
-    pdf.para(f"Start from the spherical re-aggregate ({sh.aggregate.diameter_um:.0f} µm diameter, "
-             f"≈{plan.budget.aggregate_cells} cells) 48 h after aggregation. Remove the tissue outside the design "
-             f"with microsurgery forceps and the MC-2010 micro cautery ({c['build.electrode_tip_um']:g} µm wire "
-             f"electrode), cut by cut in the order below (outside-in, large first); about "
-             f"{c['build.shaping_duration_h']:g} h (7.4). Plan resolution {sh.aggregate.cell_um:.1f} µm "
-             f"(upsample ×{sh.upsample}). Concavities below {sh.min_concavity_um:.0f} µm close (Fig. S7). "
-             "Positions in µm from the design's lower corner (negative = outside the design's box).")
+    sh, c, st = plan.shaping, plan.constants, plan.start
+    when = "" if st.start_h is None else f" at t = {st.start_h:g} h (day {int(st.start_h // 24)}, schedule)"
+    pdf.para(f"Start{when} from {st.description}. Carve the design out of it cut by cut in the order below: "
+             f"first trim the rough shape flat with the cautery, then sculpt the features with the forceps "
+             f"(Video S2); about {c['build.shaping_duration_h']:g} h (7.4). Concavities below "
+             f"{sh.min_concavity_um:.0f} µm close again (Fig. S7). Plan resolution {sh.aggregate.cell_um:.1f} µm "
+             f"(upsample ×{sh.upsample}).")
+    pdf.h2("Landmarks: the centre and the +x axis")
+    for line in landmark_lines(plan.landmarks):
+        pdf.para(line, size=8)
     rows = []
     for cut in sh.cuts:
-        rows.append([str(cut.number), cut.approach, f"{cut.volume_um3 / 1e6:.2f}",
-                     f"{cut.min_um[0]:.0f}…{cut.max_um[0]:.0f}", f"{cut.min_um[1]:.0f}…{cut.max_um[1]:.0f}",
-                     f"{cut.min_um[2]:.0f}…{cut.max_um[2]:.0f}", f"{cut.depth_um:.0f}",
+        rows.append([str(cut.number), cut.stage, cut.approach, cut.tool or "–", where_text(cut),
+                     f"{cut.depth_um:.0f}", f"{cut.volume_um3 / 1e6:.2f}",
                      "–" if cut.concavity_um is None else f"{cut.concavity_um:.0f}", cut.warning or "ok"])
-    pdf.table_rows(["cut", "approach", "vol [10⁶ µm³]", "x [µm]", "y [µm]", "z [µm]", "depth [µm]",
-                    "gap [µm]", "warning"], rows, (9, 20, 16, 19, 19, 19, 14, 12, 54), size=6.4)
-    img = figures.silhouettes(sh, tmp / "silhouettes.png")
-    pdf.para("Silhouettes: grey = aggregate, cyan/red = design (tissue nearest the viewer, outlined), "
-             "coloured and numbered = cut regions.", size=7.5)
-    pdf.picture(img, 180)
-    pdf.h2("Steps")
+    pdf.h2("Cuts in order (positions in µm from the centre)")
+    pdf.table_rows(["cut", "stage", "from", "tool", "where", "depth [µm]", "vol [10⁶ µm³]", "gap [µm]",
+                    "warning"], rows, (8, 13, 17, 14, 62, 12, 13, 10, 33), size=6.4)
+    pdf.para("Tools and settings (protocols/lab_constants.yaml): cautery = "
+             f"{c['shaping.cautery_tool']}, setting {tool_setting(c, 'cautery')}; forceps = "
+             f"{c['shaping.forceps_tool']}, setting {tool_setting(c, 'forceps')}.", size=7.5)
+    pdf.h2("Steps: one picture per cut")
+    pdf.para("Each picture: left, the tissue seen from dorsal before the cut; right, a section through the "
+             "cut's centre. Cyan/red = tissue the design keeps (epidermis/cardiac), orange = what this cut removes "
+             "(hatched on the left: its whole extent, also where it lies over kept tissue), grey = what later "
+             "cuts remove, white = already removed; dotted = the aggregate before shaping, black line = the "
+             "design's outline, + = centre, arrow = +x, circle = cardiac patch centre, dashed = a trim's plane"
+             + ("; yellow = an enclosed void, which no cut reaches (it stays)."
+                if any(cut.stage == "enclosed" for cut in sh.cuts) else "."), size=7.5)
     for cut in sh.cuts:
-        txt = (f"Cut {cut.number} from {cut.approach}: remove {cut.volume_um3 / 1e6:.2f}×10⁶ µm³ at x "
-               f"{cut.min_um[0]:.0f}…{cut.max_um[0]:.0f}, y {cut.min_um[1]:.0f}…{cut.max_um[1]:.0f}, z "
-               f"{cut.min_um[2]:.0f}…{cut.max_um[2]:.0f} µm, up to {cut.depth_um:.0f} µm deep.")
-        if cut.warning:
-            txt += " WARNING: " + cut.warning
-        pdf.check(txt, size=7.8)
+        img = figures.cut_picture(sh, cut.number, tmp / f"cut{cut.number:02d}.png", plan.landmarks)
+        text = f"Cut {cut.number}. " + cut_instruction(cut, c)
+        pdf.ensure(pdf.check_height(text, size=7.8) + PICTURE_MM * _aspect(img) + 3)   # words + picture together
+        pdf.check(text, size=7.8)
+        pdf.picture(img, PICTURE_MM)
     pdf.check("Move to a clean 1% agarose dish with 10 ml 0.75x MMR + 5 µl gentamicin; raise at 14 °C.", size=7.8)
 
 
@@ -465,7 +518,9 @@ def _imaging(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
     pdf.add_page()
     ip = plan.imaging
     pdf.h1("8  Imaging and tracking plan")
-    ch = ", ".join(f"{k} ({v.get('reporter', '')}, {v['tissue']})" for k, v in ip.channels.items())
+    donors = {co["tissue"]: co["cohort"] for co in plan.constants.injections}
+    ch = ", ".join(f"{k} ({v.get('reporter', '')} in the {v['tissue']} tissue, injected into the "
+                   f"{donors.get(v['tissue'], '?')} on day 0)" for k, v in ip.channels.items())
     pdf.para(f"Build {len(ip.organisms)} organisms of this design. Image each live in {ip.medium} at "
              f"{ip.temperature_C:g} °C (Nikon SMZ-1500, QImaging Retiga 2000R): channels {ch}"
              f"{' plus an ImageJ composite' if ip.composite else ''}, in {len(ip.orientations)} orientations "
@@ -474,14 +529,24 @@ def _imaging(pdf: ProtocolPDF, plan: ProtocolPlan) -> None:
              f"transverse plane) of {ip.duration_s / 60:g} min at {ip.fps:g} fps and export raw x-y tracks "
              "(Noldus Ethovision 14) in µm. The transferability filter (S9) reads exactly these files.")
     pdf.h2("Where to save (the transfer stage reads this layout)")
-    lines = [f"{LAB_DATA_ROOT}/{ORGANISM_DIR.format(cycle=ip.cycle, organism='{organism}')}/",
-             f"    {METADATA_FILE}   (pre-filled template in lab_templates/; fill date, operator, um_per_px, "
-             "body_axis_deg)",
-             f"    images/{IMAGE_NAME}   channel = {', '.join(list(ip.channels) + (['composite'] if ip.composite else []))}",
-             f"    tracks/{TRACK_NAME}   orientation = upright | inverted; CSV columns {','.join(TRACK_COLUMNS)}"]
-    pdf.set_font("DejaVu", "", 7.2)
+    org = ip.organisms[0]
+    imgs = ip.image_entries(org)
+    tracks = ip.track_entries(org)
+    up = [t["file"] for t in tracks if t["orientation"] == "upright"]
+    inv = [t["file"] for t in tracks if t["orientation"] == "inverted"]
+    chans = ", ".join(list(ip.channels) + ([COMPOSITE] if ip.composite else []))
+    lines = [f"{ip.organism_dir(org)}/   (one folder per organism: {ip.organisms[0]} … {ip.organisms[-1]})",
+             f"    {METADATA_FILE}   pre-filled in lab_templates/; fill date, operator, um_per_px, body_axis_deg",
+             f"    {imgs[0]['fitc']}, {imgs[0]['tritc'].split('/')[-1]}, {imgs[0]['file'].split('/')[-1]}",
+             f"        … one set per orientation ({', '.join(ip.orientations)}); channels {chans}"]
+    if up:
+        lines.append(f"    {up[0]} … {up[-1].split('/')[-1]}   ({len(up)} upright runs)")
+    if inv:
+        lines.append(f"    {inv[0]} … {inv[-1].split('/')[-1]}   ({len(inv)} inverted runs)")
+    lines.append(f"        track CSV columns {','.join(TRACK_COLUMNS)} (µm, raw, unsmoothed)")
+    pdf.set_font("DejaVu", "", 7.6)
     for ln in lines:
-        pdf.multi_cell(0, 3.8, ln, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+        pdf.multi_cell(0, 4.0, ln, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
     pdf.ln(1)
     pdf.para("body_axis_deg: the angle (degrees, counter-clockwise) of the design's +x axis in the track's "
              "x-y frame, so the predicted heading can be compared (S9.1).", size=7.5)

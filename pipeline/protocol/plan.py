@@ -20,11 +20,13 @@ from pipeline.io import write_csv_atomic
 from pipeline.protocol.buildability import Verdict, check_design, orient_for_layering, read_build_filter
 from pipeline.protocol.constants import LabConstants
 from pipeline.protocol.imaging_plan import ImagingPlan, imaging_plan
-from pipeline.protocol.layering import (EPIDERMIS, MIXED, Band, crop_design, dissociated_slices,
+from pipeline.protocol.layering import (Band, crop_design, dissociated_slices,
                                         footprint_diagonal_um, map_text, stacked_bands)
 from pipeline.protocol.scale import MaterialBudget, Scale, cells_per_um3, design_scale, material_budget
 from pipeline.protocol.schedule import Step, build_schedule
-from pipeline.protocol.shaping import ShapingPlan, plan_shaping
+from pipeline.protocol.shaping import PATCH_AXIS_MIN_OFFSET_VOXELS, Landmarks, ShapingPlan, landmarks, plan_shaping
+from pipeline.protocol.start import ShapingStart, shaping_start
+from pipeline.protocol.surgery import cut_instruction, tool_text, where_text
 
 log = logging.getLogger("xenoloop.protocol")
 
@@ -119,6 +121,8 @@ class ProtocolPlan:
     printed_because: str = "Printed with --force."
     method: MethodChoice = field(default_factory=MethodChoice)
     constraints: list[dict] = field(default_factory=list)   # the constraints file, as this stage read it
+    start: ShapingStart | None = None    # the tissue when cautery begins (chosen method)
+    landmarks: Landmarks | None = None   # centre and +x axis the cuts are placed by
 
     @property
     def build_method(self) -> str:
@@ -151,8 +155,8 @@ def make_plan(design: Design, c: LabConstants, build_filter_csv: str | Path | No
     slices = dissociated_slices(body, sc.um_per_voxel)
     shaping = plan_shaping(body, sc.um_per_voxel, int(c["build.upsample"]),
                            float(c["scale.min_concavity_um"]), float(c["scale.concavity_warn_factor"]))
-    n_epi = sum(1 for b in bands if b.tissue in (EPIDERMIS, MIXED))
-    budget = material_budget(body, sc, shaping.aggregate.volume_um3, shaping.aggregate.diameter_um, n_epi, c)
+    budget = material_budget(body, sc, shaping.aggregate.volume_um3, shaping.aggregate.diameter_um,
+                             method.method, c)
     cyc = cycle if cycle is not None else design.provenance.get("cycle", 1)
     try:
         cyc = int(cyc)
@@ -165,12 +169,15 @@ def make_plan(design: Design, c: LabConstants, build_filter_csv: str | Path | No
                      + (" (dissociated is the build method chosen for this protocol)"
                         if method.method == "dissociated" else ""))
     notes.extend(budget.notes)
+    schedule = build_schedule(c, method.method)
     return ProtocolPlan(
         design=oriented, body=body, orientation=how, rotation=None if R is None else R.tolist(),
         verdict=verdict, constants=c, scale=sc, budget=budget, bands=bands, slices=slices,
-        shaping=shaping, schedule=build_schedule(c, method.method), reagents=list(c.reagents),
+        shaping=shaping, schedule=schedule, reagents=list(c.reagents),
         imaging=imaging_plan(design.id, cyc, c, build_method=method.method), cycle=cyc, footprint_um=foot,
-        notes=notes, method=method, constraints=list(constraints or []))
+        notes=notes, method=method, constraints=list(constraints or []),
+        start=shaping_start(method.method, budget, schedule),
+        landmarks=landmarks(shaping, PATCH_AXIS_MIN_OFFSET_VOXELS * sc.um_per_voxel))
 
 
 def _f(v: float | None, nd: int = 1) -> str:
@@ -191,7 +198,7 @@ def layer_rows(plan: ProtocolPlan) -> list[dict]:
     rows = []
     for method, items in (("stacked", plan.bands), ("dissociated", plan.slices)):
         for i, b in enumerate(items):
-            last = i == len(items) - 1
+            heal = method == "stacked" and i == len(items) - 1
             cmin, cmax, cc = b.cardiac_min_um, b.cardiac_max_um, b.cardiac_centroid_um
             rows.append({
                 "method": method, "chosen": "yes" if method == plan.build_method else "no",
@@ -206,44 +213,53 @@ def layer_rows(plan: ProtocolPlan) -> list[dict]:
                 "cardiac_z_min_um": _f(cmin and cmin[2]), "cardiac_z_max_um": _f(cmax and cmax[2]),
                 "cardiac_centroid_x_um": _f(cc and cc[0]), "cardiac_centroid_y_um": _f(cc and cc[1]),
                 "cardiac_centroid_z_um": _f(cc and cc[2]),
-                "heal_after_h": "" if last else f"{heal_h:g}", "heal_temperature_C": "" if last else f"{heal_t:g}",
+                # the stacked layers heal once, all together (7.4); dissociated cells re-aggregate instead
+                "heal_after_h": f"{heal_h:g}" if heal else "", "heal_temperature_C": f"{heal_t:g}" if heal else "",
                 "top_view_map": map_text(b.map)})
     return rows
 
 
-CUT_COLUMNS = ("cut", "side", "approach", "cells_lattice", "volume_um3", "cells_est", "fraction_of_removal",
-               "x_min_um", "x_max_um", "y_min_um", "y_max_um", "z_min_um", "z_max_um", "centroid_x_um",
-               "centroid_y_um", "centroid_z_um", "depth_um", "concavity_um", "warning", "lattice_cell_um")
+CUT_COLUMNS = ("cut", "stage", "side", "approach", "tool", "tool_setting", "plane_axis", "plane_from_centre_um",
+               "depth_um", "x_min_um", "x_max_um", "y_min_um", "y_max_um", "z_min_um", "z_max_um",
+               "centroid_x_um", "centroid_y_um", "centroid_z_um", "volume_um3", "cells_lattice", "cells_est",
+               "concavity_um", "warning", "where", "instruction", "lattice_cell_um")
 
 
 def cut_rows(plan: ProtocolPlan) -> list[dict]:
-    total = sum(c.cells for c in plan.shaping.cuts) or 1
+    """The cuts in the order the surgeon makes them; positions are µm from
+    the aggregate's centre along the marked axes (z up = dorsal)."""
     rho = cells_per_um3(plan.constants)
     out = []
     for c in plan.shaping.cuts:
+        tool, setting = tool_text(c, plan.constants)
         out.append({
-            "cut": c.number, "side": c.side, "approach": c.approach, "cells_lattice": c.cells,
-            "volume_um3": f"{c.volume_um3:.0f}", "cells_est": int(round(c.volume_um3 * rho)),
-            "fraction_of_removal": f"{c.cells / total:.3f}",
+            "cut": c.number, "stage": c.stage, "side": c.side, "approach": c.approach, "tool": tool,
+            "tool_setting": setting, "plane_axis": "xyz"[c.axis] if c.plane_um is not None else "",
+            "plane_from_centre_um": _f(c.plane_um), "depth_um": _f(c.depth_um),
             "x_min_um": _f(c.min_um[0]), "x_max_um": _f(c.max_um[0]), "y_min_um": _f(c.min_um[1]),
             "y_max_um": _f(c.max_um[1]), "z_min_um": _f(c.min_um[2]), "z_max_um": _f(c.max_um[2]),
             "centroid_x_um": _f(c.centroid_um[0]), "centroid_y_um": _f(c.centroid_um[1]),
-            "centroid_z_um": _f(c.centroid_um[2]), "depth_um": _f(c.depth_um), "concavity_um": _f(c.concavity_um),
-            "warning": c.warning, "lattice_cell_um": _f(plan.shaping.aggregate.cell_um, 3)})
+            "centroid_z_um": _f(c.centroid_um[2]), "volume_um3": f"{c.volume_um3:.0f}", "cells_lattice": c.cells,
+            "cells_est": int(round(c.volume_um3 * rho)), "concavity_um": _f(c.concavity_um),
+            "warning": c.warning, "where": where_text(c), "instruction": cut_instruction(c, plan.constants),
+            "lattice_cell_um": _f(plan.shaping.aggregate.cell_um, 3)})
     return out
 
 
 SCHEDULE_COLUMNS = ("step", "id", "day", "start_h", "end_h", "duration_h", "temperature_C", "stage_NF",
-                    "method", "medium", "title", "instructions", "source")
+                    "method", "medium", "title", "instructions", "notes", "source")
 
 
 def schedule_rows(plan: ProtocolPlan) -> list[dict]:
+    """The chosen build method's timeline; ``method`` says whether a step is
+    that method's own or shared by both (S8.2); ``temperature_C`` is a number
+    or empty (not given in the thesis; see ``notes``)."""
     return [{"step": s.number, "id": s.id, "day": s.day, "start_h": f"{s.start_h:g}",
              "end_h": "" if s.end_h is None else f"{s.end_h:g}",
              "duration_h": "" if s.duration_h is None else f"{s.duration_h:g}",
-             "temperature_C": "" if s.temperature_C is None else str(s.temperature_C),
+             "temperature_C": "" if s.temperature_C is None else f"{s.temperature_C:g}",
              "stage_NF": s.stage or "", "method": s.method, "medium": s.medium, "title": s.title,
-             "instructions": s.instructions, "source": s.source} for s in plan.schedule]
+             "instructions": s.instructions, "notes": s.notes, "source": s.source} for s in plan.schedule]
 
 
 REAGENT_COLUMNS = ("category", "item", "supplier", "catalog_number", "composition", "amount", "source")
@@ -257,41 +273,59 @@ BUDGET_COLUMNS = ("quantity", "value", "unit", "basis")
 
 
 def budget_rows(plan: ProtocolPlan) -> list[tuple]:
-    b, c, sc = plan.budget, plan.constants, plan.scale
+    """The material budget of the chosen build method, one row per quantity,
+    each with its own basis (Fig. S18, 7.4, S8.2)."""
+    b, c, sc, d = plan.budget, plan.constants, plan.scale, plan.budget.donors
     ext = sc.extent_um
+    rho_mm3 = b.cells_per_um3 * 1e9
+    cohort = {co["tissue"]: co for co in c.injections}
+
+    def inj(tissue: str) -> str:
+        co = cohort.get(tissue)
+        return "" if co is None else f" ({' + '.join(m['name'] for m in co['mrnas'])})"
+
+    margin = f"x {b.organisms} organisms x (1 + {b.safety_margin:g} margin), rounded up"
     rows = [
         ("build method", plan.build_method, "", f"follow layering section {plan.method.section} "
          f"({plan.method.title}); chosen by {plan.method.why_short()}; reason on the PDF's front page"),
         ("body length (longest axis)", f"{sc.body_length_um:g}", "um", f"scale.body_length_um: {c.cite('scale.body_length_um')}"),
         ("um per voxel", f"{sc.um_per_voxel:.2f}", "um", f"body length / {sc.extent_vox[sc.longest_axis]} voxels along {'xyz'[sc.longest_axis]}"),
-        ("body extent x", f"{ext[0]:.0f}", "um", f"{sc.extent_vox[0]} voxels"),
-        ("body extent y", f"{ext[1]:.0f}", "um", f"{sc.extent_vox[1]} voxels"),
-        ("body extent z (ventral to dorsal)", f"{ext[2]:.0f}", "um", f"{sc.extent_vox[2]} voxels"),
-        ("voxels (passive / contractile)", f"{b.n_voxels} ({b.n_passive} / {b.n_contractile})", "voxels", "design"),
-        ("body volume", f"{b.body_volume_um3 / 1e9:.4f}", "mm3", "voxels x voxel volume"),
-        ("passive volume", f"{b.passive_volume_um3 / 1e9:.4f}", "mm3", f"fraction {b.passive_fraction:.3f}"),
-        ("contractile volume", f"{b.contractile_volume_um3 / 1e9:.4f}", "mm3", f"fraction {b.contractile_fraction:.3f}"),
-        ("cells per voxel", f"{b.cells_per_voxel:.1f}", "cells",
-         f"packing {c['cells.packing_fraction']:g} / (pi/6 x {c['cells.cell_diameter_um']:g} um)^3 x voxel volume"),
+        ("body extent x", f"{ext[0]:.0f}", "um", f"{sc.extent_vox[0]} voxels along x x {sc.um_per_voxel:.2f} um"),
+        ("body extent y", f"{ext[1]:.0f}", "um", f"{sc.extent_vox[1]} voxels along y x {sc.um_per_voxel:.2f} um"),
+        ("body extent z (ventral to dorsal)", f"{ext[2]:.0f}", "um", f"{sc.extent_vox[2]} voxels along z x {sc.um_per_voxel:.2f} um"),
+        ("voxels (passive / contractile)", f"{b.n_voxels} ({b.n_passive} / {b.n_contractile})", "voxels", "the design"),
+        ("cell density", f"{rho_mm3:.0f}", "cells/mm3",
+         f"packing {c['cells.packing_fraction']:g} / (pi/6 x ({c['cells.cell_diameter_um']:g} um)^3): "
+         f"cells.packing_fraction, cells.cell_diameter_um (Video S2)"),
+        ("passive volume", f"{b.passive_volume_um3 / 1e9:.4f}", "mm3",
+         f"{b.n_passive} passive voxels x ({sc.um_per_voxel:.2f} um)^3; fraction {b.passive_fraction:.3f}"),
+        ("contractile volume", f"{b.contractile_volume_um3 / 1e9:.4f}", "mm3",
+         f"{b.n_contractile} contractile voxels x ({sc.um_per_voxel:.2f} um)^3; fraction {b.contractile_fraction:.3f}"),
         ("cells in the body (passive / contractile)", f"{b.body_cells} ({b.passive_cells} / {b.contractile_cells})",
-         "cells", f"thesis: about {c['cells.final_body_cells']:.0f} cells (Fig. S18)"),
+         "cells", f"volumes x cell density; thesis: about {c['cells.final_body_cells']:.0f} cells (Fig. S18)"),
         ("aggregate diameter", f"{b.aggregate_diameter_um:.0f}", "um",
-         "smallest lattice sphere holding the design; thesis 650-750 um (Video S2)"),
-        ("aggregate volume", f"{b.aggregate_volume_um3 / 1e9:.4f}", "mm3", f"{plan.shaping.aggregate.mask.sum()} lattice cells"),
-        ("aggregate cells", f"{b.aggregate_cells}", "cells", f"thesis: ~{c['cells.aggregate_cells']:.0f} (Fig. S18)"),
-        ("cells removed by shaping", f"{b.removed_cells}", "cells", "aggregate minus body"),
+         "smallest sphere holding the design (tissue at the start of shaping); thesis 650-750 um (Video S2)"),
+        ("aggregate volume", f"{b.aggregate_volume_um3 / 1e9:.4f}", "mm3",
+         f"{plan.shaping.aggregate.mask.sum()} lattice cells of ({plan.shaping.aggregate.cell_um:.2f} um)^3"),
+        ("aggregate cells", f"{b.aggregate_cells}", "cells",
+         f"aggregate volume x cell density; thesis: ~{c['cells.aggregate_cells']:.0f} (Fig. S18)"),
+        ("cells removed by shaping", f"{b.removed_cells}", "cells", "aggregate cells minus body cells"),
+        ("epidermis cells per organism", f"{d.epidermis_cells}", "cells",
+         "(aggregate volume - contractile volume) x cell density: the design's passive tissue plus all tissue "
+         "that shaping removes"),
+        ("cardiac cells per organism", f"{d.cardiac_cells}", "cells", "contractile volume x cell density"),
+        ("animal caps per organism", f"{d.caps_per_organism}", "caps", d.caps_basis),
+        ("heart fields per organism", f"{d.heart_fields_per_organism}", "heart fields", d.heart_fields_basis),
         ("organisms to build", f"{b.organisms}", "organisms", c.cite("donors.organisms_per_design")),
         ("safety margin", f"{b.safety_margin:g}", "fraction", c.cite("donors.safety_margin")),
+        ("animal caps total", f"{d.caps_total}", "caps", f"{d.caps_per_organism} caps {margin}"),
+        ("heart fields total", f"{d.heart_fields_total}", "heart fields",
+         f"{d.heart_fields_per_organism} heart fields {margin}"),
+        (f"epidermis-donor embryos to inject{inj('passive')}", f"{d.epidermis_donor_embryos}", "embryos",
+         f"one animal cap per embryo: {d.caps_total} caps"),
+        (f"cardiac-donor embryos to inject{inj('contractile')}", f"{d.cardiac_donor_embryos}", "embryos",
+         f"one presumptive heart field per embryo: {d.heart_fields_total} heart fields"),
     ]
-    for d in b.donors:
-        rows += [(f"{d.method}: animal caps per organism", f"{d.caps_per_organism}", "caps", d.basis),
-                 (f"{d.method}: heart fields per organism", f"{d.heart_fields_per_organism}", "heart fields", d.basis),
-                 (f"{d.method}: animal caps total (with margin)", f"{d.caps_total}", "caps",
-                  f"{d.caps_per_organism} x {b.organisms} x (1 + {b.safety_margin:g}), rounded up"),
-                 (f"{d.method}: heart fields total (with margin)", f"{d.heart_fields_total}", "heart fields",
-                  f"{d.heart_fields_per_organism} x {b.organisms} x (1 + {b.safety_margin:g}), rounded up"),
-                 (f"{d.method}: Notch ICD embryos to inject", f"{d.notch_icd_embryos}", "embryos", "one animal cap per embryo"),
-                 (f"{d.method}: tdTomato embryos to inject", f"{d.tdtomato_embryos}", "embryos", "one heart field per embryo")]
     return rows
 
 
