@@ -18,7 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("stages.simulate", "simulate design files (batched) and print JSON results"),
     "evolve": ("stages.evolve", "run one AFPO trial over CPPN genomes (S4, S5.1)"),
     "champions": ("stages.evolve", "gather run champions into champions.csv + designs/"),
-    "upscale": ("stages.evolve", "re-express a design's genome on a k-times finer lattice (Fig. S18)"),
+    "upscale": ("stages.upscale", "a design on K-times finer lattices, simulated at each (S11, Fig. S18)"),
     "algorithm-check": ("stages.algorithm_check", "enumerate a tiny workspace and check AFPO finds the optimum (S5.4)"),
     "robustness": ("stages.robustness", "robustness filter: rank designs under phase noise (S7.1)"),
     "build-filter": ("stages.build_filter", "build filter B1-B3 and selection for build (S7.2, Fig. S4)"),
@@ -30,7 +30,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 #: the commands that simulate: each takes --backend/--threads (one choice,
 #: set once for the whole process, honoured by every simulate() call)
-SIMULATING = ("simulate", "evolve", "algorithm-check", "robustness", "transfer", "virtual-lab", "view")
+SIMULATING = ("simulate", "evolve", "upscale", "algorithm-check", "robustness", "transfer", "virtual-lab",
+              "view")
 #: kept for tools that list the stage modules
 STAGE_MODULES = list(dict.fromkeys(m for m, _ in COMMANDS.values()))
 

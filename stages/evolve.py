@@ -63,15 +63,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--cycle", type=int, default=None)
     c.set_defaults(func=main_champions)
 
-    u = sub.add_parser("upscale", help="re-express a design's genome on a k-times finer lattice (Fig. S18)",
-                       description="Sample the CPPN genome stored in a design file (extra field 'genome') "
-                                   "on a k-times finer lattice: geometry is preserved, behaviour need not be "
-                                   "(thesis S4.1, Fig. 7.2H, Fig. S18).")
-    u.add_argument("design", type=Path)
-    u.add_argument("--k", type=int, default=2, help="refinement factor (default 2)")
-    u.add_argument("--out", type=Path, required=True, help="output *.design.json")
-    u.set_defaults(func=main_upscale)
-
 
 def resolve_config(args: argparse.Namespace):
     cfg = load_config(args.config) if args.config else load_config(None)
@@ -114,18 +105,6 @@ def main(args: argparse.Namespace) -> int:
     log.info("seed %d: champion %s fitness %.5f (generation %d) -> %s", args.seed, res.champion.id,
              res.champion.provenance["fitness"], res.champion.provenance["generation"],
              Path(args.out) / "champion.design.json")
-    return 0
-
-
-def main_upscale(args: argparse.Namespace) -> int:
-    from pipeline.encoding.genotype import upscale_design
-
-    if args.k < 1:
-        raise ValueError(f"--k must be a positive integer, got {args.k}")
-    d = load_design(args.design)
-    big = upscale_design(d, args.k)
-    big.save(args.out)
-    log.info("%s: %s -> %s (%d -> %d voxels) -> %s", d.id, d.shape, big.shape, d.n_voxels, big.n_voxels, args.out)
     return 0
 
 

@@ -242,13 +242,15 @@ def test_snakemake_dry_run_lists_runs_and_gather():
 def test_cli_upscale(tmp_path, capsys):
     run_evolution(replace(CFG, generations=1), 10, tmp_path / "r", simulate_fn=fake_simulate)
     src = tmp_path / "r" / "champion.design.json"
-    assert cli_main(["upscale", str(src), "--k", "3", "--out", str(tmp_path / "big.design.json")]) == 0
-    d, big = load_design(src), load_design(tmp_path / "big.design.json")
+    assert cli_main(["upscale", str(src), "--k", "3", "--no-simulate", "--out", str(tmp_path / "big")]) == 0
+    d = load_design(src)
+    big = load_design(tmp_path / "big" / f"{d.id}-x3.design.json")
     assert big.shape == (24, 24, 21)
     # centre sub-cells reproduce the coarse design (up to the fine lattice's own largest component)
     assert ((big.body[1::3, 1::3, 1::3] > 0) == (d.body > 0)).mean() > 0.95
     plain = tmp_path / "plain.design.json"
     from pipeline.design import make_design
     make_design(d.body, d.phase, id="plain").save(plain)
-    assert cli_main(["upscale", str(plain), "--out", str(tmp_path / "x.design.json")]) == 1
-    assert "genome" in capsys.readouterr().err
+    # a design without a genome is subdivided (each voxel into K^3)
+    assert cli_main(["upscale", str(plain), "--k", "2", "--no-simulate", "--out", str(tmp_path / "x")]) == 0
+    assert load_design(tmp_path / "x" / "plain-x2.design.json").n_voxels == 8 * d.n_voxels

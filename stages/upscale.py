@@ -1,0 +1,147 @@
+"""``xenoloop upscale``: a design on K-times finer lattices of the same
+physical size, simulated at every resolution (thesis S4.1, S11, Fig. S18).
+
+``xenoloop upscale DESIGN_OR_RUN_DIR --factor 2 3 --out DIR [--env water]
+[--seconds S] [--settle S] [--no-simulate]`` re-expresses the design's CPPN
+genome on each finer lattice (a design without a genome is subdivided, each
+voxel into K^3), with voxel edge L/K and every material constant per volume
+unchanged (``pipeline.upscale``), and writes to ``DIR``:
+
+* ``{id}-x{K}.design.json`` for every K (K = 1 is the design itself);
+* ``resolution.csv`` / ``resolution.md``: per K the lattice, voxels, surface
+  voxels, volume, dt, steps, displacement (m and body lengths), heading and
+  its change from K = 1, floor-contact fraction, stability and the wall time
+  per step (the S18 table);
+* ``fig_s18.png``: the design drawn at every resolution at the same physical
+  scale (Fig. S18 style), with its behaviour in the titles;
+* ``summary.json``.
+
+A run directory stands for its ``champion.design.json``. ``--k`` is the
+former spelling of ``--factor``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.design import CONTRACTILE, PASSIVE, Design, load_design
+from pipeline.io import atomic_path, write_csv_atomic, write_json_atomic, write_text_atomic
+from pipeline.sim import load_environment
+from pipeline.upscale import ResolutionRow, compare_resolutions, surface_voxels, upscale
+
+log = logging.getLogger("xenoloop.upscale")
+COLUMNS = list(ResolutionRow.__dataclass_fields__)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    u = sub.add_parser("upscale", help="a design on K-times finer lattices, simulated at each (S11, Fig. S18)",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    u.add_argument("design", type=Path, help="design file, or a run directory (its champion.design.json)")
+    u.add_argument("--factor", "--k", dest="factor", type=int, nargs="+", default=[2, 3],
+                   help="refinement factors K (default 2 3); K = 1 is always included")
+    u.add_argument("--out", type=Path, required=True, help="output directory")
+    u.add_argument("--env", default="water", help="land | water | ENV.yaml (the K = 1 environment)")
+    u.add_argument("--seconds", type=float, default=None, help="evaluation time (s); default the env's")
+    u.add_argument("--settle", type=float, default=None, help="settle time (s); default the env's")
+    u.add_argument("--no-simulate", action="store_true", help="only write the upscaled designs")
+    u.set_defaults(func=main)
+
+
+def _design_path(p: Path) -> Path:
+    return p / "champion.design.json" if p.is_dir() else p
+
+
+def main(args: argparse.Namespace) -> int:
+    for k in args.factor:
+        if k < 1:
+            raise ValueError(f"--factor must be positive integers, got {args.factor}")
+    src = _design_path(args.design)
+    d = load_design(src)
+    env = load_environment(args.env)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if args.no_simulate:
+        designs = [upscale(d, k, voxel_size=env.voxel_size) for k in sorted({1, *args.factor})]
+        rows = []
+    else:
+        designs, rows = compare_resolutions(d, env, args.factor, args.seconds, args.settle)
+    paths = []
+    for u in designs:
+        k = int(u.extra.get("upscale", 1))
+        paths.append(u.save(out / f"{d.id}-x{k}.design.json"))
+        log.info("%s x%d: %s, %d voxels (%d surface) -> %s", d.id, k, "x".join(map(str, u.shape)),
+                 u.n_voxels, surface_voxels(u.body), paths[-1])
+    if rows:
+        dicts = [r.to_dict() for r in rows]
+        write_csv_atomic(out / "resolution.csv", COLUMNS, dicts)
+        write_text_atomic(out / "resolution.md", resolution_markdown(rows))
+        for r in rows:
+            log.info("x%d: displacement %.4f m (%.2f body lengths), heading %.1f deg (%+.1f), contact %.3f, "
+                     "%.3f ms/step", r.factor, r.displacement_m, r.displacement_body_lengths, r.direction_deg,
+                     r.direction_change_deg, r.contact_fraction, r.ms_per_step)
+    render_fig_s18(out / "fig_s18.png", designs, rows)
+    write_json_atomic(out / "summary.json", {
+        "design": str(src), "id": d.id, "environment": env.name, "voxel_size": env.voxel_size,
+        "seconds": args.seconds if args.seconds is not None else env.eval_time,
+        "settle": args.settle if args.settle is not None else env.settle_time,
+        "designs": [str(p) for p in paths], "rows": [r.to_dict() for r in rows]}, indent=1)
+    return 0
+
+
+def resolution_markdown(rows: list[ResolutionRow]) -> str:
+    head = ("| K | lattice | voxels | surface | dt (s) | steps | displacement (m) | body lengths | heading (deg) "
+            "| heading change | contact fraction | ms / step | voxel-steps / s |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n")
+    return head + "".join(
+        f"| {r.factor} | {r.lattice} | {r.n_voxels} | {r.n_surface} | {r.dt_s:.3g} | {r.steps} "
+        f"| {r.displacement_m:.4f} | {r.displacement_body_lengths:.3f} | {r.direction_deg:.1f} "
+        f"| {r.direction_change_deg:+.1f} | {r.contact_fraction:.3f} | {r.ms_per_step:.3f} "
+        f"| {r.voxel_steps_per_s:.3g} |\n" for r in rows)
+
+
+def shaded(body: np.ndarray, elevation: float = 30.0, azimuth: float = -60.0, size: int = 320,
+           px_per_coarse_voxel: float = 22.0, factor: int = 1) -> np.ndarray:
+    """An RGB picture of the body at a fixed physical scale: passive
+    cyan/green, contractile red, faces shaded by orientation."""
+    from matplotlib.colors import to_rgb
+
+    from pipeline.imaging.render import render
+    from pipeline.protocol.figures import CONTRACTILE_RGB, PASSIVE_RGB
+
+    r = render(body, elevation, azimuth, size=(size, size), fit="scale", px_per_voxel=px_per_coarse_voxel / factor)
+    img = np.ones((size, size, 3))
+    light = np.array([0.85, 0.7, 0.95, 0.75, 1.0, 0.55])   # +x -x +y -y +z -z
+    for tissue, colour in ((PASSIVE, PASSIVE_RGB), (CONTRACTILE, CONTRACTILE_RGB)):
+        m = r.labels == tissue
+        img[m] = np.array(to_rgb(colour))[None, :] * light[r.normal[m]][:, None]
+    return img
+
+
+def render_fig_s18(path: Path, designs: list[Design], rows: list[ResolutionRow]) -> None:
+    """Fig. S18 style: the same design at every resolution, same scale."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    by_k = {r.factor: r for r in rows}
+    fig, axes = plt.subplots(1, len(designs), figsize=(3.2 * len(designs), 3.6), dpi=100, squeeze=False)
+    for ax, d in zip(axes[0], designs):
+        k = int(d.extra.get("upscale", 1))
+        ax.imshow(shaded(d.body, factor=k), interpolation="nearest")
+        ax.set_axis_off()
+        title = f"K = {k}: {'x'.join(map(str, d.shape))}, {d.n_voxels} voxels"
+        if k in by_k:
+            r = by_k[k]
+            title += (f"\n{r.displacement_m:.3f} m ({r.displacement_body_lengths:.2f} BL), "
+                      f"heading {r.direction_deg:.0f} deg\ncontact {r.contact_fraction:.2f}, "
+                      f"{r.ms_per_step:.2f} ms/step")
+        ax.set_title(title, fontsize=8)
+    fig.suptitle(f"{designs[0].id}: same genome, finer lattice, same physical size (S11, Fig. S18)", fontsize=9)
+    fig.tight_layout()
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, format="png")
+    plt.close(fig)
