@@ -101,6 +101,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--env", default="water")
     p.add_argument("--seconds", type=float, default=None, help="evaluation time (s); default the env's (10)")
     p.add_argument("--settle", type=float, default=None, help="settle time (s); default the env's (1)")
+    p.add_argument("--cache", type=Path, default=None,
+                   help="directory of enumerated scores to reuse (per workspace, pattern and settings)")
     p.add_argument("--out", type=Path, required=True)
     p.set_defaults(func=main)
 
@@ -130,10 +132,19 @@ def enumerate_designs(shape: tuple[int, int, int], min_contractile: int = 1) -> 
     return np.stack(list(seen.values()))
 
 
+#: designs per simulate() call while enumerating (memory bound; results do
+#: not depend on it: a design scores the same alone or in a batch)
+SCORE_CHUNK = 20000
+
+
 def score_designs(bodies: np.ndarray, phase: np.ndarray, env, seconds, settle, simulate_fn=simulate) -> np.ndarray:
-    designs = [Design(id=f"e{i}", body=b, phase=phase) for i, b in enumerate(bodies)]
-    res = simulate_fn(designs, env, seconds=seconds, settle=settle)
-    return np.array([float(r.displacement) if (r.stable and np.isfinite(r.displacement)) else 0.0 for r in res])
+    """Every design's S5.2 performance; an unstable run scores 0."""
+    out = []
+    for a in range(0, len(bodies), SCORE_CHUNK):
+        designs = [Design(id=f"e{i}", body=b, phase=phase) for i, b in enumerate(bodies[a:a + SCORE_CHUNK], a)]
+        res = simulate_fn(designs, env, seconds=seconds, settle=settle)
+        out += [float(r.displacement) if (r.stable and np.isfinite(r.displacement)) else 0.0 for r in res]
+    return np.array(out)
 
 
 @dataclass
@@ -246,9 +257,33 @@ def ws_name(shape: tuple[int, ...]) -> str:
     return "x".join(str(int(s)) for s in shape)
 
 
+def cached_scores(cache: Path | None, shape: tuple[int, int, int], pattern: int, bodies: np.ndarray, env,
+                  seconds, settle, simulate_fn=simulate) -> np.ndarray:
+    """Enumerated scores of one pattern, read from / written to ``cache``
+    (a directory; None: no cache). The file name fingerprints everything the
+    scores depend on: workspace, pattern, environment, evaluation and settle
+    times and the designs themselves."""
+    if cache is None:
+        return score_designs(bodies, pattern_phases(shape, pattern), env, seconds, settle, simulate_fn)
+    import hashlib
+    import json
+
+    h = hashlib.sha256(json.dumps([env.to_dict(), seconds, settle], default=str, sort_keys=True).encode())
+    h.update(bodies.tobytes())
+    path = Path(cache) / f"scores_{ws_name(shape)}_p{int(pattern)}_{h.hexdigest()[:16]}.npy"
+    if path.exists():
+        log.info("%s pattern %d: scores read from %s", ws_name(shape), pattern, path)
+        return np.load(path)
+    scores = score_designs(bodies, pattern_phases(shape, pattern), env, seconds, settle, simulate_fn)
+    Path(cache).mkdir(parents=True, exist_ok=True)
+    with atomic_path(path, suffix=".npy") as tmp:
+        np.save(tmp, scores)
+    return scores
+
+
 def check_workspace(shape, patterns, budget, algorithms, env, seconds=None, settle=None, population=50,
-                    seed=1, restart_every=pgpe.SGDRE_RESTART_EVERY, simulate_fn=simulate
-                    ) -> tuple[dict, list[dict], dict[str, np.ndarray], np.ndarray]:
+                    seed=1, restart_every=pgpe.SGDRE_RESTART_EVERY, simulate_fn=simulate,
+                    cache: Path | None = None) -> tuple[dict, list[dict], dict[str, np.ndarray], np.ndarray]:
     """Enumerate one workspace and run every algorithm on every pattern.
     Returns (summary, curve rows, scores per pattern, bodies)."""
     shape = tuple(int(s) for s in shape)
@@ -260,7 +295,7 @@ def check_workspace(shape, patterns, budget, algorithms, env, seconds=None, sett
     for p in patterns:
         phase = pattern_phases(shape, p)
         t = time.perf_counter()
-        scores = score_designs(bodies, phase, env, seconds, settle, simulate_fn)
+        scores = cached_scores(cache, shape, p, bodies, env, seconds, settle, simulate_fn)
         all_scores[f"pattern{p}"] = scores
         k = int(np.argmax(scores))
         opt = float(scores[k])
@@ -295,7 +330,7 @@ def check_workspace(shape, patterns, budget, algorithms, env, seconds=None, sett
 
 def run_check(shapes, patterns, budget, out: Path, env_name="water", seconds=None, settle=None,
               population=50, seed=1, algorithms=ALGORITHMS, restart_every=pgpe.SGDRE_RESTART_EVERY,
-              simulate_fn=simulate) -> dict:
+              simulate_fn=simulate, cache: Path | None = None) -> dict:
     """The whole check over one or more workspaces (module docstring)."""
     if shapes and isinstance(shapes[0], (int, np.integer)):
         shapes = [shapes]
@@ -311,7 +346,7 @@ def run_check(shapes, patterns, budget, out: Path, env_name="water", seconds=Non
     spaces, curves = [], []
     for shape in shapes:
         s, c, scores, bodies = check_workspace(shape, patterns, budget, algorithms, env, seconds, settle,
-                                               population, seed, restart_every, simulate_fn)
+                                               population, seed, restart_every, simulate_fn, cache)
         spaces.append(s)
         curves += c
         with atomic_path(out / f"enumeration_{ws_name(s['workspace'])}.npz", suffix=".npz") as tmp:
@@ -434,7 +469,7 @@ def main(args: argparse.Namespace) -> int:
         if any(s < 1 for s in ws):
             raise ValueError(f"--workspace must be positive, got {ws}")
     s = run_check(shapes, args.patterns, args.budget, args.out, args.env, args.seconds, args.settle,
-                  args.population, args.seed, args.algorithms, args.restart_every)
+                  args.population, args.seed, args.algorithms, args.restart_every, cache=args.cache)
     for r in table_rows(s):
         log.info("%s %-12s %d/%d found within %d evaluations (thesis: %s)", r["workspace"], r["algorithm"],
                  r["found"], r["of"], r["budget"],

@@ -170,3 +170,19 @@ def test_full_scale_2x2x2_paper_budget(tmp_path):
     """S5.4-5.5 at paper settings (10 s evaluations): ~5e8 voxel-steps."""
     s = run_check((2, 2, 2), [1, 2, 3, 4, 5], 10000, tmp_path)
     assert s["workspaces"][0]["found"]["afpo"] >= 4
+
+
+def test_cache_reuses_enumerated_scores(tmp_path):
+    calls = []
+
+    def counting(designs, env, seconds=None, settle=None):
+        calls.append(len(designs))
+        return rugged_simulate(designs, env)
+
+    a = run_check((2, 2, 1), [1, 2], 300, tmp_path / "a", simulate_fn=counting, cache=tmp_path / "c")
+    n = len(calls)
+    b = run_check((2, 2, 1), [1, 2], 300, tmp_path / "b", simulate_fn=counting, cache=tmp_path / "c")
+    assert n == 2 and len(calls) == n                       # nothing simulated the second time
+    assert a["workspaces"][0]["patterns"] == b["workspaces"][0]["patterns"]
+    run_check((2, 2, 1), [1], 300, tmp_path / "d", simulate_fn=counting, cache=tmp_path / "c", seconds=0.5)
+    assert len(calls) == n + 1                              # other settings: simulated again
