@@ -20,6 +20,16 @@ K-times finer lattice *of the same physical size* and says what changed:
   stable time step of the explicit integrator scales with L (``1 / (2 pi
   sqrt(E L / (rho L^3)))``), so dt becomes dt/K: the same fraction of the
   stable step; K times as many steps per simulated second.
+  Damping in the model is a ratio per voxel (zeta: a fraction of each
+  voxel's or bond's critical damping 2 sqrt(m k), m ~ L^3, k ~ L), so it
+  is not a constant per volume: with the ratios unchanged the global
+  (ground) damping of a body grows K-fold and its bond damping falls
+  K-fold. ``damping="per-volume"`` (the default) keeps the global damping
+  per volume by zeta_global / K; the bond damping stays critical per bond
+  (zeta_internal = 1), since an explicit integrator diverges when it is
+  raised above 1 (tried: K = 2 and 3 both go unstable), so that part of the
+  model remains resolution-dependent. ``damping="per-voxel"`` keeps both
+  ratios.
 * **behaviour and cost** (:func:`compare_resolutions`): each resolution
   simulated alone, with displacement, heading, floor-contact fraction and
   wall time per step. The cost per step grows with the voxel count n = K^3
@@ -51,6 +61,9 @@ from pipeline.sim import Environment, simulate
 
 #: Fig. S18 compares the evolved resolution with finer ones; K = 1, 2, 3 here
 DEFAULT_FACTORS = (1, 2, 3)
+#: how damping ratios follow the voxel size (module docstring)
+DAMPING_MODES = ("per-volume", "per-voxel")
+DEFAULT_DAMPING = "per-volume"
 
 
 def _check_factor(k: int) -> int:
@@ -97,13 +110,17 @@ def upscale(design: Design, k: int, voxel_size: float | None = None, id: str | N
     return out
 
 
-def scaled_environment(env: Environment, k: int) -> Environment:
+def scaled_environment(env: Environment, k: int, damping: str = DEFAULT_DAMPING) -> Environment:
     """``env`` with voxel edge L/k and dt/k, all constants per volume and
-    area unchanged (module docstring). k = 1 returns ``env`` itself."""
+    area unchanged, global damping per ``damping`` (module docstring). k = 1
+    returns ``env`` itself."""
     k = _check_factor(k)
+    if damping not in DAMPING_MODES:
+        raise ValueError(f"damping must be one of {DAMPING_MODES}, got {damping!r}")
     if k == 1:
         return env
-    return env.with_(voxel_size=env.voxel_size / k, dt=env.time_step / k, name=f"{env.name}-x{k}")
+    zg = env.zeta_global / k if damping == "per-volume" else env.zeta_global
+    return env.with_(voxel_size=env.voxel_size / k, dt=env.time_step / k, zeta_global=zg, name=f"{env.name}-x{k}")
 
 
 def surface_voxels(body: np.ndarray) -> int:
@@ -119,6 +136,7 @@ class ResolutionRow:
     lattice: str
     method: str
     voxel_size_m: float
+    zeta_global: float
     n_voxels: int
     n_surface: int
     volume_m3: float
@@ -154,7 +172,7 @@ def _angle_diff(a: float, b: float) -> float:
 
 def compare_resolutions(design: Design, env: Environment, factors: Sequence[int] = DEFAULT_FACTORS,
                         seconds: float | None = None, settle: float | None = None,
-                        simulate_fn: Callable = simulate, warm_up: bool = True
+                        simulate_fn: Callable = simulate, warm_up: bool = True, damping: str = DEFAULT_DAMPING
                         ) -> tuple[list[Design], list[ResolutionRow]]:
     """Upscale ``design`` by every factor and simulate each alone in the
     scaled environment; returns the designs and one row per factor (K = 1
@@ -166,7 +184,7 @@ def compare_resolutions(design: Design, env: Environment, factors: Sequence[int]
     rows: list[ResolutionRow] = []
     ref_dir = None
     for k, d in zip(ks, designs):
-        e = scaled_environment(env, k)
+        e = scaled_environment(env, k, damping)
         t = time.perf_counter()
         (r,) = simulate_fn([d], e, seconds=seconds, settle=settle)
         wall = time.perf_counter() - t
@@ -178,7 +196,7 @@ def compare_resolutions(design: Design, env: Environment, factors: Sequence[int]
         bl = body_length(d, L)
         rows.append(ResolutionRow(
             factor=k, lattice="x".join(map(str, d.shape)), method=d.extra.get("upscale_method", "identity"),
-            voxel_size_m=L, n_voxels=d.n_voxels, n_surface=surface_voxels(d.body), volume_m3=d.n_voxels * L ** 3,
+            voxel_size_m=L, zeta_global=e.zeta_global, n_voxels=d.n_voxels, n_surface=surface_voxels(d.body), volume_m3=d.n_voxels * L ** 3,
             dt_s=float(r.dt), steps=steps, displacement_m=float(r.displacement),
             displacement_body_lengths=float(r.displacement) / bl if bl else 0.0,
             direction_deg=direction, direction_change_deg=_angle_diff(direction, ref_dir),
@@ -188,5 +206,5 @@ def compare_resolutions(design: Design, env: Environment, factors: Sequence[int]
     return designs, rows
 
 
-__all__ = ["DEFAULT_FACTORS", "subdivide", "upscale", "scaled_environment", "surface_voxels", "ResolutionRow",
+__all__ = ["DEFAULT_FACTORS", "DAMPING_MODES", "DEFAULT_DAMPING", "subdivide", "upscale", "scaled_environment", "surface_voxels", "ResolutionRow",
            "compare_resolutions", "body_length"]

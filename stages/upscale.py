@@ -11,7 +11,8 @@ unchanged (``pipeline.upscale``), and writes to ``DIR``:
 * ``resolution.csv`` / ``resolution.md``: per K the lattice, voxels, surface
   voxels, volume, dt, steps, displacement (m and body lengths), heading and
   its change from K = 1, floor-contact fraction, stability and the wall time
-  per step (the S18 table);
+  per step (the S18 table); ``--damping`` says how the global damping
+  follows the voxel size (``pipeline.upscale``);
 * ``fig_s18.png``: the design drawn at every resolution at the same physical
   scale (Fig. S18 style), with its behaviour in the titles;
 * ``summary.json``.
@@ -31,7 +32,8 @@ import numpy as np
 from pipeline.design import CONTRACTILE, PASSIVE, Design, load_design
 from pipeline.io import atomic_path, write_csv_atomic, write_json_atomic, write_text_atomic
 from pipeline.sim import load_environment
-from pipeline.upscale import ResolutionRow, compare_resolutions, surface_voxels, upscale
+from pipeline.upscale import (DAMPING_MODES, DEFAULT_DAMPING, ResolutionRow, compare_resolutions, surface_voxels,
+                              upscale)
 
 log = logging.getLogger("xenoloop.upscale")
 COLUMNS = list(ResolutionRow.__dataclass_fields__)
@@ -47,6 +49,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     u.add_argument("--env", default="water", help="land | water | ENV.yaml (the K = 1 environment)")
     u.add_argument("--seconds", type=float, default=None, help="evaluation time (s); default the env's")
     u.add_argument("--settle", type=float, default=None, help="settle time (s); default the env's")
+    u.add_argument("--damping", choices=DAMPING_MODES, default=DEFAULT_DAMPING,
+                   help="global damping per volume (zeta_global / K, default) or the ratio per voxel unchanged")
     u.add_argument("--no-simulate", action="store_true", help="only write the upscaled designs")
     u.set_defaults(func=main)
 
@@ -68,7 +72,7 @@ def main(args: argparse.Namespace) -> int:
         designs = [upscale(d, k, voxel_size=env.voxel_size) for k in sorted({1, *args.factor})]
         rows = []
     else:
-        designs, rows = compare_resolutions(d, env, args.factor, args.seconds, args.settle)
+        designs, rows = compare_resolutions(d, env, args.factor, args.seconds, args.settle, damping=args.damping)
     paths = []
     for u in designs:
         k = int(u.extra.get("upscale", 1))
@@ -86,6 +90,7 @@ def main(args: argparse.Namespace) -> int:
     render_fig_s18(out / "fig_s18.png", designs, rows)
     write_json_atomic(out / "summary.json", {
         "design": str(src), "id": d.id, "environment": env.name, "voxel_size": env.voxel_size,
+        "damping": args.damping,
         "seconds": args.seconds if args.seconds is not None else env.eval_time,
         "settle": args.settle if args.settle is not None else env.settle_time,
         "designs": [str(p) for p in paths], "rows": [r.to_dict() for r in rows]}, indent=1)
@@ -140,8 +145,9 @@ def render_fig_s18(path: Path, designs: list[Design], rows: list[ResolutionRow])
                       f"heading {r.direction_deg:.0f} deg\ncontact {r.contact_fraction:.2f}, "
                       f"{r.ms_per_step:.2f} ms/step")
         ax.set_title(title, fontsize=8)
-    fig.suptitle(f"{designs[0].id}: same genome, finer lattice, same physical size (S11, Fig. S18)", fontsize=9)
-    fig.tight_layout()
+    how = "genome re-expressed" if "genome" in designs[0].extra else "voxels subdivided"
+    fig.suptitle(f"{designs[0].id}: finer lattices of the same physical size, {how} (S11, Fig. S18)", fontsize=9)
+    fig.tight_layout(rect=(0, 0, 1, 0.9))
     with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, format="png")
     plt.close(fig)

@@ -77,6 +77,11 @@ def test_scaled_environment_keeps_constants_per_volume():
         assert e.time_step == pytest.approx(env.time_step / 3)
         assert e.time_step / e.recommended_dt == pytest.approx(env.time_step / env.recommended_dt)
         assert e.eval_steps == pytest.approx(3 * env.eval_steps, abs=1)
+        # global damping per volume: zeta / K (or the per-voxel ratio unchanged)
+        assert e.zeta_global == pytest.approx(env.zeta_global / 3) and e.zeta_internal == env.zeta_internal
+        assert scaled_environment(env, 3, "per-voxel").zeta_global == env.zeta_global
+    with pytest.raises(ValueError, match="damping"):
+        scaled_environment(env, 2, "per-area")
 
 
 def test_subdivided_body_has_the_same_physical_size_in_the_simulator():
