@@ -98,11 +98,11 @@ def main(args: argparse.Namespace) -> int:
 
 
 def resolution_markdown(rows: list[ResolutionRow]) -> str:
-    head = ("| K | lattice | voxels | surface | dt (s) | steps | displacement (m) | body lengths | heading (deg) "
-            "| heading change | contact fraction | ms / step | voxel-steps / s |\n"
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n")
+    head = ("| K | lattice | voxels | surface | dt (s) | zeta_global | steps | displacement (m) | body lengths "
+            "| heading (deg) | heading change | contact fraction | ms / step | voxel-steps / s |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n")
     return head + "".join(
-        f"| {r.factor} | {r.lattice} | {r.n_voxels} | {r.n_surface} | {r.dt_s:.3g} | {r.steps} "
+        f"| {r.factor} | {r.lattice} | {r.n_voxels} | {r.n_surface} | {r.dt_s:.3g} | {r.zeta_global:.3g} | {r.steps} "
         f"| {r.displacement_m:.4f} | {r.displacement_body_lengths:.3f} | {r.direction_deg:.1f} "
         f"| {r.direction_change_deg:+.1f} | {r.contact_fraction:.3f} | {r.ms_per_step:.3f} "
         f"| {r.voxel_steps_per_s:.3g} |\n" for r in rows)

@@ -169,7 +169,10 @@ def test_cli_real_simulator_tiny_workspace(tmp_path):
 def test_full_scale_2x2x2_paper_budget(tmp_path):
     """S5.4-5.5 at paper settings (10 s evaluations): ~5e8 voxel-steps."""
     s = run_check((2, 2, 2), [1, 2, 3, 4, 5], 10000, tmp_path)
-    assert s["workspaces"][0]["found"]["afpo"] >= 4
+    found = s["workspaces"][0]["found"]
+    # S5.4-5.5: AFPO solves (nearly) all; plain PGPE fewer (thesis 2/5); restarts help (4/5)
+    assert found["afpo"] >= 4
+    assert found["pgpe"] < found["afpo"] and found["pgpe-restart"] > found["pgpe"]
 
 
 def test_cache_reuses_enumerated_scores(tmp_path):
