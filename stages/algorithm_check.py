@@ -432,7 +432,7 @@ def plot_fig_s17(path: Path, curves: list[dict], summary: dict) -> None:
     import matplotlib.pyplot as plt
 
     spaces = summary["workspaces"]
-    fig, axes = plt.subplots(1, len(spaces), figsize=(4.6 * len(spaces), 3.6), dpi=100, squeeze=False)
+    fig, axes = plt.subplots(1, len(spaces), figsize=(max(5.5, 4.6 * len(spaces)), 3.9), dpi=100, squeeze=False)
     grid = np.linspace(0, summary["budget"], 401)
     for ax, s in zip(axes[0], spaces):
         ws = ws_name(s["workspace"])
@@ -449,9 +449,9 @@ def plot_fig_s17(path: Path, curves: list[dict], summary: dict) -> None:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="lower right")
     axes[0][0].set_ylabel("best performance / optimum")
-    fig.suptitle(f"Algorithm check (S5.4-5.5, Fig. S17): mean of {len(summary['patterns'])} patterns, "
-                 f"{int(INTERVAL * 100)} % bootstrap interval", fontsize=10)
-    fig.tight_layout()
+    fig.suptitle(f"Algorithm check (S5.4-5.5, Fig. S17)\nmean of {len(summary['patterns'])} actuation patterns, "
+                 f"{int(INTERVAL * 100)} % bootstrap interval, {summary['seconds']:g} s evaluations", fontsize=9)
+    fig.tight_layout(rect=(0, 0, 1, 0.92))
     with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, format="png")
     plt.close(fig)
