@@ -167,3 +167,49 @@ def test_bad_input_is_named():
         pgpe.tell(x, np.array([1.0, np.nan, 0, 0]), s, P)
     with pytest.raises(pgpe.PGPEError, match="fitness"):
         pgpe.tell(x, np.zeros(3), s, P)
+
+
+# -- a whole PGPE trial on the workspace (S5.5, Fig. S16) ----------------------
+def _fake_simulate(designs, env, seconds=None, settle=None):
+    from types import SimpleNamespace
+    return [SimpleNamespace(displacement=float((d.phase[d.body == 2] > 0).sum() + 0.1 * (d.body == 1).sum()),
+                            stable=True) for d in designs]
+
+
+def _cfg(**kw):
+    from dataclasses import replace
+    from pipeline.evolve.config import GeneratorConfig
+    base = dict(population=10, generations=6, checkpoint_every=2, seconds=0.5, settle=0.2, min_fill=0.0)
+    return replace(GeneratorConfig(), **{**base, **kw})
+
+
+def test_pgpe_trial_outputs_resume_and_determinism(tmp_path):
+    from pipeline.design import load_design
+    from pipeline.evolve.pgpe_run import run_pgpe
+
+    full = run_pgpe(_cfg(), 3, tmp_path / "a", simulate_fn=_fake_simulate, restart_every=30)
+    d = load_design(tmp_path / "a" / "champion.design.json")
+    assert d.provenance["algorithm"] == "pgpe" and d.provenance["fitness"] == full.state.best_fitness
+    assert "genome" not in d.extra and np.array(d.extra["policy"]["mu"]).shape == (8, 8, 7)
+    # the champion's score is what the (fake) simulator gives its design
+    assert _fake_simulate([d], None)[0].displacement == pytest.approx(d.provenance["fitness"])
+    assert len(full.history) == 7 and full.state.restarts >= 1
+    # killed after generation 3, started again: the same run
+    run_pgpe(_cfg(), 3, tmp_path / "b", simulate_fn=_fake_simulate, restart_every=30, stop_after=3)
+    res = run_pgpe(_cfg(), 3, tmp_path / "b", simulate_fn=_fake_simulate, restart_every=30)
+    assert res.resumed_from == 2          # the last checkpoint (every 2 generations)
+    np.testing.assert_array_equal(res.state.mu, full.state.mu)
+    assert load_design(tmp_path / "b" / "champion.design.json").body.tolist() == d.body.tolist()
+    from pipeline.evolve.config import ConfigError
+    with pytest.raises(ConfigError, match="restart_every"):
+        run_pgpe(_cfg(generations=8), 3, tmp_path / "b", simulate_fn=_fake_simulate, restart_every=None)
+
+
+def test_pgpe_trial_refuses_what_it_cannot_do(tmp_path):
+    from pipeline.evolve.config import ConfigError
+    from pipeline.evolve.pgpe_run import run_pgpe
+
+    with pytest.raises(ConfigError, match="population"):
+        run_pgpe(_cfg(population=9), 1, tmp_path, simulate_fn=_fake_simulate)
+    with pytest.raises(ConfigError, match="phase_mode"):
+        run_pgpe(_cfg(phase_mode="cppn"), 1, tmp_path, simulate_fn=_fake_simulate)
