@@ -196,7 +196,8 @@ def compare_resolutions(design: Design, env: Environment, factors: Sequence[int]
         bl = body_length(d, L)
         rows.append(ResolutionRow(
             factor=k, lattice="x".join(map(str, d.shape)), method=d.extra.get("upscale_method", "identity"),
-            voxel_size_m=L, zeta_global=e.zeta_global, n_voxels=d.n_voxels, n_surface=surface_voxels(d.body), volume_m3=d.n_voxels * L ** 3,
+            voxel_size_m=L, zeta_global=e.zeta_global, n_voxels=d.n_voxels, n_surface=surface_voxels(d.body),
+            volume_m3=d.n_voxels * L ** 3,
             dt_s=float(r.dt), steps=steps, displacement_m=float(r.displacement),
             displacement_body_lengths=float(r.displacement) / bl if bl else 0.0,
             direction_deg=direction, direction_change_deg=_angle_diff(direction, ref_dir),
@@ -206,5 +207,5 @@ def compare_resolutions(design: Design, env: Environment, factors: Sequence[int]
     return designs, rows
 
 
-__all__ = ["DEFAULT_FACTORS", "DAMPING_MODES", "DEFAULT_DAMPING", "subdivide", "upscale", "scaled_environment", "surface_voxels", "ResolutionRow",
-           "compare_resolutions", "body_length"]
+__all__ = ["DEFAULT_FACTORS", "DAMPING_MODES", "DEFAULT_DAMPING", "subdivide", "upscale", "scaled_environment",
+           "surface_voxels", "ResolutionRow", "compare_resolutions", "body_length"]

@@ -54,7 +54,6 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -199,8 +198,8 @@ def afpo_search(table: dict[bytes, float], phase: np.ndarray, optimum: float, bu
         cands, state = afpo.ask(rng, state, params, enc)
         scores = []
         for cand in cands:
-            body = enc.express(cand.genotype).body
-            valid = enc.invalid_reason(enc.express(cand.genotype)) is None
+            ph = enc.express(cand.genotype)
+            body, valid = ph.body, enc.invalid_reason(ph) is None
             s, _ = c.score(table, body, valid)
             scores.append(afpo.Score(s, int(np.count_nonzero(body)),
                                      int(np.count_nonzero(body == CONTRACTILE)), valid))
