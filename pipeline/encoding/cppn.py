@@ -41,6 +41,8 @@ re-loaded genome expresses the identical phenotype and mutates identically.
 
 from __future__ import annotations
 
+import heapq
+
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -142,8 +144,29 @@ class Genome:
         return sorted(self.graph.edges, key=lambda e: (self._key(e[0]), self._key(e[1])))
 
     def order(self) -> list[Hashable]:
-        """Topological order, ties broken canonically (deterministic)."""
-        return list(nx.lexicographical_topological_sort(self.graph, key=self._key))
+        """Topological order, ties broken canonically (deterministic): the
+        lexicographically smallest order by ``_key``, as
+        ``nx.lexicographical_topological_sort`` defines it. Kahn's algorithm
+        over a heap of keys, written out because this runs for every
+        expression of every mutation try (several thousand per generation)
+        and networkx's generic version costs ~4x more on these small graphs."""
+        g = self.graph
+        pred = g._pred
+        indeg = {n: len(pred[n]) for n in g}
+        heap = [(self._key(n), n) for n, d in indeg.items() if d == 0]
+        heapq.heapify(heap)
+        out = []
+        succ = g._succ
+        while heap:
+            _, n = heapq.heappop(heap)
+            out.append(n)
+            for m in succ[n]:
+                indeg[m] -= 1
+                if indeg[m] == 0:
+                    heapq.heappush(heap, (self._key(m), m))
+        if len(out) != len(indeg):
+            raise nx.NetworkXUnfeasible("graph contains a cycle")
+        return out
 
     # -- housekeeping -------------------------------------------------------
     def copy(self) -> "Genome":
@@ -426,16 +449,25 @@ OPERATOR_FUNCS: dict[str, Callable[[Genome, np.random.Generator], bool]] = {
 }
 
 
+def _reach(adj, starts) -> set:
+    """Every vertex reachable from ``starts`` along ``adj`` (starts excluded
+    unless reached again), one search from all of them together."""
+    seen: set = set()
+    stack = [m for n in starts for m in adj[n]]
+    while stack:
+        n = stack.pop()
+        if n not in seen:
+            seen.add(n)
+            stack.extend(adj[n])
+    return seen
+
+
 def prune(genome: Genome) -> int:
     """Remove hidden vertices (and their edges) that no longer lie on a path
     from an input to an output (S4.1). Returns the number removed."""
     g = genome.graph
-    from_inputs: set = set()
-    for n in genome.inputs:
-        from_inputs |= nx.descendants(g, n)
-    to_outputs: set = set()
-    for n in genome.outputs:
-        to_outputs |= nx.ancestors(g, n)
+    from_inputs = _reach(g._succ, genome.inputs)       # descendants of the inputs
+    to_outputs = _reach(g._pred, genome.outputs)       # ancestors of the outputs
     dead = [n for n in genome.hidden() if n not in from_inputs or n not in to_outputs]
     g.remove_nodes_from(dead)
     return len(dead)
