@@ -9,7 +9,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import re
 import sys
+
+from pipeline import __version__
 
 #: sub-command -> (stage module, one-line help), in the order of the loop
 #: (thesis Fig. 7.1). Modules are imported only when their command runs, so
@@ -35,6 +38,37 @@ SIMULATING = ("simulate", "evolve", "algorithm-check", "robustness", "transfer",
 STAGE_MODULES = list(dict.fromkeys(m for m, _ in COMMANDS.values()))
 
 
+#: reStructuredText markup that docstrings use and a terminal should not show:
+#: roles (:func:`x`, :mod:`x`), inline literals (``x``), interpreted text (`x`)
+_RST_ROLE = re.compile(r":(?:func|mod|class|meth|attr|data|obj|ref|doc|term|py:\w+):`~?([^`]+)`")
+_RST_LITERAL = re.compile(r"``([^`]+)``")
+_RST_TEXT = re.compile(r"(?<![\w`])`([^`]+)`(?![\w`])")
+
+
+def plain_text(doc: str | None) -> str | None:
+    """A docstring as a terminal should show it: reStructuredText roles,
+    inline literals and the literal-block marker ``::`` reduced to plain
+    text, the layout (indentation, line breaks) kept."""
+    if doc is None:
+        return None
+    text = _RST_ROLE.sub(r"\1", doc)
+    text = _RST_LITERAL.sub(r"\1", text)
+    text = _RST_TEXT.sub(r"\1", text)
+    # "Prints one JSON object::" -> "Prints one JSON object:"
+    return re.sub(r"(?<=\S)::$", ":", text, flags=re.M)
+
+
+def _plain_help(parser: argparse.ArgumentParser) -> None:
+    """Strip markup from a sub-command's description and option help, so each
+    stage keeps one docstring for both its module documentation and its
+    ``--help``."""
+    parser.description = plain_text(parser.description)
+    parser.epilog = plain_text(parser.epilog)
+    for action in parser._actions:
+        if isinstance(action.help, str):
+            action.help = plain_text(action.help)
+
+
 def _command_of(argv: list[str]) -> str | None:
     for a in argv:
         if not a.startswith("-"):
@@ -48,6 +82,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="xenoloop",
         description="xenobot design-manufacture loop (Kriegman 2020, ch. 7)")
+    parser.add_argument("--version", action="version", version=f"xenoloop {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     if command in COMMANDS:
@@ -56,6 +91,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         if command in SIMULATING:
             from pipeline.sim.backend import add_arguments
             add_arguments(sub.choices[command])
+        for registered in sub.choices.values():
+            _plain_help(registered)
         # the other commands, listed but not imported
         for name, (_, text) in COMMANDS.items():
             if name not in sub.choices:

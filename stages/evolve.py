@@ -1,24 +1,9 @@
 """``xenoloop evolve``: one independent evolutionary trial (thesis S4, S5.1),
-and ``xenoloop champions``: gather run champions for the robustness filter.
+``xenoloop champions``: gather run champions for the robustness filter, and
+``xenoloop upscale``: re-express a genome on a finer lattice (S4.1, Fig. S18).
 
-``xenoloop evolve --seed N --out DIR [--config FILE] [--generations G]
-[--population P] [--env land|water|ENV.yaml] [--seconds S] [--cycle C]
-[--constraints constraints.yaml]`` evolves CPPN genomes with AFPO and writes
-``DIR/champion.design.json`` (genome in ``extra.genome``; provenance cycle,
-run = seed, seed, generation, fitness, config), ``DIR/history.csv``,
-``DIR/fitness.png`` and ``DIR/checkpoint/checkpoint.json`` (every
-``checkpoint_every`` generations). Killed and started again with the same
-arguments it resumes; started with a larger ``--generations`` it continues;
-either way the result equals an uninterrupted run.
-
-Precedence: built-in paper defaults < ``--config`` file (its ``generator:``
-section and top-level ``environment``) < ``--config-json`` < constraints
-(``--constraints`` or ``generator.constraints``) < command-line flags.
-
-``xenoloop champions --cycle N --out DIR RUN_DIR...`` copies each run's
-champion to ``DIR/designs/{id}.design.json`` and writes ``DIR/champions.csv``.
-A run whose champion is missing or malformed is reported and skipped; the
-exit status is then 1.
+Each command's ``--help`` text is its own (``EVOLVE_HELP``,
+``CHAMPIONS_HELP``, ``UPSCALE_HELP`` below).
 """
 
 from __future__ import annotations
@@ -37,13 +22,48 @@ from pipeline.sim import load_environment
 
 log = logging.getLogger("xenoloop.evolve")
 
+EVOLVE_HELP = """\
+One independent evolutionary trial (thesis S4, S5.1).
+
+``xenoloop evolve --seed N --out DIR [--config FILE] [--generations G]
+[--population P] [--env land|water|ENV.yaml] [--seconds S] [--cycle C]
+[--constraints constraints.yaml]`` evolves CPPN genomes with AFPO and writes
+``DIR/champion.design.json`` (genome in ``extra.genome``; provenance cycle,
+run = seed, seed, generation, fitness, config), ``DIR/history.csv``,
+``DIR/fitness.png`` and ``DIR/checkpoint/checkpoint.json`` (every
+``checkpoint_every`` generations). Killed and started again with the same
+arguments it resumes; started with a larger ``--generations`` it continues;
+either way the result equals an uninterrupted run.
+
+Precedence: built-in paper defaults < ``--config`` file (its ``generator:``
+section and top-level ``environment``) < ``--config-json`` < constraints
+(``--constraints`` or ``generator.constraints``) < command-line flags.
+"""
+
+CHAMPIONS_HELP = """\
+Gather the champions of finished evolutionary runs (thesis S5.1) for the
+robustness filter (S7.1).
+
+``xenoloop champions --cycle N --out DIR RUN_DIR...`` copies each run's
+champion to ``DIR/designs/{id}.design.json`` and writes ``DIR/champions.csv``
+(one row per champion: id, cycle, run, seed, generation, fitness, voxel
+counts, passive fraction, design file, source). A run whose champion is
+missing or malformed is reported and skipped; the exit status is then 1.
+"""
+
+UPSCALE_HELP = """\
+Sample the CPPN genome stored in a design file (extra field 'genome') on a
+k-times finer lattice: geometry is preserved, behaviour need not be (thesis
+S4.1, Fig. 7.2H, Fig. S18).
+"""
+
 CHAMPION_COLUMNS = ["id", "cycle", "run", "seed", "generation", "fitness", "n_voxels", "n_passive",
                     "n_contractile", "passive_fraction", "design", "source"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("evolve", help="run one AFPO trial over CPPN genomes (S4, S5.1)",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description=EVOLVE_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--seed", type=int, required=True, help="run number = random seed (S5.1)")
     p.add_argument("--out", type=Path, required=True, help="run directory")
     p.add_argument("--config", type=Path, default=None, help="workflow config YAML (generator: section)")
@@ -57,16 +77,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=main)
 
     c = sub.add_parser("champions", help="gather run champions into champions.csv + designs/",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description=CHAMPIONS_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     c.add_argument("runs", nargs="+", type=Path, help="run directories (or champion.design.json files)")
     c.add_argument("--out", type=Path, required=True, help="champions directory")
     c.add_argument("--cycle", type=int, default=None)
     c.set_defaults(func=main_champions)
 
     u = sub.add_parser("upscale", help="re-express a design's genome on a k-times finer lattice (Fig. S18)",
-                       description="Sample the CPPN genome stored in a design file (extra field 'genome') "
-                                   "on a k-times finer lattice: geometry is preserved, behaviour need not be "
-                                   "(thesis S4.1, Fig. 7.2H, Fig. S18).")
+                       description=UPSCALE_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     u.add_argument("design", type=Path)
     u.add_argument("--k", type=int, default=2, help="refinement factor (default 2)")
     u.add_argument("--out", type=Path, required=True, help="output *.design.json")
