@@ -78,12 +78,27 @@ def test_server_serves_page_and_handles_every_candidate(app, tmp_path):
     assert "upright" in app.g_traj.options and "noisy02" in app.g_traj.options
     assert app.main.anim is not None and app.main.anim.n_frames == 61
     assert "structural error 312.5" in app.g_info.content
+    assert "★ selected for build" in app.g_info.content
+    assert "median displacement 0.19 m, mean 0.2 m" in app.g_info.content
+    assert "net displacement 1850 µm" in app.g_info.content
+    # the colour legend in the scene names every colour drawn, and the scale
+    legend = dict((text, col) for col, text in app.legend)
+    assert legend["passive tissue (epidermis)"] == TISSUE_COLOURS[PASSIVE]
+    assert legend["contractile tissue (cardiac muscle)"] == TISSUE_COLOURS[CONTRACTILE]
+    assert {"centre-of-mass path (replay)", "lab tracks (organisms)", "transfer check: upright runs",
+            "transfer check: inverted runs"} <= set(legend)
+    assert any(t.startswith("grid cell = 1 voxel = 50 mm simulated") and col is None for col, t in app.legend)
+    names = {getattr(h, "name", "") for h in app._legend_handles}
+    assert {f"/legend/{i:02d}_label" for i in range(len(app.legend))} <= names
     assert "transfer check: 2 upright + 2 inverted" in app.g_info.content
     assert any("/transfer/inverted_01" in h.name for h in app.main.handles)
     app.g_traj.value = "inverted"
     assert app.main.note == "inverted about x"
     for h in (app.g_phase, app.g_layers, app.g_cmp_on):
         h.value = True
+    texts = [t for _, t in app.legend]
+    assert "passive tissue (epidermis)" not in texts and "contractile, phase offset 0 rad" in texts
+    assert "build layers (alternating bands)" in texts
     app.g_cmp.value = next(l for l in app.g_cmp.options if "c1-r003" in l)
     assert app.compare.candidate is not None and app.compare.candidate.id == "c1-r003"
     assert app.compare.x_offset > 0

@@ -290,7 +290,33 @@ def test_catalog_reads_results_dir_and_survives_broken_file(tmp_path):
     assert [c.id for c in cat.filtered(show="fails B1-B3")] == ["c1-r003", "c1-r011"]
     assert [c.id for c in cat.filtered(show="unreadable")] == ["c1-r099"]
     assert [c.id for c in cat.filtered("r011")] == ["c1-r011"]
-    assert "B:+x+" in cat.by_key("c1/c1-r011").label()
+    assert cat.by_key("c1/c1-r011").label() == "c1-r011 · fails B2 · run 11 · robustness #2 · cycle 1"
+    assert c7.label() == "★ c1-r007 · passes B1-B3 · selected for build · run 7 · robustness #3 · cycle 1"
+    assert cat.by_key("c1/c1-r099").label() == "c1-r099 · unreadable file · cycle 1"
+
+
+def test_catalog_marks_a_fallback_selection_as_sent_to_the_lab(tmp_path):
+    """No design passes B1-B3; the build filter's fallback passed the best
+    ranked one on (selected=fallback, extra.build.forced): the viewer marks
+    it as the design the lab got, and says it fails B3 (S7.2)."""
+    root = write_sample_results(tmp_path / "results", fallback=True)
+    pdf = root / "cycle1" / "protocols" / "c1-r003" / "protocol.pdf"
+    pdf.parent.mkdir(parents=True)
+    pdf.write_bytes(b"%PDF-1.4 placeholder")
+    cat = build_catalog([root])
+    c3 = cat.by_key("c1/c1-r003")
+    assert c3.selected and c3.fallback and c3.forced == ["B3"]
+    assert c3.selected_path.parent.name == "selected"
+    assert c3.protocol_path == pdf
+    assert c3.selection_text() == "sent to the lab as fallback (fails B3)"
+    assert c3.label().startswith("★ c1-r003 · fails B3 · sent to the lab as fallback (fails B3)")
+    assert [c.id for c in cat.filtered(show="selected")] == ["c1-r003"]
+    c11 = cat.by_key("c1/c1-r011")
+    assert not c11.selected and not c11.fallback and c11.protocol_path is None
+    # the CSV alone says so too (the selected/ copy gone)
+    (root / "cycle1" / "build_filter" / "selected" / "c1-r003.design.json").unlink()
+    c3 = build_catalog([root]).by_key("c1/c1-r003")
+    assert c3.selected and c3.fallback and c3.selection_text() == "sent to the lab as fallback (fails B3)"
 
 
 def test_catalog_tolerates_bad_tables(tmp_path):

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.design import Design
+from pipeline.design import CONTRACTILE, PASSIVE, Design
 from pipeline.io import output_path
 from pipeline.viewer import scene as S
 from pipeline.viewer.catalog import VERDICTS, Candidate, Catalog
@@ -41,6 +41,9 @@ LAB_COLOUR = (255, 140, 0)
 FLOOR_LINE_Z = 0.08
 TRANSFER_COLOURS = {"upright": (130, 130, 130), "inverted": (150, 90, 200)}
 COMPARE_GAP = 4.0
+#: what the tissues are in the organism (thesis S8: Xenopus epidermis and
+#: cardiac muscle progenitors)
+TISSUE_NAMES = {PASSIVE: "passive tissue (epidermis)", CONTRACTILE: "contractile tissue (cardiac muscle)"}
 #: in-vivo body length used to put lab tracks (um) into voxel units when the
 #: caller gives none (S7.2: 850 +- 100 um after 4 days)
 BODY_LENGTH_UM = 850.0
@@ -101,6 +104,10 @@ class ViewerApp:
         self.main = Slot("main")
         self.compare = Slot("compare")
         self._label_to_key: dict[str, str] = {}
+        #: the colour legend drawn in the scene: (RGB or None for a text line, text)
+        self.legend: list[tuple[tuple[int, int, int] | None, str]] = []
+        self._legend_handles: list = []
+        self._legend_points: np.ndarray | None = None
         self._play_t = 0.0
         self._updating_slider = False
 
@@ -217,18 +224,20 @@ class ViewerApp:
         cands = self.catalog.candidates if cands is None else cands
         if not cands:
             return "*no candidate matches*"
-        rows = ["| cycle | rank | id | run | B1 B2 B3 | sel |", "|---|---|---|---|---|---|"]
+        rows = ["| cycle | rank | id | run | B1 B2 B3 | to lab |", "|---|---|---|---|---|---|"]
         for c in cands[:60]:
             if c.error:
                 rows.append(f"| {c.cycle if c.cycle is not None else ''} | | {_md(c.id)} | "
                             f"{c.run if c.run is not None else ''} | ⚠ unreadable | |")
                 continue
             v = [{"pass": "✓", "fail": "✗"}.get(c.verdicts.get(b) or "", "–") for b in VERDICTS]
+            sel = ("★ fallback" if c.fallback else "★ build") if c.selected else ""
             rows.append(f"| {c.cycle if c.cycle is not None else ''} | {c.rank if c.rank is not None else ''} | "
-                        f"{_md(c.id)} | {c.run if c.run is not None else ''} | {' '.join(v)} | "
-                        f"{'★' if c.selected else ''} |")
+                        f"{_md(c.id)} | {c.run if c.run is not None else ''} | {' '.join(v)} | {sel} |")
         if len(cands) > 60:
             rows.append(f"\n… and {len(cands) - 60} more (narrow the filter)")
+        rows.append("\nrank: robustness rank (S7.1); ✓ pass, ✗ fail (build filter S7.2); "
+                    "★ build: selected for build; ★ fallback: sent to the lab although it fails B1-B3")
         errs = [c for c in cands if c.error]
         if errs:
             rows.append("")
@@ -354,7 +363,7 @@ class ViewerApp:
                 f"right: **{_md(c.id)}** — {_md(c.error)}" if c.error else
                 f"right: **{_md(c.id)}** — {c.design.n_voxels} voxels, "
                 f"{100 * c.design.passive_fraction:.0f} % passive, {c.verdict_text()}"
-                + (", selected" if c.selected else "") + f"; replay: {self.compare.traj_label}")
+                + (f", {c.selection_text()}" if c.selected else "") + f"; replay: {self.compare.traj_label}")
             self.redraw(frame_camera=True)
 
     # --------------------------------------------------------------- drawing
@@ -382,6 +391,7 @@ class ViewerApp:
             self.compare.x_offset = float(main_hi[0] - cmp_lo[0] + COMPARE_GAP) if self.compare.candidate else 0.0
             for slot in (self.main, self.compare):
                 self._draw_slot(slot)
+            self._draw_legend()
             self._draw_floor()
             self._apply_frame(int(self.g_frame.value))
             if frame_camera:
@@ -415,7 +425,8 @@ class ViewerApp:
                                    color=p.color, flat_shading=True, side="double")
             slot.handles.append(h)
         lo, hi = self._slot_extent(slot)
-        slot.handles.append(sc.add_label(f"{root}/label", c.id, position=(lo[0], lo[1], hi[2] + 0.8)))
+        title = c.id + (f"  ★ {c.selection_text()}" if c.selected else "")
+        slot.handles.append(sc.add_label(f"{root}/label", title, position=(lo[0], lo[1], hi[2] + 0.8)))
         tr = slot.trajectories.get(slot.traj_label)
         if slot.anim is not None and self.g_com.value:
             seg = S.com_segments(slot.anim.com)
@@ -478,14 +489,7 @@ class ViewerApp:
 
     def _draw_lab_tracks(self, slot: Slot, root: str, tr: S.TrajectoryData | None) -> None:
         sc = self.server.scene
-        d = slot.candidate.design
-        runs = slot.candidate.silico_runs
-        if runs and runs[0].um_per_m:
-            # the transfer stage's own scale, so lab and simulated traces compare as in Fig. 7.4
-            um_per_voxel = runs[0].um_per_m * self._voxel_size(slot)
-        else:  # body length over the design's longest axis (S7.2, as the build filter does)
-            lo, hi = S.design_extent(d.body)
-            um_per_voxel = self.body_length_um / float((hi - lo).max())
+        um_per_voxel = self._um_per_voxel(slot)
         start = self._start_xy(slot)
         for i, t in enumerate(slot.candidate.lab_tracks):
             xy = (np.asarray(t.xy_um) - np.asarray(t.xy_um)[0]) / um_per_voxel
@@ -527,6 +531,87 @@ class ViewerApp:
                 slot.handles.append(sc.add_line_segments(f"{root}/transfer/{r.orientation}_{r.run:02d}",
                                                          seg.astype(np.float32), colors=col, thickness=0.06))
 
+    def legend_entries(self) -> list[tuple[tuple[int, int, int] | None, str]]:
+        """What the scene's colours mean, for what is drawn now: tissues (or
+        the phase-offset colour map), traces and tracks, layer bands, and the
+        grid's scale."""
+        shown = [s for s in (self.main, self.compare) if s.candidate is not None and s.candidate.design is not None]
+        if not shown:
+            return []
+        names = [getattr(h, "name", "") for s in shown for h in s.handles]
+        drawn = lambda part: any(part in n for n in names)  # noqa: E731
+        out: list[tuple[tuple[int, int, int] | None, str]] = []
+        if self.g_phase.value:
+            out.append((S.PHASE_MODE_PASSIVE, "passive tissue"))
+            for ph, txt in ((-math.pi / 2, "−π/2"), (0.0, "0"), (math.pi / 2, "+π/2")):
+                col = tuple(int(v) for v in S.phase_colour(ph))
+                out.append((col, f"contractile, phase offset {txt} rad"))
+        else:
+            out += [(S.TISSUE_COLOURS[t], TISSUE_NAMES[t]) for t in (PASSIVE, CONTRACTILE)]
+        if drawn("/com"):
+            out.append((COM_COLOUR, "centre-of-mass path (replay)"))
+        if drawn("/noisy/"):
+            out.append((NOISY_COLOUR, "noisy replays' paths"))
+        if drawn("/transfer/upright"):
+            out.append((TRANSFER_COLOURS["upright"], "transfer check: upright runs"))
+        if drawn("/transfer/inverted"):
+            out.append((TRANSFER_COLOURS["inverted"], "transfer check: inverted runs"))
+        if drawn("/lab/"):
+            out.append((LAB_COLOUR, "lab tracks (organisms)"))
+        if drawn("/layers/"):
+            out.append((S.BAND_COLOURS[0], "build layers (alternating bands)"))
+        main = self.main if self.main.candidate is not None else shown[0]
+        if self.g_floor.value:
+            vs_mm = 1000 * self._voxel_size(main)
+            out.append((None, f"grid cell = 1 voxel = {vs_mm:g} mm simulated ≈ {self._um_per_voxel(main):.0f} µm built"))
+        return out
+
+    def _draw_legend(self) -> None:
+        """The colour legend in the scene: a swatch and a label per colour,
+        in a column on the floor below the shown designs and their traces
+        (as the default camera sees them)."""
+        sc = self.server.scene
+        for h in reversed(self._legend_handles):
+            try:
+                h.remove()
+            except Exception:  # already gone on the client
+                pass
+        self._legend_handles, self._legend_points = [], None
+        self.legend = self.legend_entries()
+        if not self.legend:
+            return
+        pts_all = []
+        for slot in (self.main, self.compare):
+            if slot.body is not None:
+                lo, hi = self._slot_extent(slot)
+                pts_all += [lo + [slot.x_offset, 0, 0], hi + [slot.x_offset, 0, 0]]
+                pts_all += [np.asarray(p) + [slot.x_offset, 0, 0] for p in slot.drawn_points]
+        allp = np.concatenate([np.asarray(p, float).reshape(-1, 3) for p in pts_all])
+        lo, hi = allp.min(axis=0), allp.max(axis=0)
+        pts = S.legend_positions(lo, hi, len(self.legend))
+        size = max(float(np.linalg.norm(hi - lo)), 4.0)
+        sw = 0.035 * size
+        self._legend_handles.append(sc.add_frame("/legend", show_axes=False))
+        for i, ((col, text), p) in enumerate(zip(self.legend, pts)):
+            if col is not None:
+                self._legend_handles.append(sc.add_box(f"/legend/{i:02d}_swatch", color=col,
+                                                       dimensions=(sw, sw, 0.1), position=tuple(p),
+                                                       cast_shadow=False, receive_shadow=False))
+            self._legend_handles.append(sc.add_label(f"/legend/{i:02d}_label", text,
+                                                     position=tuple(p - S.SCREEN_LEFT_ON_FLOOR * sw),
+                                                     anchor="center-left"))
+        self._legend_points = pts
+
+    def _um_per_voxel(self, slot: Slot) -> float:
+        """Micrometres of the built organism per voxel: the transfer stage's
+        own scale when it has one (Fig. 7.4), else the body length over the
+        design's longest axis (S7.2, as the build filter does)."""
+        runs = slot.candidate.silico_runs if slot.candidate is not None else []
+        if runs and runs[0].um_per_m:
+            return runs[0].um_per_m * self._voxel_size(slot)
+        lo, hi = S.design_extent(slot.candidate.design.body)
+        return self.body_length_um / float((hi - lo).max())
+
     def _draw_floor(self) -> None:
         sc = self.server.scene
         if not self.g_floor.value:
@@ -538,6 +623,8 @@ class ViewerApp:
                 lo, hi = self._slot_extent(slot)
                 pts += [lo + [slot.x_offset, 0, 0], hi + [slot.x_offset, 0, 0]]
                 pts += [p + [slot.x_offset, 0, 0] for p in slot.drawn_points]
+        if pts and self._legend_points is not None:
+            pts.append(self._legend_points)
         cx, cy, size = S.floor_extent(pts)
         sc.add_grid("/floor", width=size, height=size, plane="xy", cell_size=1.0, section_size=4.0,
                     position=(cx, cy, 0.0), plane_color=(235, 235, 235), plane_opacity=0.6)
@@ -554,6 +641,9 @@ class ViewerApp:
                 pts_hi.append(hi + [slot.x_offset, 0, 0])
         if not pts_lo:
             return
+        if self._legend_points is not None:
+            pts_lo.append(self._legend_points.min(axis=0))
+            pts_hi.append(self._legend_points.max(axis=0))
         pos, look = S.camera_for(np.min(pts_lo, axis=0), np.max(pts_hi, axis=0))
         self.server.initial_camera.position = pos
         self.server.initial_camera.look_at = look
@@ -668,13 +758,18 @@ class ViewerApp:
         if c.error:
             return f"**{_md(c.id)}**: cannot be shown.\n\n⚠ {_md(c.error)}"
         d = c.design
-        lines = [f"**{_md(c.id)}**" + (" ★ selected for build" if c.selected else ""),
-                 f"- cycle {c.cycle if c.cycle is not None else '-'}, run {c.run if c.run is not None else '-'}",
-                 f"- {d.n_voxels} voxels: {d.n_passive} passive, {d.n_contractile} contractile "
-                 f"({100 * d.passive_fraction:.1f} % passive)"]
+        lines = [f"**{_md(c.id)}**" + (f" ★ {_md(c.selection_text())}" if c.selected else "")]
+        if c.fallback:
+            lines.append("- no design passed B1-B3, so the build filter passed this one on "
+                         "(`fallback: top`); its protocol is stamped not buildable")
+        lines += [f"- cycle {c.cycle if c.cycle is not None else '-'}, run {c.run if c.run is not None else '-'}",
+                  f"- {d.n_voxels} voxels: {d.n_passive} passive, {d.n_contractile} contractile "
+                  f"({100 * d.passive_fraction:.1f} % passive)"]
         if c.robustness_rank is not None:
-            med = f", median {c.robustness_median:.4g}" if c.robustness_median is not None else ""
-            lines.append(f"- robustness rank {c.robustness_rank}{med}")
+            med = (f": median displacement {_metres(c.robustness_median)}" if c.robustness_median is not None
+                   else "")
+            mean = f", mean {_metres(c.robustness_mean)}" if c.robustness_mean is not None else ""
+            lines.append(f"- robustness rank {c.robustness_rank}{med}{mean} under phase noise (S7.1)")
         for b in VERDICTS:
             v = c.verdicts.get(b)
             r = c.reasons.get(b)
@@ -689,14 +784,23 @@ class ViewerApp:
             org = row.get("organism") or row.get("image") or "organism"
             if err:
                 lines.append(f"- lab {_md(org)}: structural error {err} µm" + (f" ({frac})" if frac else ""))
+        for row in c.behaviour:
+            disp = _float_or_none(row.get("displacement_um") or row.get("net_displacement_um"))
+            if disp is not None:
+                lines.append(f"- lab {_md(row.get('organism') or 'organism')} ({_md(row.get('orientation') or '-')}):"
+                             f" net displacement {disp:.0f} µm")
         if c.lab_tracks:
             lines.append(f"- {len(c.lab_tracks)} lab track(s) drawn in orange")
         if c.silico_runs:
             n_up = sum(r.orientation == "upright" for r in c.silico_runs)
+            disps = [r.displacement_um for r in c.silico_runs if r.displacement_um is not None]
+            med = f", median displacement {np.median(disps):.0f} µm" if disps else ""
             lines.append(f"- transfer check: {n_up} upright + {len(c.silico_runs) - n_up} inverted noisy runs "
-                         f"(grey / violet)")
+                         f"(grey / violet){med}")
         if self.main.traj_errors and self.main.candidate is c:
             lines += [f"- ⚠ {_md(e)}" for e in self.main.traj_errors.values()]
+        if c.protocol_path is not None:
+            lines.append(f"- protocol: `{c.protocol_path}`")
         lines.append(f"- file: `{c.path}`")
         return "\n".join(lines)
 
@@ -747,6 +851,33 @@ def _is_noisy(label: str) -> bool:
 def _traj_order(label: str) -> tuple:
     base = label.split()[0]
     return ({"upright": 0, "inverted": 1}.get(base, 2), label)
+
+
+def legend_html(entries: list[tuple[tuple[int, int, int] | None, str]]) -> str:
+    """The legend as a small HTML table: a colour swatch and its meaning
+    per row (a row without colour is a note, e.g. the grid's scale)."""
+    import html
+
+    rows = []
+    for col, text in entries:
+        sw = (f'<span style="display:inline-block;width:14px;height:14px;border-radius:2px;'
+              f'background:rgb({col[0]},{col[1]},{col[2]});border:1px solid #666"></span>' if col else "")
+        rows.append(f'<tr><td style="padding:1px 6px 1px 0">{sw}</td>'
+                    f'<td style="padding:1px 0;white-space:nowrap">{html.escape(text)}</td></tr>')
+    return ('<div style="font-size:12px;line-height:16px"><b>Legend</b>'
+            f'<table style="border-collapse:collapse">{"".join(rows)}</table></div>')
+
+
+def _metres(x: float) -> str:
+    """A simulated displacement with its unit (S5.2: metres, planar)."""
+    return f"{x:.3g} m"
+
+
+def _float_or_none(v: str | None) -> float | None:
+    try:
+        return None if v in (None, "") else float(v)
+    except ValueError:
+        return None
 
 
 def _md(s: str) -> str:

@@ -18,7 +18,8 @@ Results layout searched (DESIGN.md)::
     results/cycle{N}/champions/designs/*.design.json
     results/cycle{N}/robustness/robustness.csv       id, run, mean, median, std, rank
     results/cycle{N}/build_filter/build_filter.csv   id, run, rank, B1, B2, B3, reason, rotation, selected
-    results/cycle{N}/build_filter/selected/*.design.json
+    results/cycle{N}/build_filter/selected/*.design.json   (a fallback copy records extra.build.forced)
+    results/cycle{N}/protocols/{id}/protocol.pdf
     results/cycle{N}/transfer/structure.csv          design, organism, structural_error_um, ...
     results/cycle{N}/transfer/behaviour.csv          design, organism, orientation, track, ...
     *.trajectory.npz beside a design file, or in results/cycle{N}/viewer/trajectories/
@@ -66,8 +67,11 @@ class Candidate:
     verdicts: dict[str, str | None] = field(default_factory=lambda: {b: None for b in VERDICTS})
     reasons: dict[str, str] = field(default_factory=dict)   # "B1" -> reason; "" -> unattributed
     rotation: str | None = None     # B1 build orientation as written by the build filter
-    selected: bool = False
+    selected: bool = False          # passed on to the realizability stage (S7.2 -> S8), fallback included
+    fallback: bool = False          # ... although it fails B1-B3 (build_filter ``fallback: top``)
+    forced: list[str] = field(default_factory=list)   # the conditionals a fallback selection fails
     selected_path: Path | None = None
+    protocol_path: Path | None = None   # results/cycle{N}/protocols/{id}/protocol.pdf, once written
     trajectories: dict[str, Path] = field(default_factory=dict)   # label -> npz
     structure: list[dict] = field(default_factory=list)           # rows of structure.csv
     behaviour: list[dict] = field(default_factory=list)           # rows of behaviour.csv
@@ -93,25 +97,46 @@ class Candidate:
         """"B1 pass, B2 fail, B3 -"."""
         return ", ".join(f"{b} {self.verdicts.get(b) or '-'}" for b in VERDICTS)
 
+    def verdict_summary(self) -> str:
+        """The build filter's verdict in words (S7.2): "passes B1-B3",
+        "fails B2, B3", "fails B1; B3 not judged", or "" when not judged."""
+        failed = [b for b in VERDICTS if self.verdicts.get(b) == "fail"]
+        unjudged = [b for b in VERDICTS if self.verdicts.get(b) is None]
+        if len(unjudged) == len(VERDICTS):
+            return ""
+        text = f"fails {', '.join(failed)}" if failed else ("passes B1-B3" if not unjudged else "passes")
+        if unjudged:
+            text += f"; {', '.join(unjudged)} not judged"
+        return text
+
+    def selection_text(self) -> str:
+        """What became of the design after the build filter (S7.2 -> S8):
+        "selected for build", "sent to the lab as fallback (fails B3)", or ""."""
+        if not self.selected:
+            return ""
+        if self.fallback:
+            why = ", ".join(self.forced or [b for b in VERDICTS if self.verdicts.get(b) == "fail"])
+            return "sent to the lab as fallback" + (f" (fails {why})" if why else "")
+        return "selected for build"
+
     def label(self) -> str:
-        """One line for the candidate list."""
-        bits = []
-        if self.cycle is not None:
-            bits.append(f"c{self.cycle}")
-        if self.rank is not None:
-            bits.append(f"#{self.rank}")
-        bits.append(self.id)
+        """One readable line for the candidate list, most telling first:
+        "★ c1-r007 · passes B1-B3 · selected for build · run 7 · robustness #3 · cycle 1"."""
+        head = ("★ " if self.selected else "") + self.id
+        bits = [head]
+        if self.error:
+            bits.append("unreadable file")
+        else:
+            bits += [t for t in (self.verdict_summary(), self.selection_text()) if t]
         if self.run is not None:
             bits.append(f"run {self.run}")
-        if self.error:
-            bits.append("(unreadable)")
-        else:
-            short = "".join({"pass": "+", "fail": "x"}.get(self.verdicts.get(b) or "", "?") for b in VERDICTS)
-            if short != "???":
-                bits.append(f"B:{short}")
-            if self.selected:
-                bits.append("[selected]")
-        return " ".join(bits)
+        if self.robustness_rank is not None:
+            bits.append(f"robustness #{self.robustness_rank}")
+        elif self.build_rank is not None:
+            bits.append(f"rank {self.build_rank}")
+        if self.cycle is not None:
+            bits.append(f"cycle {self.cycle}")
+        return " · ".join(bits)
 
     def matches(self, text: str = "", show: str = "all") -> bool:
         """Filter used by the candidate list: substring + status filter
@@ -272,6 +297,24 @@ def _truthy(v: str | None) -> bool:
     return (v or "").strip().lower() in ("1", "true", "yes", "y", "selected", "x", "✓")
 
 
+def _selection(v: str) -> str | None:
+    """A ``selected`` cell of build_filter.csv: "yes" (passes B1-B3 and was
+    chosen), "fallback" (passed on by ``fallback: top`` although it fails,
+    S7.2) or None (not passed on)."""
+    s = v.strip().lower()
+    if s.startswith("fallback") or s in ("forced", "top"):
+        return "fallback"
+    return "yes" if _truthy(s) else None
+
+
+def _forced_by(design: Design | None) -> list[str]:
+    """The conditionals a fallback selection fails, as the build filter
+    records them in the selected copy (``extra.build.forced``)."""
+    build = (design.extra or {}).get("build") if design is not None else None
+    forced = build.get("forced") if isinstance(build, dict) else None
+    return [str(b) for b in forced] if isinstance(forced, list) else []
+
+
 def _row_id(row: dict[str, str]) -> str | None:
     return _first(row, "id", "design_id", "design", "name")
 
@@ -395,7 +438,10 @@ def _apply_build_filter(cands: list[Candidate], rows: list[dict[str, str]]) -> N
         c.rotation = _first(row, "rotation", "b1_rotation", "build_rotation", "orientation")
         sel = _first(row, "selected")
         if sel is not None:
-            c.selected = _truthy(sel)
+            how = _selection(sel)
+            c.selected, c.fallback = how is not None, how == "fallback"
+            if not c.fallback:
+                c.forced = []
 
 
 def _apply_lab(cands: list[Candidate], structure: list[dict[str, str]], behaviour: list[dict[str, str]],
@@ -574,9 +620,13 @@ def _scan_cycle(cd: Path, add, problems: list[str], root: Path,
             if pref == 2:
                 prev.selected_path = f
                 prev.selected = True
+                prev.forced = _forced_by(c.design)
+                prev.fallback = bool(prev.forced)
             continue
         if pref == 2:
             c.selected, c.selected_path = True, f
+            c.forced = _forced_by(c.design)
+            c.fallback = bool(c.forced)
         by_id[c.id] = c
         ordered.append(c)
     rob = cd / "robustness" / "robustness.csv"
@@ -585,6 +635,10 @@ def _scan_cycle(cd: Path, add, problems: list[str], root: Path,
     bf = cd / "build_filter" / "build_filter.csv"
     if bf.is_file():
         _apply_build_filter(ordered, read_table(bf, problems))
+    for c in ordered:
+        pdf = cd / "protocols" / c.id / "protocol.pdf"
+        if pdf.is_file():
+            c.protocol_path = pdf
     tdir = cd / "transfer"
     st, be = tdir / "structure.csv", tdir / "behaviour.csv"
     if st.is_file() or be.is_file():

@@ -58,14 +58,20 @@ def synthetic_trajectory(design: Design, seconds: float = 2.0, rate: float = 30.
 
 
 def write_sample_results(root: str | Path, broken: bool = True, lab: bool = True,
-                         lab_root: str | Path | None = None) -> Path:
+                         lab_root: str | Path | None = None, fallback: bool = False) -> Path:
     """Write the sample cycle under ``root`` (and, with ``lab``, one organism
-    under ``lab_root``, default ``lab_data`` beside ``root``); return ``root``."""
+    under ``lab_root``, default ``lab_data`` beside ``root``); return ``root``.
+
+    With ``fallback`` the cycle has no design that passes B1-B3 (c1-r007 is
+    left out) and the build filter's ``fallback: top`` passed the best-ranked
+    one, c1-r003 (fails B3), on to the lab (S7.2); no lab data then."""
     from pipeline.viewer.scene import invert_body
 
     root = Path(root)
     cyc = root / "cycle1"
     designs = sample_designs()
+    if fallback:
+        return _write_fallback_cycle(cyc, designs[1:], broken)
     for d in designs:
         run = d.provenance["run"]
         d.save(cyc / "generator" / f"run{run}" / "champion.design.json")
@@ -129,6 +135,32 @@ def write_sample_results(root: str | Path, broken: bool = True, lab: bool = True
         write_csv_atomic(org / "tracks" / "org2_inverted_run01.csv", ["t_s", "x_um", "y_um"],
                          [[f"{x:g}", "0.0", f"{20 * x:.1f}"] for x in t])
     return root
+
+
+def _write_fallback_cycle(cyc: Path, designs: list[Design], broken: bool) -> Path:
+    """The ``fallback`` sample: c1-r003 (fails B3) and c1-r011 (fails B2);
+    c1-r003 is passed on anyway, its selected copy records what it fails
+    (``extra.build.forced``, as stages/build_filter.py writes it)."""
+    for d in designs:
+        run = d.provenance["run"]
+        d.save(cyc / "generator" / f"run{run}" / "champion.design.json")
+        d.save(cyc / "champions" / "designs" / f"{d.id}.design.json")
+        _save_npz(cyc / "viewer" / "trajectories" / f"{d.id}.trajectory.npz", **synthetic_trajectory(d))
+    if broken:
+        write_text_atomic(cyc / "champions" / "designs" / "c1-r099.design.json", '{"format": "xenoloop.design/1", "id": ')
+    write_csv_atomic(cyc / "robustness" / "robustness.csv", ["id", "run", "mean", "median", "std", "rank"],
+                     [["c1-r003", 3, 0.31, 0.30, 0.05, 1], ["c1-r011", 11, 0.22, 0.21, 0.04, 2]])
+    reason = "B3: 50.0 % passive (needs > 50 %)"
+    write_csv_atomic(cyc / "build_filter" / "build_filter.csv",
+                     ["rank", "id", "run", "B1", "B2", "B3", "failed", "reason", "b1_rotation", "selected"],
+                     [[1, "c1-r003", 3, "pass", "pass", "fail", "B3", reason, "", "fallback"],
+                      [2, "c1-r011", 11, "pass", "fail", "pass", "B2", "B2: 1-voxel gap at x=1..2, y=0, z=2",
+                       "", "no"]])
+    forced = designs[0].with_body(designs[0].body, designs[0].phase)
+    forced.extra = {"build": {"rotation": np.eye(3, dtype=int).tolist(), "source_id": designs[0].id,
+                              "up": "+z", "forced": ["B3"], "forced_reason": reason}}
+    forced.save(cyc / "build_filter" / "selected" / f"{designs[0].id}.design.json")
+    return cyc.parent
 
 
 def _save_npz(path: Path, **arrays: np.ndarray) -> None:

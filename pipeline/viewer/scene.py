@@ -708,6 +708,29 @@ def design_extent(body: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return occ.min(axis=0).astype(float), occ.max(axis=0).astype(float) + 1
 
 
+#: screen directions on the floor for the default camera of :func:`camera_for`
+#: (it looks along -(1.3, -1.6)): "left" and "down" as a viewer sees them
+SCREEN_LEFT_ON_FLOOR = np.array([-1.6, -1.3, 0.0]) / math.hypot(1.6, 1.3)
+SCREEN_DOWN_ON_FLOOR = np.array([1.3, -1.6, 0.0]) / math.hypot(1.3, 1.6)
+
+
+def legend_positions(lo: np.ndarray, hi: np.ndarray, n: int, row: float = 0.11) -> np.ndarray:
+    """Floor positions (n, 3) of a column of ``n`` legend swatches for a box
+    of scene content (corners ``lo``, ``hi``) as :func:`camera_for`'s camera
+    sees it: below the box's screen-left corner, top to bottom, so labels to
+    the right of each swatch cross empty floor. Rows are ``row`` times the
+    content's size apart: that camera keeps the content at a fixed size on
+    screen, so the rows keep a fixed spacing in pixels."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    c = (lo + hi) / 2
+    size = max(float(np.linalg.norm(hi - lo)), 4.0)
+    half = float(np.linalg.norm((hi - lo)[:2])) / 2
+    top = c + SCREEN_DOWN_ON_FLOOR * (half + row * size) + SCREEN_LEFT_ON_FLOOR * half
+    pts = top[None, :] + SCREEN_DOWN_ON_FLOOR[None, :] * row * size * np.arange(n)[:, None]
+    pts[:, 2] = 0.05
+    return pts
+
+
 def camera_for(lo: np.ndarray, hi: np.ndarray) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     """(position, look_at) that keeps a box of scene content in view: the
     camera sits outside the content (ECOSYSTEM gotcha 11: inside = blank)."""
