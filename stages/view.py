@@ -97,6 +97,7 @@ def main(args: argparse.Namespace) -> int:
     app = ViewerApp(catalog, host=args.host, port=args.port, export_dir=args.export_dir, env=args.env,
                     sim_seconds=args.sim_seconds, body_length_um=args.body_length_um)
     url = app.start()
-    print(f"xenoloop view: open {url} in a browser (Ctrl-C to stop)", flush=True)
-    app.serve_forever()
+    app.serve_forever(ready=lambda: print(f"xenoloop view: open {url} in a browser (Ctrl-C to stop)",
+                                          flush=True))
+    print("xenoloop view: stopped", flush=True)
     return 0

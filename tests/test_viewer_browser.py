@@ -206,6 +206,9 @@ def test_prepare_writes_replays_the_catalog_finds(tmp_path):
 
 
 def test_cli_prints_url_serves_and_stops_on_ctrl_c(tmp_path):
+    """Ctrl-C ends the server: the test waits for the process's own
+    "stopped" line and its exit (events), not for a fixed time; the timeouts
+    only turn a hang into a failure."""
     import signal
     import subprocess
     import sys
@@ -215,22 +218,18 @@ def test_cli_prints_url_serves_and_stops_on_ctrl_c(tmp_path):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         url = None
-        t0 = time.time()
-        while time.time() - t0 < 60:
-            line = proc.stdout.readline()
-            if not line:
-                break
+        for line in proc.stdout:  # blocks until the CLI says where it serves (or exits)
             if "open http://" in line:
                 url = line.split("open ", 1)[1].split()[0]
                 break
-        assert url and url.startswith("http://127.0.0.1:"), "no URL printed"
-        with urllib.request.urlopen(url, timeout=10) as r:
+        assert url and url.startswith("http://127.0.0.1:"), f"no URL printed: {proc.stderr.read()[-2000:]}"
+        with urllib.request.urlopen(url, timeout=60) as r:
             assert r.status == 200
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=20) == 0
+        out, err = proc.communicate(timeout=300)  # until the process exits
+        assert "xenoloop view: stopped" in out, out + err[-2000:]
+        assert proc.returncode == 0, err[-2000:]
     finally:
         if proc.poll() is None:
             proc.kill()
-            proc.wait()
-        proc.stdout.close()
-        proc.stderr.close()
+            proc.communicate()

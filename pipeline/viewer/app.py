@@ -22,6 +22,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -140,13 +141,30 @@ class ViewerApp:
         if self.server is not None:
             self.server.stop()
 
-    def serve_forever(self) -> None:
+    def serve_forever(self, ready: Callable[[], None] | None = None) -> None:
+        """Serve until Ctrl-C (SIGINT), SIGTERM or :meth:`stop`.
+
+        In the main thread the signals only set the stop event (the previous
+        handlers are restored afterwards), so a Ctrl-C that lands anywhere,
+        even inside a viser or numpy call, ends the wait instead of raising
+        there; shutdown then runs once, here. ``ready`` is called once the
+        handlers are in place (the CLI prints the URL then, so a Ctrl-C sent
+        as soon as the URL is seen is always handled)."""
+        import signal
+
+        previous: dict[int, object] = {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                previous[sig] = signal.signal(sig, lambda *_: self._stop.set())
         try:
-            while not self._stop.is_set():
-                time.sleep(0.5)
-        except KeyboardInterrupt:
+            if ready is not None:
+                ready()
+            self._stop.wait()
+        except KeyboardInterrupt:  # a handler we could not replace
             pass
         finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
             self.stop()
 
     # ------------------------------------------------------------------- gui
