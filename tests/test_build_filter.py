@@ -428,7 +428,9 @@ def _workflow_dir(tmp_path):
 
 def _snakemake(tmp_path, *extra):
     import subprocess
-    cmd = ["snakemake", "--snakefile", str(ROOT / "Snakefile"), "--directory", str(tmp_path),
+    import sys
+    # the running interpreter's snakemake: no `snakemake` needed on PATH
+    cmd = [sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"), "--directory", str(tmp_path),
            "--configfile", str(ROOT / "config" / "config.yaml"), "--cores", "1", *extra,
            "--", "results/cycle1/build_filter/build_filter.csv"]
     return subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=300)

@@ -32,39 +32,59 @@ def test_config_typo_fails_at_start_naming_the_key(tmp_path):
     assert p.returncode != 0 and "copies" in (p.stdout + p.stderr)
 
 
+def _wait_for(condition, proc, what: str, guard_s: float = 600.0) -> None:
+    """Wait until ``condition()`` holds (an event in the file system), or fail
+    when the process ends first; ``guard_s`` only turns a hang into a failure."""
+    deadline = time.monotonic() + guard_s
+    while not condition():
+        assert proc.poll() is None, f"snakemake exited (rc {proc.returncode}) before {what}"
+        assert time.monotonic() < deadline, f"still waiting for {what} after {guard_s:.0f} s"
+        time.sleep(0.05)
+
+
 def test_kill_and_rerun_resumes_without_redoing_finished_runs(tmp_path):
+    """Ctrl-C mid-cycle, then the same command again (README): finished runs
+    are kept, the rest are done. The interruption is placed by events, not by
+    time: the test freezes snakemake and its jobs (SIGSTOP) the moment
+    snakemake records its first finished job -- the next run has then just
+    started, and with --cores 1 the third cannot have -- notes the finished
+    runs, and sends Ctrl-C while they are frozen."""
     target = "results/cycle1/champions/champions.csv"
     cmd = [sys.executable, "-m", "snakemake", target, "--snakefile", str(ROOT / "Snakefile"),
            "--directory", str(tmp_path), "--configfile", str(ROOT / "config/config.yaml"),
            "--cores", "1", "--config", TINY]
-    log = open(tmp_path / "first_attempt.log", "w")
-    proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT,
-                            start_new_session=True)
     champions = "results/cycle1/generator/run*/champion.design.json"
-    deadline = time.time() + 240
-    logf = tmp_path / "first_attempt.log"
-    # wait until snakemake itself has recorded one finished job ("1 of N steps")
-    while "1 of " not in logf.read_text() and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.2)
-    done = list(tmp_path.glob(champions))
-    assert done, "no run finished: " + (tmp_path / "first_attempt.log").read_text()[-2000:]
-    first = done[0]
-    os.killpg(proc.pid, signal.SIGINT)            # Ctrl-C: snakemake and its running job
-    try:
-        proc.wait(timeout=60)
-    except subprocess.TimeoutExpired:             # a hard kill leaves snakemake's lock:
-        os.killpg(proc.pid, signal.SIGKILL)       # `--unlock` clears it (README)
-        proc.wait()
-        assert _snakemake(tmp_path, "--unlock").returncode == 0
-    log.close()
-    mtime = first.stat().st_mtime_ns
-    done_before = {p.parent.name for p in tmp_path.glob(champions)}
-    assert first.parent.name in done_before and len(done_before) < 3
+    with open(tmp_path / "first_attempt.log", "w") as log:
+        # its own process group: snakemake and the jobs it spawns
+        proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT,
+                                start_new_session=True)
+        try:
+            # snakemake itself has recorded a finished job ("1 of N steps"):
+            # a champion file alone is not enough, its job may still be writing
+            logf = tmp_path / "first_attempt.log"
+            _wait_for(lambda: "1 of " in logf.read_text(), proc, "snakemake recorded a finished job")
+            os.killpg(proc.pid, signal.SIGSTOP)       # nothing moves from here on
+            finished = {p.parent.name: p.stat().st_mtime_ns for p in tmp_path.glob(champions)}
+            os.killpg(proc.pid, signal.SIGINT)        # Ctrl-C, delivered on...
+            os.killpg(proc.pid, signal.SIGCONT)       # ...resuming
+            try:
+                proc.wait(timeout=300)
+            except subprocess.TimeoutExpired:         # a hard kill leaves snakemake's lock:
+                os.killpg(proc.pid, signal.SIGKILL)   # `--unlock` clears it (README)
+                proc.wait()
+                assert _snakemake(tmp_path, "--unlock").returncode == 0
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+    assert finished, (tmp_path / "first_attempt.log").read_text()[-2000:]
+    assert len(finished) < 3 and not (tmp_path / target).exists(), finished
     p = _snakemake(tmp_path, "--config", TINY, target=target)
     assert p.returncode == 0, p.stderr[-2000:]
-    assert first.stat().st_mtime_ns == mtime      # finished run not redone
+    for run, mtime in finished.items():               # finished runs not redone
+        assert (tmp_path / f"results/cycle1/generator/{run}/champion.design.json").stat().st_mtime_ns == mtime
     assert (tmp_path / target).exists()
-    runs = sorted(p.parent.name for p in tmp_path.glob("results/cycle1/generator/run*/champion.design.json"))
+    runs = sorted(p.parent.name for p in tmp_path.glob(champions))
     assert runs == ["run1", "run2", "run3"]
     p = _snakemake(tmp_path, "-n", "--config", TINY, target=target)
     assert p.returncode == 0 and "Nothing to be done" in (p.stdout + p.stderr)
