@@ -5,7 +5,13 @@ rule transfer_structure:
         designs=transfer_design_paths,
     output:
         structure=f"{WS}/cycle{{cycle}}/transfer/organisms/{{organism}}/structure.json",
-        overlays=directory(f"{WS}/cycle{{cycle}}/transfer/overlays/{{organism}}"),
+        overlays=report(
+            directory(f"{WS}/cycle{{cycle}}/transfer/overlays/{{organism}}"),
+            patterns=["{picture}.png"],
+            caption="../report/overlays.rst",
+            category="5. Transfer",
+            subcategory="cycle {cycle}",
+        ),
     conda:
         "../envs/xenoloop.yaml"
     log:
@@ -68,7 +74,12 @@ rule transfer:
             category="5. Transfer",
             subcategory="cycle {cycle}",
         ),
-        behaviour=f"{WS}/cycle{{cycle}}/transfer/behaviour.csv",
+        behaviour=report(
+            f"{WS}/cycle{{cycle}}/transfer/behaviour.csv",
+            caption="../report/transfer_behaviour.rst",
+            category="5. Transfer",
+            subcategory="cycle {cycle}",
+        ),
         silico=f"{WS}/cycle{{cycle}}/transfer/silico.csv",
         stats=report(
             f"{WS}/cycle{{cycle}}/transfer/stats.json",
@@ -83,9 +94,20 @@ rule transfer:
             subcategory="cycle {cycle}",
         ),
         next_cycle=f"{WS}/cycle{{cycle}}/transfer/next_cycle.yaml",
-        report=f"{WS}/cycle{{cycle}}/transfer/report.md",
+        report=report(
+            f"{WS}/cycle{{cycle}}/transfer/report.md",
+            caption="../report/transfer_report.rst",
+            category="5. Transfer",
+            subcategory="cycle {cycle}",
+        ),
         errors=f"{WS}/cycle{{cycle}}/transfer/errors.json",
-        plots=directory(f"{WS}/cycle{{cycle}}/transfer/plots"),
+        plots=report(
+            directory(f"{WS}/cycle{{cycle}}/transfer/plots"),
+            patterns=["{plot}.png"],
+            caption="../report/fig74.rst",
+            category="5. Transfer",
+            subcategory="cycle {cycle}",
+        ),
     conda:
         "../envs/xenoloop.yaml"
     log:
