@@ -8,6 +8,7 @@
 #   tests/slurm_cluster.sh start     # install if missing, write config, start daemons, wait for idle
 #   tests/slurm_cluster.sh status    # sinfo, squeue, sacct
 #   tests/slurm_cluster.sh stop      # stop the daemons this script started (by pid file)
+#   tests/slurm_cluster.sh env       # SLURM_CONF=... for the clients
 #
 # Accounting (XENOLOOP_SLURM_ACCOUNTING):
 #   slurmdbd (default): slurmdbd + MariaDB, so `sacct` works as on a real
@@ -19,24 +20,38 @@
 # Either way slurmctld also writes one completion line per job (JobState,
 # ExitCode, TimeLimit, Tres) to $XENOLOOP_SLURM_DIR/log/jobcomp.log.
 #
-# The configuration goes to /etc/slurm/{slurm,slurmdbd}.conf, where every
-# SLURM client looks (srun inside a batch job does not see a SLURM_CONF set by
-# the submitter). The script refuses to overwrite a file it did not write, so
-# a real SLURM install is left alone. Everything else lives under
-# $XENOLOOP_SLURM_DIR (default /tmp/xenoloop-slurm): spool/state dirs, the
-# database, logs and pid files. MariaDB listens on 127.0.0.1:3307 only.
+# Everything lives under $XENOLOOP_SLURM_DIR (default /tmp/xenoloop-slurm;
+# tests/test_slurm.py gives each session a private one): the configuration
+# ($DIR/etc/slurm.conf, slurmdbd.conf beside it), a private munged (own key,
+# socket and pid file; slurm.conf points at it with AuthInfo), spool/state
+# dirs, the database, logs and pid files. Clients find the cluster through
+# SLURM_CONF=$DIR/etc/slurm.conf (`env` prints it). One file goes outside:
+# a copy of slurm.conf at /etc/slurm/slurm.conf, because the srun that
+# Snakemake's SLURM job step runs inside each job has every SLURM_* variable
+# but the job's identity removed (snakemake-executor-plugin-slurm-jobstep),
+# SLURM_CONF included, and so reads the default path. The script refuses to
+# overwrite a file there that it did not write (a real SLURM install), and
+# `stop` removes its copy again. Nothing is written to /run/munge. The daemons listen on ports of their own (17817-17819,
+# MariaDB 3317 on 127.0.0.1) so they do not collide with a real cluster's.
+# Every wait is bounded; `stop` stops only what this script started (the pid
+# files under $DIR/run), also after a failed start.
 # Needs root (SlurmUser=root). Checked on Debian 12, slurm-wlm 22.05.8,
 # MariaDB 10.11, 2 cores.
 set -euo pipefail
 
 DIR=${XENOLOOP_SLURM_DIR:-/tmp/xenoloop-slurm}
 ACCOUNTING=${XENOLOOP_SLURM_ACCOUNTING:-slurmdbd}
-CONF=/etc/slurm/slurm.conf
-DBDCONF=/etc/slurm/slurmdbd.conf
+CONF=$DIR/etc/slurm.conf
+DBDCONF=$DIR/etc/slurmdbd.conf
+MUNGE_SOCKET=$DIR/run/munge.sock
 MARK="# written by xenoloop tests/slurm_cluster.sh"
 HOST=$(hostname -s)
 CLUSTER=xenoloop
-DBPORT=3307
+CTLD_PORT=17817
+SLURMD_PORT=17818
+DBD_PORT=17819
+DBPORT=3317
+export SLURM_CONF=$CONF
 export DEBIAN_FRONTEND=noninteractive
 
 die() { echo "slurm_cluster.sh: $*" >&2; exit 1; }
@@ -71,10 +86,17 @@ install() {
 
 alive() { [ -s "$1" ] && kill -0 "$(cat "$1")" 2>/dev/null; }
 
-ours_or_absent() {
-    if [ -e "$1" ] && ! head -n 1 "$1" | grep -qF "$MARK"; then
-        die "$1 exists and was not written by this script: not touching a real SLURM setup"
-    fi
+# wait_for SECONDS WHAT COMMAND...: retry COMMAND, a program (each try at most 10 s)
+# every 0.5 s until it succeeds; fail naming WHAT after SECONDS
+wait_for() {
+    local secs=$1 what=$2 end
+    shift 2
+    end=$((SECONDS + secs))
+    while [ "$SECONDS" -lt "$end" ]; do
+        timeout 10 "$@" >/dev/null 2>&1 && return 0
+        sleep 0.5
+    done
+    die "$what within $secs s"
 }
 
 write_conf() {
@@ -83,12 +105,13 @@ write_conf() {
     # RealMemory in MB, leaving 1 GB to the OS (slurmd drains a node that
     # reports less memory than configured)
     mem_mb=$(( $(awk '/MemTotal/ {print int($2/1024)}' /proc/meminfo) - 1024 ))
-    ours_or_absent "$CONF"
-    mkdir -p "$DIR"/{ctld,d,log,run} "$(dirname "$CONF")"
+    mkdir -p "$DIR"/{ctld,d,log,run,etc}
     if [ "$ACCOUNTING" = slurmdbd ]; then
         acct="AccountingStorageType=accounting_storage/slurmdbd
 AccountingStorageHost=localhost
-AccountingStoragePort=6819
+AccountingStoragePort=$DBD_PORT
+# for connections to slurmdbd the munge socket is named here, not in AuthInfo
+AccountingStoragePass=$MUNGE_SOCKET
 JobAcctGatherType=jobacct_gather/linux
 JobAcctGatherFrequency=30"
     else
@@ -103,14 +126,15 @@ SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
 CredType=cred/munge
+AuthInfo=socket=$MUNGE_SOCKET
 MpiDefault=none
 ProctrackType=proctrack/linuxproc
 TaskPlugin=task/none
 SelectType=select/cons_tres
 SelectTypeParameters=CR_Core
 ReturnToService=2
-SlurmctldPort=6817
-SlurmdPort=6818
+SlurmctldPort=$CTLD_PORT
+SlurmdPort=$SLURMD_PORT
 StateSaveLocation=$DIR/ctld
 SlurmdSpoolDir=$DIR/d
 SlurmctldPidFile=$DIR/run/slurmctld.pid
@@ -134,25 +158,45 @@ NodeName=$HOST CPUs=$cpus RealMemory=$mem_mb State=UNKNOWN
 PartitionName=main Nodes=$HOST Default=YES MaxTime=INFINITE State=UP
 EOF
     mv "$CONF.tmp" "$CONF"
+    publish_conf
+}
+
+# the copy at the default path for the job step's nested srun (see top)
+SYSTEM_CONF=/etc/slurm/slurm.conf
+publish_conf() {
+    if [ -e "$SYSTEM_CONF" ] && ! head -n 1 "$SYSTEM_CONF" | grep -qF "$MARK"; then
+        die "$SYSTEM_CONF exists and was not written by this script: not touching a real SLURM setup"
+    fi
+    mkdir -p "$(dirname "$SYSTEM_CONF")"
+    cp "$CONF" "$SYSTEM_CONF.tmp"
+    mv "$SYSTEM_CONF.tmp" "$SYSTEM_CONF"
+}
+
+unpublish_conf() {
+    # only our own copy, for this folder's cluster
+    if [ -f "$SYSTEM_CONF" ] && head -n 1 "$SYSTEM_CONF" | grep -qF "$MARK" \
+        && grep -qxF "StateSaveLocation=$DIR/ctld" "$SYSTEM_CONF"; then
+        rm -f "$SYSTEM_CONF"
+        say "removed $SYSTEM_CONF"
+    fi
 }
 
 start_munge() {
-    # Debian's package ships a key; make one if it is missing
-    if [ ! -s /etc/munge/munge.key ]; then
-        mkdir -p /etc/munge
-        dd if=/dev/urandom of=/etc/munge/munge.key bs=1024 count=1 status=none
-        chown munge:munge /etc/munge/munge.key
-        chmod 400 /etc/munge/munge.key
+    # a private munged (run as root with --force: its key, socket, pid and
+    # log files are in $DIR, which only root can enter)
+    local key=$DIR/munge/munge.key
+    mkdir -p "$DIR/munge"
+    chmod 700 "$DIR/munge"
+    if [ ! -s "$key" ]; then
+        dd if=/dev/urandom of="$key" bs=1024 count=1 status=none
+        chmod 400 "$key"
     fi
-    mkdir -p /run/munge /var/log/munge /var/lib/munge
-    chown munge:munge /run/munge /var/log/munge /var/lib/munge
-    munge -n >/dev/null 2>&1 && return 0
-    su -s /bin/sh munge -c munged || die "munged did not start"
-    # munged (user munge) writes /run/munge/munged.pid; keep a copy so that
-    # `stop` stops the munged we started and nothing else
-    for _ in $(seq 1 20); do [ -s /run/munge/munged.pid ] && break; sleep 0.1; done
-    cp /run/munge/munged.pid "$DIR/run/munged.pid"
-    munge -n >/dev/null || die "munge does not answer"
+    if ! alive "$DIR/run/munged.pid"; then
+        munged --force --socket="$MUNGE_SOCKET" --key-file="$key" --pid-file="$DIR/run/munged.pid" \
+            --log-file="$DIR/log/munged.log" --seed-file="$DIR/munge/munged.seed" \
+            || die "munged did not start (see $DIR/log/munged.log)"
+    fi
+    wait_for 10 "munged did not answer on $MUNGE_SOCKET" munge -n --socket="$MUNGE_SOCKET"
 }
 
 db() { mariadb --socket="$DIR/run/mysqld.sock" "$@"; }
@@ -173,16 +217,15 @@ start_accounting() {
             --innodb-lock-wait-timeout=900 --skip-log-bin </dev/null >/dev/null 2>&1 &
         disown
     fi
-    for _ in $(seq 1 60); do db -e "select 1" >/dev/null 2>&1 && break; sleep 0.5; done
-    db -e "select 1" >/dev/null 2>&1 || die "MariaDB did not start (see $DIR/log/mariadb.log)"
+    wait_for 60 "MariaDB did not start (see $DIR/log/mariadb.log)" mariadb --socket="$DIR/run/mysqld.sock" -e "select 1"
     db -e "CREATE USER IF NOT EXISTS 'slurm'@'127.0.0.1' IDENTIFIED BY 'xenoloop';
            GRANT ALL ON slurm_acct_db.* TO 'slurm'@'127.0.0.1'; FLUSH PRIVILEGES;"
-    ours_or_absent "$DBDCONF"
     cat > "$DBDCONF.tmp" <<EOF
 $MARK
 AuthType=auth/munge
+AuthInfo=socket=$MUNGE_SOCKET
 DbdHost=localhost
-DbdPort=6819
+DbdPort=$DBD_PORT
 SlurmUser=root
 StorageType=accounting_storage/mysql
 StorageHost=127.0.0.1
@@ -197,8 +240,7 @@ EOF
     chmod 600 "$DBDCONF.tmp"
     mv "$DBDCONF.tmp" "$DBDCONF"
     alive "$DIR/run/slurmdbd.pid" || slurmdbd || die "slurmdbd did not start (see $DIR/log/slurmdbd.log)"
-    for _ in $(seq 1 60); do sacctmgr -n list cluster >/dev/null 2>&1 && break; sleep 0.5; done
-    sacctmgr -n list cluster >/dev/null 2>&1 || die "slurmdbd does not answer (see $DIR/log/slurmdbd.log)"
+    wait_for 60 "slurmdbd did not answer (see $DIR/log/slurmdbd.log)" sacctmgr -n list cluster
     # the cluster, and an account for root (as sites have), so that the
     # executor's account checks (sacctmgr / sacct) have something to find
     sacctmgr -n -P list cluster format=cluster | grep -qx "$CLUSTER" \
@@ -211,14 +253,14 @@ EOF
 }
 
 wait_idle() {
-    local state=""
-    for _ in $(seq 1 60); do
-        state=$(sinfo -h -n "$HOST" -o %t 2>/dev/null | head -1 || true)
+    local state="" end=$((SECONDS + 60))
+    while [ "$SECONDS" -lt "$end" ]; do
+        state=$(timeout 10 sinfo -h -n "$HOST" -o %t 2>/dev/null | head -1 || true)
         case "$state" in
             idle*|mix*|alloc*) say "node $HOST: $state (accounting: $ACCOUNTING)"; return 0 ;;
             drain*|down*)
                 # ReturnToService=2 should bring it back; nudge it
-                scontrol update nodename="$HOST" state=resume 2>/dev/null || true ;;
+                timeout 10 scontrol update nodename="$HOST" state=resume 2>/dev/null || true ;;
         esac
         sleep 1
     done
@@ -235,8 +277,8 @@ start() {
     write_conf
     [ "$ACCOUNTING" = slurmdbd ] && start_accounting
     alive "$DIR/run/slurmctld.pid" || slurmctld || die "slurmctld did not start (see $DIR/log/slurmctld.log)"
-    # slurmd registers with slurmctld; give the controller a moment to listen
-    for _ in $(seq 1 20); do scontrol ping >/dev/null 2>&1 && break; sleep 0.5; done
+    # slurmd registers with slurmctld; wait until the controller listens
+    wait_for 30 "slurmctld did not answer (see $DIR/log/slurmctld.log)" sinfo -h
     alive "$DIR/run/slurmd.pid" || slurmd || die "slurmd did not start (see $DIR/log/slurmd.log)"
     wait_idle
 }
@@ -261,12 +303,15 @@ stop() {
     stop_one slurmdbd
     stop_one mariadbd
     stop_one munged
+    rm -f "$MUNGE_SOCKET"
+    unpublish_conf
 }
 
 case "${1:-}" in
     install) install ;;
     start) start ;;
     stop) stop ;;
+    env) echo "SLURM_CONF=$CONF" ;;
     status) sinfo; squeue --states=all; [ "$ACCOUNTING" = slurmdbd ] && sacct -X -a -o JobID,JobName%20,Partition,Account,State,ExitCode ;;
-    *) echo "usage: $0 install|start|stop|status" >&2; exit 2 ;;
+    *) echo "usage: $0 install|start|stop|status|env" >&2; exit 2 ;;
 esac

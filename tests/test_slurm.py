@@ -6,16 +6,27 @@ threads / memory / runtime its rule declares (workflow/rules/generator.smk).
 
 Needs root (apt-get install slurm-wlm munge if missing, daemons as root);
 skips with the reason otherwise. About 1.5-2 minutes on 2 loaded cores.
-Run alone with:  python -m pytest -m slurm -s tests/test_slurm.py
+Not in the quick tier (README deselects the ``slurm`` marker): it installs
+packages and starts daemons. CI runs it on its own, as ``.ci/run`` does:
+    python -m pytest -q -m slurm tests/test_slurm.py
+
+The cluster lives in a private temporary folder of this test session
+(configuration, munge key and socket, database, logs, pid files; clients
+find it through SLURM_CONF; only a marked copy of slurm.conf goes to
+/etc/slurm, for the srun inside each job, and is removed afterwards),
+start-up is bounded (``START_TIMEOUT_S``), and teardown stops every daemon
+the start began, also when the start failed.
 """
 from __future__ import annotations
 
 import csv
+import errno
 import fcntl
 import importlib.util
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -28,11 +39,17 @@ from pipeline.design import load_design
 ROOT = Path(__file__).resolve().parents[1]
 CLUSTER = ROOT / "tests" / "slurm_cluster.sh"
 PROFILE = ROOT / "config" / "profiles" / "slurm"
-SLURM_DIR = Path(os.environ.get("XENOLOOP_SLURM_DIR", "/tmp/xenoloop-slurm"))
-JOBCOMP = SLURM_DIR / "log" / "jobcomp.log"
-LOCK = Path("/tmp/xenoloop-slurm-test.lock")
-SLURM_CONFS = (Path("/etc/slurm/slurm.conf"), Path("/etc/slurm/slurmdbd.conf"))
+#: slurm_cluster.sh puts a copy of its slurm.conf here for the srun inside
+#: each job (the SLURM job step drops SLURM_CONF) and removes it on stop
+SYSTEM_CONF = Path("/etc/slurm/slurm.conf")
 MARK = "# written by xenoloop tests/slurm_cluster.sh"
+#: one local cluster per machine at a time: its daemons use fixed ports
+LOCK = Path("/tmp/xenoloop-slurm-test.lock")
+#: the longest the cluster may take to start (packages already installed; the
+#: script's own waits are bounded too), and to wait for another session's
+LOCK_TIMEOUT_S = 600
+START_TIMEOUT_S = 240
+INSTALL_TIMEOUT_S = 600
 
 # the quick cycle's evolution, shrunk: 2 runs x 2 generations x population 4
 # x 0.5 s evaluations (each run ~3 s of CPU; the rest is job start-up)
@@ -57,9 +74,8 @@ def _skip_reason() -> str | None:
     have = all(shutil.which(t) for t in ("sbatch", "slurmctld", "slurmd", "munged"))
     if not have and not shutil.which("apt-get"):
         return "slurm-wlm/munge not installed and apt-get unavailable"
-    for conf in SLURM_CONFS:
-        if conf.exists() and not conf.read_text().startswith(MARK):
-            return f"{conf} belongs to a real SLURM install: not replacing it"
+    if SYSTEM_CONF.exists() and not SYSTEM_CONF.read_text().startswith(MARK):
+        return f"{SYSTEM_CONF} belongs to a real SLURM install: not replacing it"
     return None
 
 
@@ -76,47 +92,84 @@ def _ensure_plugin() -> None:
         pytest.skip(f"cannot install snakemake-executor-plugin-slurm: {r.stderr.strip()[-300:]}")
 
 
-def _pid_alive(name: str) -> bool:
-    pidfile = SLURM_DIR / "run" / f"{name}.pid"
+def _cluster(cmd: str, env: dict[str, str], timeout: float) -> subprocess.CompletedProcess:
+    """Run ``slurm_cluster.sh cmd`` in its own process group; on timeout the
+    whole group (the script and whatever it was waiting on) is killed."""
+    proc = subprocess.Popen(["bash", str(CLUSTER), cmd], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
-        os.kill(int(pidfile.read_text().strip()), 0)
-        return True
-    except (OSError, ValueError):
-        return False
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, err = proc.communicate()
+        err += f"\nslurm_cluster.sh {cmd}: killed after {timeout:.0f} s"
+        return subprocess.CompletedProcess(proc.args, -signal.SIGKILL, out, err)
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
+def _take_lock(timeout: float):
+    """The machine-wide lock on the local cluster's ports, waited for at
+    most ``timeout`` seconds (another test session's cluster)."""
+    lock = open(LOCK, "w")
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return lock
+        except OSError as exc:
+            if exc.errno not in (errno.EAGAIN, errno.EACCES):
+                raise
+            if time.monotonic() > deadline:
+                lock.close()
+                pytest.fail(f"another session has held {LOCK} (the local SLURM cluster) for {timeout:.0f} s")
+            time.sleep(1.0)
+
+
+def _log_tail(folder: Path, lines: int = 15) -> str:
+    out = []
+    for log in sorted((folder / "log").glob("*.log")):
+        text = log.read_text(errors="replace").splitlines()[-lines:]
+        out.append(f"--- {log.name}\n" + "\n".join(text))
+    return "\n".join(out)
 
 
 @pytest.fixture(scope="module")
-def slurm_cluster():
-    """A running one-node cluster; stopped afterwards (by pid files) unless it
-    was already running before the test. Holds an exclusive lock meanwhile, so
-    two test sessions on one machine take turns instead of one stopping the
-    cluster under the other's jobs."""
+def slurm_cluster(tmp_path_factory):
+    """A running one-node cluster in a private folder; yields (folder,
+    environment for its clients). Stopped afterwards by its pid files --
+    also after a failed or timed-out start, which may have left some
+    daemons running. Holds the machine-wide lock meanwhile, so two test
+    sessions take turns instead of colliding on the ports."""
     reason = _skip_reason()
     if reason:
         pytest.skip(reason)
     _ensure_plugin()
-    lock = open(LOCK, "w")
-    fcntl.flock(lock, fcntl.LOCK_EX)
-    was_running = _pid_alive("slurmctld") and _pid_alive("slurmd")
-    t0 = time.monotonic()
-    r = subprocess.run(["bash", str(CLUSTER), "start"], capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, f"slurm_cluster.sh start failed:\n{r.stdout}\n{r.stderr}"
-    print(f"\n[slurm] cluster up in {time.monotonic() - t0:.1f} s: {r.stderr.strip()}")
+    folder = tmp_path_factory.mktemp("slurm")
+    env = {**os.environ, "XENOLOOP_SLURM_DIR": str(folder), "SLURM_CONF": str(folder / "etc" / "slurm.conf")}
+    r = _cluster("install", env, INSTALL_TIMEOUT_S)
+    if r.returncode != 0:
+        pytest.skip(f"cannot install slurm-wlm/munge: {r.stderr.strip()[-500:]}")
+    lock = _take_lock(LOCK_TIMEOUT_S)
     try:
-        yield
+        t0 = time.monotonic()
+        r = _cluster("start", env, START_TIMEOUT_S)
+        if r.returncode != 0:
+            pytest.fail(f"slurm_cluster.sh start failed after {time.monotonic() - t0:.0f} s:\n"
+                        f"{r.stdout}\n{r.stderr}\n{_log_tail(folder)}")
+        print(f"\n[slurm] cluster up in {time.monotonic() - t0:.1f} s in {folder}: {r.stderr.strip()}")
+        yield folder, env
     finally:
-        if not was_running:
-            r = subprocess.run(["bash", str(CLUSTER), "stop"], capture_output=True, text=True, timeout=60)
-            print(f"[slurm] {r.stderr.strip()}")
+        r = _cluster("stop", env, 120)
+        print(f"[slurm] {r.stderr.strip()}")
         lock.close()
 
 
-def _jobcomp_records() -> dict[str, dict[str, str]]:
+def _jobcomp_records(jobcomp: Path) -> dict[str, dict[str, str]]:
     """slurmctld's completion record (JobCompType=jobcomp/filetxt): one
     `Key=Value ...` line per finished job, keyed by JobId."""
     records: dict[str, dict[str, str]] = {}
-    if JOBCOMP.exists():
-        for line in JOBCOMP.read_text().splitlines():
+    if jobcomp.exists():
+        for line in jobcomp.read_text().splitlines():
             fields = dict(kv.split("=", 1) for kv in line.split() if "=" in kv)
             if "JobId" in fields:
                 records[fields["JobId"]] = fields
@@ -146,19 +199,20 @@ def _submitted_jobs(log: str) -> dict[str, dict]:
     return jobs
 
 
-def _has_accounting() -> bool:
+def _has_accounting(folder: Path) -> bool:
     """Whether slurm_cluster.sh set the cluster up with slurmdbd (the default;
     XENOLOOP_SLURM_ACCOUNTING=none leaves it out), i.e. whether sacct must work."""
-    conf = SLURM_CONFS[0].read_text()
+    conf = (folder / "etc" / "slurm.conf").read_text()
     return "AccountingStorageType=accounting_storage/slurmdbd" in conf.split()
 
 
 def test_evolution_runs_as_slurm_jobs(slurm_cluster, tmp_path):
+    folder, env = slurm_cluster
     (tmp_path / "tiny.yaml").write_text(TINY)
     target = "results/cycle1/champions/champions.csv"
-    accounting = _has_accounting()
+    accounting = _has_accounting(folder)
     cmd = [
-        "snakemake", target,
+        sys.executable, "-m", "snakemake", target,
         "--executor", "slurm",
         "--profile", str(PROFILE),
         "--directory", str(tmp_path),
@@ -180,7 +234,7 @@ def test_evolution_runs_as_slurm_jobs(slurm_cluster, tmp_path):
         # finished jobs stay visible for MinJobAge=3600 s
         cmd += ["--slurm-status-command", "squeue"]
     t0 = time.monotonic()
-    r = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=420)
+    r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=420)
     wall = time.monotonic() - t0
     log = r.stdout + r.stderr
     (tmp_path / "snakemake.log").write_text(log)
@@ -207,7 +261,7 @@ def test_evolution_runs_as_slurm_jobs(slurm_cluster, tmp_path):
         q = subprocess.run(
             ["sacct", "-n", "-X", "-P", "-j", ids,
              "-o", "JobID,JobName,Account,State,ExitCode,Timelimit,ReqTRES,Elapsed"],
-            capture_output=True, text=True, timeout=30,
+            env=env, capture_output=True, text=True, timeout=30,
         )
         assert q.returncode == 0, q.stderr
         print("[slurm] sacct -n -X -P -j " + ids
@@ -221,18 +275,19 @@ def test_evolution_runs_as_slurm_jobs(slurm_cluster, tmp_path):
     else:
         q = subprocess.run(
             ["squeue", "--states=all", "--noheader", "-j", ids, "--format=%i|%j|%T|%C|%m|%l"],
-            capture_output=True, text=True, timeout=30,
+            env=env, capture_output=True, text=True, timeout=30,
         )
         assert q.returncode == 0, q.stderr
         print("[slurm] squeue --states=all (JobID|Name|State|CPUs|Mem|TimeLimit):\n" + q.stdout.rstrip())
         states = {line.split("|")[0]: line.split("|")[2] for line in q.stdout.split()}
         assert all(states.get(j) == "COMPLETED" for j in jobs), states
 
-    records = _jobcomp_records()
+    jobcomp = folder / "log" / "jobcomp.log"
+    records = _jobcomp_records(jobcomp)
     print("[slurm] slurmctld job records (jobcomp):")
     for job_id, info in sorted(jobs.items(), key=lambda kv: int(kv[0])):
         rec = records.get(job_id)
-        assert rec is not None, f"no completion record for SLURM job {job_id} in {JOBCOMP}"
+        assert rec is not None, f"no completion record for SLURM job {job_id} in {jobcomp}"
         print(f"  JobId={job_id} rule={info['rule']} {info['wildcards']} JobState={rec['JobState']}"
               f" ExitCode={rec['ExitCode']} TimeLimit={rec['TimeLimit']} Tres={rec['Tres']}"
               f" Start={rec['StartTime']} End={rec['EndTime']}")

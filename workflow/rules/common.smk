@@ -4,6 +4,7 @@ import json
 import sys
 from pathlib import Path
 
+from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
 
@@ -52,7 +53,8 @@ def _simulator_threads():
     """Threads of a simulating job: simulator.threads, or the cores this
     run has (--cores), at most the CPUs this process may use; 1 on numpy.
     Snakemake never gives a job more than --cores, so jobs x threads never
-    exceeds the cores."""
+    exceeds the cores. Under a cluster executor (no --cores) 1, in the
+    submitting process and inside the job alike."""
     from pipeline.sim.backend import available_cpus
 
     sim = config.get("simulator") or {}
@@ -60,7 +62,18 @@ def _simulator_threads():
         return 1
     if sim.get("threads"):
         return int(sim["threads"])
-    return max(1, min(int(workflow.cores or 1), available_cpus()))
+    if workflow.remote_exec:
+        # inside a cluster job (e.g. the SLURM job step): the job was
+        # allocated what the submitting process computed below, 1
+        return 1
+    try:
+        cores = int(workflow.cores or 1)
+    except WorkflowError:
+        # a cluster executor (--executor slurm) runs without --cores: each
+        # job is its own allocation of its rule's threads; one unless
+        # simulator.threads says more
+        return 1
+    return max(1, min(cores, available_cpus()))
 
 
 SIM_THREADS = _simulator_threads()
