@@ -97,6 +97,8 @@ def test_report_of_a_tiny_cycle_holds_the_transfer_outputs(tmp_path):
     tiny.write_text(yaml.safe_dump({
         "generator": {"runs": 2, "generations": 2, "population": 4, "seconds": 0.5, "settle": 0.2},
         "robustness": {"copies": 2, "seconds": 0.5, "settle": 0.2},
+        # paths in the config are relative to --directory: name the project's own
+        "protocol": {"constants": str(ROOT / "protocols")},
         "transfer": {"runs": 2, "seconds": 2.0, "lab_dir": str(ROOT / "lab_data"),
                      "designs": [str(ROOT / "examples/designs")],
                      "pose_grid": {"elevation": [0, 20], "azimuth": [-90, -70], "rotation": [0, 360],
@@ -109,9 +111,13 @@ def test_report_of_a_tiny_cycle_holds_the_transfer_outputs(tmp_path):
     r = subprocess.run(base + ["--report", str(tmp_path / "report.zip")], capture_output=True, text=True,
                        cwd=tmp_path, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
-    names = zipfile.ZipFile(tmp_path / "report.zip").namelist()
-    for want in ("transfer/behaviour.csv", "transfer/report.md", "transfer/structure.csv",
-                 "transfer/stats.json", "transfer/constraints.yaml"):
-        assert any(n.endswith(want) for n in names), (want, names)
-    assert any(re.search(r"transfer/plots/fig74_[^/]+\.png$", n) for n in names), names
-    assert any(re.search(r"transfer/overlays/[^/]+/[^/]+\.png$", n) for n in names), names
+    # the zip keeps each reported file under report/data/raw/<hash>/<name>
+    names = {Path(n).name for n in zipfile.ZipFile(tmp_path / "report.zip").namelist()}
+    for want in ("behaviour.csv", "report.md", "structure.csv", "stats.json", "constraints.yaml"):
+        assert want in names, (want, sorted(names))
+    assert any(re.fullmatch(r"fig74_[^/]+\.png", n) for n in names), sorted(names)
+    pictures = {p.stem for p in (ROOT / "lab_data/cycle1").glob("*/images/*.png")}
+    overlays = {n[:-4] for n in names if n.endswith(".png")} & pictures
+    assert overlays, sorted(names)  # an overlay per scored picture, named after it
+    html = zipfile.ZipFile(tmp_path / "report.zip").read("report/report.html").decode()
+    assert "Configuration</h1>" in html and "runs: 2" in html
