@@ -101,6 +101,10 @@ def test_server_serves_page_and_handles_every_candidate(app, tmp_path):
     assert "build layers (alternating bands)" in texts
     app.g_cmp.value = next(l for l in app.g_cmp.options if "c1-r003" in l)
     assert app.compare.candidate is not None and app.compare.candidate.id == "c1-r003"
+    app.g_com.value = False  # a legend entry only for what is drawn, with two slots too
+    assert "centre-of-mass path (replay)" not in [t for _, t in app.legend]
+    app.g_com.value = True
+    assert "centre-of-mass path (replay)" in [t for _, t in app.legend]
     assert app.compare.x_offset > 0
     assert "c1-r003" in app.g_cmp_info.content and "B3 fail" in app.g_cmp_info.content
     app.g_frame.value = 30

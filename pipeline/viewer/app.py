@@ -556,8 +556,12 @@ class ViewerApp:
         shown = [s for s in (self.main, self.compare) if s.candidate is not None and s.candidate.design is not None]
         if not shown:
             return []
-        names = [getattr(h, "name", "") for s in shown for h in s.handles]
-        drawn = lambda part: any(part in n for n in names)  # noqa: E731
+        # scene names below each slot's root, e.g. "com", "lab/00", "transfer/upright_01"
+        names = [getattr(h, "name", "").split("/", 2)[-1] for s in shown for h in s.handles]
+
+        def drawn(part: str) -> bool:
+            return any(n == part or n.startswith(part + "/") or n.startswith(part + "_") for n in names)
+
         out: list[tuple[tuple[int, int, int] | None, str]] = []
         if self.g_phase.value:
             out.append((S.PHASE_MODE_PASSIVE, "passive tissue"))
@@ -566,17 +570,17 @@ class ViewerApp:
                 out.append((col, f"contractile, phase offset {txt} rad"))
         else:
             out += [(S.TISSUE_COLOURS[t], TISSUE_NAMES[t]) for t in (PASSIVE, CONTRACTILE)]
-        if drawn("/com"):
+        if drawn("com"):
             out.append((COM_COLOUR, "centre-of-mass path (replay)"))
-        if drawn("/noisy/"):
+        if drawn("noisy"):
             out.append((NOISY_COLOUR, "noisy replays' paths"))
-        if drawn("/transfer/upright"):
+        if drawn("transfer/upright"):
             out.append((TRANSFER_COLOURS["upright"], "transfer check: upright runs"))
-        if drawn("/transfer/inverted"):
+        if drawn("transfer/inverted"):
             out.append((TRANSFER_COLOURS["inverted"], "transfer check: inverted runs"))
-        if drawn("/lab/"):
+        if drawn("lab"):
             out.append((LAB_COLOUR, "lab tracks (organisms)"))
-        if drawn("/layers/"):
+        if drawn("layers"):
             out.append((S.BAND_COLOURS[0], "build layers (alternating bands)"))
         main = self.main if self.main.candidate is not None else shown[0]
         if self.g_floor.value:
