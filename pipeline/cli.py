@@ -25,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "protocol": ("stages.protocol", "build protocol (PDF + CSVs) for a selected design (7.4, S8)"),
     "score-structure": ("stages.score_structure", "structural error of a picture vs candidate designs (S9.1)"),
     "transfer": ("stages.transfer", "transferability filter: score lab data, write constraints (S9)"),
+    "track": ("stages.track", "x-y tracks (CSV + overlay) from the lab's videos (S9.1)"),
     "virtual-lab": ("stages.virtual_lab", "synthetic lab data (pictures, tracks) from a design"),
     "view": ("stages.view", "browse candidate designs in a viser web viewer"),
 }

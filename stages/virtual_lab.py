@@ -7,7 +7,9 @@ noise, uneven illumination, random pose and scale; tracks from noisy
 simulations with tracking jitter) so the transferability filter can be run
 and tested. Every metadata file says SYNTHETIC and names the seed.
 ``--built-wrong`` builds the organisms with the cardiac tissue layered too
-deep (the paper's anomaly, S9.1).
+deep (the paper's anomaly, S9.1). ``--videos`` writes each run as a video
+of the dish instead (S9.1: the lab films the organisms), for
+``xenoloop track``.
 """
 
 from __future__ import annotations
@@ -34,6 +36,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--track-seconds", type=float, default=20.0, help="simulated seconds per track")
     p.add_argument("--fps", type=float, default=10.0, help="track frame rate (the lab's video: 30)")
     p.add_argument("--env", default="water")
+    p.add_argument("--videos", action="store_true",
+                   help="write each run as a video (videos/, listed under 'videos:'; true tracks in truth/) "
+                        "instead of a track CSV, for `xenoloop track`")
+    p.add_argument("--video-format", choices=("mp4", "avi", "mov"), default="mp4",
+                   help="mp4/mov: mp4v codec; avi: MJPG")
+    p.add_argument("--video-width", type=int, default=160, help="video width (px); height = 3/4")
     p.set_defaults(func=main)
 
 
@@ -41,13 +49,16 @@ def main(args: argparse.Namespace) -> int:
     for k in ("organisms", "images", "image_size", "upright_tracks", "inverted_tracks"):
         if getattr(args, k) < 0:
             raise ValueError(f"--{k.replace('_', '-')}: must be >= 0")
+    if args.videos and args.video_width < 32:
+        raise ValueError("--video-width: must be >= 32")
     if args.track_seconds <= 0 or args.fps <= 0:
         raise ValueError("--track-seconds and --fps must be > 0")
     design = load_design(args.design)
     cfg = VirtualLabConfig(organisms=args.organisms, seed=args.seed, built_wrong=args.built_wrong,
                            images=args.images, image_size=args.image_size, upright_tracks=args.upright_tracks,
                            inverted_tracks=args.inverted_tracks, track_seconds=args.track_seconds,
-                           fps=args.fps, env=args.env)
+                           fps=args.fps, env=args.env, videos=args.videos,
+                           video_suffix="." + args.video_format, video_width=args.video_width)
     folders = make_virtual_lab(design, args.out, cfg)
     for f in folders:
         print(f)

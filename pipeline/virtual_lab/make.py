@@ -25,6 +25,7 @@ from pipeline.behaviour.silico import noisy_copies
 from pipeline.design import Design
 from pipeline.io import atomic_path, write_csv_atomic, write_text_atomic
 from pipeline.virtual_lab.images import fluorescence_picture, layer_cardiac_deeper
+from pipeline.virtual_lab.videos import VideoLook, render_video
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,9 @@ class VirtualLabConfig:
     env: str = "water"
     voxel_um: float = 850.0 / 8
     date: str = "synthetic"
+    videos: bool = False            # videos of each run (+ true tracks in truth/) instead of track CSVs
+    video_suffix: str = ".mp4"      # .mp4 (mp4v) | .avi (MJPG) | .mov (mp4v)
+    video_width: int = 160          # px; height = 3/4 of it
 
 
 def _orientation_name(elevation: float) -> str:
@@ -103,8 +107,8 @@ def make_virtual_lab(design: Design, out_dir: str | Path, cfg: VirtualLabConfig 
             images_meta.append(entry)
             notes.append(f"picture {i + 1}: elevation {truth.elevation:.1f}, azimuth {truth.azimuth:.1f}, "
                          f"rotation {truth.rotation:.1f} deg")
-        tracks_meta = []
-        for (kk, j, orient), r in zip(jobs, results):
+        tracks_meta, videos_meta = [], []
+        for (kk, j, orient), r, sim in zip(jobs, results, sims):
             if kk != k:
                 continue
             traj = r.trajectory
@@ -121,6 +125,10 @@ def make_virtual_lab(design: Design, out_dir: str | Path, cfg: VirtualLabConfig 
             lost = rng.random(len(tf)) < 0.01
             lost[0] = lost[-1] = False
             trial = j + 1 if orient == "upright" else j - cfg.upright_tracks + 1
+            if cfg.videos:
+                videos_meta.append(_video(folder, f"{name}_{orient}_{trial}", r, sim, i0, ts, tf, c, s,
+                                          axis, um_per_m, orient, trial, cfg, rng))
+                continue
             fn = f"tracks/{name}_{orient}_{trial}.csv"
             in_px = (k % 2 == 1)
             if in_px:
@@ -142,6 +150,34 @@ def make_virtual_lab(design: Design, out_dir: str | Path, cfg: VirtualLabConfig 
                           + "; ".join(notes)),
                 "um_per_px": images_meta[0]["um_per_px"] if images_meta else None,
                 "images": images_meta, "tracks": tracks_meta}
+        if cfg.videos:
+            meta["notes"] = meta["notes"].rstrip(". ") + ". True tracks of the videos in truth/ (never read by the filter)"
+            meta["videos"] = videos_meta
         write_text_atomic(folder / "metadata.yaml", yaml.safe_dump(meta, sort_keys=False))
         folders.append(folder)
     return folders
+
+
+def _video(folder: Path, stem: str, r, sim: Design, i0: int, ts: np.ndarray, tf: np.ndarray, c: float, s: float,
+           axis: float, um_per_m: float, orient: str, trial: int, cfg: VirtualLabConfig,
+           rng: np.random.Generator) -> dict:
+    """One run as a video (S9.1) of the body's pose along its track, plus
+    its true track in ``truth/{stem}.csv``; returns the ``videos`` entry."""
+    from pipeline.design import EMPTY
+
+    pos = np.asarray(r.trajectory.pos)[i0:, :, :2] * um_per_m          # (T, N, 2) design frame
+    rel = pos - pos[0].mean(0)
+    xy = rel @ np.array([[c, s], [-s, c]])                               # into the dish frame (y up)
+    # voxel positions at the camera's frame times
+    k = np.clip(np.searchsorted(ts, tf, side="right") - 1, 0, len(ts) - 2)
+    w = np.clip((tf - ts[k]) / np.maximum(ts[k + 1] - ts[k], 1e-12), 0, 1)[:, None, None]
+    xy_f = xy[k] * (1 - w) + xy[k + 1] * w
+    tissue = np.asarray(sim.body)[np.asarray(sim.body) != EMPTY]
+    look = VideoLook(width=cfg.video_width, height=int(round(cfg.video_width * 3 / 4)), suffix=cfg.video_suffix)
+    fn = f"videos/{stem}{cfg.video_suffix}"
+    truth = render_video(folder / fn, xy_f, tissue, cfg.fps, cfg.voxel_um, rng, look)
+    rows = [(i, f"{t:.4f}", f"{x:.3f}", f"{y:.3f}", f"{x * truth.um_per_px:.3f}", f"{y * truth.um_per_px:.3f}",
+             f"{a:.2f}") for i, (t, x, y, a) in enumerate(zip(tf, truth.x_px, truth.y_px, truth.angle_deg))]
+    write_csv_atomic(folder / f"truth/{stem}.csv", ["frame", "t_s", "x_px", "y_px", "x_um", "y_um", "angle_deg"], rows)
+    return {"file": fn, "orientation": orient, "trial": trial, "fps": cfg.fps,
+            "um_per_px": round(truth.um_per_px, 6), "body_axis_deg": round(axis, 3)}
