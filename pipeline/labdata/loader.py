@@ -5,6 +5,8 @@ Layout::
     lab_data/cycle{N}/{organism}/metadata.yaml
     lab_data/cycle{N}/{organism}/images/*.png|jpg|tif
     lab_data/cycle{N}/{organism}/tracks/*.csv
+    lab_data/cycle{N}/{organism}/videos/*.mp4|avi|mov   (tracked into
+        tracks/{stem}.tracked.csv by ``xenoloop track``; S9.1)
 
 Every problem becomes a :class:`LabFileError` naming the file and the field.
 A bad picture or track is dropped and listed (an entry the realizability
@@ -33,7 +35,8 @@ from typing import Any, Iterable
 import numpy as np
 
 from pipeline.io import InputFileError, closest_key, parse_yaml, read_text, yaml_key_lines
-from pipeline.protocol.imaging_plan import IMAGE_DIR, IMAGE_KEYS, METADATA_KEYS, TRACK_DIR, TRACK_KEYS
+from pipeline.protocol.imaging_plan import (IMAGE_DIR, IMAGE_KEYS, METADATA_KEYS, TRACK_DIR, TRACK_KEYS, VIDEO_DIR,
+                                            VIDEO_KEYS, VIDEO_OVERLAY_SUFFIX, VIDEO_SUFFIXES, VIDEO_TRACK_SUFFIX)
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".tif", ".tiff"}
 #: a microscope frame is a few megapixels; beyond this it is not a picture
@@ -49,6 +52,7 @@ LAB_DATA_FORMAT = "xenoloop.lab_data/1"
 TOP_KEYS = (*METADATA_KEYS, "contact_fraction")
 IMAGE_ENTRY_KEYS = (*IMAGE_KEYS, "mirrored")
 TRACK_ENTRY_KEYS = (*TRACK_KEYS, "um_per_px")
+VIDEO_ENTRY_KEYS = VIDEO_KEYS
 
 
 class LabFileError(ValueError):
@@ -324,22 +328,56 @@ def unknown_keys(entry: dict, known: Iterable[str], path: Path, lines: dict[tupl
     return errs
 
 
+def video_track_path(folder: str | os.PathLike, video: str | os.PathLike) -> Path:
+    """Where the track of ``video`` (a ``videos:`` entry's file) is written:
+    ``{organism}/tracks/{stem}.tracked.csv`` (S9.1)."""
+    return Path(folder) / TRACK_DIR / (Path(str(video)).stem + VIDEO_TRACK_SUFFIX)
+
+
+def video_entries(folder: str | os.PathLike) -> list[dict]:
+    """The well-formed ``videos:`` entries of an organism's metadata.yaml as
+    ``{"video": path, "track": path, "fps": float | None, "roi": "x,y,w,h" | None}``
+    (sorted by file), for the workflow's tracking jobs. Anything malformed
+    is left out here; :func:`load_organism` reports it by name."""
+    folder = Path(folder)
+    try:
+        meta = parse_yaml(read_text(folder / "metadata.yaml"), folder / "metadata.yaml")
+    except (InputFileError, OSError):
+        return []
+    out = []
+    entries = meta.get("videos") if isinstance(meta, dict) else None
+    for e in entries if isinstance(entries, list) else []:
+        if not isinstance(e, dict) or not e.get("file") or Path(str(e["file"])).suffix.lower() not in VIDEO_SUFFIXES:
+            continue
+        fps = e.get("fps")
+        roi = e.get("roi")
+        out.append({"video": str(folder / str(e["file"])), "track": str(video_track_path(folder, e["file"])),
+                    "fps": float(fps) if isinstance(fps, (int, float)) and fps > 0 else None,
+                    "roi": ",".join(str(v) for v in roi) if isinstance(roi, list) and len(roi) == 4 else None})
+    return sorted(out, key=lambda d: d["video"])
+
+
 def _listed_files(folder: Path, meta: dict) -> set[Path]:
     out = set()
-    for key, names in (("images", ("file", "fitc", "tritc")), ("tracks", ("file",))):
+    for key, names in (("images", ("file", "fitc", "tritc")), ("tracks", ("file",)), ("videos", ("file",))):
         for entry in meta.get(key) or []:
             if isinstance(entry, dict):
                 out |= {(folder / str(entry[n])).resolve() for n in names if entry.get(n)}
+    for entry in meta.get("videos") or []:   # what the tracker made of a listed video
+        if isinstance(entry, dict) and entry.get("file"):
+            track = video_track_path(folder, entry["file"])
+            out |= {track.resolve(), track.with_name(track.name[: -len(VIDEO_TRACK_SUFFIX)]
+                                                     + VIDEO_OVERLAY_SUFFIX).resolve()}
     return out
 
 
 def unlisted_files(folder: Path, meta: dict) -> list[str]:
-    """Files in the organism's ``images/`` and ``tracks/`` that no entry of
+    """Files in the organism's ``images/``, ``tracks/`` and ``videos/`` that no entry of
     its ``metadata.yaml`` lists (they are not scored), as paths relative to
     the folder, sorted."""
     listed = _listed_files(folder, meta)
     out = []
-    for sub in (IMAGE_DIR, TRACK_DIR):
+    for sub in (IMAGE_DIR, TRACK_DIR, VIDEO_DIR):
         d = folder / sub
         if not d.is_dir():
             continue
@@ -386,7 +424,7 @@ def load_organism(folder: str | os.PathLike, known_designs: Iterable[str] | None
             cf = float(cf)
             if not 0.0 <= cf <= 1.0:
                 raise LabFileError(meta_path, "contact_fraction", f"must be within 0..1, got {cf}")
-        for key in ("images", "tracks"):
+        for key in ("images", "tracks", "videos"):
             if meta.get(key) is not None and not isinstance(meta[key], list):
                 raise LabFileError(meta_path, key, "must be a list of entries")
     except LabFileError as exc:
@@ -465,10 +503,75 @@ def load_organism(folder: str | os.PathLike, known_designs: Iterable[str] | None
             errors.append(exc)
         except (TypeError, ValueError) as exc:
             errors.append(LabFileError(meta_path, where, str(exc)))
+    _load_videos(folder, meta, meta_path, lines, default_scale, org, errors)
     for name in unlisted_files(folder, meta):
         msg = f"{folder / name}: not listed in {meta_path.name} (not scored); add an entry for it or remove it"
         org.warnings.append(msg)
     return org, errors
+
+
+def _load_videos(folder: Path, meta: dict, meta_path: Path, lines: dict, default_scale: float | None,
+                 org: Organism, errors: list[LabFileError]) -> None:
+    """The tracks made from the organism's videos (S9.1; ``xenoloop track``):
+    one :class:`Track` per ``videos:`` entry, read from
+    ``tracks/{stem}.tracked.csv``. A video that is missing, was not tracked
+    yet, or could not be tracked is an error naming it."""
+    from pipeline.tracking.output import read_error
+
+    listed_tracks = {(folder / str(e["file"])).resolve() for e in meta.get("tracks") or []
+                     if isinstance(e, dict) and e.get("file")}
+    stems: dict[str, str] = {}
+    for i, entry in enumerate(meta.get("videos") or []):
+        where = f"videos[{i}]"
+        try:
+            if not isinstance(entry, dict):
+                raise LabFileError(meta_path, where, "must be a mapping with at least 'file' and 'orientation'")
+            bad = unknown_keys(entry, VIDEO_ENTRY_KEYS, meta_path, lines, ("videos", i), "this video was not read")
+            if bad:
+                errors.extend(bad)
+                continue
+            if not entry.get("file"):
+                raise LabFileError(meta_path, f"{where}.file", "missing")
+            video = folder / str(entry["file"])
+            if video.suffix.lower() not in VIDEO_SUFFIXES:
+                raise LabFileError(meta_path, f"{where}.file", f"{video.name}: unsupported video type "
+                                                               f"(use {', '.join(VIDEO_SUFFIXES)})")
+            orient = str(entry.get("orientation", ""))
+            if orient not in TRACK_ORIENTATIONS:
+                raise LabFileError(meta_path, f"{where}.orientation", f"must be upright or inverted, got {orient!r}")
+            if video.stem in stems:
+                raise LabFileError(meta_path, f"{where}.file", f"{video.name} and {stems[video.stem]} would both be "
+                                                               f"tracked into {video.stem}{VIDEO_TRACK_SUFFIX}; rename one")
+            stems[video.stem] = video.name
+            fps = _pos_float(entry.get("fps"), meta_path, f"{where}.fps")
+            scale = _pos_float(entry.get("um_per_px"), meta_path, f"{where}.um_per_px") or default_scale
+            roi = entry.get("roi")
+            if roi is not None and not (isinstance(roi, list) and len(roi) == 4
+                                        and all(isinstance(v, (int, float)) for v in roi)):
+                raise LabFileError(meta_path, f"{where}.roi", f"must be [x, y, w, h] in pixels, got {roi!r}")
+            if not video.exists():
+                raise LabFileError(video, "file", "does not exist")
+            track = video_track_path(folder, entry["file"])
+            if track.resolve() in listed_tracks:
+                raise LabFileError(meta_path, f"{where}.file", f"its track {track.name} is also listed under "
+                                                               "tracks: (it would count twice)")
+            if not track.exists():
+                raise LabFileError(video, "track", f"not tracked yet: run `xenoloop track {video} --out "
+                                                   f"{track.parent}` (the workflow's track_video rule does it)")
+            recorded = read_error(track)
+            if recorded is not None:
+                raise LabFileError(video, recorded[0], recorded[1])
+            t, x, y = read_track(track, um_per_px=scale, units="px" if scale else None)
+            if fps is None:
+                fps = float(1.0 / np.median(np.diff(t)))
+            trial = entry.get("trial")
+            org.tracks.append(Track(name=video.name, path=str(track), orientation=orient, t=t, x_um=x, y_um=y,
+                                    fps=float(fps), trial=int(trial) if trial is not None else None,
+                                    body_axis_deg=float(entry.get("body_axis_deg", 0.0) or 0.0)))
+        except LabFileError as exc:
+            errors.append(exc)
+        except (TypeError, ValueError) as exc:
+            errors.append(LabFileError(meta_path, where, str(exc)))
 
 
 def organism_folders(root: str | os.PathLike) -> list[Path]:

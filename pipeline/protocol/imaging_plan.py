@@ -17,6 +17,10 @@ transferability stage reads back::
                                           plane, S9.1); columns t_s,x_um,y_um
                                           (raw, unsmoothed: the transfer stage
                                           applies the σ = 30 s Gaussian)
+        videos/{name}.mp4|avi|mov         optional: the runs as videos instead of
+                                          tracks; ``xenoloop track`` (the
+                                          workflow's track_video rule) writes
+                                          tracks/{name}.tracked.csv (+ .png overlay)
 
 ``{organism}`` is ``{design_id}-o{i:02d}`` (i = 1..organisms) with any
 character outside ``[A-Za-z0-9._-]`` in the design id replaced by ``_``.
@@ -51,6 +55,14 @@ reader ``pipeline/labdata/loader.py`` uses are marked *)::
         units: um               # * um (x_um, y_um) | px (x_px, y_px; then um_per_px)
         body_axis_deg: null     # * direction (deg, counter-clockwise) of the design's
                                 #   +x axis in the track's x-y frame; lab fills
+    videos:                     # * optional, instead of (or beside) tracks: one entry per run
+      - file: videos/c1-r052-o01_upright_run01.mp4      # * tracked into tracks/<stem>.tracked.csv
+        orientation: upright    # * upright | inverted
+        trial: 1                # * run number within the orientation
+        fps: 30                 # * frame rate; wins over the file's (needed if the file has none)
+        um_per_px: 2.5          # * scale of the video (else the organism's um_per_px)
+        body_axis_deg: 0        # * as for tracks, in the video's frame (x right, y up)
+        roi: [0, 0, 1920, 1080] # * optional: x, y, w, h (px, rows from the top) to track in
 
 Paths are relative to the organism folder. An entry whose file does not
 exist yet has not been collected; the reader reports it and uses the rest.
@@ -80,9 +92,15 @@ TRACK_COLUMNS = ("t_s", "x_um", "y_um")
 TRACK_ORIENTATIONS = ("upright", "inverted")
 COMPOSITE = "composite"
 METADATA_KEYS = ("format", "design_id", "cycle", "organism", "build_method", "date", "operator",
-                 "temperature_C", "medium", "um_per_px", "notes", "images", "tracks")
+                 "temperature_C", "medium", "um_per_px", "notes", "images", "tracks", "videos")
 IMAGE_KEYS = ("file", "orientation", "channels", "fitc", "tritc", "um_per_px")
 TRACK_KEYS = ("file", "orientation", "trial", "fps", "duration_s", "units", "body_axis_deg")
+VIDEO_DIR = "videos"
+VIDEO_SUFFIXES = (".mp4", ".avi", ".mov")
+#: what ``xenoloop track`` makes of ``videos/{stem}.{ext}``: ``tracks/{stem}`` + these
+VIDEO_TRACK_SUFFIX = ".tracked.csv"
+VIDEO_OVERLAY_SUFFIX = ".tracked.png"
+VIDEO_KEYS = ("file", "orientation", "trial", "fps", "duration_s", "um_per_px", "body_axis_deg", "roi")
 #: ``channels`` values of an image entry
 IMAGE_CHANNELS = ("fitc+tritc", "composite")
 
@@ -93,6 +111,7 @@ LAB_DATA_LAYOUT = {
     "image_name": IMAGE_NAME, "track_dir": TRACK_DIR, "track_name": TRACK_NAME,
     "track_columns": TRACK_COLUMNS, "track_orientations": TRACK_ORIENTATIONS,
     "metadata_keys": METADATA_KEYS, "image_keys": IMAGE_KEYS, "track_keys": TRACK_KEYS,
+    "video_dir": VIDEO_DIR, "video_keys": VIDEO_KEYS,
 }
 
 
@@ -171,7 +190,9 @@ _HEADER = """# xenoloop lab-data metadata ({fmt}) for one organism.
 # (relative to this folder). Images: FITC and TRITC stills per orientation
 # (channels: fitc+tritc), or only the ImageJ composite (channels: composite).
 # Tracks: CSV with header t_s,x_um,y_um (raw positions in µm at {fps:g} fps,
-# Noldus Ethovision export). Copy this folder to
+# Noldus Ethovision export), or save the videos under videos/ and list them
+# under videos: (file, orientation, trial, fps, um_per_px; xenoloop track
+# makes the tracks). Copy this folder to
 # lab_data/cycle{cycle}/{organism}/ (layout: pipeline/protocol/imaging_plan.py).
 """
 

@@ -13,15 +13,17 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pipeline.io import atomic_path, write_text_atomic
-from pipeline.tracking.tracker import TrackResult
+from pipeline.protocol.imaging_plan import VIDEO_OVERLAY_SUFFIX as OVERLAY_SUFFIX
+from pipeline.protocol.imaging_plan import VIDEO_TRACK_SUFFIX as TRACK_SUFFIX
 
-#: the track of ``videos/{stem}.{ext}`` is ``{stem}{TRACK_SUFFIX}`` and its overlay ``{stem}{OVERLAY_SUFFIX}``
-TRACK_SUFFIX = ".tracked.csv"
-OVERLAY_SUFFIX = ".tracked.png"
+if TYPE_CHECKING:
+    from pipeline.tracking.tracker import TrackResult
+
 #: first line of a track file that records a tracking error
 ERROR_MARK = "# xenoloop track: ERROR"
 

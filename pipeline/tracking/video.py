@@ -26,8 +26,8 @@ from typing import Iterator
 import cv2
 import numpy as np
 
-#: the video files a lab folder may hold (``videos/*``)
-VIDEO_SUFFIXES = (".mp4", ".avi", ".mov")
+from pipeline.protocol.imaging_plan import VIDEO_SUFFIXES  # the video files a lab folder may hold
+
 #: the codec the virtual lab and the benchmark write per suffix (what this
 #: wheel can both write and read)
 WRITE_FOURCC = {".mp4": "mp4v", ".mov": "mp4v", ".avi": "MJPG"}
