@@ -61,7 +61,7 @@ def main(args: argparse.Namespace) -> int:
             log.warning(w)
         write_track_csv(csv_path, res, args.um_per_px)
         write_overlay(output_path(args.out, overlay_name(video)), res)
-        log.info("track: %s -> %s (%d frames, %d lost, %g fps from %s)", video, csv_path, res.n_frames,
+        log.info("track: %s -> %s (%d frames, %d lost, %g fps (%s))", video, csv_path, res.n_frames,
                  int(res.lost.sum()), res.fps, res.fps_source)
     if failed:
         log.error("track: %d of %d videos could not be tracked", failed, len(args.videos))

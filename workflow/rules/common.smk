@@ -268,6 +268,8 @@ def protocol_targets(wildcards):
 # Transferability filter (thesis 7.4, S9, Fig. 7.4, Fig. S8) and the
 # constraints it feeds back to the next cycle (Fig. 7.1, S6).
 #
+#   lab_data/cycle{N}/{organism}/videos/{video}.mp4|avi|mov (listed under videos:)
+#     -> lab_data/cycle{N}/{organism}/tracks/{video}.tracked.{csv,png} (one job per video)
 #   lab_data/cycle{N}/{organism}/{metadata.yaml,images/*,tracks/*}
 #     -> transfer/organisms/{organism}/structure.json   (one job per organism)
 #   design {id}
@@ -280,6 +282,9 @@ def protocol_targets(wildcards):
 import json as _json
 
 import yaml as _yaml
+
+from pipeline.labdata.loader import video_entries
+from pipeline.protocol.imaging_plan import VIDEO_OVERLAY_SUFFIX, VIDEO_TRACK_SUFFIX
 
 _TR = config.get("transfer") or {}
 TRANSFER_LAB = str(_TR.get("lab_dir", "lab_data"))
@@ -311,13 +316,41 @@ def transfer_organisms(cycle):
     return sorted(p.name for p in root.iterdir() if (p / "metadata.yaml").is_file() and not p.name.startswith((".", "_")))
 
 
+def _is_tracker_output(path):
+    return path.name.endswith((VIDEO_TRACK_SUFFIX, VIDEO_OVERLAY_SUFFIX))
+
+
 def _organism_files(cycle, organism):
+    """An organism's lab files: metadata, pictures, tracks, and the tracks
+    the track_video rule makes from its listed videos (a listed video that
+    is not there yet is left to the loader to report)."""
     folder = Path(transfer_lab_dir(cycle)) / organism
     files = [folder / "metadata.yaml"]
     for sub in ("images", "tracks"):
         if (folder / sub).is_dir():
-            files += sorted(p for p in (folder / sub).iterdir() if p.is_file())
+            files += sorted(p for p in (folder / sub).iterdir() if p.is_file() and not _is_tracker_output(p))
+    files += [e["track"] for e in video_entries(folder) if Path(e["video"]).is_file()]
     return [str(f) for f in files]
+
+
+def _video_entry(wildcards):
+    folder = Path(transfer_lab_dir(wildcards.cycle)) / wildcards.organism
+    for e in video_entries(folder):
+        if Path(e["video"]).stem == wildcards.video:
+            return e
+    raise ValueError(f"track_video: no video {wildcards.video}.* listed under videos: in {folder}/metadata.yaml")
+
+
+def track_video_file(wildcards):
+    """The video listed in metadata.yaml whose tracks are asked for (S9.1)."""
+    return _video_entry(wildcards)["video"]
+
+
+def track_video_args(wildcards):
+    """' --fps F --roi x,y,w,h' from the video's metadata.yaml entry (params,
+    so a changed entry re-tracks only that video)."""
+    e = _video_entry(wildcards)
+    return (f" --fps {e['fps']}" if e["fps"] else "") + (f" --roi {e['roi']}" if e["roi"] else "")
 
 
 def transfer_organism_files(wildcards):

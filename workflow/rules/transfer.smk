@@ -1,3 +1,33 @@
+rule track_video:
+    """S9.1: x-y track of one listed video (replaces the commercial tracker);
+    written next to the organism's other tracks, so a new video re-tracks
+    and rescores only its organism."""
+    input:
+        video=track_video_file,
+    output:
+        track=f"{TRANSFER_LAB}/cycle{{cycle}}/{{organism}}/tracks/{{video}}{VIDEO_TRACK_SUFFIX}",
+        overlay=f"{TRANSFER_LAB}/cycle{{cycle}}/{{organism}}/tracks/{{video}}{VIDEO_OVERLAY_SUFFIX}",
+    conda:
+        "../envs/xenoloop.yaml"
+    log:
+        "logs/track_video/cycle{cycle}/{organism}/{video}.log",
+    benchmark:
+        "benchmarks/track_video/cycle{cycle}/{organism}/{video}.tsv"
+    wildcard_constraints:
+        cycle=r"\d+",
+        organism=r"[^/]+",
+        video=r"[^/]+",
+    params:
+        opts=track_video_args,
+        out=output_ancestor("track"),
+    threads: 1
+    resources:
+        mem_mb=1500,
+        runtime=60,
+    shell:
+        "xenoloop track {input.video} --out {params.out} --record-errors{params.opts} 2> {log}"
+
+
 rule transfer_structure:
     """S9.1 / Fig. S8: structural error of one organism's pictures."""
     input:
