@@ -5,11 +5,12 @@ software"; this replaces that commercial tracker).
 Method, frame by frame on a working copy at most ``work_width`` px wide:
 
 1. **Dish background** (once per video): the per-pixel median of
-   ``background_frames`` frames spread over the video, opened with a
-   structuring element a quarter of the frame wide. The opening removes
-   everything organism-sized, so an organism that hardly moves (an
-   inverted one, S9.1) is not mistaken for background; what is left is
-   the dish's uneven illumination.
+   ``background_frames`` frames spread over the video, and under it the
+   dish's uneven illumination as a smooth (quadratic) surface fitted
+   robustly to that median: the organism, debris and rim are outliers of
+   the fit, so an organism that hardly moves (an inverted one, S9.1)
+   is never taken for background, and a still organism's ghost in the
+   median is never subtracted from it.
 2. **Dish rim**: thin structures of the median that stay put and span a
    large part of the frame (the dish wall) are masked out, so an
    organism touching the rim is not merged with it.
@@ -53,14 +54,14 @@ class TrackerConfig:
 
     work_width: int = 640               # detection runs on a copy at most this wide (px)
     background_frames: int = 15         # frames sampled for the dish background median
-    illumination_frac: float = 0.25     # opening element, share of the frame's smaller side
+    illumination_grid: int = 64         # illumination surface fitted on a grid this many cells wide
     threshold_sigma: float = 5.0        # blob threshold, in robust noise sigmas
     min_threshold: float = 4.0          # ... but at least this many grey levels
     weight_sigma: float = 2.0           # centroid weights: grey minus background minus this x sigma
     min_area_px: int = 6                # smaller blobs (working px) are noise or debris, never the organism
     area_range: tuple[float, float] = (0.3, 3.0)   # a blob this many times the organism's area can be it
     gate_body_lengths: float = 0.5      # nearest blob must lie within this many body lengths ...
-    gate_growth: float = 0.25           # ... plus this many per frame the organism was lost
+    gate_growth: float = 0.1            # ... plus this many per frame the organism was lost
     rim_span_frac: float = 0.4          # a static thin structure spanning this share of the frame is the rim
     rim_max_width_px: int = 11          # ... and is at most this wide (working px)
     progress_min_frames: int = 300      # show a progress bar (stderr) on videos at least this long
@@ -141,6 +142,33 @@ def _sample_frames(path: str, info: VideoInfo, k: int) -> list[np.ndarray]:
     return out
 
 
+def illumination(med: np.ndarray, grid: int = 64, iterations: int = 6) -> np.ndarray:
+    """The dish's smooth illumination under everything on it: a quadratic
+    surface fitted to the background median on a coarse grid, refitted
+    without the points it does not explain (the organism, wherever it sat,
+    debris, the rim, the dark outside of the dish)."""
+    h, w = med.shape
+    gw = max(8, min(grid, w))
+    gh = max(6, round(gw * h / w))
+    v = cv2.resize(med, (gw, gh), interpolation=cv2.INTER_AREA).astype(np.float64).ravel()
+    yy, xx = np.mgrid[0:gh, 0:gw]
+    u, q = (xx.ravel() + 0.5) / gw - 0.5, (yy.ravel() + 0.5) / gh - 0.5
+    A = np.stack([np.ones_like(u), u, q, u * u, u * q, q * q], -1)
+    keep = np.ones(len(v), bool)
+    for _ in range(iterations):
+        coef, *_ = np.linalg.lstsq(A[keep], v[keep], rcond=None)
+        r = v - A @ coef
+        s = 1.4826 * np.median(np.abs(r[keep] - np.median(r[keep]))) + 0.5
+        new = np.abs(r) < 3.0 * s
+        if new.sum() < A.shape[1] * 3 or (new == keep).all():
+            break
+        keep = new
+    Y, X = np.mgrid[0:h, 0:w]
+    U, Q = (X + 0.5) / w - 0.5, (Y + 0.5) / h - 0.5
+    out = coef[0] + coef[1] * U + coef[2] * Q + coef[3] * U * U + coef[4] * U * Q + coef[5] * Q * Q
+    return np.clip(out, 0, 255).astype(np.float32)
+
+
 class _Background:
     """Illumination, rim mask, noise level and ROI mask at working scale."""
 
@@ -148,10 +176,8 @@ class _Background:
         small = [self.work(_grey(f), scale) for f in samples]
         med = np.median(np.stack(small), axis=0).astype(np.uint8)
         h, w = med.shape
-        k = max(3, int(cfg.illumination_frac * min(h, w)) | 1)
-        se = cv2.getStructuringElement(cv2.MORPH_RECT, (k, k))
-        illum = cv2.morphologyEx(med, cv2.MORPH_OPEN, se)
-        self.illum = cv2.blur(illum, (k, k))
+        self.illum = illumination(med, cfg.illumination_grid)
+        self.illum_u8 = np.clip(np.round(self.illum), 0, 255).astype(np.uint8)
         first = cv2.GaussianBlur(small[0], (5, 5), 1.0)
         d = first.astype(np.float32) - self.illum
         self.sigma = float(1.4826 * np.median(np.abs(d - np.median(d)))) or 1.0
@@ -247,7 +273,7 @@ def track_video(path: str | os.PathLike, *, fps: float | None = None, roi=None,
             first_frame = frame.copy()
         g_full = _grey(frame)
         g = cv2.GaussianBlur(bg.work(g_full, scale), (5, 5), 1.0)
-        fg = cv2.subtract(g, bg.illum)
+        fg = cv2.subtract(g, bg.illum_u8)
         mask = cv2.compare(fg, bg.threshold, cv2.CMP_GT)
         mask &= bg.allowed * 255
         n, lab, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8)
