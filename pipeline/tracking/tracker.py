@@ -4,8 +4,8 @@ software"; this replaces that commercial tracker).
 
 Method, frame by frame on a working copy at most ``work_width`` px wide:
 
-1. **Dish background** (once per video): the per-pixel median of
-   ``background_frames`` frames spread over the video, and under it the
+1. **Dish background** (once per video): the per-pixel median of the
+   first ``background_frames`` frames, and under it the
    dish's uneven illumination as a smooth (quadratic) surface fitted
    robustly to that median: the organism, debris and rim are outliers of
    the fit, so an organism that hardly moves (an inverted one, S9.1)
@@ -36,6 +36,7 @@ video's frame, not its mirror image (``body_axis_deg`` of
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import sys
@@ -53,7 +54,7 @@ class TrackerConfig:
     """Every tracking default lives here (one home)."""
 
     work_width: int = 640               # detection runs on a copy at most this wide (px)
-    background_frames: int = 15         # frames sampled for the dish background median
+    background_frames: int = 15         # first frames whose median is the dish background
     illumination_grid: int = 64         # illumination surface fitted on a grid this many cells wide
     threshold_sigma: float = 5.0        # blob threshold, in robust noise sigmas
     min_threshold: float = 4.0          # ... but at least this many grey levels
@@ -117,29 +118,6 @@ def parse_roi(text: str | list | tuple | None, width: int, height: int, path: st
     if w <= 0 or h <= 0 or x < 0 or y < 0 or x + w > width or y + h > height:
         raise VideoError(path, "roi", f"{x},{y},{w},{h} is not inside the {width}x{height} px frame")
     return x, y, w, h
-
-
-def _sample_frames(path: str, info: VideoInfo, k: int) -> list[np.ndarray]:
-    """``k`` frames spread over the video (the first ``k`` if its length is unknown)."""
-    cap = cv2.VideoCapture(path)
-    out = []
-    try:
-        if info.frames > k:
-            for i in np.linspace(0, info.frames - 1, k).round().astype(int):
-                cap.set(cv2.CAP_PROP_POS_FRAMES, int(i))
-                ok, f = cap.read()
-                if ok and f is not None:
-                    out.append(f)
-        if not out:
-            cap.set(cv2.CAP_PROP_POS_FRAMES, 0)
-            for _ in range(k):
-                ok, f = cap.read()
-                if not ok or f is None:
-                    break
-                out.append(f)
-    finally:
-        cap.release()
-    return out
 
 
 def illumination(med: np.ndarray, grid: int = 64, iterations: int = 6) -> np.ndarray:
@@ -207,11 +185,11 @@ class _Background:
         self.scale = scale
 
     @staticmethod
-    def work(grey: np.ndarray, scale: float) -> np.ndarray:
+    def work(img: np.ndarray, scale: float) -> np.ndarray:
         if scale == 1.0:
-            return grey
-        h, w = grey.shape
-        return cv2.resize(grey, (max(1, round(w * scale)), max(1, round(h * scale))), interpolation=cv2.INTER_AREA)
+            return img
+        h, w = img.shape[:2]
+        return cv2.resize(img, (max(1, round(w * scale)), max(1, round(h * scale))), interpolation=cv2.INTER_AREA)
 
 
 def _moments(weights: np.ndarray) -> tuple[float, float, float, float] | None:
@@ -245,9 +223,11 @@ def track_video(path: str | os.PathLike, *, fps: float | None = None, roi=None,
         warnings.append(f"{path}: fps: the file says {info.fps_file:g} fps, metadata/--fps {rate:g} fps; "
                         f"using {rate:g}")
     scale = min(1.0, cfg.work_width / info.width)
-    samples = _sample_frames(path, info, cfg.background_frames)
-    if not samples:
-        cap.release()
+    # the background model is built from the first frames, which are then tracked
+    # like the rest (decoded once; seeking costs more than it buys here)
+    stream = frames(cap, info)
+    samples = list(itertools.islice(stream, cfg.background_frames))
+    if not samples:   # (the generator itself raises the named error for an empty video)
         raise VideoError(path, "frames", "the video has no frames (zero frames decoded)")
     bg = _Background(samples, scale, roi, cfg)
     illum_full = bg.illum if scale == 1.0 else cv2.resize(bg.illum, (info.width, info.height),
@@ -268,11 +248,10 @@ def track_video(path: str | os.PathLike, *, fps: float | None = None, roi=None,
                    mininterval=0.5 if sys.stderr.isatty() else 15.0, leave=False)
     inv = 1.0 / scale
     dil = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
-    for frame in frames(cap, info):
+    for frame in itertools.chain(samples, stream):
         if first_frame is None:
             first_frame = frame.copy()
-        g_full = _grey(frame)
-        g = cv2.GaussianBlur(bg.work(g_full, scale), (5, 5), 1.0)
+        g = cv2.GaussianBlur(bg.work(_grey(frame), scale), (5, 5), 1.0)   # grey, then shrink: the cheaper order
         fg = cv2.subtract(g, bg.illum_u8)
         mask = cv2.compare(fg, bg.threshold, cv2.CMP_GT)
         mask &= bg.allowed * 255
@@ -305,7 +284,7 @@ def track_video(path: str | os.PathLike, *, fps: float | None = None, roi=None,
         blob = cv2.dilate((lab[max(0, y0 - 1):y0 + h0 + 1, max(0, x0 - 1):x0 + w0 + 1] == pick).astype(np.uint8), dil)
         if scale != 1.0:
             blob = cv2.resize(blob, (X1 - X0, Y1 - Y0), interpolation=cv2.INTER_NEAREST)
-        w = g_full[Y0:Y1, X0:X1].astype(np.float32) - illum_full[Y0:Y1, X0:X1] - floor
+        w = _grey(frame[Y0:Y1, X0:X1]).astype(np.float32) - illum_full[Y0:Y1, X0:X1] - floor
         np.maximum(w, 0, out=w)
         w *= blob[: w.shape[0], : w.shape[1]]
         mom = _moments(w)

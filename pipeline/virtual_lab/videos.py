@@ -115,18 +115,27 @@ def render_video(path: str | Path, xy_um: np.ndarray, tissue: np.ndarray, fps: f
         ys = xy_um[i, :, 1] / um_px + r0
         rows = (H - 1) - ys
         tx[i], ty[i], ta[i] = cols.mean(), ys.mean(), _axis_deg(cols, ys)
-        img = np.zeros((H, W, 3), np.float32)
+        # the body, drawn in its own box (4 blur sigmas of margin) and pasted on the dish
+        m = int(math.ceil(4 * sig)) + 2
+        x0, y0 = max(0, int(cols.min()) - m), max(0, int(rows.min()) - m)
+        x1, y1 = min(W, int(cols.max()) + m + 2), min(H, int(rows.max()) + m + 2)
+        body = np.empty((y1 - y0, x1 - x0, 3), np.float32)
         for ch in range(3):
-            img[..., ch] = cv2.GaussianBlur(_splat(cols, rows, tone[:, ch], (H, W)), (0, 0), sig)
+            body[..., ch] = cv2.GaussianBlur(_splat(cols - x0, rows - y0, tone[:, ch], body.shape[:2]), (0, 0), sig)
         if gain is None:
-            gain = look.peak_grey / max(1e-9, float((img @ _GREY.astype(np.float32)).max()) * 1.15)
-        img *= gain * illum[..., None]
-        img += static[..., None]
-        for p0, vel, k, amp, rad in drift:
+            gain = look.peak_grey / max(1e-9, float((body @ _GREY.astype(np.float32)).max()) * 1.15)
+        img = np.repeat(static[..., None], 3, axis=2)
+        img[y0:y1, x0:x1] += body * (gain * illum[y0:y1, x0:x1, None])
+        for p0, vel, k, amp, rad in drift:   # drawn in a small window around each speck
             p = p0 + vel * (i - k) / fps
-            img += (amp * np.exp(-((xx - p[0]) ** 2 + (yy - p[1]) ** 2) / (2 * rad ** 2)))[..., None]
+            r = int(4 * rad) + 1
+            a0, b0 = max(0, int(p[0]) - r), max(0, int(p[1]) - r)
+            a1, b1 = min(W, int(p[0]) + r + 1), min(H, int(p[1]) + r + 1)
+            if a1 > a0 and b1 > b0:
+                spot = amp * np.exp(-((xx[b0:b1, a0:a1] - p[0]) ** 2 + (yy[b0:b1, a0:a1] - p[1]) ** 2) / (2 * rad ** 2))
+                img[b0:b1, a0:a1] += spot[..., None]
         img = cv2.GaussianBlur(img, (0, 0), look.blur_px)
-        img += rng.normal(0.0, look.noise, img.shape).astype(np.float32)
+        img += rng.standard_normal(img.shape, dtype=np.float32) * np.float32(look.noise)
         return np.clip(img, 0, 255).round().astype(np.uint8)
 
     write_video(path, (frame(i) for i in range(T)), fps, (W, H))
