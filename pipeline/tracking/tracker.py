@@ -232,8 +232,10 @@ def track_video(path: str | os.PathLike, *, fps: float | None = None, roi=None,
     bg = _Background(samples, scale, roi, cfg)
     illum_full = bg.illum if scale == 1.0 else cv2.resize(bg.illum, (info.width, info.height),
                                                           interpolation=cv2.INTER_LINEAR)
-    sigma_full = bg.sigma / max(scale, 1e-9) ** 0.5 if scale < 1.0 else bg.sigma
-    floor = cfg.weight_sigma * sigma_full
+    # camera noise at full resolution (the working copy is averaged, so quieter)
+    d = _grey(samples[0])[::4, ::4].astype(np.float32) - illum_full[::4, ::4]
+    floor = cfg.weight_sigma * (float(1.4826 * np.median(np.abs(d - np.median(d)))) or 1.0)
+    allowed = bg.allowed * 255
     H = info.height
     xs, ys, angs, areas = [], [], [], []
     ref_area = body_len = None
@@ -254,7 +256,7 @@ def track_video(path: str | os.PathLike, *, fps: float | None = None, roi=None,
         g = cv2.GaussianBlur(bg.work(_grey(frame), scale), (5, 5), 1.0)   # grey, then shrink: the cheaper order
         fg = cv2.subtract(g, bg.illum_u8)
         mask = cv2.compare(fg, bg.threshold, cv2.CMP_GT)
-        mask &= bg.allowed * 255
+        mask &= allowed
         n, lab, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8)
         pick = None
         if n > 1:
