@@ -85,8 +85,8 @@ def read_error(path: str | os.PathLike) -> tuple[str, str] | None:
 
 def write_overlay(path: str | os.PathLike, res: TrackResult) -> Path:
     """The track drawn on the first frame: a line from blue (start) to
-    yellow (end), a green start and a red end mark, the body axis every
-    few seconds, and the ROI."""
+    yellow (end), a green start and a red end mark, the body axis (purple)
+    every 5 s, and the ROI."""
     import cv2
 
     img = res.first_frame
@@ -101,23 +101,22 @@ def write_overlay(path: str | os.PathLike, res: TrackResult) -> Path:
     ok = np.isfinite(res.x_px)
     pts = np.stack([res.x_px, (H - 1) - res.y_px], -1)
     n = len(pts)
+    idx = np.nonzero(ok)[0]
+    step = max(1, int(round(res.fps * 5)))
+    half = 0.3 * (res.body_length_px if np.isfinite(res.body_length_px) else 10.0)
+    for i in idx[::step]:   # the body axis every 5 s, under the track
+        a = np.radians(res.angle_deg[i])
+        if np.isfinite(a):
+            d = np.array([np.cos(a), -np.sin(a)]) * half
+            cv2.line(img, tuple(np.round(pts[i] - d).astype(int)), tuple(np.round(pts[i] + d).astype(int)),
+                     (160, 60, 160), lw, cv2.LINE_AA)
     for i in range(1, n):
         if ok[i] and ok[i - 1]:
             f = i / max(1, n - 1)
             colour = (int(255 * (1 - f)), int(255 * f), int(255 * f))   # BGR: blue -> yellow
             cv2.line(img, tuple(np.round(pts[i - 1]).astype(int)), tuple(np.round(pts[i]).astype(int)),
                      colour, lw, cv2.LINE_AA)
-    idx = np.nonzero(ok)[0]
     if len(idx):
-        step = max(1, int(round(res.fps * 5)))
-        half = 0.5 * (res.body_length_px if np.isfinite(res.body_length_px) else 10.0)
-        for i in idx[::step]:
-            a = np.radians(res.angle_deg[i])
-            if not np.isfinite(a):
-                continue
-            d = np.array([np.cos(a), -np.sin(a)]) * half
-            cv2.line(img, tuple(np.round(pts[i] - d).astype(int)), tuple(np.round(pts[i] + d).astype(int)),
-                     (255, 0, 255), lw, cv2.LINE_AA)
         r = max(3, 3 * lw)
         cv2.circle(img, tuple(np.round(pts[idx[0]]).astype(int)), r, (0, 255, 0), lw, cv2.LINE_AA)
         cv2.circle(img, tuple(np.round(pts[idx[-1]]).astype(int)), r, (0, 0, 255), lw, cv2.LINE_AA)
@@ -125,8 +124,10 @@ def write_overlay(path: str | os.PathLike, res: TrackResult) -> Path:
         x, y, w, h = res.roi
         cv2.rectangle(img, (x, y), (x + w - 1, y + h - 1), (0, 200, 255), lw)
     lost = int((~ok).sum())
-    cv2.putText(img, f"{Path(res.video).name}: {n} frames, {lost} lost", (4, max(12, 12 * lw)),
-                cv2.FONT_HERSHEY_SIMPLEX, 0.35 * lw, (255, 255, 255), 1, cv2.LINE_AA)
+    text = f"{Path(res.video).name}: {n} frames, {lost} lost"
+    (tw, th), _ = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, 1.0, 1)
+    fs = min(0.35 * lw, (res.width - 8) / max(1, tw))
+    cv2.putText(img, text, (4, 4 + int(th * fs) + 2), cv2.FONT_HERSHEY_SIMPLEX, fs, (255, 255, 255), 1, cv2.LINE_AA)
     with atomic_path(path, suffix=".png") as tmp:
         cv2.imwrite(str(tmp), img)
     return Path(path)
