@@ -59,8 +59,10 @@ def _jobs(dry: subprocess.CompletedProcess) -> list[tuple[str, str]]:
 
 
 def test_new_video_retracks_and_rescores_only_its_organism(tmp_path):
+    """Also: an unreadable video is recorded in its track file, not fatal."""
     lab = tmp_path / "lab_data"
-    _organism(lab, "org01", ["up_1.avi"])
+    _organism(lab, "org01", ["up_1.avi", "bad.mp4"])
+    (lab / "cycle1/org01/videos/bad.mp4").write_bytes(b"not a video at all" * 100)
     _organism(lab, "org02", ["up_1.mp4"])
     p = _snakemake(tmp_path)
     assert p.returncode == 0, p.stderr[-3000:]
@@ -68,6 +70,8 @@ def test_new_video_retracks_and_rescores_only_its_organism(tmp_path):
         track = lab / "cycle1" / o / "tracks" / f"{v}.tracked.csv"
         assert track.exists() and (track.parent / f"{v}.tracked.png").exists()
         assert sum(1 for line in track.read_text().splitlines() if line[:1].isdigit()) == 20
+    text = (lab / "cycle1/org01/tracks/bad.tracked.csv").read_text()
+    assert "ERROR" in text and "not a readable video" in text
     assert _jobs(_snakemake(tmp_path, "-n")) == []
     # the lab adds a second video to org02
     _organism(lab, "org02", ["up_1.mp4", "up_2.mp4"])
@@ -76,14 +80,3 @@ def test_new_video_retracks_and_rescores_only_its_organism(tmp_path):
     assert rules == ["track_video", "transfer_structure"], jobs
     assert all("organism=org02" in w for _, w in jobs)
     assert any("video=up_2" in w for r, w in jobs if r == "track_video")
-
-
-def test_unreadable_video_is_recorded_not_fatal(tmp_path):
-    lab = tmp_path / "lab_data"
-    _organism(lab, "org01", ["up_1.avi"])
-    _organism(lab, "org02", ["up_1.mp4"])
-    (lab / "cycle1/org02/videos/up_1.mp4").write_bytes(b"not a video at all" * 100)
-    p = _snakemake(tmp_path)
-    assert p.returncode == 0, p.stderr[-3000:]
-    text = (lab / "cycle1/org02/tracks/up_1.tracked.csv").read_text()
-    assert "ERROR" in text and "not a readable video" in text
