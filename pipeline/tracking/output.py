@@ -54,7 +54,7 @@ def write_track_csv(path: str | os.PathLike, res: TrackResult, um_per_px: float 
     t = res.t_s
     for i in range(res.n_frames):
         x, y = res.x_px[i], res.y_px[i]
-        row = [str(i), f"{t[i]:.4f}", _f(x, 3), _f(y, 3)]
+        row = [str(i), f"{t[i]:.6f}", _f(x, 3), _f(y, 3)]
         if um_per_px:
             row += [_f(x * um_per_px, 3), _f(y * um_per_px, 3)]
         row += [_f(res.angle_deg[i], 2), str(int(res.area_px[i]))]
