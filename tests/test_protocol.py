@@ -296,7 +296,7 @@ def test_b1_and_b3_failures():
     b = np.ones((4, 4, 3), np.int8)
     b[:, :, 1] = 2                              # contractile middle: 2 passive regions
     v = check_design(make_design(b, id="split"))
-    assert "B1" in v.failed and "2 separate regions" in " ".join(v.reasons)
+    assert "B1" in v.failed and "2 separate face-connected regions" in " ".join(v.reasons)
     half = np.ones((2, 2, 2), np.int8)
     half[:, :, 1] = 2                           # exactly 50 % passive
     v = check_design(make_design(half, id="half"))

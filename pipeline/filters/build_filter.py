@@ -172,10 +172,26 @@ def build_rotation(body: np.ndarray) -> np.ndarray | None:
     Preference: the identity (build the design as evolved); else a rotation
     whose two caps are both passive (the S8 sandwich: ventral epidermis,
     cardiac tissue, dorsal epidermis); else the first in
-    :func:`pipeline.lattice.rotation_matrices` order."""
+    :func:`pipeline.lattice.rotation_matrices` order.
+
+    A rotation's caps are the two extreme occupied layers along the original
+    axis it turns up (row 2 of the matrix), so the six extreme layers are
+    read once and the 24 rotations only look them up (the generator calls
+    this for every candidate when B1 is a build constraint)."""
+    body = np.asarray(body)
+    if not (body > EMPTY).any():
+        return None
+    ends: dict[tuple[int, int], dict[int, int]] = {}
+    for a in range(3):
+        lo, hi = _extreme_layers(body, a)
+        ends[(a, -1)] = _tissues(np.take(body, lo, axis=a))
+        ends[(a, 1)] = _tissues(np.take(body, hi, axis=a))
     best, best_key = None, None
     for i, rot in enumerate(rotation_matrices()):
-        top, bottom = cap_tissues(rotate_grid(body, rot))
+        row = rot[2]
+        a = int(np.flatnonzero(row)[0])
+        s = int(row[a])
+        top, bottom = ends[(a, s)], ends[(a, -s)]
         if len(top) != 1 or len(bottom) != 1:
             continue
         key = (i != 0, not (PASSIVE in top and PASSIVE in bottom), i)
@@ -398,9 +414,48 @@ def judge(design: Design, cfg: BuildFilterConfig = BuildFilterConfig()) -> Build
     """Evaluate B1, B2 and B3 for one design (S7.2)."""
     if design.n_voxels == 0:
         raise ValueError(f"{design.source or design.id}: field 'body': design has no voxels")
-    return BuildVerdict(design.id, b1_contiguous_tissue(design.body),
-                        b2_stable_geometry(design.body, cfg),
-                        b3_mostly_passive(design.body, cfg.passive_threshold))
+    b1, b2, b3 = check_conditionals(design.body, CONDITIONALS, cfg)
+    return BuildVerdict(design.id, b1, b2, b3)
+
+
+#: the build filter's conditionals, in Fig. S4's order
+CONDITIONALS: tuple[str, ...] = ("B1", "B2", "B3")
+#: cheapest first: the order :func:`first_failed` tries them in
+_COST_ORDER: tuple[str, ...] = ("B3", "B1", "B2")
+
+
+def check_conditional(name: str, body: np.ndarray, cfg: BuildFilterConfig = BuildFilterConfig()) -> Conditional:
+    """One conditional of S7.2 by name (``"B1"``, ``"B2"`` or ``"B3"``): the
+    single entry the build filter, the generator's build constraints
+    (``pipeline.evolve``) and the protocol stage's own check
+    (``pipeline.protocol.buildability``) all go through."""
+    if name == "B1":
+        return b1_contiguous_tissue(body)
+    if name == "B2":
+        return b2_stable_geometry(body, cfg)
+    if name == "B3":
+        return b3_mostly_passive(body, cfg.passive_threshold)
+    raise ValueError(f"unknown build conditional {name!r}; known: {list(CONDITIONALS)}")
+
+
+def check_conditionals(body: np.ndarray, names: Sequence[str] = CONDITIONALS,
+                       cfg: BuildFilterConfig = BuildFilterConfig()) -> list[Conditional]:
+    """The named conditionals (S7.2) of one body, in Fig. S4's order."""
+    return [check_conditional(n, body, cfg) for n in CONDITIONALS if n in set(names)]
+
+
+def first_failed(body: np.ndarray, names: Sequence[str] = CONDITIONALS,
+                 cfg: BuildFilterConfig = BuildFilterConfig()) -> Conditional | None:
+    """The first of the named conditionals this body fails (cheapest tried
+    first, B3 then B1 then B2), or None when it passes them all. The
+    generator's validity test for build constraints (S7.2 during S5.1)."""
+    wanted = set(names)
+    for n in _COST_ORDER:
+        if n in wanted:
+            c = check_conditional(n, body, cfg)
+            if not c.passed:
+                return c
+    return None
 
 
 def select(verdicts: Sequence[BuildVerdict | None], k: int = 1) -> list[int]:

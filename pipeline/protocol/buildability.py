@@ -1,16 +1,21 @@
 """Is the design buildable by layering? (thesis S7.2 B1-B3, Fig. S4).
 
 The build filter stage decides buildability; this module (a) reads its
-verdict for one design from ``build_filter.csv`` and (b) repeats the checks
-the layering plan itself depends on, so a design handed in directly is not
-turned into a protocol the lab cannot follow:
+verdict for one design from ``build_filter.csv`` and (b) repeats, for a
+design handed in directly, the conditionals the layering plan depends on, so
+it is not turned into a protocol the lab cannot follow. The rules
+themselves live in one place, :mod:`pipeline.filters.build_filter` (the
+build filter, the generator's build constraints and this module all call
+:func:`pipeline.filters.build_filter.check_conditional`):
 
 B1  contiguous tissue regions: each tissue type is one face-connected region
     and the ventral-most and dorsal-most layers each hold one tissue type,
     under some axis-aligned rotation (which then is the build orientation).
-B3  mostly passive: strictly more than 50 % passive voxels.
+B3  mostly passive: strictly more than ``BuildFilterConfig.passive_threshold``
+    (50 %) passive voxels.
 
-(B2, the 100 µm concavity rule, is reported per cut by the shaping plan.)
+(B2, the 100 µm concavity rule, is the build filter's verdict when its CSV
+is given, and is reported per cut by the shaping plan.)
 """
 
 from __future__ import annotations
@@ -23,11 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.design import CONTRACTILE, PASSIVE, Design
-from pipeline.lattice import label_components, rotate_grid, rotation_matrices
+from pipeline.design import Design
+from pipeline.filters.build_filter import (BuildFilterConfig, build_rotation, check_conditionals,
+                                           single_tissue_caps)
+from pipeline.lattice import rotate_grid
 
-#: S7.2: "the design must be mostly (more than 50%) passive"
-PASSIVE_THRESHOLD = 0.5
+#: the conditionals this module checks itself (B2: see the module docstring)
+OWN_CONDITIONALS = ("B1", "B3")
 
 
 @dataclass
@@ -52,33 +59,12 @@ class Verdict:
         return "not buildable: " + ", ".join(self.failed) + " failed" if self.failed else ""
 
 
-def layers_single_tissue(body: np.ndarray) -> tuple[bool, str]:
-    """B1's layer rule in the given orientation: bottom and top occupied
-    z-slices each hold only one tissue type."""
-    occ = np.argwhere(body > 0)
-    z0, z1 = int(occ[:, 2].min()), int(occ[:, 2].max())
-    bad = []
-    for name, z in (("ventral-most", z0), ("dorsal-most", z1)):
-        s = body[:, :, z]
-        if (s == PASSIVE).any() and (s == CONTRACTILE).any():
-            bad.append(f"{name} layer z={z} mixes passive and contractile tissue")
-    return (not bad), "; ".join(bad)
-
-
-def tissues_contiguous(body: np.ndarray) -> tuple[bool, str]:
-    bad = []
-    for t, name in ((PASSIVE, "passive"), (CONTRACTILE, "contractile")):
-        n = label_components(body == t)[1]
-        if n > 1:
-            bad.append(f"{name} tissue forms {n} separate regions")
-    return (not bad), "; ".join(bad)
-
-
 def orient_for_layering(design: Design) -> tuple[Design, np.ndarray | None, str]:
     """Return the design in an orientation that satisfies B1's layer rule:
     unchanged if it already does (or if the build filter oriented it),
-    otherwise the first of the 24 rotations that does. The rotation matrix is
-    None when nothing was rotated."""
+    otherwise the build filter's build orientation
+    (:func:`pipeline.filters.build_filter.build_rotation`). The rotation
+    matrix is None when nothing was rotated."""
     build = design.extra.get("build")
     if build:
         how = "build orientation from the build filter (extra.build)"
@@ -86,30 +72,29 @@ def orient_for_layering(design: Design) -> tuple[Design, np.ndarray | None, str]
             bits = [f"{k} {build[k]}" for k in ("up", "rotation") if build.get(k) is not None]
             how += (": " + ", ".join(bits)) if bits else ""
         return design, None, how
-    ok, _ = layers_single_tissue(design.body)
-    if ok:
+    if single_tissue_caps(design.body):
         return design, None, "design used as given (z = 0 ventral)"
-    for R in rotation_matrices()[1:]:
-        b = rotate_grid(design.body, R)
-        if layers_single_tissue(b)[0]:
-            d = design.with_body(b, rotate_grid(design.phase, R))
-            return d, R, f"rotated by {R.tolist()} so that the ventral and dorsal layers are single-tissue (B1)"
+    R = build_rotation(design.body)
+    if R is not None:
+        d = design.with_body(rotate_grid(design.body, R), rotate_grid(design.phase, R))
+        return d, R, f"rotated by {R.tolist()} so that the ventral and dorsal layers are single-tissue (B1)"
     return design, None, "no rotation gives single-tissue ventral and dorsal layers"
 
 
-def check_design(design: Design, rotations_tried: bool = False) -> Verdict:
-    """B1 and B3 computed on the design as it will be layered."""
+def check_design(design: Design, rotations_tried: bool = False,
+                 cfg: BuildFilterConfig = BuildFilterConfig()) -> Verdict:
+    """B1 and B3 of the design as it will be layered, by the build filter's
+    own rules (S7.2): B1 also fails when the rule holds only after a
+    rotation that was not applied (the layering plan stacks the design's own
+    z layers). ``rotations_tried``: say so when no rotation was found."""
     v = Verdict()
-    ok, why = tissues_contiguous(design.body)
-    if not ok:
-        v.add("B1", why)
-    ok, why = layers_single_tissue(design.body)
-    if not ok:
-        v.add("B1", ("no axis-aligned rotation gives single-tissue ventral and dorsal layers (as given: "
-                     + why + ")") if rotations_tried else why)
-    frac = design.passive_fraction
-    if not frac > PASSIVE_THRESHOLD:
-        v.add("B3", f"passive fraction {frac:.1%} is not more than {PASSIVE_THRESHOLD:.0%}")
+    for c in check_conditionals(design.body, OWN_CONDITIONALS, cfg):
+        if not c.passed:
+            v.add(c.name, ("no axis-aligned rotation helps: " if rotations_tried and c.name == "B1" else "")
+                  + c.reason)
+        elif c.name == "B1" and not single_tissue_caps(design.body):
+            v.add("B1", f"the ventral-most or dorsal-most layer mixes passive and contractile tissue as "
+                        f"given; build with {c.details.get('up')} up (the build filter's orientation)")
     return v
 
 
