@@ -30,8 +30,9 @@ from dataclasses import replace
 from pathlib import Path
 
 from pipeline.design import DesignError, load_design
-from pipeline.evolve.config import ConfigError, apply_constraints, generator_config, load_config
-from pipeline.evolve.run import run_evolution
+from pipeline.evolve.config import (ConfigError, apply_constraints, generator_config, generator_section,
+                                    load_config)
+from pipeline.evolve.run import load_warm_start, run_evolution
 from pipeline.io import write_csv_atomic
 from pipeline.sim import load_environment
 
@@ -44,7 +45,9 @@ CHAMPION_COLUMNS = ["id", "cycle", "run", "seed", "generation", "fitness", "n_vo
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("evolve", help="run one AFPO trial over CPPN genomes (S4, S5.1)",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--seed", type=int, required=True, help="run number = random seed (S5.1)")
+    p.add_argument("--seed", type=int, required=True,
+                   help="run number r (S5.1); its random seed is generator.base_seed + r in cycle 1, "
+                        "and one drawn from (base_seed + r, cycle) in a later cycle")
     p.add_argument("--out", type=Path, required=True, help="run directory")
     p.add_argument("--config", type=Path, default=None, help="workflow config YAML (generator: section)")
     p.add_argument("--config-json", default=None, help="generator settings as a JSON object (Snakemake)")
@@ -54,6 +57,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seconds", type=float, default=None, help="evaluation time (s)")
     p.add_argument("--cycle", type=int, default=None, help="design-manufacture cycle (provenance)")
     p.add_argument("--constraints", type=Path, default=None, help="constraints.yaml from the transfer stage")
+    p.add_argument("--warm-start", type=Path, nargs="+", default=None,
+                   help="an earlier cycle's champion designs (files or folders) that open the first "
+                        "population (used when generator.warm_start is true)")
     p.set_defaults(func=main)
 
     c = sub.add_parser("champions", help="gather run champions into champions.csv + designs/",
@@ -80,19 +86,15 @@ def resolve_config(args: argparse.Namespace):
             data = json.loads(args.config_json)
         except json.JSONDecodeError as exc:
             raise ConfigError("--config-json", "<json>", f"invalid JSON: {exc}") from None
-        if isinstance(data, dict) and "generator" in data:
-            gen = dict(data.get("generator") or {})
-            if "environment" in data and "environment" not in gen:
-                gen["environment"] = data["environment"]
-            data = gen
+        if isinstance(data, dict):
+            data = generator_section(data)
         cfg = generator_config(data, "--config-json", base=cfg)
     applied = []
     cpath = args.constraints or (Path(cfg.constraints) if cfg.constraints else None)
     if cpath is not None:
         cfg, applied = apply_constraints(cfg, cpath)
         for a in applied:
-            log.info("constraint %s (%s = %r): %s%s", a.id, a.key, a.value,
-                     "applied" if a.applied else "not applied: ", "" if a.applied else a.why)
+            log.info("%s", a.log_line())
         cfg = replace(cfg, constraints=str(cpath))
     flags = {"generations": args.generations, "population": args.population, "environment": args.env,
              "seconds": args.seconds, "cycle": args.cycle}
@@ -104,14 +106,27 @@ def resolve_config(args: argparse.Namespace):
 def main(args: argparse.Namespace) -> int:
     cfg, applied = resolve_config(args)
     env = load_environment(cfg.environment)
-    log.info("evolve seed %d -> %s: %d generations x population %d, env %s, %.2f s evaluation",
-             args.seed, args.out, cfg.generations, cfg.population, env.name, cfg.seconds)
+    from pipeline.evolve.afpo import run_seed
+
+    log.info("evolve run %d (cycle %d, seed %d) -> %s: %d generations x population %d, env %s, %.2f s evaluation",
+             args.seed, cfg.cycle, run_seed(args.seed, cfg.cycle, cfg.base_seed), args.out, cfg.generations,
+             cfg.population, env.name, cfg.seconds)
+    if cfg.build_constraints:
+        log.info("build constraints %s (%s; build filter rules of S7.2)", ", ".join(cfg.build_constraints),
+                 cfg.build_mode)
     extra = {}
     if applied:
-        extra["constraints"] = [{"id": a.id, "key": a.key, "value": a.value, "applied": a.applied}
+        extra["constraints"] = [{"id": a.id, "key": a.key, "value": a.value, "status": a.status}
                                 for a in applied]
-    res = run_evolution(cfg, args.seed, args.out, env=env, provenance_extra=extra)
-    log.info("seed %d: champion %s fitness %.5f (generation %d) -> %s", args.seed, res.champion.id,
+    warm = []
+    if cfg.warm_start and args.warm_start:
+        warm = load_warm_start(args.warm_start, cfg)
+        log.info("warm start: %d champion genome(s) from %s", len(warm), ", ".join(map(str, args.warm_start)))
+        extra["warm_start"] = [str(p) for p in args.warm_start]
+    elif args.warm_start:
+        log.info("--warm-start given but generator.warm_start is false: starting from random individuals")
+    res = run_evolution(cfg, args.seed, args.out, env=env, provenance_extra=extra, warm_start=warm)
+    log.info("run %d: champion %s fitness %.5f (generation %d) -> %s", args.seed, res.champion.id,
              res.champion.provenance["fitness"], res.champion.provenance["generation"],
              Path(args.out) / "champion.design.json")
     return 0

@@ -167,16 +167,27 @@ def test_cli_bad_config_exits_1(tmp_path, capsys):
 
 
 def test_constraints_applied_to_generator_keys_only(tmp_path):
+    """The generator reads environment, generator.* and the build filter's
+    rule thresholds (its build constraints are judged with them); a
+    constraint whose value is already in force is "no change", not applied."""
     p = tmp_path / "constraints.yaml"
     p.write_text(yaml.safe_dump({"constraints": [
         {"id": "k1", "key": "environment", "value": "land", "evidence": "x", "enabled": True},
         {"id": "k2", "key": "generator.min_fill", "value": 0.25, "evidence": "y", "enabled": True},
         {"id": "k3", "key": "build_filter.min_gap_um", "value": 120, "evidence": "z", "enabled": True},
         {"id": "k4", "key": "generator.phase_mode", "value": "cppn", "evidence": "w", "enabled": False},
+        {"id": "k5", "key": "generator.phase_mode", "value": "random", "evidence": "v", "enabled": True},
+        {"id": "k6", "key": "build_filter.select", "value": 2, "evidence": "u", "enabled": True},
+        {"id": "k7", "key": "protocol.build_method", "value": "dissociated", "evidence": "t"},
     ]}))
     cfg, rep = apply_constraints(GeneratorConfig(), p)
     assert cfg.environment == "land" and cfg.min_fill == 0.25 and cfg.phase_mode == "random"
-    assert [r.applied for r in rep] == [True, True, False, False]
+    assert cfg.build_filter.min_gap_um == 120
+    assert [r.status for r in rep] == ["applied", "applied", "applied", "not applied: disabled (enabled: false)",
+                                       "no change", "not applied: not a generator key",
+                                       "not applied: not a generator key"]
+    assert [r.applied for r in rep] == [True, True, True, False, False, False, False]
+    assert "k5 (generator.phase_mode = 'random'): no change" in rep[4].log_line()
     p.write_text(yaml.safe_dump({"constraints": [{"id": "bad", "key": "generator.min_fill", "value": 3}]}))
     with pytest.raises(ConfigError, match="bad"):
         apply_constraints(GeneratorConfig(), p)

@@ -27,6 +27,7 @@ import numpy as np
 from pipeline.design import CONTRACTILE, EMPTY, Design, make_design
 from pipeline.encoding import cppn
 from pipeline.encoding.cppn import Genome, GenomeError
+from pipeline.filters.build_filter import BuildFilterConfig, first_failed
 from pipeline.encoding.phases import (PHASE_HIGH, PHASE_LOW, PHASE_MODES, PHASE_OUTPUTS,
                                       phases_from_cppn, random_phases, upscale_phases)
 from pipeline.lattice import largest_component
@@ -36,14 +37,22 @@ GENOME_FORMAT = "xenoloop.genome/1"
 
 @dataclass(frozen=True)
 class Validity:
-    """Which designs are simulated at all (SPEC: published-code validity).
+    """Which designs are simulated at all (SPEC: published-code validity),
+    optionally with the build filter's conditionals as build constraints.
 
     ``min_fill``: share of the lattice's cells that the design (largest
     component) must fill (0.5 pass 2, 0.25 pass 1); ``min_contractile``:
-    at least this many contractile voxels."""
+    at least this many contractile voxels; ``build``: build filter
+    conditionals (S7.2: any of ``"B1"``, ``"B2"``, ``"B3"``) the design must
+    pass, judged by the build filter's own rules
+    (:func:`pipeline.filters.build_filter.first_failed`) under
+    ``build_rules`` (its thresholds). ``build=()`` is the thesis's
+    unconstrained search."""
 
     min_fill: float = 0.5
     min_contractile: int = 1
+    build: tuple[str, ...] = ()
+    build_rules: BuildFilterConfig = field(default_factory=BuildFilterConfig)
 
     def check(self, body: np.ndarray) -> str | None:
         """None if valid, else the reason."""
@@ -53,6 +62,10 @@ class Validity:
             return f"fill {n}/{body.size} < {self.min_fill:g}"
         if int(np.count_nonzero(body == CONTRACTILE)) < self.min_contractile:
             return f"fewer than {self.min_contractile} contractile voxels"
+        if self.build:
+            failed = first_failed(body, self.build, self.build_rules)
+            if failed is not None:
+                return f"build constraint {failed.name}: {failed.reason}"
         return None
 
 

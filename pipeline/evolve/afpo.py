@@ -41,6 +41,8 @@ OBJECTIVE_FUNCS: dict[str, Callable[["Individual"], float]] = {
     "contractile": lambda i: float(i.n_contractile),
     "passive": lambda i: float(i.n_voxels - i.n_contractile),
     "voxels": lambda i: float(i.n_voxels),
+    # build constraints as an objective (generator.build_mode: objective): conditionals failed
+    "build_failures": lambda i: float(i.build_failures),
 }
 PERFORMANCE_NAMES = ("displacement", "performance")
 
@@ -102,6 +104,7 @@ class Individual:
     stable: bool = True
     evaluated: bool = False
     note: str | None = None
+    build_failures: int = 0      # build constraints (S7.2) failed; always 0 under build_mode validity
 
     def objective(self, name: str) -> float:
         return float(OBJECTIVE_FUNCS[name](self))
@@ -120,6 +123,7 @@ class Score:
     valid: bool
     stable: bool = True
     note: str | None = None
+    build_failures: int = 0
 
 
 @dataclass(frozen=True)
@@ -136,14 +140,19 @@ def init(params: Params) -> State:
     return State()
 
 
-def ask(rng: np.random.Generator, state: State, params: Params, encoding: Any) -> tuple[list[Individual], State]:
-    """Candidates of the next generation (see module docstring)."""
+def ask(rng: np.random.Generator, state: State, params: Params, encoding: Any,
+        seeds: Sequence[Any] = ()) -> tuple[list[Individual], State]:
+    """Candidates of the next generation (see module docstring). ``seeds``:
+    genotypes that take the place of the first random individuals of the
+    first generation (a warm start from an earlier cycle's champions); each
+    is a new clade of age 0."""
     gen = state.generation + 1
     nid = state.next_id
     out: list[Individual] = []
     if not state.population:
-        for _ in range(params.population_size):
-            out.append(Individual(nid, encoding.random(rng), 0, None, nid, gen))
+        for i in range(params.population_size):
+            g = seeds[i] if i < len(seeds) else encoding.random(rng)
+            out.append(Individual(nid, g, 0, None, nid, gen))
             nid += 1
     else:
         for p in state.population:
@@ -177,7 +186,8 @@ def tell(rng: np.random.Generator, candidates: Sequence[Individual], scores: Seq
         raise ValueError(f"{len(candidates)} candidates but {len(scores)} scores")
     scored = [replace(c, performance=float(s.performance), n_voxels=int(s.n_voxels),
                       n_contractile=int(s.n_contractile), valid=bool(s.valid), stable=bool(s.stable),
-                      evaluated=True, note=s.note) for c, s in zip(candidates, scores)]
+                      evaluated=True, note=s.note, build_failures=int(s.build_failures))
+              for c, s in zip(candidates, scores)]
     parents = [replace(p, age=p.age + 1) for p in state.population]
     pool = parents + scored
     objs = objective_matrix(pool, params.objectives)
@@ -189,7 +199,7 @@ def tell(rng: np.random.Generator, candidates: Sequence[Individual], scores: Seq
     survivors = tuple(pool[i] for i in chosen)
     best = state.best
     for c in scored:
-        if c.valid and c.stable and (best is None or c.performance > best.performance):
+        if c.valid and c.stable and (best is None or champion_key(c) > champion_key(best)):
             best = c
     n_sim = sum(1 for s in scores if s.valid)
     new_state = replace(state, generation=state.generation + 1, population=survivors,
@@ -209,6 +219,24 @@ def tell(rng: np.random.Generator, candidates: Sequence[Individual], scores: Seq
         "mean_age": float(np.mean([p.age for p in survivors])) if survivors else 0.0,
     }
     return new_state, metrics
+
+
+def champion_key(ind: Individual) -> tuple[float, float]:
+    """Champion order: fewer build constraints failed first (only ever
+    non-zero under build_mode objective), then performance (S5.1)."""
+    return (-float(ind.build_failures), float(ind.performance))
+
+
+def run_seed(run: int, cycle: int = 1, base_seed: int = 0) -> int:
+    """The random seed of run ``run`` of design-manufacture cycle ``cycle``.
+
+    Cycle 1 uses ``base_seed + run`` (S5.1: seed = run number 1..100 with
+    the default base seed 0). A later cycle draws its own seed from
+    (base_seed + run, cycle), so cycle N+1 does not replay cycle N."""
+    s = int(base_seed) + int(run)
+    if int(cycle) <= 1:
+        return s
+    return int(np.random.SeedSequence([s, int(cycle)]).generate_state(1)[0])
 
 
 def generation_rng(seed: int, generation: int) -> np.random.Generator:

@@ -32,7 +32,8 @@ def _ind_to_dict(ind: Individual, genotype_to_dict: Callable[[Any], dict]) -> di
 
 
 def _ind_from_dict(d: dict, genotype_from_dict: Callable[[dict], Any]) -> Individual:
-    kw = {f.name: d[f.name] for f in fields(Individual) if f.name != "genotype"}
+    # fields added later (build_failures) take their default in older checkpoints
+    kw = {f.name: d[f.name] for f in fields(Individual) if f.name != "genotype" and f.name in d}
     return Individual(genotype=genotype_from_dict(d["genotype"]), **kw)
 
 

@@ -30,7 +30,23 @@ retry_invalid          also retry mutations giving an invalid design (code)
 ranking                fronts (thesis) | count (published "Pareto level")
 tie_break              none (thesis) | newer (published code)
 environment            land | water | ENV.yaml (else the top-level key)
-cycle                  design-manufacture cycle recorded in provenance
+cycle                  design-manufacture cycle; cycle c > 1 draws its own
+                       seeds (:func:`pipeline.evolve.afpo.run_seed`)
+base_seed              run r of cycle 1 uses seed base_seed + r (S5.1: 0,
+                       i.e. seed = run number 1..100)
+build_constraints      build filter conditionals (S7.2) evolution must
+                       respect: any of [B1, B2, B3]; [] = the thesis's
+                       unconstrained search (S5.1)
+build_mode             validity: a child failing a build constraint is
+                       re-mutated, as for min_fill (default) | objective:
+                       the number failed is one more AFPO objective (min)
+build_filter           the build filter's rule thresholds the constraints
+                       are judged with (the workflow passes the top-level
+                       ``build_filter:`` section; the stage's ``select`` and
+                       ``fallback`` are ignored here)
+warm_start             cycle N > 1: start each run's first population from
+                       cycle N-1's champions (``--warm-start``), re-mutated
+                       until valid under the new constraints
 constraints            path of a constraints.yaml from the transfer stage
 =====================  ======================================================
 """
@@ -47,8 +63,13 @@ import yaml
 
 from pipeline.evolve import pareto
 from pipeline.evolve.afpo import OBJECTIVE_FUNCS, PERFORMANCE_NAMES
+from pipeline.filters.build_filter import CONDITIONALS, BuildFilterConfig
 
 PHASE_MODES = ("random", "cppn")
+BUILD_MODES = ("validity", "objective")
+#: keys of the build filter's section that are stage options, not rule thresholds
+BUILD_FILTER_STAGE_KEYS = ("select", "fallback")
+_RULE_KEYS = tuple(f.name for f in fields(BuildFilterConfig))
 
 
 class ConfigError(ValueError):
@@ -83,11 +104,17 @@ class GeneratorConfig:
     tie_break: str = "none"
     environment: str = "water"
     cycle: int = 1
+    base_seed: int = 0
+    build_constraints: tuple[str, ...] = ()
+    build_mode: str = "validity"
+    build_filter: BuildFilterConfig = BuildFilterConfig()
+    warm_start: bool = False
     constraints: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["lattice"] = list(self.lattice)
+        d["build_constraints"] = list(self.build_constraints)
         d["phase_range"] = list(self.phase_range)
         d["objectives"] = [{"name": n, "sense": s} for n, s in self.objectives]
         return d
@@ -151,8 +178,18 @@ def generator_config(data: dict[str, Any] | None, source: str | os.PathLike | No
             if key == "population":
                 lo = 2
             ch[key] = _int(source, k, v, lo)
-        elif key in ("n_random", "min_contractile"):
+        elif key in ("n_random", "min_contractile", "base_seed"):
             ch[key] = _int(source, k, v, 0)
+        elif key == "build_constraints":
+            ch[key] = _build_constraints(source, k, v)
+        elif key == "build_mode":
+            ch[key] = _choice(source, k, v, BUILD_MODES)
+        elif key == "build_filter":
+            ch[key] = build_rules(v, source, k, base=ch.get(key, cfg.build_filter))
+        elif key == "warm_start":
+            if not isinstance(v, bool):
+                raise ConfigError(source, k, f"must be true or false, got {v!r}")
+            ch[key] = v
         elif key == "lattice":
             if not (isinstance(v, (list, tuple)) and len(v) == 3):
                 raise ConfigError(source, k, f"must be [X, Y, Z], got {v!r}")
@@ -193,6 +230,42 @@ def generator_config(data: dict[str, Any] | None, source: str | os.PathLike | No
                 raise ConfigError(source, k, "must be land, water or an environment file")
             ch[key] = v
     return replace(cfg, **ch)
+
+
+def _build_constraints(src, key, v) -> tuple[str, ...]:
+    if v is None:
+        return ()
+    if not isinstance(v, (list, tuple)):
+        raise ConfigError(src, key, f"must be a list, a subset of {list(CONDITIONALS)}, got {v!r}")
+    for i, name in enumerate(v):
+        if name not in CONDITIONALS:
+            raise ConfigError(src, f"{key}[{i}]", f"must be one of {list(CONDITIONALS)}, got {name!r}")
+    if len(set(v)) != len(v):
+        raise ConfigError(src, key, f"names repeat: {list(v)}")
+    return tuple(n for n in CONDITIONALS if n in set(v))   # Fig. S4's order
+
+
+def build_rules(data: Any, source: str | os.PathLike | None = None, key: str = "build_filter",
+                base: BuildFilterConfig | None = None) -> BuildFilterConfig:
+    """The build filter's rule thresholds (S7.2) from its config section, as
+    the generator's build constraints use them; the stage's own options
+    (``select``, ``fallback``) are ignored, unknown keys are errors."""
+    base = base or BuildFilterConfig()
+    if data is None:
+        return base
+    if not isinstance(data, dict):
+        raise ConfigError(source, key, "must be a mapping")
+    ch = {}
+    for name, v in data.items():
+        if name in BUILD_FILTER_STAGE_KEYS:
+            continue
+        if name not in _RULE_KEYS:
+            raise ConfigError(source, f"{key}.{name}", f"unknown key; known keys: {sorted(_RULE_KEYS + BUILD_FILTER_STAGE_KEYS)}")
+        ch[name] = v
+    try:
+        return replace(base, **ch)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(source, key, str(exc)) from None
 
 
 def _objectives(src, key, v) -> tuple[tuple[str, str], ...]:
@@ -245,12 +318,22 @@ def load_config(path: str | os.PathLike | None = None, data: dict | None = None,
         return GeneratorConfig()
     if not isinstance(data, dict):
         raise ConfigError(source, "<root>", "must be a mapping")
-    if "generator" in data:
-        gen = dict(data.get("generator") or {})
-        if "environment" in data and "environment" not in gen:
-            gen["environment"] = data["environment"]
-        return generator_config(gen, source)
-    return generator_config(data, source)
+    return generator_config(generator_section(data), source)
+
+
+def generator_section(data: dict[str, Any]) -> dict[str, Any]:
+    """The generator's keys of a whole workflow config: its ``generator:``
+    section plus the top-level ``environment`` and ``build_filter:`` (the
+    thresholds build constraints are judged with) unless the section sets
+    them itself. A mapping without a ``generator:`` key is taken as the
+    section already."""
+    if "generator" not in data:
+        return dict(data)
+    gen = dict(data.get("generator") or {})
+    for key in ("environment", "build_filter"):
+        if data.get(key) is not None and key not in gen:
+            gen[key] = data[key]
+    return gen
 
 
 # ---------------------------------------------------------------------------
@@ -258,22 +341,36 @@ def load_config(path: str | os.PathLike | None = None, data: dict | None = None,
 # ---------------------------------------------------------------------------
 @dataclass
 class AppliedConstraint:
+    """What one constraint did to the generator's config: ``status`` is
+    ``applied`` (the value changed), ``no change`` (the config already had
+    it) or ``not applied: <why>``."""
+
     id: str
     key: str
     value: Any
-    applied: bool
-    why: str
+    status: str
+    why: str = ""
+
+    @property
+    def applied(self) -> bool:
+        return self.status == "applied"
+
+    def log_line(self) -> str:
+        return f"constraint {self.id} ({self.key} = {self.value!r}): {self.status}"
 
 
 def apply_constraints(cfg: GeneratorConfig, path: str | os.PathLike) -> tuple[GeneratorConfig, list[AppliedConstraint]]:
-    """Apply the enabled constraints whose key is the generator's
-    (``environment`` or ``generator.<key>``) from a ``constraints.yaml``::
+    """Apply the enabled constraints whose key the generator reads from a
+    ``constraints.yaml``: ``environment``, ``generator.<key>`` and the build
+    filter's rule thresholds ``build_filter.<rule key>`` (the generator's
+    build constraints are judged with them)::
 
         constraints:
           - {id: water, key: environment, value: water, evidence: "...", enabled: true}
 
-    Constraints for other stages are reported as not applied. A bad value
-    raises :class:`ConfigError` naming the file and the constraint."""
+    Each is reported ``applied`` or ``no change`` (the value was already in
+    force); constraints for other stages are reported as not applied. A bad
+    value raises :class:`ConfigError` naming the file and the constraint."""
     data = read_yaml(path)
     src = str(path)
     if not isinstance(data, dict) or not isinstance(data.get("constraints"), list):
@@ -291,15 +388,19 @@ def apply_constraints(cfg: GeneratorConfig, path: str | os.PathLike) -> tuple[Ge
         if not isinstance(key, str):
             raise ConfigError(src, f"{where}.key", f"must be a dotted config key, got {key!r}")
         if not enabled:
-            report.append(AppliedConstraint(cid, key, value, False, "disabled"))
+            report.append(AppliedConstraint(cid, key, value, "not applied: disabled (enabled: false)"))
             continue
         if key == "environment":
             sub = {"environment": value}
         elif key.startswith("generator."):
             sub = {key.split(".", 1)[1]: value}
+        elif key.startswith("build_filter.") and key.split(".", 1)[1] in _RULE_KEYS:
+            sub = {"build_filter": {key.split(".", 1)[1]: value}}
         else:
-            report.append(AppliedConstraint(cid, key, value, False, "not a generator key"))
+            report.append(AppliedConstraint(cid, key, value, "not applied: not a generator key"))
             continue
-        cfg = generator_config(sub, f"{src} ({where}, id {cid})", base=cfg)
-        report.append(AppliedConstraint(cid, key, value, True, str(c.get("evidence", ""))))
+        new = generator_config(sub, f"{src} ({where}, id {cid})", base=cfg)
+        status = "no change" if new == cfg else "applied"
+        cfg = new
+        report.append(AppliedConstraint(cid, key, value, status, str(c.get("evidence", ""))))
     return cfg, report

@@ -18,27 +18,43 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from pipeline.design import CONTRACTILE, Design
-from pipeline.encoding.genotype import (CPPNEncoding, Validity, design_from_genotype,
+from pipeline.design import load_design
+from pipeline.encoding.genotype import (CPPNEncoding, Genotype, Validity, design_from_genotype,
                                         genotype_from_dict)
 from pipeline.evolve import afpo, checkpoint
 from pipeline.evolve.config import ConfigError, GeneratorConfig
 from pipeline.evolve.history import history_row, plot_fitness, write_history
+from pipeline.filters.build_filter import check_conditionals
 from pipeline.sim import Environment, load_environment, simulate
 
 log = logging.getLogger("xenoloop.evolve")
 
 
 def make_encoding(cfg: GeneratorConfig) -> CPPNEncoding:
+    """The CPPN encoding (S4.1) with the validity rules; under
+    ``build_mode: validity`` the build constraints (S7.2) are validity rules
+    too, so an offending child is re-mutated and a random individual redrawn."""
+    build = cfg.build_constraints if cfg.build_mode == "validity" else ()
     return CPPNEncoding(lattice=cfg.lattice, phase_mode=cfg.phase_mode, phase_range=cfg.phase_range,
                         style=cfg.cppn_style, max_tries=cfg.max_neutral_tries,
                         mutation_mode=cfg.mutation_mode, retry_invalid=cfg.retry_invalid,
-                        validity=Validity(cfg.min_fill, cfg.min_contractile))
+                        validity=Validity(cfg.min_fill, cfg.min_contractile, build, cfg.build_filter))
 
 
 def make_params(cfg: GeneratorConfig) -> afpo.Params:
-    return afpo.Params(population_size=cfg.population, n_random=cfg.n_random,
-                       objectives=tuple(afpo.Objective(n, s) for n, s in cfg.objectives),
+    """AFPO's parameters; under ``build_mode: objective`` the number of
+    build constraints failed is one more objective (minimised)."""
+    objectives = [afpo.Objective(n, s) for n, s in cfg.objectives]
+    if cfg.build_constraints and cfg.build_mode == "objective" and "build_failures" not in dict(cfg.objectives):
+        objectives.append(afpo.Objective("build_failures", "min"))
+    return afpo.Params(population_size=cfg.population, n_random=cfg.n_random, objectives=tuple(objectives),
                        ranking=cfg.ranking, tie_break=cfg.tie_break)
+
+
+def build_failures(body: np.ndarray, cfg: GeneratorConfig) -> int:
+    """How many of the configured build constraints a body fails, by the
+    build filter's rules (S7.2)."""
+    return sum(not c.passed for c in check_conditionals(body, cfg.build_constraints, cfg.build_filter))
 
 
 @dataclass
@@ -52,6 +68,7 @@ class Evaluator:
     seconds: float | None = None
     settle: float | None = None
     simulate_fn: Callable[..., list] = simulate
+    count_build_failures: Callable[[np.ndarray], int] | None = None   # build_mode objective
     sim_seconds: float = 0.0
     expr_seconds: float = 0.0
 
@@ -68,15 +85,16 @@ class Evaluator:
                 scores[i] = afpo.Score(0.0, n_vox, n_con, valid=False, note=reason)
                 continue
             designs.append(Design(id=f"i{c.id}", body=ph.body, phase=ph.phase))
-            slots.append((i, n_vox, n_con))
+            nb = self.count_build_failures(ph.body) if self.count_build_failures else 0
+            slots.append((i, n_vox, n_con, nb))
         t1 = time.perf_counter()
         results = self.simulate_fn(designs, self.env, seconds=self.seconds, settle=self.settle) if designs else []
         self.sim_seconds = time.perf_counter() - t1
         self.expr_seconds = t1 - t0
-        for (i, n_vox, n_con), r in zip(slots, results):
+        for (i, n_vox, n_con, nb), r in zip(slots, results):
             ok = bool(r.stable) and np.isfinite(r.displacement)
             scores[i] = afpo.Score(float(r.displacement) if ok else 0.0, n_vox, n_con, valid=True,
-                                   stable=ok, note=None if ok else (r.error or "unstable"))
+                                   stable=ok, note=None if ok else (r.error or "unstable"), build_failures=nb)
         return scores  # type: ignore[return-value]
 
 
@@ -93,21 +111,30 @@ def _genotype_loader(data: dict) -> Any:
     return genotype_from_dict(data)[1]
 
 
-def run_evolution(cfg: GeneratorConfig, seed: int, out: str | Path, env: Environment | None = None,
+def run_evolution(cfg: GeneratorConfig, run: int, out: str | Path, env: Environment | None = None,
                   simulate_fn: Callable[..., list] = simulate, stop_after: int | None = None,
-                  provenance_extra: dict | None = None) -> RunResult:
-    """Run (or resume, or extend) trial ``seed`` to ``cfg.generations``.
+                  provenance_extra: dict | None = None, warm_start: Sequence[Genotype] = ()) -> RunResult:
+    """Run (or resume, or extend) trial ``run`` to ``cfg.generations``.
 
-    ``stop_after`` ends the process-equivalent early after that generation
-    (a simulated kill, for tests) without writing the final outputs.
+    The trial's random seed is :func:`pipeline.evolve.afpo.run_seed` of
+    (run, cfg.cycle, cfg.base_seed): the run number itself in cycle 1 with
+    the default base seed (S5.1). ``warm_start``: genotypes (an earlier
+    cycle's champions) that open the first population; one that is invalid
+    under this config (e.g. a new build constraint) is re-mutated until
+    valid (:meth:`CPPNEncoding.mutate`). ``stop_after`` ends the
+    process-equivalent early after that generation (a simulated kill, for
+    tests) without writing the final outputs.
     """
     out = Path(out)
     ckdir = out / "checkpoint"
+    seed = afpo.run_seed(run, cfg.cycle, cfg.base_seed)
     enc = make_encoding(cfg)
     params = make_params(cfg)
     env = env or load_environment(cfg.environment)
     fp = cfg.fingerprint()
     fp["environment"] = env.to_dict()
+    if warm_start:
+        fp["warm_start"] = [enc.to_dict(g) for g in warm_start]
     loaded = checkpoint.load(ckdir, seed, fp, _genotype_loader)
     resumed_from = None
     if loaded is not None:
@@ -117,16 +144,18 @@ def run_evolution(cfg: GeneratorConfig, seed: int, out: str | Path, env: Environ
             raise ConfigError(ckdir / checkpoint.FILENAME, "generation",
                               f"checkpoint is at generation {state.generation}, beyond --generations "
                               f"{cfg.generations}; use another --out or more generations")
-        log.info("seed %d: resuming from checkpoint at generation %d", seed, state.generation)
+        log.info("run %d (seed %d): resuming from checkpoint at generation %d", run, seed, state.generation)
     else:
         state, history = afpo.init(params), []
-    evaluator = Evaluator(enc, env, cfg.seconds, cfg.settle, simulate_fn)
+    counter = (lambda body: build_failures(body, cfg)) if cfg.build_constraints and cfg.build_mode == "objective" else None
+    evaluator = Evaluator(enc, env, cfg.seconds, cfg.settle, simulate_fn, counter)
     timings = {"mutation": 0.0, "expression": 0.0, "simulation": 0.0, "selection": 0.0, "io": 0.0}
     while state.generation < cfg.generations:
         gen = state.generation + 1
         t0 = time.perf_counter()
         rng = afpo.generation_rng(seed, gen)
-        cands, state = afpo.ask(rng, state, params, enc)
+        seeds = _repair(enc, warm_start, rng) if gen == 0 else ()
+        cands, state = afpo.ask(rng, state, params, enc, seeds=seeds)
         t1 = time.perf_counter()
         scores = evaluator(cands)
         t2 = time.perf_counter()
@@ -139,9 +168,10 @@ def run_evolution(cfg: GeneratorConfig, seed: int, out: str | Path, env: Environ
         timings["expression"] += evaluator.expr_seconds
         timings["simulation"] += evaluator.sim_seconds
         timings["selection"] += t3 - t2
-        log.info("seed %d gen %d/%d: best %.5f champion %.5f | %d evals, %.1f evals/s | fronts %s",
-                 seed, gen, cfg.generations, metrics["best_performance"], metrics["champion_performance"],
-                 metrics["evaluations_generation"], row["evals_per_second"], row["front_sizes"])
+        log.info("run %d gen %d/%d: best %.5f champion %.5f | %d evals, %d invalid, %.1f evals/s | fronts %s",
+                 run, gen, cfg.generations, metrics["best_performance"], metrics["champion_performance"],
+                 metrics["evaluations_generation"], metrics["invalid"], row["evals_per_second"],
+                 row["front_sizes"])
         if gen % cfg.checkpoint_every == 0 or gen == cfg.generations:
             t4 = time.perf_counter()
             checkpoint.save(ckdir, state, history, seed, fp, enc.to_dict)
@@ -149,31 +179,70 @@ def run_evolution(cfg: GeneratorConfig, seed: int, out: str | Path, env: Environ
         if stop_after is not None and gen >= stop_after:
             return RunResult(None, history, state, resumed_from, timings)  # type: ignore[arg-type]
     if state.best is None:
-        raise RuntimeError(f"seed {seed}: no valid, stable design was found in {cfg.generations} generations")
+        raise RuntimeError(f"run {run} (seed {seed}): no valid, stable design was found in "
+                           f"{cfg.generations} generations")
     t4 = time.perf_counter()
-    champ = write_outputs(out, cfg, seed, enc, state, history, env, provenance_extra)
+    champ = write_outputs(out, cfg, run, enc, state, history, env, provenance_extra, seed=seed)
     timings["io"] += time.perf_counter() - t4
     return RunResult(champ, history, state, resumed_from, timings)
 
 
-def champion_id(cycle: int, seed: int) -> str:
-    return f"c{cycle}-r{seed:03d}"
+def _repair(enc: CPPNEncoding, genotypes: Sequence[Genotype], rng: np.random.Generator) -> list[Genotype]:
+    """Warm-start genotypes, each made valid under the current rules: kept
+    as is when valid, else re-mutated (the mutation's own retries accept a
+    valid child only)."""
+    out = []
+    for g in genotypes:
+        if enc.invalid_reason(enc.express(g)) is not None:
+            g = enc.mutate(g, rng)
+        out.append(g)
+    return out
 
 
-def write_outputs(out: Path, cfg: GeneratorConfig, seed: int, enc: CPPNEncoding, state: afpo.State,
-                  history: list[dict], env: Environment, provenance_extra: dict | None = None) -> Design:
+def load_warm_start(paths: Sequence[str | Path], cfg: GeneratorConfig) -> list[Genotype]:
+    """The genotypes of an earlier cycle's champions (design files, or
+    folders of them, sorted by name) for ``warm_start``; a design without a
+    genome, or one evolved on another lattice or phase mode, is an error
+    naming the file."""
+    files: list[Path] = []
+    for p in map(Path, paths):
+        files += sorted(p.glob("*.design.json")) if p.is_dir() else [p]
+    out = []
+    for f in files:
+        d = load_design(f)
+        if "genome" not in d.extra:
+            raise ConfigError(f, "genome", "warm start needs the champion's genome (extra field 'genome')")
+        enc, g = genotype_from_dict(d.extra["genome"], str(f))
+        if tuple(enc.lattice) != tuple(cfg.lattice) or enc.phase_mode != cfg.phase_mode:
+            raise ConfigError(f, "genome", f"lattice {list(enc.lattice)} / phase_mode {enc.phase_mode} does not "
+                                           f"match generator.lattice {list(cfg.lattice)} / {cfg.phase_mode}")
+        out.append(g)
+    return out
+
+
+def champion_id(cycle: int, run: int) -> str:
+    return f"c{cycle}-r{run:03d}"
+
+
+def write_outputs(out: Path, cfg: GeneratorConfig, run: int, enc: CPPNEncoding, state: afpo.State,
+                  history: list[dict], env: Environment, provenance_extra: dict | None = None,
+                  seed: int | None = None) -> Design:
     best = state.best
-    prov = {"cycle": cfg.cycle, "run": seed, "seed": seed, "generation": best.born,
+    seed = afpo.run_seed(run, cfg.cycle, cfg.base_seed) if seed is None else seed
+    prov = {"cycle": cfg.cycle, "run": run, "seed": seed, "generation": best.born,
             "fitness": best.performance, "stage": "generator", "environment": env.name,
             "generations": state.generation, "config": cfg.to_dict()}
     prov.update(provenance_extra or {})
-    design = design_from_genotype(enc, best.genotype, champion_id(cfg.cycle, seed), prov)
+    design = design_from_genotype(enc, best.genotype, champion_id(cfg.cycle, run), prov)
     design.extra["lineage"] = {"individual": best.id, "parent": best.parent, "clade": best.clade,
                                "age": best.age, "born": best.born}
-    design.extra["scores"] = {"generator": {"displacement": best.performance,
-                                            "n_voxels": best.n_voxels, "n_contractile": best.n_contractile}}
+    design.extra["scores"] = {"generator": {"displacement": best.performance, "seconds": cfg.seconds,
+                                            "n_voxels": best.n_voxels, "n_contractile": best.n_contractile,
+                                            "build_constraints": list(cfg.build_constraints),
+                                            "build_mode": cfg.build_mode,
+                                            "build_failures": best.build_failures}}
     out.mkdir(parents=True, exist_ok=True)
     write_history(out / "history.csv", history)
-    plot_fitness(out / "fitness.png", history, title=f"cycle {cfg.cycle}, run {seed}: AFPO (S5.1)")
+    plot_fitness(out / "fitness.png", history, title=f"cycle {cfg.cycle}, run {run}: AFPO (S5.1)")
     design.save(out / "champion.design.json")
     return design

@@ -424,6 +424,13 @@ CONDITIONALS: tuple[str, ...] = ("B1", "B2", "B3")
 _COST_ORDER: tuple[str, ...] = ("B3", "B1", "B2")
 
 
+def _known(names: Sequence[str]) -> set[str]:
+    unknown = [n for n in names if n not in CONDITIONALS]
+    if unknown:
+        raise ValueError(f"unknown build conditional {unknown[0]!r}; known: {list(CONDITIONALS)}")
+    return set(names)
+
+
 def check_conditional(name: str, body: np.ndarray, cfg: BuildFilterConfig = BuildFilterConfig()) -> Conditional:
     """One conditional of S7.2 by name (``"B1"``, ``"B2"`` or ``"B3"``): the
     single entry the build filter, the generator's build constraints
@@ -441,7 +448,8 @@ def check_conditional(name: str, body: np.ndarray, cfg: BuildFilterConfig = Buil
 def check_conditionals(body: np.ndarray, names: Sequence[str] = CONDITIONALS,
                        cfg: BuildFilterConfig = BuildFilterConfig()) -> list[Conditional]:
     """The named conditionals (S7.2) of one body, in Fig. S4's order."""
-    return [check_conditional(n, body, cfg) for n in CONDITIONALS if n in set(names)]
+    wanted = _known(names)
+    return [check_conditional(n, body, cfg) for n in CONDITIONALS if n in wanted]
 
 
 def first_failed(body: np.ndarray, names: Sequence[str] = CONDITIONALS,
@@ -449,7 +457,7 @@ def first_failed(body: np.ndarray, names: Sequence[str] = CONDITIONALS,
     """The first of the named conditionals this body fails (cheapest tried
     first, B3 then B1 then B2), or None when it passes them all. The
     generator's validity test for build constraints (S7.2 during S5.1)."""
-    wanted = set(names)
+    wanted = _known(names)
     for n in _COST_ORDER:
         if n in wanted:
             c = check_conditional(n, body, cfg)
