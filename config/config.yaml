@@ -6,7 +6,11 @@ cycles: 1                   # design-manufacture cycles to run
 environment: water          # land | water | path to an environment file
 
 generator:                  # thesis S4, S5 (stages/evolve.py; keys in pipeline/evolve/config.py)
-  runs: 4                   # independent runs, seeds 1..runs; paper 100
+  runs: 4                   # independent runs r = 1..runs (seed base_seed + r); paper 100
+  base_seed: 0              # run r of cycle 1 uses seed base_seed + r; later cycles draw from (base_seed + r, cycle)
+  build_constraints: [B1, B2, B3]  # build filter conditionals (S7.2) evolution respects; [] = thesis (paper profile)
+  build_mode: validity      # validity: re-mutate a child that fails one | objective: failures are an AFPO objective
+  warm_start: false         # cycle N > 1: start from cycle N-1's champions
   generations: 10           # paper 1000
   population: 12            # paper 50 (+50 children +1 random = 101 before selection)
   n_random: 1               # random individuals injected per generation (S5.1)

@@ -27,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "transfer": ("stages.transfer", "transferability filter: score lab data, write constraints (S9)"),
     "virtual-lab": ("stages.virtual_lab", "synthetic lab data (pictures, tracks) from a design"),
     "view": ("stages.view", "browse candidate designs in a viser web viewer"),
+    "summary": ("stages.summary", "what each cycle delivered: champions, B1-B3, selection, protocol"),
 }
 #: kept for tools that list the stage modules
 STAGE_MODULES = list(dict.fromkeys(m for m, _ in COMMANDS.values()))

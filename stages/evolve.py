@@ -15,10 +15,15 @@ Precedence: built-in paper defaults < ``--config`` file (its ``generator:``
 section and top-level ``environment``) < ``--config-json`` < constraints
 (``--constraints`` or ``generator.constraints``) < command-line flags.
 
-``xenoloop champions --cycle N --out DIR RUN_DIR...`` copies each run's
-champion to ``DIR/designs/{id}.design.json`` and writes ``DIR/champions.csv``.
-A run whose champion is missing or malformed is reported and skipped; the
-exit status is then 1.
+``xenoloop champions --cycle N --out DIR [--env ENV] RUN_DIR...`` copies each
+run's champion to ``DIR/designs/{id}.design.json`` and writes
+``DIR/champions.csv``: its score (``displacement_eval`` over the generator's
+``eval_seconds``) beside its displacement when simulated again for the
+paper's evaluation time (``displacement_paper`` over ``paper_seconds``:
+the environment's default, 10 s, S5.2), all champions in one batch, so a
+short quick evaluation that does not carry over shows. ``--paper-seconds 0``
+skips that. A run whose champion is missing or malformed is reported and
+skipped; the exit status is then 1.
 """
 
 from __future__ import annotations
@@ -29,6 +34,8 @@ import logging
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
 from pipeline.design import DesignError, load_design
 from pipeline.evolve.config import (ConfigError, apply_constraints, generator_config, generator_section,
                                     load_config)
@@ -38,8 +45,9 @@ from pipeline.sim import load_environment
 
 log = logging.getLogger("xenoloop.evolve")
 
-CHAMPION_COLUMNS = ["id", "cycle", "run", "seed", "generation", "fitness", "n_voxels", "n_passive",
-                    "n_contractile", "passive_fraction", "design", "source"]
+CHAMPION_COLUMNS = ["id", "cycle", "run", "seed", "generation", "fitness", "eval_seconds", "displacement_eval",
+                    "paper_seconds", "displacement_paper", "n_voxels", "n_passive", "n_contractile",
+                    "passive_fraction", "build_constraints", "design", "source"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -67,6 +75,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("runs", nargs="+", type=Path, help="run directories (or champion.design.json files)")
     c.add_argument("--out", type=Path, required=True, help="champions directory")
     c.add_argument("--cycle", type=int, default=None)
+    c.add_argument("--env", default=None, help="land | water | ENV.yaml for the re-simulation (default water)")
+    c.add_argument("--paper-seconds", type=float, default=None,
+                   help="evaluation time (s) of the re-simulation; default the environment's (10 s, S5.2); "
+                        "0 skips it")
     c.set_defaults(func=main_champions)
 
     u = sub.add_parser("upscale", help="re-express a design's genome on a k-times finer lattice (Fig. S18)",
@@ -145,7 +157,7 @@ def main_upscale(args: argparse.Namespace) -> int:
 
 
 def main_champions(args: argparse.Namespace) -> int:
-    rows, failed = [], 0
+    rows, designs, failed = [], [], 0
     out = Path(args.out)
     for r in args.runs:
         path = r / "champion.design.json" if r.is_dir() or r.suffix != ".json" else r
@@ -159,11 +171,30 @@ def main_champions(args: argparse.Namespace) -> int:
         cycle = args.cycle if args.cycle is not None else prov.get("cycle", 1)
         dest = out / "designs" / f"{d.id}.design.json"
         d.save(dest)
+        gen = (d.extra.get("scores") or {}).get("generator") or {}
+        conf = prov.get("config") if isinstance(prov.get("config"), dict) else {}
         rows.append({"id": d.id, "cycle": cycle, "run": prov.get("run"), "seed": prov.get("seed"),
                      "generation": prov.get("generation"), "fitness": prov.get("fitness"),
+                     "eval_seconds": gen.get("seconds", conf.get("seconds")),
+                     "displacement_eval": gen.get("displacement", prov.get("fitness")),
                      "n_voxels": d.n_voxels, "n_passive": d.n_passive, "n_contractile": d.n_contractile,
-                     "passive_fraction": round(d.passive_fraction, 6), "design": str(dest),
-                     "source": str(path)})
+                     "passive_fraction": round(d.passive_fraction, 6),
+                     "build_constraints": " ".join(gen.get("build_constraints") or conf.get("build_constraints") or [])
+                     or "none", "design": str(dest), "source": str(path)})
+        designs.append(d)
+    if designs and (args.paper_seconds is None or args.paper_seconds > 0):
+        from pipeline.sim import simulate
+
+        env = load_environment(args.env or "water")
+        seconds = env.eval_time if args.paper_seconds is None else float(args.paper_seconds)
+        log.info("re-simulating %d champion(s) for %.3g s (the paper's evaluation, S5.2) in %s",
+                 len(designs), seconds, env.name)
+        for row, res in zip(rows, simulate(designs, env, seconds=seconds)):
+            ok = bool(res.stable) and np.isfinite(res.displacement)
+            row["paper_seconds"] = seconds
+            row["displacement_paper"] = round(float(res.displacement), 6) if ok else "unstable"
+            log.info("%s: %.4g m in %s s (score), %s m in %.3g s", row["id"], float(row["displacement_eval"] or 0),
+                     row["eval_seconds"], row["displacement_paper"], seconds)
     rows.sort(key=lambda r: (r["run"] if isinstance(r["run"], int) else 10**9, r["id"]))
     write_csv_atomic(out / "champions.csv", CHAMPION_COLUMNS, rows)
     log.info("gathered %d champion(s) into %s (%d failed)", len(rows), out / "champions.csv", failed)

@@ -3,6 +3,9 @@
 # Each stage owns its own section here, as in config/config.yaml.
 generator:                  # thesis S4, S5 (stages/evolve.py)
   runs: 100                 # seeds 1..100 (S5.1)
+  base_seed: 0              # seed = run number (S5.1)
+  build_constraints: []     # the thesis: unconstrained evolution, the build filter judges afterwards (S7.2)
+  warm_start: false
   generations: 1000
   population: 50
   n_random: 1

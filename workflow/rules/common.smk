@@ -119,6 +119,18 @@ def final_outputs():
     return targets
 
 
+def print_cycle_summary():
+    """When the workflow finishes: per cycle, the champions, how many pass
+    B1-B3, the selected design and its protocol, or why nothing was
+    selected (pipeline/cycle_summary.py; also `xenoloop summary`)."""
+    try:
+        from pipeline.cycle_summary import summarize
+    except ImportError as exc:  # the package is not importable from Snakemake's interpreter
+        print(f"xenoloop: no summary ({exc}); run `xenoloop summary {WS}`", file=sys.stderr)
+        return
+    print(summarize(WS, CYCLES), file=sys.stderr)
+
+
 # ---- helpers of workflow/rules/generator.smk ----
 # Generator (thesis S4, S5.1): independent AFPO runs as separate jobs over a
 # `seed` wildcard (1..generator.runs), then one job that gathers the run
@@ -132,10 +144,31 @@ def final_outputs():
 
 def _generator_settings():
     """The generator section of the effective config (profiles and --config
-    included) as JSON for `xenoloop evolve --config-json`."""
+    included) as JSON for `xenoloop evolve --config-json`, with the top-level
+    environment and the build filter's section (the thresholds its build
+    constraints are judged with, S7.2)."""
     gen = dict(config.get("generator", {}))
     gen.setdefault("environment", config.get("environment", "water"))
+    gen.setdefault("build_filter", dict(config.get("build_filter") or {}))
     return json.dumps(gen, sort_keys=True)
+
+
+def _generator_warm(wildcards):
+    """Cycle N > 1 with generator.warm_start: cycle N-1's champions open
+    each run's first population."""
+    cycle = int(wildcards.cycle)
+    if cycle > 1 and _truthy(config.get("generator", {}).get("warm_start", False)):
+        return [f"{WS}/cycle{cycle - 1}/champions/designs"]
+    return []
+
+
+def _generator_warm_arg(wildcards, input):
+    return f" --warm-start {input.warm}" if input.warm else ""
+
+
+def _truthy(value):
+    """`--config generator={warm_start: true}` may hand the value over as a string."""
+    return str(value).strip().lower() in ("true", "1", "yes", "on")
 
 
 def _generator_runs():
@@ -156,6 +189,10 @@ def _generator_runtime(wildcards):
     steps = (float(g.get("seconds", 10.0)) + float(g.get("settle", 1.0))) / 0.0032
     sec = (int(g.get("generations", 1000)) + 1) * (int(g.get("population", 50)) + 1) * 450 * steps / 1e6
     return max(10, int(2 * sec / 60))
+
+
+def _champions_env():
+    return config.get("generator", {}).get("environment") or config.get("environment", "water")
 
 
 def _generator_champions(wildcards):

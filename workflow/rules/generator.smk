@@ -2,6 +2,7 @@ rule evolve_run:
     """S5.1: one independent AFPO trial (seed = run number)."""
     input:
         constraints=previous_cycle_constraints,
+        warm=_generator_warm,
     output:
         champion=f"{WS}/cycle{{cycle}}/generator/run{{seed}}/champion.design.json",
         history=f"{WS}/cycle{{cycle}}/generator/run{{seed}}/history.csv",
@@ -23,6 +24,7 @@ rule evolve_run:
     params:
         settings=_generator_settings(),
         constraints=constraints_arg,
+        warm=_generator_warm_arg,
         out=_generator_run_dir,
     threads: 1
     resources:
@@ -30,11 +32,12 @@ rule evolve_run:
         runtime=_generator_runtime,
     shell:
         "xenoloop evolve --seed {wildcards.seed} --cycle {wildcards.cycle} --out {params.out}"
-        " --config-json {params.settings:q}{params.constraints} 2> {log}"
+        " --config-json {params.settings:q}{params.constraints}{params.warm} 2> {log}"
 
 
 rule gather_champions:
-    """Collect every run's champion for the robustness filter (S7.1)."""
+    """Collect every run's champion for the robustness filter (S7.1), each
+    re-simulated for the paper's 10 s evaluation (S5.2) beside its score."""
     input:
         champions=_generator_champions,
     output:
@@ -50,12 +53,13 @@ rule gather_champions:
         cycle=r"\d+",
     params:
         out=f"{WS}/cycle{{cycle}}/champions",
+        env=_champions_env(),
     threads: 1
     resources:
         mem_mb=500,
         runtime=5,
     shell:
-        "xenoloop champions {input.champions} --cycle {wildcards.cycle} --out {params.out} 2> {log}"
+        "xenoloop champions {input.champions} --cycle {wildcards.cycle} --out {params.out} --env {params.env} 2> {log}"
 
 
 rule algorithm_check:

@@ -27,7 +27,16 @@ properties:
     additionalProperties: false
     description: "generator stage, thesis S4 (CPPN) and S5 (AFPO)"
     properties:
-      runs: {type: integer, minimum: 1, default: 3, description: "independent runs, seeds 1..runs (paper 100)"}
+      runs: {type: integer, minimum: 1, default: 4, description: "independent runs r = 1..runs, seed base_seed + r (paper 100)"}
+      base_seed: {type: integer, minimum: 0, default: 0, description: "run r of cycle 1 uses seed base_seed + r (paper 0: seed = run number, S5.1); later cycles draw theirs from (base_seed + r, cycle)"}
+      build_constraints:
+        type: array
+        items: {enum: [B1, B2, B3]}
+        uniqueItems: true
+        default: [B1, B2, B3]
+        description: "build filter conditionals (S7.2) evolution must respect, judged by the build filter's rules and the build_filter section's thresholds; [] = the thesis's unconstrained search (paper profile)"
+      build_mode: {enum: [validity, objective], default: validity, description: "validity: a child failing a build constraint is re-mutated (as for min_fill) | objective: the number failed is one more AFPO objective (min)"}
+      warm_start: {type: boolean, default: false, description: "cycle N > 1: each run's first population starts from cycle N-1's champions (re-mutated until valid under the new constraints)"}
       generations: {type: integer, minimum: 1, default: 5, description: "AFPO generations (paper 1000)"}
       population: {type: integer, minimum: 2, default: 8, description: "population size (paper 50)"}
       n_random: {type: integer, minimum: 0, default: 1, description: "random individuals injected per generation (S5.1)"}
