@@ -179,7 +179,7 @@ class Settings:
         """Apply every enabled constraint whose key is ``{section}.<option>``
         from a ``constraints.yaml`` (``pipeline/feedback/constraints.py``);
         the others are recorded as not applied (another stage's key, or
-        disabled). A bad value or an unknown option of this stage raises
+        disabled), and one whose value is already in force as ``no change``. A bad value or an unknown option of this stage raises
         :class:`SettingError` naming the file, the constraint id and the key."""
         from pipeline.feedback.constraints import read_constraints
 
@@ -201,9 +201,12 @@ class Settings:
                 name = key[len(prefix):]
                 source = f"{path} (constraint {cid})"
                 value = self.check(name, c["value"], source, key)
-                rec.update(old=self.values[name], new=value, applied=True, status="applied")
-                self._set(name, value, f"constraint {cid}")
-                self._set_by[name] = rec
+                if value == self.values[name]:   # already in force: reported as such, never as applied
+                    rec.update(old=value, new=value, status="no change")
+                else:
+                    rec.update(old=self.values[name], new=value, applied=True, status="applied")
+                    self._set(name, value, f"constraint {cid}")
+                    self._set_by[name] = rec
             self.constraints.append(rec)
         return self.constraints
 

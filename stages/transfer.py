@@ -46,7 +46,8 @@ from pipeline.behaviour.stats import (TestResult, benjamini_hochberg, displaceme
                                       pair_vivo)
 from pipeline.behaviour.tracks import direction4, mean_heading, summarise
 from pipeline.design import Design, DesignError, load_design
-from pipeline.feedback.constraints import (Evidence, apply_review, derive_constraints, evidence_text,
+from pipeline.feedback.constraints import (Evidence, apply_review, build_filter_evidence, derive_constraints,
+                                           evidence_text,
                                            write_constraints, write_next_config)
 from pipeline.imaging.autocrop import AutocropError
 from pipeline.imaging.structure import PoseGrid, save_overlay, score_picture
@@ -291,7 +292,8 @@ def behaviour_stats(design_id: str, organisms: list, silico: SilicoBehaviour | N
 
 # -- gather ------------------------------------------------------------------
 def gather(lab_dir: Path, designs: dict[str, Design], design_errors: list[LabFileError], tc: TransferConfig,
-           out: Path, cfg: dict, cycle: int | None, review: Path | None, compute_missing: bool = True) -> int:
+           out: Path, cfg: dict, cycle: int | None, review: Path | None, compute_missing: bool = True,
+           build_filter: Path | None = None) -> int:
     from pipeline.behaviour.plot import plot_transfer
 
     lab = load_cycle(lab_dir, designs.keys())
@@ -367,6 +369,8 @@ def gather(lab_dir: Path, designs: dict[str, Design], design_errors: list[LabFil
 
     # -- evidence -> constraints
     evidence = _evidence(stats, struct_all)
+    if build_filter is not None:   # the cycle's build filter verdicts (S7.2) -> generator constraints
+        evidence["unbuildable_share"] = build_filter_evidence(build_filter)
     constraints, quiet = derive_constraints(evidence, cfg)
     rv = None
     if review is not None and review.exists():
@@ -473,7 +477,8 @@ def _report(path: Path, lab, structure_rows: list[dict], stats: dict, constraint
     L += ["## Constraints for the next cycle", ""]
     if constraints:
         L += [f"- `{c['key']}: {c['value']}` ({c['id']}, rule {c['rule']}, "
-              f"{evidence_text(c['evidence'], organisms=False)}){'' if c['enabled'] else ' VETOED'}"
+              f"{evidence_text(c['evidence'], organisms=False)})"
+              f"{' VETOED' if not c['enabled'] else (': no change (already in force)' if c.get('already_satisfied') else '')}"
               for c in constraints]
     else:
         L.append("None triggered.")
@@ -497,6 +502,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cycle", type=int, default=None, help="cycle number (default: from LAB_DIR name)")
     p.add_argument("--review", type=Path, default=None,
                    help="a person's decisions on constraints (default LAB_DIR/constraints.review.yaml)")
+    p.add_argument("--build-filter", type=Path, default=None,
+                   help="the cycle's build_filter.csv: its B1-B3 verdicts are evidence for the next cycle's "
+                        "generator constraints (rule F1)")
     p.set_defaults(func=main)
 
 
@@ -546,4 +554,4 @@ def main(args: argparse.Namespace) -> int:
             f.unlink()
         for f in sorted((out / "silico").glob("*.json")):
             f.unlink()
-    return gather(args.lab_dir, designs, derr, tc, out, cfg, cycle, review)
+    return gather(args.lab_dir, designs, derr, tc, out, cfg, cycle, review, build_filter=args.build_filter)

@@ -288,3 +288,60 @@ def test_bad_build_config_names_file_and_key(data, key, problem):
 
 def test_conditional_names_are_the_filters():
     assert CONDITIONALS == ALL
+
+
+# -- cycle 2 learns from cycle 1 ---------------------------------------------------
+def test_cycle2_with_shipped_lab_data_differs_and_logs_each_constraint(tmp_path, caplog):
+    """Cycle 1's shipped lab data (lab_data/cycle1) and a build filter table
+    in which every champion failed B3 (an unconstrained quick run) become
+    constraints.yaml; cycle 2's generator reads it, names every constraint
+    as applied / no change / not applied, and evolves something else than
+    cycle 1 (its own seeds, and B3 as a build constraint)."""
+    import json
+    import logging
+
+    import yaml
+
+    from pipeline.cli import main
+
+    bf = tmp_path / "build_filter.csv"
+    bf.write_text("id,run,rank,B1,B2,B3,failed,reason,error\n"
+                  + "".join(f"c1-r00{i},{i},{i},pass,pass,fail,B3,muscle,\n" for i in range(1, 5)))
+    gen = {"population": 4, "generations": 1, "seconds": 0.2, "settle": 0.1, "max_neutral_tries": 50,
+           "checkpoint_every": 1, "build_constraints": [], "phase_mode": "random"}
+    cfg = {"environment": "water", "generator": gen,
+           "build_filter": {"min_gap_um": 100.0, "body_length_um": 850.0, "passive_threshold": 0.5},
+           "transfer": {"runs": 2, "seconds": 0.5, "pose_grid": {"step": 20}}}
+    out = tmp_path / "transfer"
+    assert main(["transfer", str(ROOT / "lab_data" / "cycle1"), "--designs", str(ROOT / "examples" / "designs"),
+                 "--out", str(out), "--config", str(tmp_path / "none.yaml"), "--config-json", json.dumps(cfg),
+                 "--build-filter", str(bf)]) == 0
+    cons = yaml.safe_load((out / "constraints.yaml").read_text())["constraints"]
+    f1 = next(c for c in cons if c["rule"] == "F1")
+    assert f1["value"] == ["B3"] and f1["status"] == "change" and "B3 failed by 4/4" in f1["evidence"]["detail"]
+    report = (out / "report.md").read_text()
+    for c in cons:
+        if c.get("already_satisfied"):
+            assert f"`{c['key']}: {c['value']}`" in report and "no change" in report
+
+    runs = {}
+    for cycle in (1, 2):
+        args = ["evolve", "--seed", "1", "--cycle", str(cycle), "--out", str(tmp_path / f"c{cycle}"),
+                "--config-json", json.dumps(cfg)]
+        if cycle == 2:
+            args += ["--constraints", str(out / "constraints.yaml")]
+        caplog.clear()
+        with caplog.at_level(logging.INFO):
+            assert main(args) == 0
+        runs[cycle] = (load_design(tmp_path / f"c{cycle}" / "champion.design.json"), caplog.text)
+    (d1, _), (d2, log2) = runs[1], runs[2]
+    for c in cons:
+        line = next((l for l in log2.splitlines() if f"constraint {c['id']} " in l), None)
+        assert line is not None, (c["id"], log2)
+        want = "no change" if c.get("already_satisfied") else (
+            "applied" if c["key"].startswith(("generator.", "environment", "build_filter.")) else "not applied")
+        assert line.rstrip().endswith(want) or f": {want}" in line, line
+    assert "constraint build-aware-generator (generator.build_constraints = ['B3']): applied" in log2
+    assert d2.provenance["seed"] != d1.provenance["seed"]
+    assert not np.array_equal(d2.body, d1.body)
+    assert judge(d2).b3.passed                       # cycle 2 evolved under B3

@@ -23,7 +23,9 @@ def _pass1_evidence():
             "behaviour_transfer_p": Evidence("behaviour_transfer_p", 0.4, orgs),
             "concavity_fill": Evidence("concavity_fill", 0.8, orgs),
             "contractile_excess": Evidence("contractile_excess", 0.2, orgs),
-            "structural_error_fraction": Evidence("structural_error_fraction", 0.5, orgs)}
+            "structural_error_fraction": Evidence("structural_error_fraction", 0.5, orgs),
+            # the build filter's verdicts of the cycle (S7.2): every champion failed B3, one B1
+            "unbuildable_share": Evidence("unbuildable_share", 1.0, extra={"failed": {"B1": 1, "B2": 0, "B3": 4}})}
 
 
 def test_pass1_lessons_become_pass2_constraints():
@@ -34,11 +36,35 @@ def test_pass1_lessons_become_pass2_constraints():
     assert got["build_filter.min_gap_um"] == pytest.approx(100.0 + 850.0 / 8)
     assert got["build_filter.passive_threshold"] == pytest.approx(0.6)
     assert got["protocol.build_method"] == "dissociated"
+    assert got["generator.build_constraints"] == ["B1", "B3"]
     assert {c["rule"] for c in cons} == {r.id for r in RULES} and not quiet
     c1 = next(c for c in cons if c["rule"] == "C1")
     assert c1["evidence"] == {"metric": "contact_gap", "value": pytest.approx(0.473), "threshold": 0.2,
                               "comparison": ">", "organisms": ["o1", "o2"]}
     assert c1["enabled"] is True and c1["current"] == "land"
+
+
+def test_build_filter_verdicts_are_evidence_for_generator_constraints(tmp_path):
+    """Rule F1: most champions failing B1-B3 in build_filter.csv -> evolve
+    under the conditionals they failed; the evidence names them. When the
+    generator already has them, the constraint says "no change"."""
+    from pipeline.feedback.constraints import build_filter_evidence
+
+    p = tmp_path / "build_filter.csv"
+    p.write_text("id,run,rank,B1,B2,B3,failed,reason,error\n"
+                 "c1-r001,1,1,pass,pass,fail,B3,x,\nc1-r002,2,2,fail,pass,fail,\"B1, B3\",y,\n"
+                 "c1-r003,3,3,pass,pass,pass,,,\nc1-r004,4,4,pass,pass,fail,B3,z,\nbad,5,,,,,,,broken file\n")
+    ev = build_filter_evidence(p)
+    assert ev.value == pytest.approx(0.75) and ev.extra["failed"] == {"B1": 1, "B2": 0, "B3": 3}
+    assert "B3 failed by 3/4 (c1-r001, c1-r002, c1-r004)" in ev.detail
+    cons, _ = derive_constraints({"unbuildable_share": ev}, CONFIG)
+    (f1,) = cons
+    assert f1["key"] == "generator.build_constraints" and f1["value"] == ["B1", "B3"]
+    assert f1["current"] == [] and f1["status"] == "change" and "B3 failed by 3/4" in f1["evidence"]["detail"]
+    cfg = {**CONFIG, "generator": {**CONFIG["generator"], "build_constraints": ["B1", "B2", "B3"]}}
+    (f1,) = derive_constraints({"unbuildable_share": ev}, cfg)[0]
+    assert f1["value"] == ["B1", "B2", "B3"] and f1["already_satisfied"] and f1["status"] == "no change"
+    assert build_filter_evidence(tmp_path / "missing.csv").value is None
 
 
 def test_quiet_rules_and_missing_evidence():
@@ -85,8 +111,13 @@ def test_generator_reads_the_constraints_file(tmp_path):
     cfg = generator_config({"phase_mode": "cppn", "environment": "land"}, "test")
     new, applied = gen_apply(cfg, path)
     assert new.phase_mode == "random" and new.environment == "water"
+    assert new.build_constraints == ("B1", "B3") and new.build_filter.passive_threshold == pytest.approx(0.6)
     done = {a.key for a in applied if a.applied}
-    assert done == {"environment", "generator.phase_mode"}
+    assert done == {"environment", "generator.phase_mode", "generator.build_constraints",
+                    "build_filter.min_gap_um", "build_filter.passive_threshold"}
+    # C1 and B2 both ask for water: the second changes nothing and says so
+    env = [a.status for a in applied if a.key == "environment"]
+    assert env == ["applied", "no change"]
 
 
 def test_evidence_text_reads_the_evidence_derive_constraints_writes():

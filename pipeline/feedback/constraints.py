@@ -32,6 +32,11 @@ S1    structural_error_fraction  >     0.38       protocol.build_method =       
                                                   dissociated                       worse than the paper's 38 %
                                                                                     of the diameter -> the more
                                                                                     precise build method
+F1    unbuildable_share          >     0.50       generator.build_constraints =     S7.2: most run champions
+                                                  current + the conditionals        failed the build filter ->
+                                                  the champions failed              evolve under those
+                                                                                    conditionals (build-aware
+                                                                                    generator)
 ====  =========================  ====  =========  ================================  ===========================
 
 Metrics (computed by ``stages/transfer.py``):
@@ -49,6 +54,10 @@ Metrics (computed by ``stages/transfer.py``):
 ``contractile_excess``         mean over pictures of (vivo - silico)
                                contractile share of the tissue pixels
 ``structural_error_fraction``  mean structural error / organism diameter
+``unbuildable_share``          share of the cycle's judged champions that
+                               fail any of B1-B3 in ``build_filter.csv``
+                               (:func:`build_filter_evidence`; the failed
+                               conditionals travel in the evidence)
 
 Cycle N+1 reads cycle N's ``constraints.yaml`` (the workflow makes it an
 input of those jobs): the generator its ``environment`` and ``generator.*``
@@ -88,7 +97,7 @@ class Rule:
     cmp: str
     threshold: float
     key: str
-    value: Callable[[Mapping[str, Any]], Any]   # config -> value
+    value: Callable[[Mapping[str, Any], "Evidence"], Any]   # (config, evidence) -> value
     rationale: str
     describe_value: str
 
@@ -107,32 +116,45 @@ def _voxel_um(cfg: Mapping[str, Any]) -> float:
 
 
 RULES: tuple[Rule, ...] = (
-    Rule("C1", "aqueous-environment", "contact_gap", ">", 0.20, "environment", lambda c: "water",
+    Rule("C1", "aqueous-environment", "contact_gap", ">", 0.20, "environment", lambda c, ev: "water",
          "Built organisms keep their ventral surface on the dish (negative buoyancy, S6) while the "
          "designs spend time off the floor: simulate in water (drag on exposed faces, buoyant "
          "gravity -0.1 m/s^2).", "water"),
     Rule("B1", "random-phase-per-clade", "behaviour_transfer_p", ">=", 0.05, "generator.phase_mode",
-         lambda c: "random",
+         lambda c, ev: "random",
          "Behaviour did not transfer under precisely tuned actuation (S6): give each new random "
          "individual random phase offsets U(-pi/2, pi/2), inherited unchanged by its clade.", "random"),
-    Rule("B2", "actuation-2hz", "behaviour_transfer_p", ">=", 0.05, "environment", lambda c: "water",
+    Rule("B2", "actuation-2hz", "behaviour_transfer_p", ">=", 0.05, "environment", lambda c, ev: "water",
          "Cardiac tissue cannot follow fast precise gaits (S6): actuate at 2 Hz (the water "
          "environment's frequency).", "water"),
     Rule("G1", "wider-minimal-gap", "concavity_fill", ">", 0.50, "build_filter.min_gap_um",
-         lambda c: round(float(_get(c, "build_filter.min_gap_um", 100.0) or 100.0) + _voxel_um(c), 3),
+         lambda c, ev: round(float(_get(c, "build_filter.min_gap_um", 100.0) or 100.0) + _voxel_um(c), 3),
          "Concavities of the design closed in tissue (S7.2, Fig. S7): require wider gaps "
          "(current minimal gap + one voxel).", "current + 1 voxel"),
     Rule("M1", "more-passive-tissue", "contractile_excess", ">", 0.10, "build_filter.passive_threshold",
-         lambda c: round(min(float(_get(c, "build_filter.passive_threshold", 0.5) or 0.5) + 0.1, 0.9), 3),
+         lambda c, ev: round(min(float(_get(c, "build_filter.passive_threshold", 0.5) or 0.5) + 0.1, 0.9), 3),
          "Cardiac tissue covers more of the built organism than designed (S7.2 B3: muscle is "
          "metabolically expensive, keep room for payloads): raise the passive fraction.",
          "min(current + 0.1, 0.9)"),
     Rule("S1", "precise-build-method", "structural_error_fraction", ">", 0.38, "protocol.build_method",
-         lambda c: "dissociated",
+         lambda c, ev: "dissociated",
          "Structural error exceeds the paper's 38 % of the body diameter (S9.1): build with dissociated "
          "cells placed by design location (S8.2), slower but more precise than stacked layers.",
          "dissociated"),
+    Rule("F1", "build-aware-generator", "unbuildable_share", ">", 0.50, "generator.build_constraints",
+         lambda c, ev: _with_failed(_get(c, "generator.build_constraints", []), ev),
+         "Most run champions failed the build filter (S7.2), so the lab was offered nothing it can build: "
+         "let the generator evolve only designs that pass the conditionals they failed, judged by the "
+         "build filter's own rules.", "current + the conditionals the champions failed"),
 )
+
+CONDITIONAL_NAMES = ("B1", "B2", "B3")
+
+
+def _with_failed(current: Any, ev: "Evidence") -> list[str]:
+    have = set(current or [])
+    have |= {k for k, n in (ev.extra.get("failed") or {}).items() if n}
+    return [k for k in CONDITIONAL_NAMES if k in have]
 
 
 @dataclass
@@ -143,7 +165,33 @@ class Evidence:
     value: float | None
     organisms: list[str] = field(default_factory=list)
     detail: str = ""
+    extra: dict = field(default_factory=dict)      # metric-specific facts a rule's value may use
 
+
+def build_filter_evidence(path: Any) -> Evidence:
+    """The build filter's verdicts of one cycle (``build_filter.csv``, Fig.
+    S4) as evidence for the next cycle's generator constraints (rule F1):
+    ``unbuildable_share`` = share of the judged champions failing any of
+    B1-B3; ``extra['failed']`` counts the champions failing each. A missing
+    or unreadable table is no evidence (value None)."""
+    import csv
+    import re
+
+    try:
+        with open(path, newline="") as fh:
+            rows = [r for r in csv.DictReader(fh) if not (r.get("error") or "").strip()]
+    except (OSError, csv.Error) as exc:
+        return Evidence("unbuildable_share", None, detail=f"{path}: {exc}")
+    if not rows:
+        return Evidence("unbuildable_share", None, detail=f"{path}: no judged design")
+    failed = {k: [r.get("id", "?") for r in rows if k in re.findall(r"B[123]", r.get("failed") or "")]
+              for k in CONDITIONAL_NAMES}
+    bad = [r.get("id", "?") for r in rows if re.findall(r"B[123]", r.get("failed") or "")]
+    detail = "; ".join(f"{k} failed by {len(v)}/{len(rows)}" + (f" ({', '.join(v[:4])}{', ...' if len(v) > 4 else ''})"
+                                                               if v else "") for k, v in failed.items())
+    return Evidence("unbuildable_share", len(bad) / len(rows), organisms=[],
+                    detail=f"build filter {path}: {detail}",
+                    extra={"failed": {k: len(v) for k, v in failed.items()}, "judged": len(rows), "designs": bad})
 
 def derive_constraints(evidence: Mapping[str, Evidence], config: Mapping[str, Any],
                        rules: Sequence[Rule] = RULES) -> tuple[list[dict], list[dict]]:
@@ -161,14 +209,18 @@ def derive_constraints(evidence: Mapping[str, Evidence], config: Mapping[str, An
             quiet.append({"rule": r.id, "metric": r.metric, "value": round(v, 6), "threshold": r.threshold,
                           "why": f"not triggered: {v:.4g} {r.cmp} {r.threshold} is false"})
             continue
-        value = r.value(config)
+        value = r.value(config, ev)
         current = _get(config, r.key)
+        if r.key == "generator.build_constraints" and current is None:
+            current = []                     # unset = the thesis's unconstrained search
         evidence_d = {"metric": r.metric, "value": round(v, 6), "threshold": r.threshold,
                       "comparison": r.cmp, "organisms": sorted(ev.organisms)}
         if ev.detail:
             evidence_d["detail"] = ev.detail
+        same = current == value
         out.append({"id": r.constraint_id, "rule": r.id, "key": r.key, "value": value,
-                    "current": current, "already_satisfied": current == value,
+                    "current": current, "already_satisfied": same,
+                    "status": "no change" if same else "change",
                     "evidence": evidence_d, "rationale": r.rationale, "enabled": True})
     return out, quiet
 
@@ -226,6 +278,8 @@ HEADER = """\
 # Edit a value, or veto a constraint with `enabled: false`, before the next
 # cycle runs; the generator reads `environment` and `generator.*` keys, the
 # build filter `build_filter.*`, the protocol stage `protocol.*`.
+# `status: no change` marks a constraint whose value is already in force
+# (it is reported as "no change" by the stages, never as applied).
 # To keep a decision when this file is regenerated, put it in
 # lab_data/cycle{N}/constraints.review.yaml.
 """

@@ -392,6 +392,8 @@ def transfer_gather_inputs(wildcards):
         "silico": expand(f"{WS}/cycle{c}/transfer/silico/{{design_id}}.json", design_id=transfer_design_ids(c)),
         "lab": transfer_all_lab_files(wildcards),
         "designs": transfer_design_paths(wildcards),
+        # the cycle's build filter verdicts: evidence for the next cycle's generator constraints (rule F1)
+        "build_filter": f"{WS}/cycle{c}/build_filter/build_filter.csv",
     }
 
 

@@ -103,4 +103,4 @@ rule transfer:
         runtime=30,
     shell:
         "mkdir -p {output.plots} && xenoloop transfer {params.lab} --designs {input.designs} --out {params.out}"
-        " --step gather --cycle {wildcards.cycle} --config-json '{params.cfg}' 2> {log}"
+        " --step gather --cycle {wildcards.cycle} --build-filter {input.build_filter} --config-json '{params.cfg}' 2> {log}"
