@@ -21,7 +21,12 @@ keeping whole fronts while they fit and filling the rest stochastically in
 proportion to performance (``pareto.select``).
 
 The champion is the most performant valid, stable individual ever scored
-(earliest wins ties).
+(earliest wins ties); with build constraints as an objective
+(``generator.build_mode: objective``) one failing fewer of them comes first
+(:func:`champion_key`). Under ``build_mode: validity`` (the default when
+``generator.build_constraints`` is set) a design failing one of the build
+filter's conditionals (S7.2) is invalid like an under-filled one, so it is
+never simulated and never a champion.
 """
 
 from __future__ import annotations
