@@ -392,9 +392,15 @@ def transfer_gather_inputs(wildcards):
         "silico": expand(f"{WS}/cycle{c}/transfer/silico/{{design_id}}.json", design_id=transfer_design_ids(c)),
         "lab": transfer_all_lab_files(wildcards),
         "designs": transfer_design_paths(wildcards),
-        # the cycle's build filter verdicts: evidence for the next cycle's generator constraints (rule F1)
-        "build_filter": f"{WS}/cycle{c}/build_filter/build_filter.csv",
+        # the cycle's build filter verdicts: evidence for the next cycle's generator constraints
+        # (rule F1); a transfer stage run on its own (from_build_filter: false) goes without
+        "build_filter": [f"{WS}/cycle{c}/build_filter/build_filter.csv"] if TRANSFER_FROM_BUILD_FILTER else [],
     }
+
+
+def transfer_build_filter_arg(wildcards, input):
+    """' --build-filter CSV' when the gather job has the build filter's table."""
+    return f" --build-filter {input.build_filter}" if input.build_filter else ""
 
 
 def transfer_targets(cycle=1):

@@ -97,10 +97,11 @@ rule transfer:
         lab=lambda wc: transfer_lab_dir(wc.cycle),
         out=lambda wc: f"{WS}/cycle{wc.cycle}/transfer",
         cfg=TRANSFER_CONFIG_JSON,
+        build_filter=transfer_build_filter_arg,
     threads: 1
     resources:
         mem_mb=1500,
         runtime=30,
     shell:
         "mkdir -p {output.plots} && xenoloop transfer {params.lab} --designs {input.designs} --out {params.out}"
-        " --step gather --cycle {wildcards.cycle} --build-filter {input.build_filter} --config-json '{params.cfg}' 2> {log}"
+        " --step gather --cycle {wildcards.cycle}{params.build_filter} --config-json '{params.cfg}' 2> {log}"
