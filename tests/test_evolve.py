@@ -154,8 +154,14 @@ def test_project_config_and_profiles_load():
     paper = load_config(ROOT / "config" / "profiles" / "paper.yaml")
     assert (paper.runs, paper.generations, paper.population) == (100, 1000, 50)
     assert paper.min_fill == 0.5 and paper.seconds == 10.0
-    quick = load_config(ROOT / "config" / "profiles" / "quick.yaml")
+    assert paper.build_constraints == ()                 # the thesis: unconstrained search (S5.1)
+    # quick.yaml is an overlay on config/config.yaml, which alone holds the quick budget
+    raw = yaml.safe_load((ROOT / "config" / "profiles" / "quick.yaml").read_text())
+    assert not {"runs", "generations", "population"} & set(raw["generator"])
+    base = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
+    quick = load_config(data={**base, "generator": {**base["generator"], **raw["generator"]}})
     assert quick.population <= 12 and quick.generations <= 10
+    assert quick.build_constraints == cfg.build_constraints == ("B1", "B2", "B3")
 
 
 def test_cli_bad_config_exits_1(tmp_path, capsys):
