@@ -379,3 +379,34 @@ def test_workflow_warm_start_feeds_cycle1_champions_to_cycle2_runs(tmp_path):
     assert all("--warm-start results/cycle1/champions/designs" in l for l in c2)
     assert all("--constraints results/cycle1/transfer/constraints.yaml" in l for l in c2)
     assert all('"build_filter": {' in l and '"passive_threshold": 0.5' in l for l in shells)
+
+
+# -- the end-of-run summary ----------------------------------------------------------
+def _cycle_files(ws, cycle, failed, selected):
+    c = ws / f"cycle{cycle}"
+    (c / "champions").mkdir(parents=True)
+    (c / "build_filter").mkdir(parents=True)
+    (c / "champions" / "champions.csv").write_text(
+        "id,fitness,eval_seconds,displacement_eval,paper_seconds,displacement_paper\n"
+        + "".join(f"c{cycle}-r00{i},0.03,2.0,0.03{i},10.0,0.1{i}\n" for i in range(1, len(failed) + 1)))
+    rows = "".join(f"c{cycle}-r00{i},{i},{i},\"{f}\",{s},\n" for i, (f, s) in enumerate(zip(failed, selected), 1))
+    (c / "build_filter" / "build_filter.csv").write_text("id,run,rank,failed,selected,error\n" + rows)
+    return c
+
+
+def test_summary_says_what_was_selected_or_why_not(tmp_path):
+    from pipeline.cycle_summary import summarize
+
+    c1 = _cycle_files(tmp_path, 1, ["", "B3", "B1, B3"], ["yes", "", ""])
+    (c1 / "protocols" / "c1-r001").mkdir(parents=True)
+    (c1 / "protocols" / "c1-r001" / "protocol.pdf").write_bytes(b"%PDF")
+    _cycle_files(tmp_path, 2, ["B3", "B3"], ["fallback", ""])
+    _cycle_files(tmp_path, 3, ["B2", "B3"], ["", ""])
+    text = summarize(tmp_path)
+    one, two, three = text.split("cycle 2:")[0], text.split("cycle 2:")[1].split("cycle 3:")[0], text.split("cycle 3:")[1]
+    assert "1 of 3 pass B1-B3 (B1 failed by 1, B3 failed by 2)" in one
+    assert "selected for build: c1-r001 (robustness rank 1, 31.0 mm in 2.0 s / 110.0 mm in 10 s)" in one
+    assert "protocol.pdf" in one
+    assert "0 of 2 pass" in two and "FALLBACK, protocol stamped NOT BUILDABLE (B3 failed)" in two
+    assert "nothing selected: no champion passes B1-B3" in three
+    assert summarize(tmp_path / "none").startswith("xenoloop summary: no cycle results")
