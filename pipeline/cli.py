@@ -31,6 +31,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "track": ("stages.track", "x-y tracks (CSV + overlay) from the lab's videos (S9.1)"),
     "virtual-lab": ("stages.virtual_lab", "synthetic lab data (pictures, tracks) from a design"),
     "view": ("stages.view", "browse candidate designs in a viser web viewer"),
+    "summary": ("stages.summary", "what each cycle delivered: champions, B1-B3, selection, protocol"),
 }
 #: the commands that simulate: each takes --backend/--threads (one choice,
 #: set once for the whole process, honoured by every simulate() call)

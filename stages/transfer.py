@@ -45,7 +45,8 @@ from pipeline.behaviour.stats import (TestResult, benjamini_hochberg, displaceme
                                       pair_silico, pair_vivo)
 from pipeline.behaviour.tracks import direction4, mean_heading, summarise
 from pipeline.design import Design, DesignError, load_design
-from pipeline.feedback.constraints import (Evidence, apply_review, derive_constraints, evidence_text,
+from pipeline.feedback.constraints import (Evidence, apply_review, build_filter_evidence, derive_constraints,
+                                           evidence_text,
                                            write_constraints, write_next_config)
 from pipeline.imaging.autocrop import AutocropError
 from pipeline.imaging.structure import PoseGrid, save_overlay, score_picture
@@ -305,11 +306,13 @@ def behaviour_stats(design_id: str, organisms: list, silico: SilicoBehaviour | N
 # -- gather ------------------------------------------------------------------
 def gather(lab_dir: Path, designs: dict[str, Design], design_errors: list[LabFileError], tc: TransferConfig,
            out: Path, cfg: dict, cycle: int | None, review: Path | None, compute_missing: bool = True,
-           reuse: bool = True) -> int:
+           reuse: bool = True, build_filter: Path | None = None) -> int:
     """Everything from the per-organism and per-design results (reused from
     ``out`` when ``reuse``, else recomputed), then the tables, statistics,
     constraints and report (S9). A lab folder that is missing, holds no
-    organism or none that can be read is a :class:`LabFileError`."""
+    organism or none that can be read is a :class:`LabFileError`.
+    ``build_filter`` (this cycle's build_filter.csv) adds its verdicts to the
+    evidence for the next cycle's constraints."""
     from pipeline.behaviour.plot import plot_transfer
 
     folders = organism_folders(lab_dir)   # missing or empty: an error, not an empty constraints.yaml
@@ -393,6 +396,8 @@ def gather(lab_dir: Path, designs: dict[str, Design], design_errors: list[LabFil
 
     # -- evidence -> constraints
     evidence = _evidence(stats, struct_all)
+    if build_filter is not None:   # the cycle's build filter verdicts (S7.2) -> generator constraints
+        evidence["unbuildable_share"] = build_filter_evidence(build_filter)
     constraints, quiet = derive_constraints(evidence, cfg)
     rv = None
     if review is not None and review.exists():
@@ -509,7 +514,8 @@ def _report(path: Path, lab, structure_rows: list[dict], stats: dict, constraint
     L += ["## Constraints for the next cycle", ""]
     if constraints:
         L += [f"- `{c['key']}: {c['value']}` ({c['id']}, rule {c['rule']}, "
-              f"{evidence_text(c['evidence'], organisms=False)}){'' if c['enabled'] else ' VETOED'}"
+              f"{evidence_text(c['evidence'], organisms=False)})"
+              f"{' VETOED' if not c['enabled'] else (': no change (already in force)' if c.get('already_satisfied') else '')}"
               for c in constraints]
     else:
         L.append("None triggered.")
@@ -533,6 +539,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cycle", type=int, default=None, help="cycle number (default: from LAB_DIR name)")
     p.add_argument("--review", type=Path, default=None,
                    help="a person's decisions on constraints (default LAB_DIR/constraints.review.yaml)")
+    p.add_argument("--build-filter", type=Path, default=None,
+                   help="the cycle's build_filter.csv: its B1-B3 verdicts are evidence for the next cycle's "
+                        "generator constraints (rule F1)")
     p.set_defaults(func=main)
 
 
@@ -582,4 +591,5 @@ def main(args: argparse.Namespace) -> int:
     review = args.review or (args.lab_dir / "constraints.review.yaml")
     # step all recomputes everything; earlier per-organism and silico results
     # are replaced file by file (atomically), never deleted up front
-    return gather(args.lab_dir, designs, derr, tc, out, cfg, cycle, review, reuse=args.step != "all")
+    return gather(args.lab_dir, designs, derr, tc, out, cfg, cycle, review, reuse=args.step != "all",
+                  build_filter=args.build_filter)

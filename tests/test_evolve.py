@@ -154,8 +154,14 @@ def test_project_config_and_profiles_load():
     paper = load_config(ROOT / "config" / "profiles" / "paper.yaml")
     assert (paper.runs, paper.generations, paper.population) == (100, 1000, 50)
     assert paper.min_fill == 0.5 and paper.seconds == 10.0
-    quick = load_config(ROOT / "config" / "profiles" / "quick.yaml")
+    assert paper.build_constraints == ()                 # the thesis: unconstrained search (S5.1)
+    # quick.yaml is an overlay on config/config.yaml, which alone holds the quick budget
+    raw = yaml.safe_load((ROOT / "config" / "profiles" / "quick.yaml").read_text())
+    assert not {"runs", "generations", "population"} & set(raw["generator"])
+    base = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
+    quick = load_config(data={**base, "generator": {**base["generator"], **raw["generator"]}})
     assert quick.population <= 12 and quick.generations <= 10
+    assert quick.build_constraints == cfg.build_constraints == ("B1", "B2", "B3")
 
 
 def test_cli_bad_config_exits_1(tmp_path, capsys):
@@ -167,16 +173,27 @@ def test_cli_bad_config_exits_1(tmp_path, capsys):
 
 
 def test_constraints_applied_to_generator_keys_only(tmp_path):
+    """The generator reads environment, generator.* and the build filter's
+    rule thresholds (its build constraints are judged with them); a
+    constraint whose value is already in force is "no change", not applied."""
     p = tmp_path / "constraints.yaml"
     p.write_text(yaml.safe_dump({"constraints": [
         {"id": "k1", "key": "environment", "value": "land", "evidence": "x", "enabled": True},
         {"id": "k2", "key": "generator.min_fill", "value": 0.25, "evidence": "y", "enabled": True},
         {"id": "k3", "key": "build_filter.min_gap_um", "value": 120, "evidence": "z", "enabled": True},
         {"id": "k4", "key": "generator.phase_mode", "value": "cppn", "evidence": "w", "enabled": False},
+        {"id": "k5", "key": "generator.phase_mode", "value": "random", "evidence": "v", "enabled": True},
+        {"id": "k6", "key": "build_filter.select", "value": 2, "evidence": "u", "enabled": True},
+        {"id": "k7", "key": "protocol.build_method", "value": "dissociated", "evidence": "t"},
     ]}))
     cfg, rep = apply_constraints(GeneratorConfig(), p)
     assert cfg.environment == "land" and cfg.min_fill == 0.25 and cfg.phase_mode == "random"
-    assert [r.applied for r in rep] == [True, True, False, False]
+    assert cfg.build_filter.min_gap_um == 120
+    assert [r.status for r in rep] == ["applied", "applied", "applied", "not applied: disabled (enabled: false)",
+                                       "no change", "not applied: not a generator key",
+                                       "not applied: not a generator key"]
+    assert [r.applied for r in rep] == [True, True, True, False, False, False, False]
+    assert "k5 (generator.phase_mode = 'random'): no change" in rep[4].log_line()
     p.write_text(yaml.safe_dump({"constraints": [{"id": "bad", "key": "generator.min_fill", "value": 3}]}))
     with pytest.raises(ConfigError, match="bad"):
         apply_constraints(GeneratorConfig(), p)
