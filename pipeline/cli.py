@@ -35,7 +35,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 #: the commands that simulate: each takes --backend/--threads (one choice,
 #: set once for the whole process, honoured by every simulate() call)
-SIMULATING = ("simulate", "evolve", "algorithm-check", "robustness", "transfer", "virtual-lab", "view")
+SIMULATING = ("simulate", "evolve", "champions", "algorithm-check", "robustness", "transfer", "virtual-lab",
+              "view")
 #: kept for tools that list the stage modules
 STAGE_MODULES = list(dict.fromkeys(m for m, _ in COMMANDS.values()))
 

@@ -53,14 +53,15 @@ rule gather_champions:
     wildcard_constraints:
         cycle=r"\d+",
     params:
+        sim=simulator_args,
         out=f"{WS}/cycle{{cycle}}/champions",
         env=_champions_env(),
-    threads: 1
+    threads: SIM_THREADS
     resources:
         mem_mb=500,
         runtime=5,
     shell:
-        "xenoloop champions {input.champions} --cycle {wildcards.cycle} --out {params.out} --env {params.env} 2> {log}"
+        "xenoloop champions {input.champions} --cycle {wildcards.cycle} --out {params.out} --env {params.env}{params.sim} 2> {log}"
 
 
 rule algorithm_check:
