@@ -6,8 +6,11 @@ cycles: 1                   # design-manufacture cycles to run
 environment: water          # land | water | path to an environment file
 simulator:                  # every stage that simulates (docs/simulator.md)
   backend: auto             # auto (numba when installed, else numpy) | numba (compiled) | numpy (reference)
-  threads: null             # threads per simulating job; null = the cores Snakemake gives the run
-                            #   (--cores), at most the CPUs the process may use. Results do not depend on it
+  threads: 1                # threads per simulating job; null = the cores Snakemake gives the run
+                            #   (--cores), at most the CPUs the process may use. The quick cycle's
+                            #   runs are independent jobs, and each spends about half its time in
+                            #   Python outside the simulator, so one thread per job and as many jobs
+                            #   as cores keeps the cores busiest. Results do not depend on it
 
 generator:                  # thesis S4, S5 (stages/evolve.py; keys in pipeline/evolve/config.py)
   runs: 4                   # independent runs r = 1..runs (seed base_seed + r); paper 100
@@ -15,7 +18,7 @@ generator:                  # thesis S4, S5 (stages/evolve.py; keys in pipeline/
   build_constraints: [B1, B2, B3]  # build filter conditionals (S7.2) evolution respects; [] = thesis (paper profile)
   build_mode: validity      # validity: re-mutate a child that fails one | objective: failures are an AFPO objective
   warm_start: false         # cycle N > 1: start from cycle N-1's champions
-  generations: 10           # paper 1000
+  generations: 30           # paper 1000
   population: 12            # paper 50 (+50 children +1 random = 101 before selection)
   n_random: 1               # random individuals injected per generation (S5.1)
   checkpoint_every: 2       # generations between checkpoints

@@ -26,10 +26,11 @@ def _dry_run(tmp_path, cores, config):
 
 
 @pytest.mark.parametrize("cores,config,want", [
-    ("2", [], {("auto", 2)}),
-    ("1", [], {("auto", 1)}),
-    ("2", ["simulator={threads: 1}"], {("auto", 1)}),
-    ("2", ["simulator={backend: numpy}"], {("numpy", 1)}),
+    ("2", [], {("auto", 1)}),                                  # the quick config: one thread per job
+    ("2", ["simulator={threads: null}"], {("auto", 2)}),      # null: the cores of the run
+    ("1", ["simulator={threads: null}"], {("auto", 1)}),
+    ("2", ["simulator={threads: 2}"], {("auto", 2)}),
+    ("2", ["simulator={backend: numpy, threads: null}"], {("numpy", 1)}),
 ])
 def test_evolve_jobs_get_the_backend_and_their_threads(tmp_path, cores, config, want):
     assert _dry_run(tmp_path, cores, config) == want
