@@ -1,5 +1,32 @@
 """``xenoloop evolve``: one independent evolutionary trial (thesis S4, S5.1),
 and ``xenoloop champions``: gather run champions for the robustness filter.
+(``xenoloop upscale`` lives in ``stages/upscale.py``.)
+
+Each command's ``--help`` text is its own (``EVOLVE_HELP``,
+``CHAMPIONS_HELP`` below).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.design import DesignError, load_design
+from pipeline.evolve.config import (ConfigError, apply_constraints, generator_config, generator_section,
+                                    load_config)
+from pipeline.evolve.run import load_warm_start, run_evolution
+from pipeline.io import output_path, write_csv_atomic
+from pipeline.sim import load_environment
+
+log = logging.getLogger("xenoloop.evolve")
+
+EVOLVE_HELP = """\
+One independent evolutionary trial (thesis S4, S5.1).
 
 ``xenoloop evolve --seed N --out DIR [--config FILE] [--generations G]
 [--population P] [--env land|water|ENV.yaml] [--seconds S] [--cycle C]
@@ -14,37 +41,34 @@ either way the result equals an uninterrupted run.
 Precedence: built-in paper defaults < ``--config`` file (its ``generator:``
 section and top-level ``environment``) < ``--config-json`` < constraints
 (``--constraints`` or ``generator.constraints``) < command-line flags.
-
-``xenoloop champions --cycle N --out DIR RUN_DIR...`` copies each run's
-champion to ``DIR/designs/{id}.design.json`` and writes ``DIR/champions.csv``.
-A run whose champion is missing or malformed is reported and skipped; the
-exit status is then 1.
 """
 
-from __future__ import annotations
+CHAMPIONS_HELP = """\
+Gather the champions of finished evolutionary runs (thesis S5.1) for the
+robustness filter (S7.1).
 
-import argparse
-import json
-import logging
-from dataclasses import replace
-from pathlib import Path
+``xenoloop champions --cycle N --out DIR [--env ENV] RUN_DIR...`` copies each
+run's champion to ``DIR/designs/{id}.design.json`` and writes
+``DIR/champions.csv``: its score (``displacement_eval`` over the generator's
+``eval_seconds``) beside its displacement when simulated again for the
+paper's evaluation time (``displacement_paper`` over ``paper_seconds``:
+the environment's default, 10 s, S5.2), all champions in one batch, so a
+short quick evaluation that does not carry over shows. ``--paper-seconds 0``
+skips that. A run whose champion is missing or malformed is reported and
+skipped; the exit status is then 1.
+"""
 
-from pipeline.design import DesignError, load_design
-from pipeline.evolve.config import ConfigError, apply_constraints, generator_config, load_config
-from pipeline.evolve.run import run_evolution
-from pipeline.io import output_path, write_csv_atomic
-from pipeline.sim import load_environment
-
-log = logging.getLogger("xenoloop.evolve")
-
-CHAMPION_COLUMNS = ["id", "cycle", "run", "seed", "generation", "fitness", "n_voxels", "n_passive",
-                    "n_contractile", "passive_fraction", "design", "source"]
+CHAMPION_COLUMNS = ["id", "cycle", "run", "seed", "generation", "fitness", "eval_seconds", "displacement_eval",
+                    "paper_seconds", "displacement_paper", "n_voxels", "n_passive", "n_contractile",
+                    "passive_fraction", "build_constraints", "design", "source"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("evolve", help="run one AFPO trial over CPPN genomes (S4, S5.1)",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--seed", type=int, required=True, help="run number = random seed (S5.1)")
+                       description=EVOLVE_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--seed", type=int, required=True,
+                   help="run number r (S5.1); its random seed is generator.base_seed + r in cycle 1, "
+                        "and one drawn from (base_seed + r, cycle) in a later cycle")
     p.add_argument("--out", type=Path, required=True, help="run directory")
     p.add_argument("--config", type=Path, default=None, help="workflow config YAML (generator: section)")
     p.add_argument("--config-json", default=None, help="generator settings as a JSON object (Snakemake)")
@@ -54,13 +78,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seconds", type=float, default=None, help="evaluation time (s)")
     p.add_argument("--cycle", type=int, default=None, help="design-manufacture cycle (provenance)")
     p.add_argument("--constraints", type=Path, default=None, help="constraints.yaml from the transfer stage")
+    p.add_argument("--warm-start", type=Path, nargs="+", default=None,
+                   help="an earlier cycle's champion designs (files or folders) that open the first "
+                        "population (used when generator.warm_start is true)")
     p.set_defaults(func=main)
 
     c = sub.add_parser("champions", help="gather run champions into champions.csv + designs/",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description=CHAMPIONS_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     c.add_argument("runs", nargs="+", type=Path, help="run directories (or champion.design.json files)")
     c.add_argument("--out", type=Path, required=True, help="champions directory")
     c.add_argument("--cycle", type=int, default=None)
+    c.add_argument("--env", default=None, help="land | water | ENV.yaml for the re-simulation (default water)")
+    c.add_argument("--paper-seconds", type=float, default=None,
+                   help="evaluation time (s) of the re-simulation; default the environment's (10 s, S5.2); "
+                        "0 skips it")
     c.set_defaults(func=main_champions)
 
 
@@ -71,19 +102,15 @@ def resolve_config(args: argparse.Namespace):
             data = json.loads(args.config_json)
         except json.JSONDecodeError as exc:
             raise ConfigError("--config-json", "<json>", f"invalid JSON: {exc}") from None
-        if isinstance(data, dict) and "generator" in data:
-            gen = dict(data.get("generator") or {})
-            if "environment" in data and "environment" not in gen:
-                gen["environment"] = data["environment"]
-            data = gen
+        if isinstance(data, dict):
+            data = generator_section(data)
         cfg = generator_config(data, "--config-json", base=cfg)
     applied = []
     cpath = args.constraints or (Path(cfg.constraints) if cfg.constraints else None)
     if cpath is not None:
         cfg, applied = apply_constraints(cfg, cpath)
         for a in applied:
-            log.info("constraint %s (%s = %r): %s%s", a.id, a.key, a.value,
-                     "applied" if a.applied else "not applied: ", "" if a.applied else a.why)
+            log.info("%s", a.log_line())
         cfg = replace(cfg, constraints=str(cpath))
     flags = {"generations": args.generations, "population": args.population, "environment": args.env,
              "seconds": args.seconds, "cycle": args.cycle}
@@ -95,21 +122,34 @@ def resolve_config(args: argparse.Namespace):
 def main(args: argparse.Namespace) -> int:
     cfg, applied = resolve_config(args)
     env = load_environment(cfg.environment)
-    log.info("evolve seed %d -> %s: %d generations x population %d, env %s, %.2f s evaluation",
-             args.seed, args.out, cfg.generations, cfg.population, env.name, cfg.seconds)
+    from pipeline.evolve.afpo import run_seed
+
+    log.info("evolve run %d (cycle %d, seed %d) -> %s: %d generations x population %d, env %s, %.2f s evaluation",
+             args.seed, cfg.cycle, run_seed(args.seed, cfg.cycle, cfg.base_seed), args.out, cfg.generations,
+             cfg.population, env.name, cfg.seconds)
+    if cfg.build_constraints:
+        log.info("build constraints %s (%s; build filter rules of S7.2)", ", ".join(cfg.build_constraints),
+                 cfg.build_mode)
     extra = {}
     if applied:
-        extra["constraints"] = [{"id": a.id, "key": a.key, "value": a.value, "applied": a.applied}
+        extra["constraints"] = [{"id": a.id, "key": a.key, "value": a.value, "status": a.status}
                                 for a in applied]
-    res = run_evolution(cfg, args.seed, args.out, env=env, provenance_extra=extra)
-    log.info("seed %d: champion %s fitness %.5f (generation %d) -> %s", args.seed, res.champion.id,
+    warm = []
+    if cfg.warm_start and args.warm_start:
+        warm = load_warm_start(args.warm_start, cfg)
+        log.info("warm start: %d champion genome(s) from %s", len(warm), ", ".join(map(str, args.warm_start)))
+        extra["warm_start"] = [str(p) for p in args.warm_start]
+    elif args.warm_start:
+        log.info("--warm-start given but generator.warm_start is false: starting from random individuals")
+    res = run_evolution(cfg, args.seed, args.out, env=env, provenance_extra=extra, warm_start=warm)
+    log.info("run %d: champion %s fitness %.5f (generation %d) -> %s", args.seed, res.champion.id,
              res.champion.provenance["fitness"], res.champion.provenance["generation"],
              Path(args.out) / "champion.design.json")
     return 0
 
 
 def main_champions(args: argparse.Namespace) -> int:
-    rows, failed = [], 0
+    rows, designs, failed = [], [], 0
     out = Path(args.out)
     for r in args.runs:
         path = r / "champion.design.json" if r.is_dir() or r.suffix != ".json" else r
@@ -123,11 +163,30 @@ def main_champions(args: argparse.Namespace) -> int:
         cycle = args.cycle if args.cycle is not None else prov.get("cycle", 1)
         dest = output_path(out / "designs", f"{d.id}.design.json")
         d.save(dest)
+        gen = (d.extra.get("scores") or {}).get("generator") or {}
+        conf = prov.get("config") if isinstance(prov.get("config"), dict) else {}
         rows.append({"id": d.id, "cycle": cycle, "run": prov.get("run"), "seed": prov.get("seed"),
                      "generation": prov.get("generation"), "fitness": prov.get("fitness"),
+                     "eval_seconds": gen.get("seconds", conf.get("seconds")),
+                     "displacement_eval": gen.get("displacement", prov.get("fitness")),
                      "n_voxels": d.n_voxels, "n_passive": d.n_passive, "n_contractile": d.n_contractile,
-                     "passive_fraction": round(d.passive_fraction, 6), "design": str(dest),
-                     "source": str(path)})
+                     "passive_fraction": round(d.passive_fraction, 6),
+                     "build_constraints": " ".join(gen.get("build_constraints") or conf.get("build_constraints") or [])
+                     or "none", "design": str(dest), "source": str(path)})
+        designs.append(d)
+    if designs and (args.paper_seconds is None or args.paper_seconds > 0):
+        from pipeline.sim import simulate
+
+        env = load_environment(args.env or "water")
+        seconds = env.eval_time if args.paper_seconds is None else float(args.paper_seconds)
+        log.info("re-simulating %d champion(s) for %.3g s (the paper's evaluation, S5.2) in %s",
+                 len(designs), seconds, env.name)
+        for row, res in zip(rows, simulate(designs, env, seconds=seconds)):
+            ok = bool(res.stable) and np.isfinite(res.displacement)
+            row["paper_seconds"] = seconds
+            row["displacement_paper"] = round(float(res.displacement), 6) if ok else "unstable"
+            log.info("%s: %.4g m in %s s (score), %s m in %.3g s", row["id"], float(row["displacement_eval"] or 0),
+                     row["eval_seconds"], row["displacement_paper"], seconds)
     rows.sort(key=lambda r: (r["run"] if isinstance(r["run"], int) else 10**9, r["id"]))
     write_csv_atomic(out / "champions.csv", CHAMPION_COLUMNS, rows)
     log.info("gathered %d champion(s) into %s (%d failed)", len(rows), out / "champions.csv", failed)

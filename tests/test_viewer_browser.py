@@ -78,14 +78,33 @@ def test_server_serves_page_and_handles_every_candidate(app, tmp_path):
     assert "upright" in app.g_traj.options and "noisy02" in app.g_traj.options
     assert app.main.anim is not None and app.main.anim.n_frames == 61
     assert "structural error 312.5" in app.g_info.content
+    assert "★ selected for build" in app.g_info.content
+    assert "median displacement 0.19 m, mean 0.2 m" in app.g_info.content
+    assert "net displacement 1850 µm" in app.g_info.content
+    # the colour legend in the scene names every colour drawn, and the scale
+    legend = dict((text, col) for col, text in app.legend)
+    assert legend["passive tissue (epidermis)"] == TISSUE_COLOURS[PASSIVE]
+    assert legend["contractile tissue (cardiac muscle)"] == TISSUE_COLOURS[CONTRACTILE]
+    assert {"centre-of-mass path (replay)", "lab tracks (organisms)", "transfer check: upright runs",
+            "transfer check: inverted runs"} <= set(legend)
+    assert any(t.startswith("grid cell = 1 voxel = 50 mm simulated") and col is None for col, t in app.legend)
+    names = {getattr(h, "name", "") for h in app._legend_handles}
+    assert {f"/legend/{i:02d}_label" for i in range(len(app.legend))} <= names
     assert "transfer check: 2 upright + 2 inverted" in app.g_info.content
     assert any("/transfer/inverted_01" in h.name for h in app.main.handles)
     app.g_traj.value = "inverted"
     assert app.main.note == "inverted about x"
     for h in (app.g_phase, app.g_layers, app.g_cmp_on):
         h.value = True
+    texts = [t for _, t in app.legend]
+    assert "passive tissue (epidermis)" not in texts and "contractile, phase offset 0 rad" in texts
+    assert "build layers (alternating bands)" in texts
     app.g_cmp.value = next(l for l in app.g_cmp.options if "c1-r003" in l)
     assert app.compare.candidate is not None and app.compare.candidate.id == "c1-r003"
+    app.g_com.value = False  # a legend entry only for what is drawn, with two slots too
+    assert "centre-of-mass path (replay)" not in [t for _, t in app.legend]
+    app.g_com.value = True
+    assert "centre-of-mass path (replay)" in [t for _, t in app.legend]
     assert app.compare.x_offset > 0
     assert "c1-r003" in app.g_cmp_info.content and "B3 fail" in app.g_cmp_info.content
     app.g_frame.value = 30
@@ -191,6 +210,9 @@ def test_prepare_writes_replays_the_catalog_finds(tmp_path):
 
 
 def test_cli_prints_url_serves_and_stops_on_ctrl_c(tmp_path):
+    """Ctrl-C ends the server: the test waits for the process's own
+    "stopped" line and its exit (events), not for a fixed time; the timeouts
+    only turn a hang into a failure."""
     import signal
     import subprocess
     import sys
@@ -200,22 +222,18 @@ def test_cli_prints_url_serves_and_stops_on_ctrl_c(tmp_path):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         url = None
-        t0 = time.time()
-        while time.time() - t0 < 60:
-            line = proc.stdout.readline()
-            if not line:
-                break
+        for line in proc.stdout:  # blocks until the CLI says where it serves (or exits)
             if "open http://" in line:
                 url = line.split("open ", 1)[1].split()[0]
                 break
-        assert url and url.startswith("http://127.0.0.1:"), "no URL printed"
-        with urllib.request.urlopen(url, timeout=10) as r:
+        assert url and url.startswith("http://127.0.0.1:"), f"no URL printed: {proc.stderr.read()[-2000:]}"
+        with urllib.request.urlopen(url, timeout=60) as r:
             assert r.status == 200
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=20) == 0
+        out, err = proc.communicate(timeout=300)  # until the process exits
+        assert "xenoloop view: stopped" in out, out + err[-2000:]
+        assert proc.returncode == 0, err[-2000:]
     finally:
         if proc.poll() is None:
             proc.kill()
-            proc.wait()
-        proc.stdout.close()
-        proc.stderr.close()
+            proc.communicate()

@@ -4,6 +4,7 @@ import json
 import sys
 from pathlib import Path
 
+from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
 
@@ -52,7 +53,8 @@ def _simulator_threads():
     """Threads of a simulating job: simulator.threads, or the cores this
     run has (--cores), at most the CPUs this process may use; 1 on numpy.
     Snakemake never gives a job more than --cores, so jobs x threads never
-    exceeds the cores."""
+    exceeds the cores. Under a cluster executor (no --cores) 1, in the
+    submitting process and inside the job alike."""
     from pipeline.sim.backend import available_cpus
 
     sim = config.get("simulator") or {}
@@ -60,7 +62,18 @@ def _simulator_threads():
         return 1
     if sim.get("threads"):
         return int(sim["threads"])
-    return max(1, min(int(workflow.cores or 1), available_cpus()))
+    if workflow.remote_exec:
+        # inside a cluster job (e.g. the SLURM job step): the job was
+        # allocated what the submitting process computed below, 1
+        return 1
+    try:
+        cores = int(workflow.cores or 1)
+    except WorkflowError:
+        # a cluster executor (--executor slurm) runs without --cores: each
+        # job is its own allocation of its rule's threads; one unless
+        # simulator.threads says more
+        return 1
+    return max(1, min(cores, available_cpus()))
 
 
 SIM_THREADS = _simulator_threads()
@@ -154,6 +167,18 @@ def final_outputs():
     return targets
 
 
+def print_cycle_summary():
+    """When the workflow finishes: per cycle, the champions, how many pass
+    B1-B3, the selected design and its protocol, or why nothing was
+    selected (pipeline/cycle_summary.py; also `xenoloop summary`)."""
+    try:
+        from pipeline.cycle_summary import summarize
+    except ImportError as exc:  # the package is not importable from Snakemake's interpreter
+        print(f"xenoloop: no summary ({exc}); run `xenoloop summary {WS}`", file=sys.stderr)
+        return
+    print(summarize(WS, CYCLES), file=sys.stderr)
+
+
 # ---- helpers of workflow/rules/generator.smk ----
 # Generator (thesis S4, S5.1): independent AFPO runs as separate jobs over a
 # `seed` wildcard (1..generator.runs), then one job that gathers the run
@@ -167,10 +192,31 @@ def final_outputs():
 
 def _generator_settings():
     """The generator section of the effective config (profiles and --config
-    included) as JSON for `xenoloop evolve --config-json`."""
+    included) as JSON for `xenoloop evolve --config-json`, with the top-level
+    environment and the build filter's section (the thresholds its build
+    constraints are judged with, S7.2)."""
     gen = dict(config.get("generator", {}))
     gen.setdefault("environment", config.get("environment", "water"))
+    gen.setdefault("build_filter", dict(config.get("build_filter") or {}))
     return json.dumps(gen, sort_keys=True)
+
+
+def _generator_warm(wildcards):
+    """Cycle N > 1 with generator.warm_start: cycle N-1's champions open
+    each run's first population."""
+    cycle = int(wildcards.cycle)
+    if cycle > 1 and _truthy(config.get("generator", {}).get("warm_start", False)):
+        return [f"{WS}/cycle{cycle - 1}/champions/designs"]
+    return []
+
+
+def _generator_warm_arg(wildcards, input):
+    return f" --warm-start {input.warm}" if input.warm else ""
+
+
+def _truthy(value):
+    """`--config generator={warm_start: true}` may hand the value over as a string."""
+    return str(value).strip().lower() in ("true", "1", "yes", "on")
 
 
 def _generator_runs():
@@ -191,6 +237,10 @@ def _generator_runtime(wildcards):
     steps = (float(g.get("seconds", 10.0)) + float(g.get("settle", 1.0))) / 0.0032
     sec = (int(g.get("generations", 1000)) + 1) * (int(g.get("population", 50)) + 1) * 450 * steps / 1e6
     return max(10, int(2 * sec / 60))
+
+
+def _champions_env():
+    return config.get("generator", {}).get("environment") or config.get("environment", "water")
 
 
 def _generator_champions(wildcards):
@@ -268,6 +318,8 @@ def protocol_targets(wildcards):
 # Transferability filter (thesis 7.4, S9, Fig. 7.4, Fig. S8) and the
 # constraints it feeds back to the next cycle (Fig. 7.1, S6).
 #
+#   lab_data/cycle{N}/{organism}/videos/{video}.mp4|avi|mov (listed under videos:)
+#     -> lab_data/cycle{N}/{organism}/tracks/{video}.tracked.{csv,png} (one job per video)
 #   lab_data/cycle{N}/{organism}/{metadata.yaml,images/*,tracks/*}
 #     -> transfer/organisms/{organism}/structure.json   (one job per organism)
 #   design {id}
@@ -280,6 +332,9 @@ def protocol_targets(wildcards):
 import json as _json
 
 import yaml as _yaml
+
+from pipeline.labdata.loader import video_entries
+from pipeline.protocol.imaging_plan import VIDEO_OVERLAY_SUFFIX, VIDEO_TRACK_SUFFIX
 
 _TR = config.get("transfer") or {}
 TRANSFER_LAB = str(_TR.get("lab_dir", "lab_data"))
@@ -311,13 +366,41 @@ def transfer_organisms(cycle):
     return sorted(p.name for p in root.iterdir() if (p / "metadata.yaml").is_file() and not p.name.startswith((".", "_")))
 
 
+def _is_tracker_output(path):
+    return path.name.endswith((VIDEO_TRACK_SUFFIX, VIDEO_OVERLAY_SUFFIX))
+
+
 def _organism_files(cycle, organism):
+    """An organism's lab files: metadata, pictures, tracks, and the tracks
+    the track_video rule makes from its listed videos (a listed video that
+    is not there yet is left to the loader to report)."""
     folder = Path(transfer_lab_dir(cycle)) / organism
     files = [folder / "metadata.yaml"]
     for sub in ("images", "tracks"):
         if (folder / sub).is_dir():
-            files += sorted(p for p in (folder / sub).iterdir() if p.is_file())
+            files += sorted(p for p in (folder / sub).iterdir() if p.is_file() and not _is_tracker_output(p))
+    files += [e["track"] for e in video_entries(folder) if Path(e["video"]).is_file()]
     return [str(f) for f in files]
+
+
+def _video_entry(wildcards):
+    folder = Path(transfer_lab_dir(wildcards.cycle)) / wildcards.organism
+    for e in video_entries(folder):
+        if Path(e["video"]).stem == wildcards.video:
+            return e
+    raise ValueError(f"track_video: no video {wildcards.video}.* listed under videos: in {folder}/metadata.yaml")
+
+
+def track_video_file(wildcards):
+    """The video listed in metadata.yaml whose tracks are asked for (S9.1)."""
+    return _video_entry(wildcards)["video"]
+
+
+def track_video_args(wildcards):
+    """' --fps F --roi x,y,w,h' from the video's metadata.yaml entry (params,
+    so a changed entry re-tracks only that video)."""
+    e = _video_entry(wildcards)
+    return (f" --fps {e['fps']}" if e["fps"] else "") + (f" --roi {e['roi']}" if e["roi"] else "")
 
 
 def transfer_organism_files(wildcards):
@@ -390,7 +473,15 @@ def transfer_gather_inputs(wildcards):
         "silico": expand(f"{WS}/cycle{c}/transfer/silico/{{design_id}}.json", design_id=transfer_design_ids(c)),
         "lab": transfer_all_lab_files(wildcards),
         "designs": transfer_design_paths(wildcards),
+        # the cycle's build filter verdicts: evidence for the next cycle's generator constraints
+        # (rule F1); a transfer stage run on its own (from_build_filter: false) goes without
+        "build_filter": [f"{WS}/cycle{c}/build_filter/build_filter.csv"] if TRANSFER_FROM_BUILD_FILTER else [],
     }
+
+
+def transfer_build_filter_arg(wildcards, input):
+    """' --build-filter CSV' when the gather job has the build filter's table."""
+    return f" --build-filter {input.build_filter}" if input.build_filter else ""
 
 
 def transfer_targets(cycle=1):

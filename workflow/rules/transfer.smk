@@ -1,3 +1,33 @@
+rule track_video:
+    """S9.1: x-y track of one listed video (replaces the commercial tracker);
+    written next to the organism's other tracks, so a new video re-tracks
+    and rescores only its organism."""
+    input:
+        video=track_video_file,
+    output:
+        track=f"{TRANSFER_LAB}/cycle{{cycle}}/{{organism}}/tracks/{{video}}{VIDEO_TRACK_SUFFIX}",
+        overlay=f"{TRANSFER_LAB}/cycle{{cycle}}/{{organism}}/tracks/{{video}}{VIDEO_OVERLAY_SUFFIX}",
+    conda:
+        "../envs/xenoloop.yaml"
+    log:
+        "logs/track_video/cycle{cycle}/{organism}/{video}.log",
+    benchmark:
+        "benchmarks/track_video/cycle{cycle}/{organism}/{video}.tsv"
+    wildcard_constraints:
+        cycle=r"\d+",
+        organism=r"[^/]+",
+        video=r"[^/]+",
+    params:
+        opts=track_video_args,
+        out=output_ancestor("track"),
+    threads: 1
+    resources:
+        mem_mb=1500,
+        runtime=60,
+    shell:
+        "xenoloop track {input.video} --out {params.out} --record-errors{params.opts} 2> {log}"
+
+
 rule transfer_structure:
     """S9.1 / Fig. S8: structural error of one organism's pictures."""
     input:
@@ -5,7 +35,13 @@ rule transfer_structure:
         designs=transfer_design_paths,
     output:
         structure=f"{WS}/cycle{{cycle}}/transfer/organisms/{{organism}}/structure.json",
-        overlays=directory(f"{WS}/cycle{{cycle}}/transfer/overlays/{{organism}}"),
+        overlays=report(
+            directory(f"{WS}/cycle{{cycle}}/transfer/overlays/{{organism}}"),
+            patterns=["{picture}.png"],
+            caption="../report/overlays.rst",
+            category="5. Transfer",
+            subcategory="cycle {cycle}",
+        ),
     conda:
         "../envs/xenoloop.yaml"
     log:
@@ -68,7 +104,12 @@ rule transfer:
             category="5. Transfer",
             subcategory="cycle {cycle}",
         ),
-        behaviour=f"{WS}/cycle{{cycle}}/transfer/behaviour.csv",
+        behaviour=report(
+            f"{WS}/cycle{{cycle}}/transfer/behaviour.csv",
+            caption="../report/transfer_behaviour.rst",
+            category="5. Transfer",
+            subcategory="cycle {cycle}",
+        ),
         silico=f"{WS}/cycle{{cycle}}/transfer/silico.csv",
         stats=report(
             f"{WS}/cycle{{cycle}}/transfer/stats.json",
@@ -83,9 +124,20 @@ rule transfer:
             subcategory="cycle {cycle}",
         ),
         next_cycle=f"{WS}/cycle{{cycle}}/transfer/next_cycle.yaml",
-        report=f"{WS}/cycle{{cycle}}/transfer/report.md",
+        report=report(
+            f"{WS}/cycle{{cycle}}/transfer/report.md",
+            caption="../report/transfer_report.rst",
+            category="5. Transfer",
+            subcategory="cycle {cycle}",
+        ),
         errors=f"{WS}/cycle{{cycle}}/transfer/errors.json",
-        plots=directory(f"{WS}/cycle{{cycle}}/transfer/plots"),
+        plots=report(
+            directory(f"{WS}/cycle{{cycle}}/transfer/plots"),
+            patterns=["{plot}.png"],
+            caption="../report/fig74.rst",
+            category="5. Transfer",
+            subcategory="cycle {cycle}",
+        ),
     conda:
         "../envs/xenoloop.yaml"
     log:
@@ -98,10 +150,11 @@ rule transfer:
         lab=lambda wc: transfer_lab_dir(wc.cycle),
         out=lambda wc: f"{WS}/cycle{wc.cycle}/transfer",
         cfg=TRANSFER_CONFIG_JSON,
+        build_filter=transfer_build_filter_arg,
     threads: 1
     resources:
         mem_mb=1500,
         runtime=30,
     shell:
         "mkdir -p {output.plots} && xenoloop transfer {params.lab} --designs {input.designs} --out {params.out}"
-        " --step gather --cycle {wildcards.cycle} --config-json '{params.cfg}' 2> {log}"
+        " --step gather --cycle {wildcards.cycle}{params.build_filter} --config-json '{params.cfg}' 2> {log}"
