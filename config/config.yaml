@@ -18,6 +18,7 @@ generator:                  # thesis S4, S5 (stages/evolve.py; keys in pipeline/
   build_constraints: [B1, B2, B3]  # build filter conditionals (S7.2) evolution respects; [] = thesis (paper profile)
   build_mode: validity      # validity: re-mutate a child that fails one | objective: failures are an AFPO objective
   warm_start: false         # cycle N > 1: start from cycle N-1's champions
+  algorithm: afpo           # afpo (S5.1) | pgpe | pgpe-restart: the policy-gradient baseline (S5.5, Fig. S16)
   generations: 30           # paper 1000
   population: 12            # paper 50 (+50 children +1 random = 101 before selection)
   n_random: 1               # random individuals injected per generation (S5.1)

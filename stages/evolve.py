@@ -38,6 +38,10 @@ run = seed, seed, generation, fitness, config), ``DIR/history.csv``,
 arguments it resumes; started with a larger ``--generations`` it continues;
 either way the result equals an uninterrupted run.
 
+``generator.algorithm: pgpe | pgpe-restart`` runs the policy-gradient
+baseline instead (S5.5, Fig. S16; ``pipeline/evolve/pgpe_run.py``): same
+outputs, a direct design (no genome) and ``checkpoint/pgpe.json``.
+
 Precedence: built-in paper defaults < ``--config`` file (its ``generator:``
 section and top-level ``environment``) < ``--config-json`` < constraints
 (``--constraints`` or ``generator.constraints``) < command-line flags.

@@ -213,3 +213,22 @@ def test_pgpe_trial_refuses_what_it_cannot_do(tmp_path):
         run_pgpe(_cfg(population=9), 1, tmp_path, simulate_fn=_fake_simulate)
     with pytest.raises(ConfigError, match="phase_mode"):
         run_pgpe(_cfg(phase_mode="cppn"), 1, tmp_path, simulate_fn=_fake_simulate)
+
+
+def test_generator_algorithm_switch(tmp_path):
+    """generator.algorithm: pgpe runs the S5.5 baseline through the same
+    entry point as AFPO; a bad value is a named error."""
+    from pipeline.design import load_design
+    from pipeline.evolve.config import ConfigError, generator_config
+    from pipeline.evolve.run import run_evolution
+
+    cfg = generator_config({"algorithm": "pgpe-restart", "population": 10, "generations": 3, "min_fill": 0.0,
+                            "seconds": 0.5, "settle": 0.2, "checkpoint_every": 1}, "test.yaml")
+    res = run_evolution(cfg, 2, tmp_path / "r", simulate_fn=_fake_simulate)
+    d = load_design(tmp_path / "r" / "champion.design.json")
+    assert d.id == "c1-r002" and d.provenance["algorithm"] == "pgpe" and d.provenance["restart_every"] == 1000
+    assert (tmp_path / "r" / "checkpoint" / "pgpe.json").exists() and len(res.history) == 4
+    afpo_cfg = generator_config({"population": 4, "generations": 1, "seconds": 0.5, "settle": 0.2}, "t.yaml")
+    assert afpo_cfg.algorithm == "afpo" and "algorithm" not in afpo_cfg.fingerprint()
+    with pytest.raises(ConfigError, match="generator.algorithm"):
+        generator_config({"algorithm": "sgd"}, "test.yaml")

@@ -6,6 +6,10 @@ Keys (defaults are the paper's values; ``config/profiles/quick.yaml`` is the
 2-core profile):
 
 =====================  ======================================================
+algorithm              afpo (S5.1, the thesis's generator) | pgpe (PGPE + Adam
+                       on the ternary cells under a fixed random actuation
+                       pattern, S5.5, Fig. S16) | pgpe-restart (restarted
+                       every 1000 evaluations, SGDre)
 runs                   independent runs, seeds 1..runs (S5.1: 100)
 generations            generations per run (S5.1: 1000)
 population             population size (S5.1: 50)
@@ -66,6 +70,7 @@ from pipeline.evolve.afpo import OBJECTIVE_FUNCS, PERFORMANCE_NAMES
 from pipeline.filters.build_filter import CONDITIONALS, BuildFilterConfig
 
 PHASE_MODES = ("random", "cppn")
+ALGORITHMS = ("afpo", "pgpe", "pgpe-restart")
 BUILD_MODES = ("validity", "objective")
 #: keys of the build filter's section that are stage options, not rule thresholds
 BUILD_FILTER_STAGE_KEYS = ("select", "fallback")
@@ -82,6 +87,7 @@ class ConfigError(ValueError):
 
 @dataclass(frozen=True)
 class GeneratorConfig:
+    algorithm: str = "afpo"
     runs: int = 100
     generations: int = 1000
     population: int = 50
@@ -121,11 +127,12 @@ class GeneratorConfig:
 
     def fingerprint(self) -> dict[str, Any]:
         """Everything that changes a run's trajectory; ``generations`` (a run
-        may be extended), ``runs``, ``checkpoint_every`` and ``constraints``
-        (a path; its effect is already in the other keys) are left out."""
+        may be extended), ``runs``, ``checkpoint_every``, ``constraints``
+        (a path; its effect is already in the other keys) and ``algorithm``
+        (each algorithm has its own checkpoint file) are left out."""
         d = self.to_dict()
-        for k in ("generations", "runs", "checkpoint_every", "constraints"):
-            d.pop(k)
+        for k in ("generations", "runs", "checkpoint_every", "constraints", "algorithm"):
+            d.pop(k)   # algorithm: AFPO and PGPE keep different checkpoint files
         return d
 
 
@@ -173,6 +180,9 @@ def generator_config(data: dict[str, Any] | None, source: str | os.PathLike | No
         k = f"{prefix}{key}"
         if key not in _KEYS:
             raise ConfigError(source, k, f"unknown key; known keys: {sorted(_KEYS)}")
+        if key == "algorithm":
+            ch[key] = _choice(source, k, v, ALGORITHMS)
+            continue
         if key in ("runs", "generations", "population", "checkpoint_every", "max_neutral_tries", "cycle"):
             lo = 0 if key == "generations" else 1
             if key == "population":

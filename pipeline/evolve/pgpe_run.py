@@ -16,6 +16,9 @@ Outputs in the run directory, as :func:`pipeline.evolve.run.run_evolution`:
 ``extra.policy`` with the search mean at the end), ``history.csv``,
 ``fitness.png`` and ``checkpoint/pgpe.json`` (state, history, seed and
 configuration; resuming redraws what an uninterrupted run would).
+
+Selected by ``generator.algorithm: pgpe | pgpe-restart``
+(:func:`pipeline.evolve.run.run_evolution` hands the run over).
 """
 
 from __future__ import annotations
@@ -78,11 +81,15 @@ def _bodies(x: np.ndarray, params: pgpe.Params, lattice: tuple[int, int, int]) -
     return cells
 
 
-def run_pgpe(cfg: GeneratorConfig, seed: int, out: str | Path, env: Environment | None = None,
+def run_pgpe(cfg: GeneratorConfig, run: int, out: str | Path, env: Environment | None = None,
              simulate_fn: Callable[..., list] = simulate, restart_every: int | None = None,
              stop_after: int | None = None, provenance_extra: dict | None = None) -> PGPERunResult:
-    """Run (or resume, or extend) PGPE trial ``seed`` to ``cfg.generations``
-    generations of ``cfg.population`` samples (module docstring)."""
+    """Run (or resume, or extend) PGPE trial ``run`` to ``cfg.generations``
+    generations of ``cfg.population`` samples (module docstring); its seed
+    is AFPO's for the same run (:func:`pipeline.evolve.afpo.run_seed`)."""
+    from pipeline.evolve.afpo import run_seed
+
+    seed = run_seed(run, cfg.cycle, cfg.base_seed)
     if cfg.phase_mode != "random":
         raise ConfigError("generator", "phase_mode", "PGPE optimises the cells under a fixed random actuation "
                                                      f"pattern (S16): use 'random', got {cfg.phase_mode!r}")
@@ -161,21 +168,21 @@ def run_pgpe(cfg: GeneratorConfig, seed: int, out: str | Path, env: Environment 
             return PGPERunResult(None, history, state, resumed_from, timings)
     if "best_body" not in state.meta:
         raise RuntimeError(f"seed {seed}: PGPE found no valid, stable design in {cfg.generations} generations")
-    champ = _write_outputs(out, cfg, seed, state, history, phase, env, restart_every, provenance_extra)
+    champ = _write_outputs(out, cfg, run, seed, state, history, phase, env, restart_every, provenance_extra)
     return PGPERunResult(champ, history, state, resumed_from, timings)
 
 
-def _write_outputs(out: Path, cfg: GeneratorConfig, seed: int, state: pgpe.State, history: list[dict],
+def _write_outputs(out: Path, cfg: GeneratorConfig, run: int, seed: int, state: pgpe.State, history: list[dict],
                    phase: np.ndarray, env: Environment, restart_every: int | None,
                    provenance_extra: dict | None) -> Design:
     from pipeline.evolve.run import champion_id
 
-    prov = {"cycle": cfg.cycle, "run": seed, "seed": seed, "generation": state.meta["best_generation"],
+    prov = {"cycle": cfg.cycle, "run": run, "seed": seed, "generation": state.meta["best_generation"],
             "fitness": state.best_fitness, "stage": "generator", "algorithm": "pgpe",
             "restart_every": restart_every, "environment": env.name, "generations": state.generation,
             "config": cfg.to_dict()}
     prov.update(provenance_extra or {})
-    d = make_design(np.array(state.meta["best_body"], np.int8), phase, id=champion_id(cfg.cycle, seed),
+    d = make_design(np.array(state.meta["best_body"], np.int8), phase, id=champion_id(cfg.cycle, run),
                     provenance=prov)
     d.extra["policy"] = {"algorithm": "pgpe", "parameterisation": "ternary thresholds (S5.5)",
                          "empty_below": pgpe.EMPTY_BELOW, "passive_above": pgpe.PASSIVE_ABOVE,
@@ -184,7 +191,7 @@ def _write_outputs(out: Path, cfg: GeneratorConfig, seed: int, state: pgpe.State
                                        "n_contractile": int(np.count_nonzero(d.body == CONTRACTILE))}}
     out.mkdir(parents=True, exist_ok=True)
     write_history(out / "history.csv", history)
-    plot_fitness(out / "fitness.png", history, title=f"cycle {cfg.cycle}, run {seed}: PGPE (S5.5)")
+    plot_fitness(out / "fitness.png", history, title=f"cycle {cfg.cycle}, run {run}: PGPE (S5.5)")
     d.save(out / "champion.design.json")
     return d
 

@@ -125,6 +125,15 @@ def run_evolution(cfg: GeneratorConfig, run: int, out: str | Path, env: Environm
     process-equivalent early after that generation (a simulated kill, for
     tests) without writing the final outputs.
     """
+    if cfg.algorithm != "afpo":   # the policy-gradient baseline (S5.5, Fig. S16)
+        from pipeline.evolve.pgpe import SGDRE_RESTART_EVERY
+        from pipeline.evolve.pgpe_run import run_pgpe
+
+        if warm_start:
+            raise ConfigError("generator", "warm_start", f"algorithm {cfg.algorithm!r} has no genomes to warm-start")
+        return run_pgpe(cfg, run, out, env=env, simulate_fn=simulate_fn, stop_after=stop_after,
+                        restart_every=SGDRE_RESTART_EVERY if cfg.algorithm == "pgpe-restart" else None,
+                        provenance_extra=provenance_extra)  # type: ignore[return-value]
     out = Path(out)
     ckdir = out / "checkpoint"
     seed = afpo.run_seed(run, cfg.cycle, cfg.base_seed)

@@ -46,6 +46,7 @@ properties:
         default: [B1, B2, B3]
         description: "build filter conditionals (S7.2) evolution must respect, judged by the build filter's rules and the build_filter section's thresholds; [] = the thesis's unconstrained search (paper profile)"
       build_mode: {enum: [validity, objective], default: validity, description: "validity: a child failing a build constraint is re-mutated (as for min_fill) | objective: the number failed is one more AFPO objective (min)"}
+      algorithm: {enum: [afpo, pgpe, pgpe-restart], default: afpo, description: "afpo: AFPO over CPPN genomes (S5.1) | pgpe: PGPE + Adam on the ternary cells under a fixed random actuation pattern (S5.5, Fig. S16) | pgpe-restart: the same, restarted every 1000 evaluations (SGDre)"}
       warm_start: {type: boolean, default: false, description: "cycle N > 1: each run's first population starts from cycle N-1's champions (re-mutated until valid under the new constraints)"}
       generations: {type: integer, minimum: 1, default: 5, description: "AFPO generations (paper 1000)"}
       population: {type: integer, minimum: 2, default: 8, description: "population size (paper 50)"}
