@@ -22,7 +22,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "evolve": ("stages.evolve", "run one AFPO trial over CPPN genomes (S4, S5.1)"),
     "champions": ("stages.evolve", "gather run champions into champions.csv + designs/"),
     "upscale": ("stages.upscale", "a design on K-times finer lattices, simulated at each (S11, Fig. S18)"),
-    "algorithm-check": ("stages.algorithm_check", "enumerate a tiny workspace and check AFPO finds the optimum (S5.4)"),
+    "algorithm-check": ("stages.algorithm_check", "enumerate tiny workspaces; AFPO vs PGPE vs the optimum (S5.4-5.5)"),
     "robustness": ("stages.robustness", "robustness filter: rank designs under phase noise (S7.1)"),
     "build-filter": ("stages.build_filter", "build filter B1-B3 and selection for build (S7.2, Fig. S4)"),
     "protocol": ("stages.protocol", "build protocol (PDF + CSVs) for a selected design (7.4, S8)"),
