@@ -160,7 +160,8 @@ def test_project_config_and_profiles_load():
     assert not {"runs", "generations", "population"} & set(raw["generator"])
     base = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
     quick = load_config(data={**base, "generator": {**base["generator"], **raw["generator"]}})
-    assert quick.population <= 12 and quick.generations <= 10
+    # quick: at most a thousandth of the paper's evaluations
+    assert quick.runs * quick.generations * quick.population <= paper.runs * paper.generations * paper.population / 1000
     assert quick.build_constraints == cfg.build_constraints == ("B1", "B2", "B3")
 
 
