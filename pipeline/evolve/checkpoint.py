@@ -56,20 +56,17 @@ def save(directory: str | Path, state: State, history: list[dict], seed: int, fi
     return write_json_atomic(Path(directory) / FILENAME, doc)
 
 
-def load(directory: str | Path, seed: int, fingerprint: dict,
-         genotype_from_dict: Callable[[dict], Any]) -> tuple[State, list[dict]] | None:
-    """The saved state, or None when there is no checkpoint. A checkpoint of
-    another seed or configuration raises :class:`ConfigError` naming the
-    differing key (resuming it would mix two runs)."""
-    path = Path(directory) / FILENAME
-    if not path.exists():
-        return None
+def read_checked(path: Path, fmt: str, seed: int, fingerprint: dict) -> dict:
+    """A run's checkpoint document, refused (:class:`ConfigError` naming the
+    key) when unreadable, of another format, another seed or another
+    configuration: resuming it would mix two runs. Shared by the AFPO and
+    PGPE runs."""
     try:
         doc = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as exc:
         raise ConfigError(path, "<file>", f"unreadable checkpoint: {exc}") from None
-    if doc.get("format") != FORMAT:
-        raise ConfigError(path, "format", f"expected {FORMAT!r}")
+    if doc.get("format") != fmt:
+        raise ConfigError(path, "format", f"expected {fmt!r}")
     if doc.get("seed") != seed:
         raise ConfigError(path, "seed", f"checkpoint is of seed {doc.get('seed')}, this run is seed {seed}; "
                                         "use another --out")
@@ -78,6 +75,18 @@ def load(directory: str | Path, seed: int, fingerprint: dict,
         if json.dumps(old.get(k)) != json.dumps(fingerprint.get(k)):
             raise ConfigError(path, f"config.{k}", f"checkpoint was made with {old.get(k)!r}, this run has "
                                                    f"{fingerprint.get(k)!r}; use another --out")
+    return doc
+
+
+def load(directory: str | Path, seed: int, fingerprint: dict,
+         genotype_from_dict: Callable[[dict], Any]) -> tuple[State, list[dict]] | None:
+    """The saved state, or None when there is no checkpoint. A checkpoint of
+    another seed or configuration raises :class:`ConfigError` naming the
+    differing key (resuming it would mix two runs)."""
+    path = Path(directory) / FILENAME
+    if not path.exists():
+        return None
+    doc = read_checked(path, FORMAT, seed, fingerprint)
     pop = tuple(_ind_from_dict(d, genotype_from_dict) for d in doc["population"])
     best = None if doc["best"] is None else _ind_from_dict(doc["best"], genotype_from_dict)
     state = State(generation=doc["generation"], population=pop, next_id=doc["next_id"],
@@ -85,4 +94,4 @@ def load(directory: str | Path, seed: int, fingerprint: dict,
     return state, list(doc["history"])
 
 
-__all__ = ["save", "load", "FORMAT", "FILENAME"]
+__all__ = ["save", "load", "read_checked", "FORMAT", "FILENAME"]

@@ -23,7 +23,6 @@ Selected by ``generator.algorithm: pgpe | pgpe-restart``
 
 from __future__ import annotations
 
-import json
 import logging
 import time
 from dataclasses import dataclass, field, replace
@@ -36,6 +35,7 @@ from pipeline.design import CONTRACTILE, EMPTY, Design, make_design
 from pipeline.encoding.genotype import Validity
 from pipeline.encoding.phases import random_phases
 from pipeline.evolve import pgpe
+from pipeline.evolve.checkpoint import read_checked
 from pipeline.evolve.config import ConfigError, GeneratorConfig
 from pipeline.evolve.history import history_row, plot_fitness, write_history
 from pipeline.io import write_json_atomic
@@ -105,18 +105,7 @@ def run_pgpe(cfg: GeneratorConfig, run: int, out: str | Path, env: Environment |
     ck = out / "checkpoint" / CHECKPOINT
     state, history, resumed_from = pgpe.init(int(np.prod(cfg.lattice)), params), [], None
     if ck.exists():
-        try:
-            doc = json.loads(ck.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise ConfigError(ck, "<file>", f"unreadable checkpoint: {exc}") from None
-        if doc.get("format") != FORMAT:
-            raise ConfigError(ck, "format", f"expected {FORMAT!r}")
-        if doc.get("seed") != seed:
-            raise ConfigError(ck, "seed", f"checkpoint is of seed {doc.get('seed')}, this run is seed {seed}")
-        for k in sorted(set(doc.get("config", {})) | set(fp)):
-            if json.dumps(doc["config"].get(k)) != json.dumps(fp.get(k)):
-                raise ConfigError(ck, f"config.{k}", f"checkpoint was made with {doc['config'].get(k)!r}, this "
-                                                     f"run has {fp.get(k)!r}; use another --out")
+        doc = read_checked(ck, FORMAT, seed, fp)
         state, history = pgpe.state_from_dict(doc["state"], str(ck)), list(doc["history"])
         resumed_from = state.generation
         if state.generation >= cfg.generations:

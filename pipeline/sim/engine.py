@@ -40,13 +40,12 @@ except ImportError:  # pragma: no cover - private API moved
         import scipy.sparse as _sp
         y += _sp.csr_matrix((data, indices, indptr), shape=(n_row, n_col)) @ x
 
-from pipeline.design import Design
 from pipeline.sim._alloc import tune_allocator
 from pipeline.sim.environment import Environment
 from pipeline.sim.quaternion import (align_to_x, from_rotation_vector, mat_t_vec, mat_vec, qmul,
                                      qmul_conj, qmul_x0, rotate_inv, rotation_matrix,
                                      rotation_matrix_x0, to_rotation_vector)
-from pipeline.sim.topology import Topology, build_topology
+from pipeline.sim.topology import Topology
 
 #: small-angle hysteresis of a link (PHYSICS.md 2.2 step 4)
 SA_BOND_BEND_RAD = 0.05

@@ -54,7 +54,6 @@ def run_batch(designs: list[Design], env: Environment, record: float | None = No
     dt = env.time_step
     n_settle, n_eval = env.settle_steps, env.eval_steps
     total = n_settle + n_eval
-    B = topo.n_designs
     # floor-contact samples at contact_sample_rate over the evaluation period
     n_samples = int(math.floor(env.eval_time * env.contact_sample_rate + 1e-9))
     sample_steps = {n_settle + int(round(j / env.contact_sample_rate / dt)) for j in range(n_samples)}
