@@ -82,6 +82,19 @@ def _to_rotation_vector_factor(w):
 
 
 @njit(**_JIT)
+def _rotation_matrix(w, x, y, z):
+    """Row-major matrix of v -> q v q* as Voxelyze's RotateVec3D expands it,
+    without dividing by |q|^2 (quaternion.rotation_matrix, the same doubles)."""
+    ww, xx, yy, zz = w * w, x * x, y * y, z * z
+    x2, y2, z2 = x + x, y + y, z + z
+    xy, xz, yz = x * y2, x * z2, y * z2
+    wx, wy, wz = w * x2, w * y2, w * z2
+    return (ww + xx - yy - zz, xy - wz, xz + wy,
+            xy + wz, ww - xx + yy - zz, yz - wx,
+            xz - wy, yz + wx, ww - xx - yy + zz)
+
+
+@njit(**_JIT)
 def _angle_to_pos_x(vx, vy, vz):
     """Quat3D::FromAngleToPosX as quaternion.angle_to_pos_x: (w, y, z)."""
     n = math.sqrt(vx * vx + vy * vy + vz * vz)
@@ -270,13 +283,7 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
             t1p[j, 0] = gy          # 0 unless large now
             t1p[j, 1] = gz
         # back to each voxel's body frame: -F2 = R2^T F1, M2 = R2^T (-M1x, M2y, M2z)
-        ww, xx, yy, zz = aw * aw, axq * axq, ayq * ayq, azq * azq
-        x2, y2, z2_ = axq + axq, ayq + ayq, azq + azq
-        xy, xz, yz = axq * y2, axq * z2_, ayq * z2_
-        wx, wy, wz = aw * x2, aw * y2, aw * z2_
-        r0, r1, r2 = ww + xx - yy - zz, xy - wz, xz + wy
-        r3, r4, r5 = xy + wz, ww - xx + yy - zz, yz - wx
-        r6, r7, r8 = xz - wy, yz + wx, ww - xx - yy + zz
+        r0, r1, r2, r3, r4, r5, r6, r7, r8 = _rotation_matrix(aw, axq, ayq, azq)
         loads[j, 3] = r0 * f1x + r3 * f1y + r6 * f1z
         loads[j, 4] = r1 * f1x + r4 * f1y + r7 * f1z
         loads[j, 5] = r2 * f1x + r5 * f1y + r8 * f1z
@@ -471,14 +478,8 @@ def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, 
     dt_iinv = dt * (1.0 / I)
     for i in range(v0, v1):
         qw, qx, qy, qz = q[0, i], q[1, i], q[2, i], q[3, i]
-        # rotation matrix of the start-of-step orientation (quaternion.rotation_matrix)
-        ww, xx, yy, zz = qw * qw, qx * qx, qy * qy, qz * qz
-        x2, y2, z2 = qx + qx, qy + qy, qz + qz
-        xy, xz, yz = qx * y2, qx * z2, qy * z2
-        wx, wy, wz = qw * x2, qw * y2, qw * z2
-        r0, r1, r2 = ww + xx - yy - zz, xy - wz, xz + wy
-        r3, r4, r5 = xy + wz, ww - xx + yy - zz, yz - wx
-        r6, r7, r8 = xz - wy, yz + wx, ww - xx - yy + zz
+        # rotation matrix of the start-of-step orientation
+        r0, r1, r2, r3, r4, r5, r6, r7, r8 = _rotation_matrix(qw, qx, qy, qz)
         vx = p[0, i] * minv
         vy = p[1, i] * minv
         vz = p[2, i] * minv
