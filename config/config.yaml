@@ -93,6 +93,11 @@ transfer:                   # thesis 7.4, S9 (stages/transfer.py); lab data layo
   environment: null         # null = the top-level environment
   overlays: true            # write overlays/{organism}/{picture}.png
 
+upscale:                    # thesis S11, Fig. S18 (stages/upscale.py): the upscaling filter
+  top: 0                    # the N best-ranked champions passing B1-B3 to upscale; 0 = off
+  factors: [2]              # refinement factors K (same physical size, voxel L/K); K = 1 is the reference
+  seconds: null             # evaluation time (s) at every K; null = environment default (10 s)
+
 viewer:                     # xenoloop view (stages/view.py); replays for the web viewer
   which: champions          # champions (all) | selected | passing: whose replays to precompute
   rate_hz: 30.0             # trajectory sample rate (Hz)

@@ -209,3 +209,26 @@ def compare_resolutions(design: Design, env: Environment, factors: Sequence[int]
 
 __all__ = ["DEFAULT_FACTORS", "DAMPING_MODES", "DEFAULT_DAMPING", "subdivide", "upscale", "scaled_environment",
            "surface_voxels", "ResolutionRow", "compare_resolutions", "body_length"]
+
+
+def rank_preservation(displacement: dict[str, dict[int, float]]) -> dict[int, float | None]:
+    """Spearman's rho between the designs' ranks at K = 1 and at each finer
+    K (thesis S11: a low-resolution population can stand in for a
+    high-resolution one only if it ranks designs the same way). None where
+    fewer than three designs were simulated at both resolutions, or where
+    one resolution ranks them all alike (rho is undefined)."""
+    from scipy.stats import spearmanr
+
+    ks = sorted({k for row in displacement.values() for k in row} - {1})
+    out: dict[int, float | None] = {}
+    for k in ks:
+        pairs = [(row[1], row[k]) for row in displacement.values() if 1 in row and k in row]
+        if len(pairs) < 3:
+            out[k] = None
+            continue
+        a, b = zip(*pairs)
+        if len(set(a)) < 2 or len(set(b)) < 2:
+            out[k] = None
+            continue
+        out[k] = float(spearmanr(a, b).statistic)
+    return out

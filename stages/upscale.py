@@ -19,6 +19,14 @@ unchanged (``pipeline.upscale``), and writes to ``DIR``:
 
 A run directory stands for its ``champion.design.json``. ``--k`` is the
 former spelling of ``--factor``.
+
+Several designs (S11's upscaling filter, the workflow's ``upscale:``
+section): each gets the files above in ``DIR/{id}/``, and ``DIR/ranks.csv``
+/ ``ranks.md`` list every design's displacement and rank at every K, with
+Spearman's rho between the K = 1 ranks and each finer K (whether the coarse
+population ranks designs as the fine one would). ``--build-filter CSV
+--top N`` keeps the N best-ranked designs that pass B1-B3 in that build
+filter table (robustness order).
 """
 
 from __future__ import annotations
@@ -42,7 +50,8 @@ COLUMNS = list(ResolutionRow.__dataclass_fields__)
 def register(sub: argparse._SubParsersAction) -> None:
     u = sub.add_parser("upscale", help="a design on K-times finer lattices, simulated at each (S11, Fig. S18)",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    u.add_argument("design", type=Path, help="design file, or a run directory (its champion.design.json)")
+    u.add_argument("design", type=Path, nargs="+",
+                   help="design files or run directories (their champion.design.json), or a folder of designs")
     u.add_argument("--factor", "--k", dest="factor", type=int, nargs="+", default=[2, 3],
                    help="refinement factors K (default 2 3); K = 1 is always included")
     u.add_argument("--out", type=Path, required=True, help="output directory")
@@ -52,6 +61,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     u.add_argument("--damping", choices=DAMPING_MODES, default=DEFAULT_DAMPING,
                    help="global damping per volume (zeta_global / K, default) or the ratio per voxel unchanged")
     u.add_argument("--no-simulate", action="store_true", help="only write the upscaled designs")
+    u.add_argument("--build-filter", type=Path, default=None,
+                   help="build_filter.csv: keep the designs that pass B1-B3, in its rank order")
+    u.add_argument("--top", type=int, default=None, help="with --build-filter: the N best-ranked passing designs")
     u.set_defaults(func=main)
 
 
@@ -59,14 +71,98 @@ def _design_path(p: Path) -> Path:
     return p / "champion.design.json" if p.is_dir() else p
 
 
+def _design_files(paths: list[Path]) -> list[Path]:
+    files: list[Path] = []
+    for p in paths:
+        if p.is_dir() and not (p / "champion.design.json").exists():
+            files += sorted(p.glob("*.design.json"))
+        else:
+            files.append(_design_path(p))
+    return files
+
+
+def _passing_in_rank_order(files: list[Path], table: Path, top: int | None) -> list[Path]:
+    """The designs that pass B1-B3 in ``table``, best robustness rank first."""
+    from pipeline.io import load_csv_rows
+
+    rows = load_csv_rows(table)
+    by_id = {f.name[: -len(".design.json")]: f for f in files}
+    ranked = []
+    for i, r in enumerate(rows):
+        for key in ("id", "rank", "B1", "B2", "B3"):
+            if key not in r:
+                raise ValueError(f"{table}: row {i + 2}: no column '{key}'")
+        if all(r[c] == "pass" for c in ("B1", "B2", "B3")) and r["id"] in by_id:
+            ranked.append((int(r["rank"]), by_id[r["id"]]))
+    chosen = [f for _, f in sorted(ranked, key=lambda t: t[0])]
+    return chosen[:top] if top is not None else chosen
+
+
 def main(args: argparse.Namespace) -> int:
     for k in args.factor:
         if k < 1:
             raise ValueError(f"--factor must be positive integers, got {args.factor}")
-    src = _design_path(args.design)
+    if args.top is not None and args.top < 1:
+        raise ValueError(f"--top must be a positive integer, got {args.top}")
+    files = _design_files(list(args.design))
+    if args.build_filter is not None:
+        files = _passing_in_rank_order(files, args.build_filter, args.top)
+    elif args.top is not None:
+        files = files[: args.top]
+    if not files:
+        raise ValueError("upscale: no design to upscale" + (f" passes B1-B3 in {args.build_filter}"
+                                                           if args.build_filter else ""))
+    out = Path(args.out)
+    if len(files) == 1 and args.build_filter is None:
+        return _one(files[0], out, args)[0]
+    displacement: dict[str, dict[int, float]] = {}
+    for f in files:
+        d_id = f.name[: -len(".design.json")]
+        rc, rows = _one(f, out / d_id, args)
+        displacement[d_id] = {r.factor: r.displacement_m for r in rows if r.stable}
+    write_ranks(out, displacement)
+    return 0
+
+
+def write_ranks(out: Path, displacement: dict[str, dict[int, float]]) -> dict[int, float | None]:
+    """ranks.csv / ranks.md: displacement and rank per design and K, and
+    Spearman's rho per K against K = 1 (S11)."""
+    from pipeline.upscale import rank_preservation
+
+    ks = sorted({k for row in displacement.values() for k in row})
+    ranks: dict[int, dict[str, int]] = {}
+    for k in ks:
+        order = sorted((d for d in displacement if k in displacement[d]), key=lambda d: -displacement[d][k])
+        ranks[k] = {d: i + 1 for i, d in enumerate(order)}
+    rho = rank_preservation(displacement)
+    cols = ["id"] + [f"displacement_x{k}_m" for k in ks] + [f"rank_x{k}" for k in ks]
+    rows = [{"id": d, **{f"displacement_x{k}_m": round(displacement[d][k], 6) if k in displacement[d] else ""
+                         for k in ks},
+             **{f"rank_x{k}": ranks[k].get(d, "") for k in ks}} for d in displacement]
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv_atomic(out / "ranks.csv", cols, rows)
+    lines = ["| design | " + " | ".join(f"K = {k} (m, rank)" for k in ks) + " |",
+             "|---|" + "---|" * len(ks)]
+    for r in rows:
+        lines.append(f"| {r['id']} | " + " | ".join(
+            f"{r[f'displacement_x{k}_m']} ({r[f'rank_x{k}']})" if r[f"rank_x{k}"] != "" else "unstable"
+            for k in ks) + " |")
+    lines.append("")
+    for k, v in rho.items():
+        lines.append(f"Spearman's rho, K = 1 vs K = {k}: " + (f"{v:+.3f}" if v is not None else
+                     "n/a (fewer than three designs, or ties)") + f" over {len(displacement)} designs.")
+    write_text_atomic(out / "ranks.md", "\n".join(lines) + "\n")
+    write_json_atomic(out / "ranks.json", {"spearman": {str(k): v for k, v in rho.items()},
+                                           "designs": displacement}, indent=1)
+    for k, v in rho.items():
+        log.info("rank preservation K = 1 vs %d: rho = %s over %d designs", k,
+                 "n/a" if v is None else f"{v:+.3f}", len(displacement))
+    return rho
+
+
+def _one(src: Path, out: Path, args: argparse.Namespace) -> tuple[int, list[ResolutionRow]]:
     d = load_design(src)
     env = load_environment(args.env)
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     if args.no_simulate:
         designs = [upscale(d, k, voxel_size=env.voxel_size) for k in sorted({1, *args.factor})]
@@ -94,7 +190,7 @@ def main(args: argparse.Namespace) -> int:
         "seconds": args.seconds if args.seconds is not None else env.eval_time,
         "settle": args.settle if args.settle is not None else env.settle_time,
         "designs": [str(p) for p in paths], "rows": [r.to_dict() for r in rows]}, indent=1)
-    return 0
+    return 0, rows
 
 
 def resolution_markdown(rows: list[ResolutionRow]) -> str:

@@ -137,3 +137,74 @@ def test_cli_writes_designs_table_and_figure(tmp_path):
     assert (out / "resolution.md").read_text().count("\n") == 4
     assert (out / "fig_s18.png").stat().st_size > 2000
     assert json.loads((out / "summary.json").read_text())["rows"][1]["n_voxels"] == 48
+
+
+# --- the upscaling filter (S11): several designs, rank preservation ---------
+def test_rank_preservation_is_spearman_against_k1():
+    from pipeline.upscale import rank_preservation
+    same = {"a": {1: 3.0, 2: 30.0}, "b": {1: 2.0, 2: 20.0}, "c": {1: 1.0, 2: 10.0}}
+    assert rank_preservation(same) == {2: pytest.approx(1.0)}
+    flipped = {"a": {1: 3.0, 2: 10.0}, "b": {1: 2.0, 2: 20.0}, "c": {1: 1.0, 2: 30.0}}
+    assert rank_preservation(flipped) == {2: pytest.approx(-1.0)}
+    assert rank_preservation({"a": {1: 1.0, 2: 2.0}, "b": {1: 2.0, 2: 1.0}}) == {2: None}     # too few
+    assert rank_preservation({k: {1: 1.0, 3: float(i)} for i, k in enumerate("abc")}) == {3: None}  # ties
+    # a design unstable at K = 2 (missing) is left out of that pair
+    part = {**same, "d": {1: 0.5}}
+    assert rank_preservation(part) == {2: pytest.approx(1.0)}
+
+
+def test_upscale_filter_keeps_buildable_designs_in_rank_order(tmp_path):
+    designs = tmp_path / "designs"
+    designs.mkdir()
+    ids = []
+    for i, n in enumerate((2, 3, 4, 2)):
+        body = np.ones((n, 2, 2), int)
+        body[0, 0, 0] = 2
+        d = make_design(body, np.linspace(-1.0, 1.0, body.size).reshape(body.shape), id=f"d{i}")
+        d.save(designs / f"d{i}.design.json")
+        ids.append(d.id)
+    table = tmp_path / "build_filter.csv"
+    with table.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["id", "run", "rank", "B1", "B2", "B3"])
+        w.writerow(["d0", 1, 3, "pass", "pass", "pass"])
+        w.writerow(["d1", 2, 1, "pass", "pass", "pass"])
+        w.writerow(["d2", 3, 2, "pass", "pass", "fail"])     # unbuildable: never upscaled
+        w.writerow(["d3", 4, 4, "pass", "pass", "pass"])     # beyond --top
+    out = tmp_path / "out"
+    rc = cli_main(["upscale", str(designs), "--build-filter", str(table), "--top", "2", "--factor", "2",
+                   "--seconds", "0.1", "--settle", "0", "--out", str(out)])
+    assert rc == 0
+    rows = list(csv.DictReader((out / "ranks.csv").open()))
+    assert [r["id"] for r in rows] == ["d1", "d0"]           # rank order, buildable, top 2
+    assert (out / "d1" / "resolution.csv").exists() and not (out / "d2").exists()
+    assert set(rows[0]) >= {"displacement_x1_m", "displacement_x2_m", "rank_x1", "rank_x2"}
+    summary = json.loads((out / "ranks.json").read_text())
+    assert summary["spearman"] == {"2": None}                # two designs: rho is not meaningful
+    assert "n/a" in (out / "ranks.md").read_text()
+
+
+def test_upscale_filter_names_a_table_without_the_columns(tmp_path, capsys):
+    d = make_design(np.ones((2, 2, 2), int), id="d0")
+    d.save(tmp_path / "d0.design.json")
+    table = tmp_path / "bf.csv"
+    table.write_text("id,rank\nd0,1\n")
+    rc = cli_main(["upscale", str(tmp_path / "d0.design.json"), "--build-filter", str(table), "--out",
+                   str(tmp_path / "o"), "--no-simulate"])
+    assert rc == 1 and "no column 'B1'" in capsys.readouterr().err
+
+
+def test_workflow_runs_the_upscaling_filter_only_when_asked(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+
+    def planned(*config):
+        out = subprocess.run([sys.executable, "-m", "snakemake", "-n", "--cores", "2", "--config",
+                              f"workspace={tmp_path}/ws", *config], cwd=root, capture_output=True, text=True,
+                             timeout=300)
+        assert out.returncode == 0, out.stderr[-2000:]
+        return "upscale_filter" in out.stdout + out.stderr
+    assert not planned()
+    assert planned("upscale={top: 3, factors: [2, 3]}")

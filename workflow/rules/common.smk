@@ -92,6 +92,7 @@ STAGE_RULE_FILES = [
     "workflow/rules/protocol.smk",
     "workflow/rules/transfer.smk",
     "workflow/rules/viewer.smk",
+    "workflow/rules/upscale.smk",
 ]
 
 EXAMPLE_DESIGNS = sorted(p.name[: -len(".design.json")] for p in Path("examples/designs").glob("*.design.json"))
@@ -147,6 +148,20 @@ def cycle_outputs(cycle):
     ]
 
 
+def _upscale_args():
+    """The upscale: section as flags for xenoloop upscale (S11)."""
+    up = config.get("upscale") or {}
+    args = f" --top {int(up.get('top', 0))} --factor " + " ".join(str(int(k)) for k in up.get("factors", [2]))
+    if up.get("seconds") is not None:
+        args += f" --seconds {float(up['seconds'])}"
+    return args
+
+
+def upscale_targets(cycle):
+    """The upscaling filter's table when upscale.top > 0 (off by default)."""
+    return [f"{WS}/cycle{cycle}/upscale/ranks.csv"] if int((config.get("upscale") or {}).get("top", 0)) > 0 else []
+
+
 def final_outputs():
     """Targets of the default target (all), for cycles 1..config['cycles']. A cycle whose lab
     data is in also runs the transferability filter and writes
@@ -155,7 +170,7 @@ def final_outputs():
     waiting for the lab and says so."""
     targets = []
     for cycle in range(1, CYCLES + 1):
-        targets += cycle_outputs(cycle)
+        targets += cycle_outputs(cycle) + upscale_targets(cycle)
         if _lab_cycle_ready(cycle):
             targets += transfer_targets(cycle) + [f"{WS}/cycle{cycle}/transfer/next_cycle.yaml"]
         else:

@@ -164,6 +164,20 @@ properties:
       body_length_um: {oneOf: [{type: "null"}, {type: number, exclusiveMinimum: 0}], default: null}
       environment: {type: ["string", "null"], default: null}
       overlays: {type: boolean, default: true}
+  upscale:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: "the upscaling filter (S11, Fig. S18): best-ranked buildable champions on finer lattices, rank preservation"
+    properties:
+      top: {type: integer, minimum: 0, default: 0, description: "champions passing B1-B3 to upscale, best ranked first; 0 = off"}
+      factors:
+        type: array
+        items: {type: integer, minimum: 2}
+        minItems: 1
+        default: [2]
+        description: "refinement factors K (voxel edge L/K, same physical size)"
+      seconds: {$ref: "#/definitions/seconds_or_null", default: null, description: "evaluation time (s) at every K; null = environment default"}
   viewer:
     type: object
     additionalProperties: false
