@@ -95,6 +95,22 @@ def _rotation_matrix(w, x, y, z):
 
 
 @njit(**_JIT)
+def _mat_vec(R, x, y, z):
+    """R v for a row-major 3x3 tuple (quaternion.mat_vec)."""
+    return (R[0] * x + R[1] * y + R[2] * z,
+            R[3] * x + R[4] * y + R[5] * z,
+            R[6] * x + R[7] * y + R[8] * z)
+
+
+@njit(**_JIT)
+def _mat_t_vec(R, x, y, z):
+    """R^T v, the inverse rotation (quaternion.mat_t_vec)."""
+    return (R[0] * x + R[3] * y + R[6] * z,
+            R[1] * x + R[4] * y + R[7] * z,
+            R[2] * x + R[5] * y + R[8] * z)
+
+
+@njit(**_JIT)
 def _angle_to_pos_x(vx, vy, vz):
     """Quat3D::FromAngleToPosX as quaternion.angle_to_pos_x: (w, y, z)."""
     n = math.sqrt(vx * vx + vy * vy + vz * vz)
@@ -283,10 +299,9 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
             t1p[j, 0] = gy          # 0 unless large now
             t1p[j, 1] = gz
         # back to each voxel's body frame: -F2 = R2^T F1, M2 = R2^T (-M1x, M2y, M2z)
-        r0, r1, r2, r3, r4, r5, r6, r7, r8 = _rotation_matrix(aw, axq, ayq, azq)
-        loads[j, 3] = r0 * f1x + r3 * f1y + r6 * f1z
-        loads[j, 4] = r1 * f1x + r4 * f1y + r7 * f1z
-        loads[j, 5] = r2 * f1x + r5 * f1y + r8 * f1z
+        R2 = _rotation_matrix(aw, axq, ayq, azq)
+        r0, r1, r2, r3, r4, r5, r6, r7, r8 = R2
+        loads[j, 3], loads[j, 4], loads[j, 5] = _mat_t_vec(R2, f1x, f1y, f1z)
         loads[j, 9] = r3 * m2y + r6 * m2z - r0 * m1x
         loads[j, 10] = r4 * m2y + r7 * m2z - r1 * m1x
         loads[j, 11] = r5 * m2y + r8 * m2z - r2 * m1x
@@ -298,13 +313,9 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
             r0, r1, r2 = ww - yy - zz, -wz, wy
             r3, r4, r5 = wz, ww + yy - zz, yz
             r6, r7, r8 = -wy, yz, ww - yy + zz
-            fx = r0 * f1x + r3 * f1y + r6 * f1z
-            fy = r1 * f1x + r4 * f1y + r7 * f1z
-            fz = r2 * f1x + r5 * f1y + r8 * f1z
-            mx = r0 * m1x + r3 * m1y + r6 * m1z
-            my = r1 * m1x + r4 * m1y + r7 * m1z
-            mz = r2 * m1x + r5 * m1y + r8 * m1z
-            f1x, f1y, f1z, m1x, m1y, m1z = fx, fy, fz, mx, my, mz
+            Ra = (r0, r1, r2, r3, r4, r5, r6, r7, r8)
+            f1x, f1y, f1z = _mat_t_vec(Ra, f1x, f1y, f1z)
+            m1x, m1y, m1z = _mat_t_vec(Ra, m1x, m1y, m1z)
         loads[j, 0] = f1x
         loads[j, 1] = f1y
         loads[j, 2] = f1z
@@ -479,7 +490,7 @@ def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, 
     for i in range(v0, v1):
         qw, qx, qy, qz = q[0, i], q[1, i], q[2, i], q[3, i]
         # rotation matrix of the start-of-step orientation
-        r0, r1, r2, r3, r4, r5, r6, r7, r8 = _rotation_matrix(qw, qx, qy, qz)
+        R = _rotation_matrix(qw, qx, qy, qz)
         vx = p[0, i] * minv
         vy = p[1, i] * minv
         vz = p[2, i] * minv
@@ -495,22 +506,17 @@ def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, 
             ey += accJ[1, i] - accI[1, i]
             ez += accJ[2, i] - accI[2, i]
         if drag:
-            vnx = r0 * vx + r3 * vy + r6 * vz
-            vny = r1 * vx + r4 * vy + r7 * vz
-            vnz = r2 * vx + r5 * vy + r8 * vz
+            vnx, vny, vnz = _mat_t_vec(R, vx, vy, vz)
             CA = s[i] * s[i] * dragc
             mx = (np.sign(vnx) * drag_B[0, i] + drag_A[0, i]) * CA * vnx * vnx
             my = (np.sign(vny) * drag_B[1, i] + drag_A[1, i]) * CA * vny * vny
             mz = (np.sign(vnz) * drag_B[2, i] + drag_A[2, i]) * CA * vnz * vnz
-            ex += r0 * mx + r1 * my + r2 * mz
-            ey += r3 * mx + r4 * my + r5 * mz
-            ez += r6 * mx + r7 * my + r8 * mz
-        Fx = r0 * lfx + r1 * lfy + r2 * lfz
-        Fy = r3 * lfx + r4 * lfy + r5 * lfz
-        Fz = r6 * lfx + r7 * lfy + r8 * lfz
-        Mx = r0 * lmx + r1 * lmy + r2 * lmz
-        My = r3 * lmx + r4 * lmy + r5 * lmz
-        Mz = r6 * lmx + r7 * lmy + r8 * lmz
+            gx, gy, gz = _mat_vec(R, mx, my, mz)
+            ex += gx
+            ey += gy
+            ez += gz
+        Fx, Fy, Fz = _mat_vec(R, lfx, lfy, lfz)
+        Mx, My, Mz = _mat_vec(R, lmx, lmy, lmz)
         if zg:
             Fx -= kz * vx
             Fy -= kz * vy
