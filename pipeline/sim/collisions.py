@@ -68,13 +68,30 @@ def candidate_pairs(topo) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.concatenate(ci), np.concatenate(cj), np.concatenate(cd)
 
 
+def pair_constants(c, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Contact stiffness and damping of pairs (i, j) with per-voxel constants
+    c: k_c the harmonic mean of the two 2EL values (exactly 2EL for equal
+    ones), c_c the mean of the two zeta_c cM (PHYSICS.md 2.9)."""
+    ki, kj = c.k_collision[i], c.k_collision[j]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kc = np.where(ki == kj, ki, 2.0 * ki * kj / (ki + kj))
+    return kc, 0.5 * (c.c_collision[i] + c.c_collision[j])
+
+
 class Collider:
     """Per-batch collision state: candidates, watched lists, forces."""
 
     def __init__(self, st) -> None:
         self.st = st
         topo = st.topo
-        self.ci, self.cj, self.cd = candidate_pairs(topo)
+        if st.env.collisions:
+            self.ci, self.cj, self.cd = candidate_pairs(topo)
+        else:        # a scene without self-collision: only contacts between components
+            self.ci = self.cj = self.cd = np.zeros(0, np.int64)
+        self.inter = None
+        if topo.interacting:
+            from pipeline.sim.contacts import InterContacts
+            self.inter = InterContacts(topo, st.c.L)
         B = topo.n_designs
         self.cand_off = np.searchsorted(self.cd, np.arange(B + 1))
         self.surface = topo.n_links_of < 6
@@ -119,11 +136,15 @@ class Collider:
     def add_forces(self, out: np.ndarray) -> None:
         """Add contact forces of this step's start-of-step state to out (3, N)."""
         self._refresh()
-        if self.pi.size == 0:
+        i, j = self.pi, self.pj
+        if self.inter is not None:       # contacts between components (scenes)
+            ii, jj = self.inter.pairs(self.st.x)
+            if ii.size:
+                i, j = np.concatenate([i, ii]), np.concatenate([j, jj])
+        if i.size == 0:
             return
         st = self.st
         c = st.c
-        i, j = self.pi, self.pj
         xi, xj = st.x[:, i], st.x[:, j]
         r0 = 0.625 * (st.s[i] + st.s[j])
         # contact test in float32, as Voxelyze evaluates it (PHYSICS.md 2.9)
@@ -137,8 +158,13 @@ class Collider:
         dv = xj[:, k] - xi[:, k]
         d = np.sqrt((dv * dv).sum(0))
         n = dv / d
-        vrel = (st.p[:, i] - st.p[:, j]) / c.m
-        f = c.k_collision * (r0[k] - d) + c.c_collision * (vrel * n).sum(0)
+        if np.ndim(c.m) == 0:
+            vrel = (st.p[:, i] - st.p[:, j]) / c.m
+            f = c.k_collision * (r0[k] - d) + c.c_collision * (vrel * n).sum(0)
+        else:    # per-voxel materials (scenes)
+            vrel = st.p[:, i] / c.m[i] - st.p[:, j] / c.m[j]
+            kc, cc = pair_constants(c, i, j)
+            f = kc * (r0[k] - d) + cc * (vrel * n).sum(0)
         N = st.topo.n_voxels
         for a in range(3):
             fa = f * n[a]

@@ -58,27 +58,36 @@ CHECK_EVERY = 16
 
 
 class Constants:
-    """Per-material constants (PHYSICS.md 1, 2.1), all from E, rho, nu, L."""
+    """Per-material constants (PHYSICS.md 1, 2.1), all from E, rho, nu, L.
 
-    def __init__(self, env: Environment):
-        L, E, rho, nu = env.voxel_size, env.E, env.density, env.poisson
+    ``E`` and ``density`` default to the environment's (one material, all
+    scalars); a scene passes arrays of them, one entry per voxel or per link
+    (thesis S10: objects of their own material), and every constant is then
+    an array of the same shape."""
+
+    def __init__(self, env: Environment, E=None, density=None):
+        L, nu = env.voxel_size, env.poisson
+        E = env.E if E is None else E
+        rho = env.density if density is None else density
+        sqrt = math.sqrt if np.ndim(E) == 0 and np.ndim(rho) == 0 else np.sqrt
         self.L = L
         self.E = E
         self.nu = nu
         self.m = rho * L ** 3
         self.I = self.m * L * L / 6.0
-        self.cM = 2.0 * math.sqrt(self.m * E * L)
-        self.cI = 2.0 * math.sqrt(self.I * E * L ** 3)
+        self.cM = 2.0 * sqrt(self.m * E * L)
+        self.cI = 2.0 * sqrt(self.I * E * L ** 3)
         self.a1 = E * L
         self.a2 = E * L ** 3 / (12.0 * (1.0 + nu))
         self.b1 = E * L
         self.b2 = E * L * L / 2.0
         self.b3 = E * L ** 3 / 6.0
-        self.sA1 = math.sqrt(self.a1)
-        self.sB1 = math.sqrt(self.b1)
-        self.sB2 = math.sqrt(self.b2 * L / 2.0)
-        self.sA2 = math.sqrt(self.a2 * L * L / 6.0)
-        self.sB3 = math.sqrt(self.b3 * L * L / 6.0)
+        self.sA1 = sqrt(self.a1)
+        self.sB1 = sqrt(self.b1)
+        self.sB2 = sqrt(self.b2 * L / 2.0)
+        self.sA2 = sqrt(self.a2 * L * L / 6.0)
+        self.sB3 = sqrt(self.b3 * L * L / 6.0)
+        self.sqrt_m = sqrt(self.m)
         self.k_floor = 2.0 * E * L
         self.k_collision = 2.0 * E * L           # harmonic mean of equal 2EL values
         self.c_collision = env.zeta_collision * self.cM
@@ -149,7 +158,17 @@ class BatchState:
     def __init__(self, topo: Topology, env: Environment):
         self.topo = topo
         self.env = env
-        self.c = Constants(env)
+        self.c = Constants(env)          # per voxel (scalars: one material)
+        self.cl = self.c                 # per link
+        self.mu_s, self.mu_k = env.mu_static, env.mu_kinetic
+        from pipeline.sim.scene import design_materials
+        mats = design_materials(topo, env)
+        if mats is not None:             # a scene with objects of their own material (S10)
+            E, rho, mus, muk = mats
+            dv, dl = topo.design_of, topo.link_design
+            self.c = Constants(env, E[dv], rho[dv])
+            self.cl = Constants(env, E[dl], rho[dl])
+            self.mu_s, self.mu_k = mus[dv], muk[dv]
         N, Lk = topo.n_voxels, len(topo.neg)
         L = env.voxel_size
         self.pos0 = (topo.lattice.T.astype(np.float64) * L).copy()    # (3, N)
@@ -177,7 +196,7 @@ class BatchState:
         self.D_prev = 0.0
         self.first = True
         self.strain = np.zeros(Lk)
-        self.poisson = PoissonEffects(topo, self.c) if env.poisson else None
+        self.poisson = PoissonEffects(topo, self.cl) if env.poisson else None
         # flattened gather indices with the axis relabelling folded in:
         # Y: (x, y, z) -> (y, -x, z); Z: (x, y, z) -> (z, y, -x)
         perm = np.zeros((3, Lk), np.int64)
@@ -209,7 +228,7 @@ class BatchState:
     def link_forces(self, dt_prev: float) -> np.ndarray:
         """PHYSICS.md 2.2-2.3: loads of every link end in its voxel's body
         frame, summed per voxel; returns [Fx, Fy, Fz, Mx, My, Mz] (6, N)."""
-        c = self.c
+        c = self.cl
         topo = self.topo
         xe, qe = self._xe, self._qe
         np.negative(xe[0], out=xe[3])
@@ -264,7 +283,7 @@ class BatchState:
         self.strain = strain  # divergence test (> 100) at check steps; Poisson next step
         # bond damping terms P(u, theta2) (2.3): D = 2 sqrt(m) zeta / dt_prev
         # times the 1/2 of the half increments (forces) or 1/4 (moments)
-        hD = math.sqrt(c.m) * self.env.zeta_internal / dt_prev
+        hD = c.sqrt_m * self.env.zeta_internal / dt_prev
         kA1, kB1, kB2 = hD * c.sA1, hD * c.sB1, hD * c.sB2
         kA2, kB2m, kB3 = 0.5 * hD * c.sA2, 0.5 * hD * c.sB2, 0.5 * hD * c.sB3
         Z, Zp = self.Z, self.Zp
@@ -288,7 +307,7 @@ class BatchState:
         if self.first:
             Zp[:] = Z
         else:
-            if hD != self.D_prev:       # P is linear in D: rescale last step's terms
+            if np.any(hD != self.D_prev):   # P is linear in D: rescale last step's terms
                 Zp *= hD / self.D_prev
             if switched.size:
                 Zp[:, switched] = Z[:, switched]
@@ -336,10 +355,11 @@ class BatchState:
             if large.size:
                 at = np.searchsorted(U, large)
                 gy[at], gz[at] = r1[1], r1[2]
-            cy_ = b2 * gz
-            cz_ = b2 * gy
-            my1, mz1 = (2.0 * b3) * gy, (2.0 * b3) * gz
-            my2, mz2 = b3 * gy, b3 * gz
+            b2u, b3u, kB2u, kB3u = (_at(b2, U), _at(b3, U), _at(kB2, U), _at(kB3, U))
+            cy_ = b2u * gz
+            cz_ = b2u * gy
+            my1, mz1 = (2.0 * b3u) * gy, (2.0 * b3u) * gz
+            my2, mz2 = b3u * gy, b3u * gz
             if not self.first:
                 ey = gy - t1p[0, U]
                 ez = gz - t1p[1, U]
@@ -347,12 +367,12 @@ class BatchState:
                     keep = ~(lm[U] ^ prev_mask[U])
                     ey *= keep
                     ez *= keep
-                cy_ += kB2 * ez
-                cz_ += kB2 * ey
-                my1 += (2.0 * kB3) * ey
-                mz1 += (2.0 * kB3) * ez
-                my2 += kB3 * ey
-                mz2 += kB3 * ez
+                cy_ += kB2u * ez
+                cz_ += kB2u * ey
+                my1 += (2.0 * kB3u) * ey
+                mz1 += (2.0 * kB3u) * ez
+                my2 += kB3u * ey
+                mz2 += kB3u * ez
             f1y[U] -= cy_
             f1z[U] += cz_
             m1y[U] -= my1
@@ -389,6 +409,11 @@ class BatchState:
         out.fill(0.0)
         _csr_matvec(S.shape[0], S.shape[1], S.indptr, S.indices, S.data, ld.reshape(-1), out.reshape(-1))
         return out
+
+
+def _at(v, idx):
+    """v[idx] for a per-element constant, v itself for a scalar (one material)."""
+    return v if np.ndim(v) == 0 else v[idx]
 
 
 def _relabel_scatter(topo: Topology):
@@ -458,15 +483,15 @@ def _voxel_update(st: BatchState, loads: np.ndarray, dt: float,
         ci = np.flatnonzero(pen >= 0.0)
         if ci.size:
             sc = st.static[ci]
-            Nf = c.k_floor * pen[ci]
+            Nf = _at(c.k_floor, ci) * pen[ci]
             vxc, vyc = v[0, ci], v[1, ci]
-            Fz[ci] += Nf - env.zeta_collision * c.cM * v[2, ci]
+            Fz[ci] += Nf - env.zeta_collision * _at(c.cM, ci) * v[2, ci]
             fxc, fyc = Fx[ci], Fy[ci]
-            mu_s_N = env.mu_static * Nf
+            mu_s_N = _at(st.mu_s, ci) * Nf
             breakout = sc & (fxc * fxc + fyc * fyc > mu_s_N * mu_s_N)
             vh = np.sqrt(vxc * vxc + vyc * vyc)
             with np.errstate(divide="ignore", invalid="ignore"):
-                fk = np.where(~sc & (vh > 0), env.mu_kinetic * Nf / vh, 0.0)
+                fk = np.where(~sc & (vh > 0), _at(st.mu_k, ci) * Nf / vh, 0.0)
             ffx = -fk * vxc
             ffy = -fk * vyc
             Fx[ci] = fxc + ffx
@@ -480,7 +505,7 @@ def _voxel_update(st: BatchState, loads: np.ndarray, dt: float,
     if ci is not None and ci.size:
         # work-energy stop test with the friction force only
         pxc, pyc = p[0, ci], p[1, ci]
-        sc |= 0.5 * minv * (pxc * pxc + pyc * pyc) + ffx * dxyz[0, ci] + ffy * dxyz[1, ci] <= 0.0
+        sc |= 0.5 * _at(minv, ci) * (pxc * pxc + pyc * pyc) + ffx * dxyz[0, ci] + ffy * dxyz[1, ci] <= 0.0
         z = ci[sc]
         p[0, z] = 0.0
         p[1, z] = 0.0
@@ -589,7 +614,7 @@ class NumpyStepper:
         self.n_settle = env.settle_steps
         self.total = env.settle_steps + env.eval_steps
         from pipeline.sim.collisions import Collider
-        self.collider = Collider(st) if env.collisions else None
+        self.collider = Collider(st) if env.collisions or topo.interacting else None
         self.external_force = external_force
         use_extra = self.collider is not None or env.drag.enabled or external_force is not None
         self.extra = np.zeros((3, topo.n_voxels)) if use_extra else None

@@ -40,16 +40,18 @@ def make_stepper(topo, env: Environment, external_force=None, backend: str = "nu
 
 def run_batch(designs: list[Design], env: Environment, record: float | None = None,
               observer=None, external_force: np.ndarray | None = None,
-              backend: str | None = None, threads: int | None = None) -> list[SimResult]:
+              backend: str | None = None, threads: int | None = None,
+              topo=None) -> list[SimResult]:
     """Simulate designs together for settle + evaluation steps (S5.2).
 
     ``observer(k, state)`` is called before step k (and once after the last
     step with k = total) and may read or set the state (``x``, ``p``, ``q``,
     ``h``, ``s``, ``static``; tests use it to set initial velocities).
     ``external_force`` (3, N) is a constant world-frame force per voxel
-    (F_ext of the voxel update; the friction checks use it)."""
+    (F_ext of the voxel update; the friction checks use it). ``topo``: a
+    prebuilt topology of the designs (a scene, :mod:`pipeline.sim.scene`)."""
     choice = resolve(backend, threads)
-    topo = build_topology(designs)
+    topo = build_topology(designs) if topo is None else topo
     stepper, st = make_stepper(topo, env, external_force, choice.backend, choice.threads)
     dt = env.time_step
     n_settle, n_eval = env.settle_steps, env.eval_steps

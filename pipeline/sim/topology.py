@@ -35,6 +35,11 @@ class Topology:
     pos: np.ndarray            # (L,) Pos voxel per link
     axis_slices: tuple[slice, slice, slice]
     link_design: np.ndarray    # (L,) design index per link
+    # scenes (pipeline.sim.scene): per-design materials (None: the
+    # environment's for all) and contacts between different designs
+    materials: tuple | None = None              # scene.Material per material index
+    material_of_design: np.ndarray | None = None  # (B,) material index per design
+    interacting: bool = False                   # designs collide with each other
 
 
 def build_topology(designs: list[Design]) -> Topology:
