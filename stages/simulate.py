@@ -4,6 +4,12 @@ Several design files in one call are simulated as one batch; one JSON object
 per design is printed per line, in input order. A file that fails to load
 prints an object with ``"error"`` and ``"stable": false`` and the rest are
 still simulated; the exit status is then 1.
+
+A scene file (``*.scene.json``, docs/scenes.md) is simulated on its own,
+all its bodies and objects together (thesis S10); it prints one object per
+body and per object (``id``, ``kind``, ``mass``, ``com_start``, ``com_end``,
+``displacement``, ``stable``, ...; a debris lattice one per particle),
+and ``--trajectory`` writes one file per scene holding every component.
 """
 
 from __future__ import annotations
@@ -22,7 +28,7 @@ from pipeline.sim import load_environment, simulate
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="simulate design files (batched) and print JSON results",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("designs", nargs="+", type=Path, help="*.design.json files")
+    p.add_argument("designs", nargs="+", type=Path, help="*.design.json or *.scene.json files")
     p.add_argument("--env", default="water", help="land | water | ENV.yaml/json (default water)")
     p.add_argument("--seconds", type=float, default=None, help="evaluation time (s)")
     p.add_argument("--settle", type=float, default=None, help="settle time (s)")
@@ -48,10 +54,35 @@ def _traj_path(template: Path, design_id: str, n: int) -> Path:
     return output_path(template, f"{design_id}.trajectory.npz")
 
 
+def _scene_lines(path: Path, args: argparse.Namespace, env, n: int) -> tuple[list[dict], bool]:
+    """Simulate one scene file; its output lines and whether it loaded."""
+    from pipeline.sim.scene import SceneError, load_scene, save_scene_trajectory, simulate_scene
+    try:
+        scene = load_scene(path)
+    except SceneError as exc:
+        return [{"file": str(path), "stable": False, "error": str(exc)}], False
+    rate = args.trajectory_rate if args.trajectory else None
+    res = simulate_scene(scene, env, seconds=args.seconds, settle=args.settle, record=rate)
+    lines = [{"file": str(path), "scene": scene.id, **r.to_dict()} for r in res]
+    if args.trajectory:
+        tp = _traj_path(args.trajectory, scene.id, n)
+        save_scene_trajectory(tp, res)
+        for line in lines:
+            line["trajectory"] = str(tp)
+    return lines, True
+
+
 def main(args: argparse.Namespace) -> int:
+    from pipeline.sim.scene import is_scene_file
     env = load_environment(args.env)
     designs, slots, errors = [], [], {}
+    scenes: dict[int, list[dict]] = {}
     for i, path in enumerate(args.designs):
+        if is_scene_file(path):
+            scenes[i], ok = _scene_lines(path, args, env, len(args.designs))
+            if not ok:
+                errors[i] = scenes[i][0]["error"]
+            continue
         try:
             designs.append(load_design(path))
             slots.append(i)
@@ -61,6 +92,10 @@ def main(args: argparse.Namespace) -> int:
     results = simulate(designs, env, seconds=args.seconds, settle=args.settle, record=rate) if designs else []
     by_slot = dict(zip(slots, results))
     for i, path in enumerate(args.designs):
+        if i in scenes:
+            for line in scenes[i]:
+                print(json.dumps(line))
+            continue
         if i in errors:
             print(json.dumps({"file": str(path), "stable": False, "error": errors[i]}))
             continue

@@ -416,3 +416,20 @@ def simulate_scene(scene: Scene, env=None, *, seconds: float | None = None, sett
     vol = env.voxel_size ** 3
     return [ComponentResult(c.id, c.kind, c.design.n_voxels * vol * c.material.resolve(env)[1], r)
             for c, r in zip(scene.components, results)]
+
+
+def save_scene_trajectory(path, results: list[ComponentResult]) -> None:
+    """One ``.npz`` for the whole scene: ``t`` (T,), ``pos`` (T, N, 3) of
+    every voxel (components in scene order, each in body order), ``com``
+    (T, C, 3) per component, ``ids`` and ``kinds`` (C,), ``voxel_offsets``
+    (C+1,): component c's voxels are ``pos[:, voxel_offsets[c]:voxel_offsets[c+1]]``."""
+    from pipeline.io import atomic_path
+    trs = [r.result.trajectory for r in results]
+    if any(t is None for t in trs):
+        raise ValueError("save_scene_trajectory: the scene was simulated without record=")
+    n = [t.pos.shape[1] for t in trs]
+    with atomic_path(path, suffix=".npz") as tmp:
+        np.savez_compressed(tmp, t=trs[0].t, pos=np.concatenate([t.pos for t in trs], axis=1).astype(np.float32),
+                            com=np.stack([t.com for t in trs], axis=1),
+                            ids=np.array([r.id for r in results]), kinds=np.array([r.kind for r in results]),
+                            voxel_offsets=np.concatenate([[0], np.cumsum(n)]).astype(np.int64))
