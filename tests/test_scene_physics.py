@@ -10,12 +10,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pipeline.sim.backend import numba_available
 from pipeline.sim.environment import load_environment
 from pipeline.sim.scene import FORMAT, scene_from_dict, simulate_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 BAR = str(ROOT / "examples/designs/bar422-wave.design.json")
-BACKENDS = ["numpy"]
+BACKENDS = ["numpy", pytest.param("numba", marks=pytest.mark.skipif(
+    not numba_available(), reason="numba is not installed"))]
 
 
 def _scene(objects, bodies=()):

@@ -162,6 +162,30 @@ class NumbaState:
         self.flg[K.F_NSETTLE], self.flg[K.F_TOTAL], self.flg[K.F_CHECK] = env.settle_steps, self.total, CHECK_EVERY
         self.sample_at = np.zeros(max(self.total, 1), np.bool_)
         self.groups = balanced_groups(np.diff(topo.offsets), threads)
+        self.scene = self._scene_stepper(topo, env, dt, external_force)
+
+    def _scene_stepper(self, topo: Topology, env: Environment, dt: float, external_force):
+        """Scenes (docs/scenes.md): a parameter vector per material and, when
+        components touch each other, the step-by-step driver of
+        :mod:`pipeline.sim.numba_scene`; None for a population batch."""
+        from pipeline.sim.scene import design_materials
+        mats = design_materials(topo, env)
+        if mats is None and not topo.interacting:
+            return None
+        from pipeline.sim.numba_scene import SceneStepper
+        if mats is None:
+            prm_of, design_mat = [self.prm], np.zeros(topo.n_designs, np.int64)
+        else:
+            E, rho, mus, muk = mats
+            table, design_mat = np.unique(np.stack([E, rho, mus, muk], 1), axis=0, return_inverse=True)
+            prm_of = []
+            for e, r, ms, mk in table:
+                prm = pack_params(Constants(env, float(e), float(r)), env, dt)
+                prm[K.P_MUS], prm[K.P_MUK] = ms, mk
+                prm_of.append(prm)
+            dv = topo.design_of
+            self.c = Constants(env, E[dv], rho[dv])    # per voxel, as the NumPy engine's
+        return SceneStepper(self, prm_of, np.asarray(design_mat, np.int64).ravel(), self.c, external_force)
 
     # ------------------------------------------------------------------
     def set_samples(self, steps) -> None:
@@ -169,8 +193,9 @@ class NumbaState:
         for k in steps:
             self.sample_at[k] = True
 
-    def _run(self, designs: np.ndarray, k0: int, k1: int) -> None:
-        K.advance(designs, k0, k1, self.flg, self.prm, self.sample_at, self.voff, self.loff,
+    def _run(self, designs: np.ndarray, k0: int, k1: int, prm: np.ndarray | None = None) -> None:
+        K.advance(designs, k0, k1, self.flg, self.prm if prm is None else prm, self.sample_at,
+                  self.voff, self.loff,
                   self.x, self.p, self.q, self.h, self.s, self.hs, self.static, self.hold, self.pos0,
                   self.act, self.cos_ph, self.sin_ph, self.drag_A, self.drag_B, self.ext,
                   self.slot, self.lneg, self.lpos, self.laxis, self.large, self.t1p, self.Zp,
@@ -182,12 +207,17 @@ class NumbaState:
         """Steps k0 .. k1 - 1 of every design."""
         if k1 <= k0:
             return
+        if self.scene is not None:     # components interact: one thread, step by step
+            self.scene.advance(k0, k1)
+            return
         if len(self.groups) == 1:
             self._run(self.groups[0], k0, k1)
             return
         futs = [_pool(len(self.groups)).submit(self._run, g, k0, k1) for g in self.groups]
         for f in futs:
             f.result()
+
+    run_designs = _run
 
     @property
     def contact_hits(self) -> np.ndarray:
