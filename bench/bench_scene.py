@@ -3,8 +3,9 @@
 of 2x2x1 debris particles (spacing 3), against the same five designs alone.
 
 Designs: bench_sim.population(5) (seeded 8x8x7 blobs of 200-300 voxels),
-placed at the centre and around it inside the debris field; debris
-particles that would overlap a design are left out (docs/scenes.md).
+placed by pipeline.tasks.scenes.collective_scene on a 3x3 grid of slots
+over the debris field; debris particles that would overlap a design are
+left out (docs/scenes.md).
 Water preset, collisions on. Three cases per backend:
 
 ``batch``   the five designs as a population batch (no contacts between
@@ -41,17 +42,14 @@ from bench_sim import population  # noqa: E402
 from pipeline.sim import load_environment  # noqa: E402
 from pipeline.sim.run import make_stepper  # noqa: E402
 from pipeline.sim.topology import build_topology  # noqa: E402
-from pipeline.sim.scene import FORMAT, scene_from_dict, scene_topology  # noqa: E402
-
-#: lattice cells of each design's [0, 0, 0] corner (the field spans -20 .. 24)
-PLACES = [(-4, -4, 0), (-18, -18, 0), (10, -18, 0), (-18, 10, 0), (10, 10, 0)]
-DEBRIS = {"id": "field", "debris": {"shape": [2, 2, 1], "grid": [15, 15], "spacing": 3},
-          "offset": [-20, -20, 0]}
-
+from pipeline.sim.scene import scene_from_dict, scene_topology  # noqa: E402
+from pipeline.tasks.scenes import collective_scene  # noqa: E402
 
 def scene(designs, debris: bool):
-    bodies = [{"id": d.id, "design": d.to_dict(), "offset": list(o)} for d, o in zip(designs, PLACES)]
-    return scene_from_dict({"format": FORMAT, "bodies": bodies, "objects": [DEBRIS] if debris else []})
+    doc = collective_scene(designs)               # the S10.4 layout (pipeline.tasks.scenes)
+    if not debris:
+        doc["objects"] = []
+    return scene_from_dict(doc)
 
 
 def measure(topo, env, backend: str, steps: int, repeats: int) -> tuple[float, float]:
