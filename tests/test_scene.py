@@ -130,3 +130,31 @@ def test_grid_broad_phase_matches_all_pairs():
     d2 = ((x[:, cand, None] - x[:, None, cand]) ** 2).sum(0)
     a, b = np.nonzero(np.triu((d2 < 6.25) & (comp[cand][:, None] != comp[cand][None, :]), 1))
     assert list(zip(gi, gj)) == sorted(zip(cand[a], cand[b]))
+
+
+def test_rotation_turns_cells_counter_clockwise_and_moves_fixed_cells():
+    body = np.zeros((3, 2, 1), int)
+    body[:, 0, 0] = 1
+    body[2, 1, 0] = 2                     # an L: the contractile cell at (2, 1)
+    d = make_design(body, id="ell")
+    doc = d.to_dict()
+    doc["fixed"] = [[0, 0, 0]]
+    sc = scene_from_dict({"format": FORMAT, "bodies": [{"design": doc, "rotation": 90}]})
+    r = sc.components[0].design
+    # (x, y) -> (-y, x) then shifted back into the lattice: (x, y) -> (Y - 1 - y, x)
+    assert r.shape == (2, 3, 1)
+    assert r.body[0, 2, 0] == 2 and r.body[1, 0, 0] == 1 and r.body[0, 0, 0] == 0
+    assert r.fixed == [(1, 0, 0)]
+
+
+def test_inline_design_error_names_scene_key():
+    with pytest.raises(SceneError) as e:
+        scene_from_dict({"format": FORMAT, "bodies": [{"design": {"format": "xenoloop.design/1", "id": "x",
+                                                                  "body": [[[7]]], "phase": [[[0]]]}}]},
+                        source="s.scene.json")
+    assert str(e.value).startswith("s.scene.json: key 'bodies[0].design.body'")
+
+
+def test_scene_id_must_be_safe():
+    with pytest.raises(SceneError, match="key 'id'"):
+        scene_from_dict({"format": FORMAT, "id": "../x", "objects": [{"id": "o", "shape": [1, 1, 1]}]})

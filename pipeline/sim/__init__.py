@@ -7,12 +7,18 @@ Public API::
     results = simulate(designs, load_environment("water"))
 
 ``simulate`` takes many designs at once and returns one :class:`SimResult`
-per design, in input order.
+per design, in input order. Scenes (several bodies and free objects in one
+environment, thesis S10; docs/scenes.md)::
+
+    from pipeline.sim import load_scene, simulate_scene
+    results = simulate_scene(load_scene("push.scene.json"), "water")
 """
 
 from pipeline.sim.environment import (Drag, Environment, EnvironmentError_, LAND, PRESETS, WATER,
                                       load_environment, environment_from_dict)
 from pipeline.sim.api import SimResult, Trajectory, simulate
+from pipeline.sim.scene import Scene, SceneError, load_scene, simulate_scene
 
 __all__ = ["Drag", "Environment", "EnvironmentError_", "LAND", "PRESETS", "WATER",
-           "load_environment", "environment_from_dict", "SimResult", "Trajectory", "simulate"]
+           "load_environment", "environment_from_dict", "SimResult", "Trajectory", "simulate",
+           "Scene", "SceneError", "load_scene", "simulate_scene"]

@@ -146,7 +146,12 @@ def _rotate(d: Design, rotation: int) -> Design:
         return d
     body = np.rot90(d.body, k, axes=(0, 1)).copy()
     phase = np.rot90(d.phase, k, axes=(0, 1)).copy()
-    return d.with_body(body, phase)
+    out = d.with_body(body, phase)
+    if d.fixed:                          # clamped cells move with the body
+        cell = np.arange(d.body.size).reshape(d.body.shape)
+        where = np.rot90(cell, k, axes=(0, 1))
+        out.fixed = [tuple(int(v) for v in np.argwhere(where == cell[c])[0]) for c in d.fixed]
+    return out
 
 
 def _box(cid: str, shape: tuple[int, ...]) -> Design:
@@ -162,16 +167,19 @@ def _body(entry: Any, k: int, base: Path, src) -> Component:
     if "design" not in entry:
         raise SceneError(src, f"{key}.design", "missing (a design file path or an inline design)")
     spec = entry["design"]
-    try:
-        if isinstance(spec, str):
-            path = Path(spec) if os.path.isabs(spec) else base / spec
+    if isinstance(spec, str):
+        path = Path(spec) if os.path.isabs(spec) else base / spec
+        try:
             design = load_design(path)
-        elif isinstance(spec, dict):
-            design = design_from_dict(spec, source=f"{src}: {key}.design")
-        else:
-            raise SceneError(src, f"{key}.design", f"must be a path or a {DESIGN_FORMAT} object, got {spec!r}")
-    except DesignError as exc:
-        raise SceneError(src, f"{key}.design", str(exc)) from None
+        except DesignError as exc:       # names the design file and its field
+            raise SceneError(src, f"{key}.design", str(exc)) from None
+    elif isinstance(spec, dict):
+        try:
+            design = design_from_dict(spec)
+        except DesignError as exc:
+            raise SceneError(src, f"{key}.design.{exc.field}", exc.problem) from None
+    else:
+        raise SceneError(src, f"{key}.design", f"must be a path or a {DESIGN_FORMAT} object, got {spec!r}")
     cid = entry.get("id", design.id)
     try:
         validate_design_id(cid)
@@ -269,6 +277,11 @@ def scene_from_dict(data: Any, source: str | os.PathLike | None = None,
         if c.id in seen:
             raise SceneError(src, "id", f"id {c.id!r} is used twice")
         seen[c.id] = 1
+    if "id" in data:                     # names the trajectory file
+        try:
+            validate_design_id(data["id"])
+        except DesignError as exc:
+            raise SceneError(src, "id", exc.problem) from None
     sid = data.get("id", Path(src).name.removesuffix(SCENE_SUFFIX) if src else "scene")
     return Scene(id=str(sid), components=comps, source=src)
 
