@@ -115,3 +115,29 @@ def test_body_pushes_object_and_not_without_actuation(backend):
     assert on["box"].result.com_end[0] < on["box"].result.com_start[0]     # pushed along -x
     assert off["box"].result.displacement < 1e-6 * L
     assert off["bot"].result.displacement < 1e-6 * L
+
+
+def test_design_as_one_body_scene_gives_the_design_results():
+    from pipeline.design import load_design
+    from pipeline.sim.run import run_batch
+    from pipeline.sim.scene import scene_of_design
+    d = load_design(BAR)
+    env = load_environment("water").with_(settle_time=0.2, eval_time=1.0)
+    (alone,) = run_batch([d], env, backend="numpy")
+    (sc,) = simulate_scene(scene_of_design(d), env, backend="numpy")
+    assert sc.result.com_end == alone.com_end and sc.result.displacement == alone.displacement
+
+
+def test_contacts_do_not_depend_on_when_the_list_is_rebuilt(monkeypatch):
+    """The 0.5 L rebuild rule is a broad phase only: rebuilding the list of
+    pairs between components at every step gives the same doubles."""
+    from pipeline.sim import contacts
+    sc = _scene([{"id": "box", "shape": [2, 2, 1], "offset": [-3, 0, 0], "density": 6e5, "E": 3e6}],
+                [{"id": "bot", "design": BAR, "offset": [0, 0, 0]}])
+    env = load_environment("water").with_(settle_time=0.1, eval_time=4.0)
+    ref = simulate_scene(sc, env, backend="numpy", record=10.0)
+    monkeypatch.setattr(contacts, "REBUILD_MOVE", 0.0)
+    every = simulate_scene(sc, env, backend="numpy", record=10.0)
+    assert ref[1].result.displacement > 0.1 * env.voxel_size          # they touched
+    for a, b in zip(ref, every):
+        assert np.array_equal(a.result.trajectory.pos, b.result.trajectory.pos)
