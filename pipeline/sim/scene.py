@@ -188,7 +188,8 @@ def _body(entry: Any, k: int, base: Path, src) -> Component:
     offset = _int_vec(entry.get("offset", [0, 0, 0]), 3, src, f"{key}.offset")
     rot = entry.get("rotation", 0)
     if isinstance(rot, bool) or rot not in ROTATIONS:
-        raise SceneError(src, f"{key}.rotation", f"must be one of {list(ROTATIONS)} (degrees about z), got {rot!r}")
+        raise SceneError(src, f"{key}.rotation",
+                         f"must be one of {list(ROTATIONS)} (degrees about z), got {rot!r}")
     design = _rotate(design, int(rot))
     design.id = cid
     return Component(cid, "body", design, offset)  # type: ignore[arg-type]
@@ -311,7 +312,8 @@ def load_scene(path: str | os.PathLike) -> Scene:
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise SceneError(p, "<json>", f"invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
+        raise SceneError(p, "<json>",
+                         f"invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
     return scene_from_dict(data, source=p)
 
 
@@ -442,7 +444,8 @@ def save_scene_trajectory(path, results: list[ComponentResult]) -> None:
         raise ValueError("save_scene_trajectory: the scene was simulated without record=")
     n = [t.pos.shape[1] for t in trs]
     with atomic_path(path, suffix=".npz") as tmp:
-        np.savez_compressed(tmp, t=trs[0].t, pos=np.concatenate([t.pos for t in trs], axis=1).astype(np.float32),
+        pos = np.concatenate([t.pos for t in trs], axis=1).astype(np.float32)
+        np.savez_compressed(tmp, t=trs[0].t, pos=pos,
                             com=np.stack([t.com for t in trs], axis=1),
                             ids=np.array([r.id for r in results]), kinds=np.array([r.kind for r in results]),
                             voxel_offsets=np.concatenate([[0], np.cumsum(n)]).astype(np.int64))
