@@ -93,7 +93,7 @@ def main() -> int:
             make_video(video, args.frames, args.fps, args.seed)
             gen = time.perf_counter() - t0
             track = [*pin, sys.executable, "-c",
-                     f"import cv2, sys; cv2.setNumThreads({args.cores}); from pipeline.cli import main; "
+                     f"import cv2, sys; cv2.setNumThreads({args.cores}); from stages.cli import main; "
                      "sys.exit(main(sys.argv[1:]))",
                      "track", str(video), "--out", str(work / f"tracks_{fmt}"), "--no-progress"]
             decode = [*pin, sys.executable, "-c", DECODE_ONLY, str(video), str(args.cores)]

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from pipeline.cli import main as cli_main
+from stages.cli import main as cli_main
 from pipeline.lattice import is_face_connected
 from stages.algorithm_check import (PAPER, afpo_search, bootstrap_interval, enumerate_designs,
                                     pattern_phases, pgpe_search, run_check, step_values)

@@ -302,7 +302,7 @@ def test_cycle2_with_shipped_lab_data_differs_and_logs_each_constraint(tmp_path,
 
     import yaml
 
-    from pipeline.cli import main
+    from stages.cli import main
 
     bf = tmp_path / "build_filter.csv"
     bf.write_text("id,run,rank,B1,B2,B3,failed,reason,error\n"

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.cli import main as cli
+from stages.cli import main as cli
 from pipeline.design import CONTRACTILE as C, PASSIVE as P, load_design, make_design
 from pipeline.filters.build_filter import (BuildFilterConfig, axis_gaps, b1_contiguous_tissue,
                                            b2_stable_geometry, b3_mostly_passive, box_narrow_cells,

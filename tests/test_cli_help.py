@@ -9,7 +9,7 @@ import sys
 import pytest
 
 import pipeline
-from pipeline.cli import COMMANDS, build_parser, main, plain_text
+from stages.cli import COMMANDS, build_parser, main, plain_text
 
 MARKUP = re.compile(r"``|:(?:func|mod|class|meth|attr|ref):`|(?<![\w`])`[^`\s][^`]*`")
 
@@ -28,7 +28,7 @@ def test_version_flag_prints_the_package_version(capsys):
 
 
 def test_version_from_the_console_entry_point():
-    r = subprocess.run([sys.executable, "-m", "pipeline", "--version"], capture_output=True, text=True,
+    r = subprocess.run([sys.executable, "-m", "stages", "--version"], capture_output=True, text=True,
                        timeout=60)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == f"xenoloop {pipeline.__version__}"
@@ -62,3 +62,10 @@ def test_plain_text_keeps_words_and_layout():
            "Writes ``DIR/x.csv`` (see `lab_data/README.md`)::\n\n    {\"a\": 1}\n")
     assert plain_text(doc) == ("Rules: pipeline.filters.build_filter and pipeline.io.output_path.\n"
                                "Writes DIR/x.csv (see lab_data/README.md):\n\n    {\"a\": 1}\n")
+
+
+def test_python_m_pipeline_points_to_the_command():
+    """The library has no dispatcher; ``python -m pipeline`` says where it is."""
+    r = subprocess.run([sys.executable, "-m", "pipeline", "--version"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and r.stdout == ""
+    assert "python -m stages" in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.cli import main
+from stages.cli import main
 
 ROOT = Path(__file__).parents[1]
 BAR = ROOT / "examples/designs/bar422-wave.design.json"
@@ -76,7 +76,7 @@ def test_env_file_and_bad_env_value(capsys, tmp_path):
 
 
 def test_console_script_runs():
-    p = subprocess.run([sys.executable, "-m", "pipeline", "simulate", str(BAR), "--seconds", "0.1",
+    p = subprocess.run([sys.executable, "-m", "stages", "simulate", str(BAR), "--seconds", "0.1",
                         "--settle", "0.05"], capture_output=True, text=True, check=True)
     assert json.loads(p.stdout)["id"] == "bar422-wave"
 

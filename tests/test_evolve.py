@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline.cli import main as cli_main
+from stages.cli import main as cli_main
 from pipeline.design import load_design
 from pipeline.encoding.genotype import genotype_from_dict
 from pipeline.evolve.config import (ConfigError, GeneratorConfig, apply_constraints,

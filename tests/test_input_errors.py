@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.cli import main
+from stages.cli import main
 
 ROOT = Path(__file__).parents[1]
 BLOB = ROOT / "examples/designs/blob-example.design.json"

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline.cli import main
+from stages.cli import main
 from pipeline.design import load_design
 from pipeline.labdata.loader import LabFileError, load_cycle, organism_folders
 from pipeline.virtual_lab.images import fluorescence_picture

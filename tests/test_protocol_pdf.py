@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline.cli import main as cli
+from stages.cli import main as cli
 from pipeline.design import make_design
 from pipeline.protocol.imaging_plan import LAB_DATA_FORMAT, TRACK_COLUMNS
 

@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from pipeline.cli import main as cli
+from stages.cli import main as cli
 from pipeline.design import CONTRACTILE as C, PASSIVE as P, make_design
 from pipeline.filters.robustness import (RobustnessConfig, evaluate_robustness, noisy_copies,
                                          noisy_phase, parse_sigma)

@@ -206,7 +206,7 @@ def test_threads_default_to_the_cpus_this_process_may_use(monkeypatch):
 
 
 def test_cli_backend_flag_reaches_the_simulator(tmp_path, capsys):
-    from pipeline.cli import main
+    from stages.cli import main
     d = blobs(1)[0]
     path = tmp_path / "b.design.json"
     d.save(path)

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import yaml
 
-from pipeline.cli import main
+from stages.cli import main
 from pipeline.labdata.loader import LabFileError, load_cycle
 from pipeline.tracking.output import read_error
 from pipeline.tracking.tracker import track_video

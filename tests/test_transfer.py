@@ -137,7 +137,7 @@ def test_track_pixels_need_a_scale(tmp_path):
 
 
 def test_transfer_scores_the_rest_and_reports_bad_files(lab, tmp_path):
-    from pipeline.cli import main
+    from stages.cli import main
 
     out = tmp_path / "out"
     rc = main(["transfer", str(lab), "--designs", str(ROOT / "examples/designs"), "--out", str(out),
@@ -177,7 +177,7 @@ def test_transfer_scores_the_rest_and_reports_bad_files(lab, tmp_path):
 
 
 def test_score_structure_command_ranks_candidates(tmp_path, capsys):
-    from pipeline.cli import main
+    from stages.cli import main
 
     blob = load_design(BLOB)
     img, truth = fluorescence_picture(blob.body, np.random.default_rng(11))
@@ -202,7 +202,7 @@ def test_score_structure_command_ranks_candidates(tmp_path, capsys):
 
 
 def test_virtual_lab_and_full_transfer_with_simulation(tmp_path):
-    from pipeline.cli import main
+    from stages.cli import main
 
     lab = tmp_path / "lab_data/cycle1"
     assert main(["virtual-lab", str(BLOB), "--out", str(lab), "--organisms", "2", "--seed", "5", "--images", "1",
@@ -270,7 +270,7 @@ def test_built_wrong_organism_matches_the_wrong_build_better(tmp_path):
 
 
 def test_transfer_is_deterministic(lab, tmp_path):
-    from pipeline.cli import main
+    from stages.cli import main
 
     cfg = json.loads(json.dumps(QUICK))
     cfg["transfer"]["pose_grid"] = {"step": 30}
@@ -391,7 +391,7 @@ def test_reads_the_protocol_stage_templates_once_filled(tmp_path):
 
 
 def test_score_structure_pose_grid_presets_and_mirror_flag(tmp_path, capsys):
-    from pipeline.cli import main
+    from stages.cli import main
 
     blob = load_design(BLOB)
     img, truth = fluorescence_picture(blob.body, np.random.default_rng(11))

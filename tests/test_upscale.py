@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from pipeline.cli import main as cli_main
+from stages.cli import main as cli_main
 from pipeline.design import load_design, make_design
 from pipeline.encoding.genotype import CPPNEncoding, design_from_genotype
 from pipeline.sim import load_environment, simulate

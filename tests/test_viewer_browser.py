@@ -187,7 +187,7 @@ def test_on_demand_simulation_replays_upright_and_inverted(app):
 
 def test_prepare_writes_replays_the_catalog_finds(tmp_path):
     pytest.importorskip("pipeline.sim.engine")
-    from pipeline.cli import main
+    from stages.cli import main
 
     root = write_sample_results(tmp_path / "results", lab=False)
     out = root / "cycle1" / "viewer" / "trajectories"
@@ -218,7 +218,7 @@ def test_cli_prints_url_serves_and_stops_on_ctrl_c(tmp_path):
     import sys
 
     root = write_sample_results(tmp_path / "results", lab=False)
-    proc = subprocess.Popen([sys.executable, "-m", "pipeline", "view", str(root), "--port", "0"],
+    proc = subprocess.Popen([sys.executable, "-m", "stages", "view", str(root), "--port", "0"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         url = None

@@ -350,7 +350,7 @@ def test_catalog_errors_for_missing_or_empty_dirs_and_design_file_lists(tmp_path
 
 
 def test_cli_check_and_errors(tmp_path, capsys):
-    from pipeline.cli import main
+    from stages.cli import main
 
     root = write_sample_results(tmp_path / "r")
     assert main(["view", str(root), "--check"]) == 0

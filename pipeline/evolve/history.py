@@ -10,6 +10,14 @@ from typing import Sequence
 
 from pipeline.io import atomic_path, write_csv_atomic
 
+
+def champion_id(cycle: int, run: int) -> str:
+    """The id of run ``run``'s champion in cycle ``cycle`` (thesis S5.1: one
+    champion per independent run), e.g. ``c1-r007``; shared by the AFPO and
+    the PGPE runs, so it lives with their common outputs."""
+    return f"c{cycle}-r{run:03d}"
+
+
 COLUMNS = ["generation", "best_performance", "median_performance", "champion_performance",
            "champion_id", "evaluations", "evaluations_generation", "invalid", "unstable",
            "n_fronts", "front_sizes", "mean_age", "wall_seconds", "sim_seconds", "evals_per_second"]

@@ -37,7 +37,7 @@ from pipeline.encoding.phases import random_phases
 from pipeline.evolve import pgpe
 from pipeline.evolve.checkpoint import read_checked
 from pipeline.evolve.config import ConfigError, GeneratorConfig
-from pipeline.evolve.history import history_row, plot_fitness, write_history
+from pipeline.evolve.history import champion_id, history_row, plot_fitness, write_history
 from pipeline.io import write_json_atomic
 from pipeline.lattice import largest_component
 from pipeline.sim import Environment, load_environment, simulate
@@ -164,8 +164,6 @@ def run_pgpe(cfg: GeneratorConfig, run: int, out: str | Path, env: Environment |
 def _write_outputs(out: Path, cfg: GeneratorConfig, run: int, seed: int, state: pgpe.State, history: list[dict],
                    phase: np.ndarray, env: Environment, restart_every: int | None,
                    provenance_extra: dict | None) -> Design:
-    from pipeline.evolve.run import champion_id
-
     prov = {"cycle": cfg.cycle, "run": run, "seed": seed, "generation": state.meta["best_generation"],
             "fitness": state.best_fitness, "stage": "generator", "algorithm": "pgpe",
             "restart_every": restart_every, "environment": env.name, "generations": state.generation,

@@ -23,7 +23,7 @@ from pipeline.encoding.genotype import (CPPNEncoding, Genotype, Validity, design
                                         genotype_from_dict)
 from pipeline.evolve import afpo, checkpoint
 from pipeline.evolve.config import ConfigError, GeneratorConfig
-from pipeline.evolve.history import history_row, plot_fitness, write_history
+from pipeline.evolve.history import champion_id, history_row, plot_fitness, write_history
 from pipeline.filters.build_filter import check_conditionals
 from pipeline.sim import Environment, load_environment, simulate
 
@@ -227,10 +227,6 @@ def load_warm_start(paths: Sequence[str | Path], cfg: GeneratorConfig) -> list[G
                                            f"match generator.lattice {list(cfg.lattice)} / {cfg.phase_mode}")
         out.append(g)
     return out
-
-
-def champion_id(cycle: int, run: int) -> str:
-    return f"c{cycle}-r{run:03d}"
 
 
 def write_outputs(out: Path, cfg: GeneratorConfig, run: int, enc: CPPNEncoding, state: afpo.State,

@@ -1,7 +1,10 @@
-"""The ``xenoloop`` command: one sub-command per stage (DESIGN.md).
+"""The ``xenoloop`` command: one sub-command per stage of the loop (thesis
+Fig. 7.1); also ``python -m stages``.
 
 Each stage module in ``stages/`` exposes ``register(subparsers)``, which adds
-its sub-command and sets ``func`` to a callable ``(args) -> int``.
+its sub-command and sets ``func`` to a callable ``(args) -> int``. The
+dispatcher lives with the stages, not in ``pipeline/``, so that the library
+never imports the application (``tests/test_architecture.py`` checks it).
 """
 
 from __future__ import annotations
