@@ -157,7 +157,7 @@ def _silico(disp_up, disp_down, unstable=()):
 
 
 def test_unstable_silico_pairs_are_excluded_not_scored_as_zero():
-    from stages.transfer import TransferConfig, behaviour_stats
+    from pipeline.transfer import TransferConfig, behaviour_stats
 
     up = [100.0 + i for i in range(10)]
     down = [10.0 + 2 * i for i in range(10)]
@@ -178,7 +178,7 @@ def test_unstable_silico_pairs_are_excluded_not_scored_as_zero():
 
 
 def test_all_stable_silico_runs_exclude_nothing():
-    from stages.transfer import TransferConfig, behaviour_stats
+    from pipeline.transfer import TransferConfig, behaviour_stats
 
     st, _ = behaviour_stats("blob-example", [], _silico([5.0, 6.0, 7.0], [1.0, 2.0, 3.5]), TransferConfig())
     t3 = st["tests"][2]

@@ -254,7 +254,7 @@ def test_s9_statistics_from_videos_equal_those_from_true_tracks(lab, tmp_path, s
     """S9.1: per-track headings and directions, per-organism directions and
     the upright-vs-inverted displacement test agree (p within 10 %)."""
     from pipeline.behaviour.tracks import direction4, mean_heading, summarise, wrap_deg
-    from stages.transfer import TransferConfig, behaviour_stats
+    from pipeline.transfer import TransferConfig, behaviour_stats
 
     tc = TransferConfig(smooth_sigma_s=sigma_s)
     vid = load_cycle(lab)

@@ -39,7 +39,7 @@ F1    unbuildable_share          >     0.50       generator.build_constraints = 
                                                                                     generator)
 ====  =========================  ====  =========  ================================  ===========================
 
-Metrics (computed by ``stages/transfer.py``):
+Metrics (computed by :mod:`pipeline.transfer.evidence`):
 
 ``contact_gap``                vivo floor-contact fraction (metadata
                                ``contact_fraction``; 1.0 assumed from S6's

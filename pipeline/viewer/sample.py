@@ -109,7 +109,7 @@ def write_sample_results(root: str | Path, broken: bool = True, lab: bool = True
         write_csv_atomic(track, ["t", "x_um", "y_um"], [[f"{x:g}", f"{30 * x:.1f}", f"{8 * x:.1f}"] for x in t])
         write_csv_atomic(trx / "behaviour.csv", ["organism", "design", "orientation", "displacement_um", "track"],
                          [["org1", sel.id, "upright", 1850.0, "tracks/org1_upright.csv"]])
-        # the transfer check's noisy runs (S9.1), as stages/transfer.py stores them
+        # the transfer check's noisy runs (S9.1), as pipeline/transfer/behaviour.py stores them
         um_per_m = 850.0 / 8 / VOXEL
         runs = []
         for k, orient in enumerate(["upright", "upright", "inverted", "inverted"]):
