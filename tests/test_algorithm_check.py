@@ -13,8 +13,8 @@ import pytest
 
 from stages.cli import main as cli_main
 from pipeline.lattice import is_face_connected
-from stages.algorithm_check import (PAPER, afpo_search, bootstrap_interval, enumerate_designs,
-                                    pattern_phases, pgpe_search, run_check, step_values)
+from pipeline.algorithm_check import (PAPER, afpo_search, bootstrap_interval, enumerate_designs,
+                                     pattern_phases, pgpe_search, run_check, step_values)
 
 
 @dataclass
