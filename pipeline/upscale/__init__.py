@@ -44,6 +44,12 @@ displacement.
 An upscaled design file records ``extra.upscale = K`` and
 ``extra.voxel_size`` (m); simulate it elsewhere with an environment whose
 ``voxel_size`` is that value, or it is simulated as a K-times larger body.
+
+Beside this module (the rescaling and the comparison):
+:mod:`~pipeline.upscale.outputs` (one design's folder of upscaled designs,
+resolution table and summary), :mod:`~pipeline.upscale.figure` (Fig. S18)
+and :mod:`~pipeline.upscale.filter` (the S11 upscaling filter: which designs,
+and rank preservation across K).
 """
 
 from __future__ import annotations
