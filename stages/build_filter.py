@@ -40,33 +40,27 @@ judged. Files are judged as written: voxels outside the largest
 face-connected component are kept (the simulator's loader would drop them),
 so a body in several pieces fails B1. Exit status 0 (also when nothing passes: that is a result, logged as
 a warning); 1 only when no design could be read.
+
+The work is done by :mod:`pipeline.filters.build_filter` (the rules) and
+:mod:`pipeline.filters.selection` (judging in order, selection, the table
+rows, the selected designs' folder); this module reads the options and
+calls them.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import logging
-import os
-import re
-import shutil
-import tempfile
 from dataclasses import asdict
 from pathlib import Path
 
-import numpy as np
-
-from pipeline.design import Design
-from pipeline.filters.build_filter import BuildFilterConfig, GAP_RULES, judge, orient_for_build, select
-from pipeline.filters.inputs import (DesignSlot, design_run, load_slots, order_by_robustness,
-                                     read_robustness_order)
+from pipeline.filters.build_filter import BuildFilterConfig, GAP_RULES
+from pipeline.filters.inputs import load_slots, order_by_robustness, read_robustness_order
+from pipeline.filters.selection import COLUMNS, judge_slots, select_for_build, write_selected
 from pipeline.io import write_csv_atomic, write_json_atomic
 from pipeline.settings import Option, Settings, boolean, choice, integer, number
 
 log = logging.getLogger("xenoloop.build_filter")
-
-COLUMNS = ["id", "run", "rank", "B1", "B2", "B3", "failed", "reason", "b1_rotation", "build_up",
-           "selected", "passive_fraction", "min_gap_voxels", "file", "error"]
 
 #: the stage's options: the config schema's build_filter section, the same
 #: checks for config, constraints and flags (BuildFilterConfig checks again)
@@ -119,61 +113,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=main)
 
 
-def _safe_name(design_id: str) -> str:
-    return re.sub(r"[^A-Za-z0-9._-]+", "_", design_id).strip("._") or "design"
-
-
-def write_selected(directory: Path, designs: list[Design]) -> list[Path]:
-    """Write the selected designs into ``directory`` so that it ends up
-    holding exactly them: built in a temp directory, then swapped in. If the
-    directory holds anything but ``*.design.json`` files it is not swapped;
-    the files are moved in one by one and nothing else is touched."""
-    directory = Path(directory)
-    directory.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
-    names = []
-    try:
-        for d in designs:
-            name, k = f"{_safe_name(d.id)}.design.json", 1
-            while name in names:  # two selected files with one id: keep both
-                k += 1
-                name = f"{_safe_name(d.id)}-{k}.design.json"
-            d.save(tmp / name)
-            names.append(name)
-        if not directory.exists():
-            os.replace(tmp, directory)
-        elif all(p.is_file() and p.name.endswith(".design.json") for p in directory.iterdir()):
-            old = Path(tempfile.mkdtemp(prefix=f".{directory.name}.old.", dir=directory.parent))
-            os.replace(directory, old / "d")
-            os.replace(tmp, directory)
-            shutil.rmtree(old)
-        else:
-            log.warning("%s holds other files; writing the selected designs beside them", directory)
-            for name in names:
-                os.replace(tmp / name, directory / name)
-            shutil.rmtree(tmp)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
-    return [directory / n for n in names]
-
-
-def _forced(design: Design, verdict) -> Design:
-    """A failing design passed on by ``--fallback top``: in its B1 rotation
-    when it has one, else as evolved; ``extra.build.forced`` lists why."""
-    rot = verdict.rotation if verdict.rotation is not None else np.eye(3, dtype=int)
-    try:
-        out = orient_for_build(design, rot)
-    except AssertionError:
-        out = design.with_body(design.body, design.phase)
-        out.extra = dict(design.extra)
-        out.extra["build"] = {"rotation": np.eye(3, dtype=int).tolist(), "source_id": design.id,
-                              "source_file": design.source, "up": "+z"}
-    out.extra["build"]["forced"] = list(verdict.failed)
-    out.extra["build"]["forced_reason"] = verdict.reason
-    return out
-
-
 def main(args: argparse.Namespace) -> int:
     from pipeline.filters.figures import render_fig_s4
 
@@ -192,35 +131,8 @@ def main(args: argparse.Namespace) -> int:
     else:
         ordered = [(s, str(i)) for i, s in enumerate(slots, start=1)]
 
-    verdicts, rows, details = [], [], []
-    for slot, rank in ordered:
-        v, err = None, slot.error
-        if slot.ok:
-            try:
-                v = judge(slot.design, cfg)
-            except Exception as exc:  # noqa: BLE001 - one bad design never stops the others
-                err = f"{slot.path}: {type(exc).__name__}: {exc}"
-        verdicts.append(v)
-        rows.append(_row(slot, rank, v, err))
-        details.append(_details(slot, rank, v, err))
-        log.info("judged %s: %s", slot.path, err or (", ".join(v.failed) or "passes B1-B3"))
-
-    chosen = select(verdicts, n_select)
-    selected_designs = []
-    for i in chosen:
-        rows[i]["selected"] = details[i]["selected"] = "yes"
-        slot = ordered[i][0]
-        selected_designs.append(orient_for_build(slot.design, verdicts[i].rotation))
-    if n_select > 0 and len(chosen) < n_select:
-        log.warning("only %d of the %d requested designs pass B1-B3", len(chosen), n_select)
-        if fallback == "top":
-            spare = [i for i, v in enumerate(verdicts) if v is not None and i not in chosen]
-            for i in spare[: n_select - len(chosen)]:
-                rows[i]["selected"] = details[i]["selected"] = "fallback"
-                slot = ordered[i][0]
-                selected_designs.append(_forced(slot.design, verdicts[i]))
-                log.warning("fallback: passing on %s although it fails %s (protocol will be stamped)",
-                            slot.id, ", ".join(verdicts[i].failed))
+    verdicts, rows, details = judge_slots(ordered, cfg)
+    chosen, selected_designs = select_for_build(ordered, verdicts, rows, details, n_select, fallback)
 
     write_csv_atomic(args.out, COLUMNS, rows)
     write_json_atomic(args.details or args.out.with_suffix(".json"),
@@ -248,29 +160,3 @@ def resolve_settings(args: argparse.Namespace) -> Settings:
 
 def _constraint_record(r: dict) -> dict:
     return {k: r[k] for k in ("id", "rule", "key", "value", "enabled", "applied", "status", "old", "new")}
-
-
-def _row(slot: DesignSlot, rank: str, v, err: str | None) -> dict:
-    run = design_run(slot.design, slot.id)
-    base = {"id": slot.id, "run": run, "rank": rank, "file": str(slot.path), "selected": "no"}
-    if v is None:
-        return {**base, "B1": "error", "B2": "error", "B3": "error", "failed": "", "reason": err,
-                "error": err}
-    rot = v.rotation
-    return {**base,
-            "B1": "pass" if v.b1.passed else "fail",
-            "B2": "pass" if v.b2.passed else "fail",
-            "B3": "pass" if v.b3.passed else "fail",
-            "failed": ", ".join(v.failed), "reason": v.reason,
-            "b1_rotation": json.dumps(rot.tolist(), separators=(",", ":")) if rot is not None else "",
-            "build_up": (v.b1.details.get("up") or "") if v.b1.passed else "",
-            "passive_fraction": repr(v.b3.details["passive_fraction"]),
-            "min_gap_voxels": v.b2.details["min_width"], "error": ""}
-
-
-def _details(slot: DesignSlot, rank: str, v, err: str | None) -> dict:
-    out = {"id": slot.id, "file": str(slot.path), "rank": rank, "selected": "no", "error": err}
-    if v is not None:
-        for c in v.conditionals:
-            out[c.name] = {"passed": c.passed, "reason": c.reason, **c.details}
-    return out

@@ -140,7 +140,7 @@ def write_sample_results(root: str | Path, broken: bool = True, lab: bool = True
 def _write_fallback_cycle(cyc: Path, designs: list[Design], broken: bool) -> Path:
     """The ``fallback`` sample: c1-r003 (fails B3) and c1-r011 (fails B2);
     c1-r003 is passed on anyway, its selected copy records what it fails
-    (``extra.build.forced``, as stages/build_filter.py writes it)."""
+    (``extra.build.forced``, as pipeline/filters/selection.py writes it)."""
     for d in designs:
         run = d.provenance["run"]
         d.save(cyc / "generator" / f"run{run}" / "champion.design.json")

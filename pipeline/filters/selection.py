@@ -1,0 +1,158 @@
+"""Selection for build (thesis S7.2, Fig. S4B): every design judged by
+B1-B3 in rank order, the first K passing designs turned into their build
+orientation (or, with the ``top`` fallback, the best-ranked failing ones,
+marked as forced), and the rows of the build filter's table. The rules
+themselves are :mod:`pipeline.filters.build_filter`; the file layout is the
+``xenoloop build-filter`` command's (``stages/build_filter.py``)."""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import re
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.design import Design
+from pipeline.filters.build_filter import BuildFilterConfig, BuildVerdict, judge, orient_for_build, select
+from pipeline.filters.inputs import DesignSlot, design_run
+
+log = logging.getLogger("xenoloop.build_filter")
+
+#: the columns of the build filter's table, in order
+COLUMNS = ["id", "run", "rank", "B1", "B2", "B3", "failed", "reason", "b1_rotation", "build_up",
+           "selected", "passive_fraction", "min_gap_voxels", "file", "error"]
+
+
+def judge_slots(ordered: list[tuple[DesignSlot, str]], cfg: BuildFilterConfig
+                ) -> tuple[list[BuildVerdict | None], list[dict], list[dict]]:
+    """B1-B3 for every (design slot, rank), in order: the verdicts (None for a
+    design that could not be read or judged), the table rows and the details
+    records. One bad design never stops the others."""
+    verdicts, rows, details = [], [], []
+    for slot, rank in ordered:
+        v, err = None, slot.error
+        if slot.ok:
+            try:
+                v = judge(slot.design, cfg)
+            except Exception as exc:  # noqa: BLE001 - one bad design never stops the others
+                err = f"{slot.path}: {type(exc).__name__}: {exc}"
+        verdicts.append(v)
+        rows.append(table_row(slot, rank, v, err))
+        details.append(details_record(slot, rank, v, err))
+        log.info("judged %s: %s", slot.path, err or (", ".join(v.failed) or "passes B1-B3"))
+    return verdicts, rows, details
+
+
+def select_for_build(ordered: list[tuple[DesignSlot, str]], verdicts: list[BuildVerdict | None], rows: list[dict],
+                     details: list[dict], n_select: int, fallback: str) -> tuple[list[int], list[Design]]:
+    """The first ``n_select`` passing designs (S7.2), in build orientation;
+    with ``fallback == "top"`` too few are topped up with the best-ranked
+    failing ones (:func:`forced_design`). Marks ``selected`` in ``rows`` and
+    ``details``; returns the chosen indices and the designs to write."""
+    chosen = select(verdicts, n_select)
+    selected_designs = []
+    for i in chosen:
+        rows[i]["selected"] = details[i]["selected"] = "yes"
+        slot = ordered[i][0]
+        selected_designs.append(orient_for_build(slot.design, verdicts[i].rotation))
+    if n_select > 0 and len(chosen) < n_select:
+        log.warning("only %d of the %d requested designs pass B1-B3", len(chosen), n_select)
+        if fallback == "top":
+            spare = [i for i, v in enumerate(verdicts) if v is not None and i not in chosen]
+            for i in spare[: n_select - len(chosen)]:
+                rows[i]["selected"] = details[i]["selected"] = "fallback"
+                slot = ordered[i][0]
+                selected_designs.append(forced_design(slot.design, verdicts[i]))
+                log.warning("fallback: passing on %s although it fails %s (protocol will be stamped)",
+                            slot.id, ", ".join(verdicts[i].failed))
+    return chosen, selected_designs
+
+
+def forced_design(design: Design, verdict: BuildVerdict) -> Design:
+    """A failing design passed on by ``--fallback top``: in its B1 rotation
+    when it has one, else as evolved; ``extra.build.forced`` lists why."""
+    rot = verdict.rotation if verdict.rotation is not None else np.eye(3, dtype=int)
+    try:
+        out = orient_for_build(design, rot)
+    except AssertionError:
+        out = design.with_body(design.body, design.phase)
+        out.extra = dict(design.extra)
+        out.extra["build"] = {"rotation": np.eye(3, dtype=int).tolist(), "source_id": design.id,
+                              "source_file": design.source, "up": "+z"}
+    out.extra["build"]["forced"] = list(verdict.failed)
+    out.extra["build"]["forced_reason"] = verdict.reason
+    return out
+
+
+def _safe_name(design_id: str) -> str:
+    """A design id as a file name (no path separators or odd characters)."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", design_id).strip("._") or "design"
+
+
+def write_selected(directory: Path, designs: list[Design]) -> list[Path]:
+    """Write the selected designs into ``directory`` so that it ends up
+    holding exactly them: built in a temp directory, then swapped in. If the
+    directory holds anything but ``*.design.json`` files it is not swapped;
+    the files are moved in one by one and nothing else is touched."""
+    directory = Path(directory)
+    directory.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
+    names = []
+    try:
+        for d in designs:
+            name, k = f"{_safe_name(d.id)}.design.json", 1
+            while name in names:  # two selected files with one id: keep both
+                k += 1
+                name = f"{_safe_name(d.id)}-{k}.design.json"
+            d.save(tmp / name)
+            names.append(name)
+        if not directory.exists():
+            os.replace(tmp, directory)
+        elif all(p.is_file() and p.name.endswith(".design.json") for p in directory.iterdir()):
+            old = Path(tempfile.mkdtemp(prefix=f".{directory.name}.old.", dir=directory.parent))
+            os.replace(directory, old / "d")
+            os.replace(tmp, directory)
+            shutil.rmtree(old)
+        else:
+            log.warning("%s holds other files; writing the selected designs beside them", directory)
+            for name in names:
+                os.replace(tmp / name, directory / name)
+            shutil.rmtree(tmp)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    return [directory / n for n in names]
+
+
+def table_row(slot: DesignSlot, rank: str, v: BuildVerdict | None, err: str | None) -> dict:
+    """One design's row of the build filter table (:data:`COLUMNS`)."""
+    run = design_run(slot.design, slot.id)
+    base = {"id": slot.id, "run": run, "rank": rank, "file": str(slot.path), "selected": "no"}
+    if v is None:
+        return {**base, "B1": "error", "B2": "error", "B3": "error", "failed": "", "reason": err,
+                "error": err}
+    rot = v.rotation
+    return {**base,
+            "B1": "pass" if v.b1.passed else "fail",
+            "B2": "pass" if v.b2.passed else "fail",
+            "B3": "pass" if v.b3.passed else "fail",
+            "failed": ", ".join(v.failed), "reason": v.reason,
+            "b1_rotation": json.dumps(rot.tolist(), separators=(",", ":")) if rot is not None else "",
+            "build_up": (v.b1.details.get("up") or "") if v.b1.passed else "",
+            "passive_fraction": repr(v.b3.details["passive_fraction"]),
+            "min_gap_voxels": v.b2.details["min_width"], "error": ""}
+
+
+def details_record(slot: DesignSlot, rank: str, v: BuildVerdict | None, err: str | None) -> dict:
+    """One design's record in the details JSON: every conditional with its
+    reason and cells."""
+    out = {"id": slot.id, "file": str(slot.path), "rank": rank, "selected": "no", "error": err}
+    if v is not None:
+        for c in v.conditionals:
+            out[c.name] = {"passed": c.passed, "reason": c.reason, **c.details}
+    return out
