@@ -14,13 +14,10 @@ import logging
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
-
-from pipeline.design import DesignError, load_design
+from pipeline.evolve.champions import gather_champions
 from pipeline.evolve.config import (ConfigError, apply_constraints, generator_config, generator_section,
                                     load_config)
 from pipeline.evolve.run import load_warm_start, run_evolution
-from pipeline.io import output_path, write_csv_atomic
 from pipeline.sim import load_environment
 
 log = logging.getLogger("xenoloop.evolve")
@@ -61,11 +58,6 @@ short quick evaluation that does not carry over shows. ``--paper-seconds 0``
 skips that. A run whose champion is missing or malformed is reported and
 skipped; the exit status is then 1.
 """
-
-CHAMPION_COLUMNS = ["id", "cycle", "run", "seed", "generation", "fitness", "eval_seconds", "displacement_eval",
-                    "paper_seconds", "displacement_paper", "n_voxels", "n_passive", "n_contractile",
-                    "passive_fraction", "build_constraints", "design", "source"]
-
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("evolve", help="run one AFPO trial over CPPN genomes (S4, S5.1)",
@@ -153,48 +145,7 @@ def main(args: argparse.Namespace) -> int:
 
 
 def main_champions(args: argparse.Namespace) -> int:
-    rows, designs, failed = [], [], 0
-    out = Path(args.out)
-    for r in args.runs:
-        path = r / "champion.design.json" if r.is_dir() or r.suffix != ".json" else r
-        try:
-            d = load_design(path)
-        except DesignError as exc:
-            log.error("%s", exc)
-            failed += 1
-            continue
-        prov = d.provenance
-        cycle = args.cycle if args.cycle is not None else prov.get("cycle", 1)
-        dest = output_path(out / "designs", f"{d.id}.design.json")
-        d.save(dest)
-        gen = (d.extra.get("scores") or {}).get("generator") or {}
-        conf = prov.get("config") if isinstance(prov.get("config"), dict) else {}
-        rows.append({"id": d.id, "cycle": cycle, "run": prov.get("run"), "seed": prov.get("seed"),
-                     "generation": prov.get("generation"), "fitness": prov.get("fitness"),
-                     "eval_seconds": gen.get("seconds", conf.get("seconds")),
-                     "displacement_eval": gen.get("displacement", prov.get("fitness")),
-                     "n_voxels": d.n_voxels, "n_passive": d.n_passive, "n_contractile": d.n_contractile,
-                     "passive_fraction": round(d.passive_fraction, 6),
-                     "build_constraints": " ".join(gen.get("build_constraints") or conf.get("build_constraints") or [])
-                     or "none", "design": str(dest), "source": str(path)})
-        designs.append(d)
-    if designs and (args.paper_seconds is None or args.paper_seconds > 0):
-        from pipeline.sim import simulate
-
-        env = load_environment(args.env or "water")
-        seconds = env.eval_time if args.paper_seconds is None else float(args.paper_seconds)
-        log.info("re-simulating %d champion(s) for %.3g s (the paper's evaluation, S5.2) in %s",
-                 len(designs), seconds, env.name)
-        for row, res in zip(rows, simulate(designs, env, seconds=seconds)):
-            ok = bool(res.stable) and np.isfinite(res.displacement)
-            row["paper_seconds"] = seconds
-            row["displacement_paper"] = round(float(res.displacement), 6) if ok else "unstable"
-            log.info("%s: %.4g m in %s s (score), %s m in %.3g s", row["id"], float(row["displacement_eval"] or 0),
-                     row["eval_seconds"], row["displacement_paper"], seconds)
-    rows.sort(key=lambda r: (r["run"] if isinstance(r["run"], int) else 10**9, r["id"]))
-    write_csv_atomic(out / "champions.csv", CHAMPION_COLUMNS, rows)
-    log.info("gathered %d champion(s) into %s (%d failed)", len(rows), out / "champions.csv", failed)
-    return 1 if failed else 0
+    return gather_champions(args.runs, args.out, cycle=args.cycle, env=args.env, paper_seconds=args.paper_seconds)
 
 
 if __name__ == "__main__":  # `python -m stages.evolve evolve ...`: same commands, without the other stages' imports
