@@ -38,7 +38,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from pipeline.io import output_path
-    from pipeline.tracking.output import overlay_name, track_name, write_error_csv, write_overlay, write_track_csv
+    from pipeline.tracking.output import (overlay_name, track_name, write_error_csv, write_error_overlay,
+                                         write_overlay, write_track_csv)
     from pipeline.tracking.tracker import track_video
     from pipeline.tracking.video import VideoError
 
@@ -55,7 +56,7 @@ def main(args: argparse.Namespace) -> int:
             if args.record_errors:
                 write_error_csv(csv_path, video, exc.field, exc.problem)
                 # the overlay is a declared output too: a placeholder says why there is no track
-                _blank_overlay(output_path(args.out, overlay_name(video)), str(exc))
+                write_error_overlay(output_path(args.out, overlay_name(video)), str(exc))
             continue
         for w in res.warnings:
             log.warning(w)
@@ -67,15 +68,3 @@ def main(args: argparse.Namespace) -> int:
         log.error("track: %d of %d videos could not be tracked", failed, len(args.videos))
     return 0 if (failed == 0 or args.record_errors) else 1
 
-
-def _blank_overlay(path: Path, text: str) -> None:
-    import cv2
-    import numpy as np
-
-    from pipeline.io import atomic_path
-
-    img = np.zeros((120, 640, 3), np.uint8)
-    for i, chunk in enumerate([text[k:k + 90] for k in range(0, len(text), 90)][:6]):
-        cv2.putText(img, chunk, (6, 18 + 18 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (80, 80, 255), 1, cv2.LINE_AA)
-    with atomic_path(path, suffix=".png") as tmp:
-        cv2.imwrite(str(tmp), img)

@@ -131,3 +131,17 @@ def write_overlay(path: str | os.PathLike, res: TrackResult) -> Path:
     with atomic_path(path, suffix=".png") as tmp:
         cv2.imwrite(str(tmp), img)
     return Path(path)
+
+
+def write_error_overlay(path: str | os.PathLike, text: str) -> Path:
+    """The overlay of a video that could not be tracked: a dark placeholder
+    saying why (the overlay is a declared output of the workflow's track rule
+    too, so it exists even then)."""
+    import cv2
+
+    img = np.zeros((120, 640, 3), np.uint8)
+    for i, chunk in enumerate([text[k:k + 90] for k in range(0, len(text), 90)][:6]):
+        cv2.putText(img, chunk, (6, 18 + 18 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (80, 80, 255), 1, cv2.LINE_AA)
+    with atomic_path(path, suffix=".png") as tmp:
+        cv2.imwrite(str(tmp), img)
+    return Path(path)
