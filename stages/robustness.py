@@ -31,16 +31,13 @@ import logging
 import math
 from pathlib import Path
 
-from pipeline.filters.inputs import design_run, load_slots
+from pipeline.filters.inputs import load_slots
 from pipeline.filters.robustness import (DEFAULT_COPIES, SEED_MODES, RobustnessConfig,
                                          evaluate_robustness, parse_angle, parse_sigma)
+from pipeline.filters.robustness_table import COLUMNS, COPY_COLUMNS, robustness_rows
 from pipeline.io import write_csv_atomic
 
 log = logging.getLogger("xenoloop.robustness")
-
-COLUMNS = ["id", "run", "rank", "median", "mean", "std", "min", "max", "noise_free",
-           "stable_copies", "copies", "sigma", "seed_mode", "seconds", "file", "error"]
-COPY_COLUMNS = ["id", "run", "rank", "seed", "displacement", "stable"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -69,10 +66,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=main)
 
 
-def _fmt(v: float) -> str:
-    return repr(float(v))
-
-
 def main(args: argparse.Namespace) -> int:
     from pipeline.sim import load_environment
 
@@ -88,27 +81,7 @@ def main(args: argparse.Namespace) -> int:
     good = [s for s in slots if s.ok]
     scores = evaluate_robustness([s.design for s in good], cfg, env,
                                  seconds=args.seconds, settle=args.settle)
-    by_slot = {id(s): sc for s, sc in zip(good, scores)}
-
-    rows, copy_rows = [], []
-    ranked = sorted(good, key=lambda s: by_slot[id(s)].rank)
-    for s in ranked:
-        sc = by_slot[id(s)]
-        run = design_run(s.design)
-        rows.append({"id": sc.id, "run": run, "rank": sc.rank, "median": _fmt(sc.median),
-                     "mean": _fmt(sc.mean), "std": _fmt(sc.std), "min": _fmt(sc.min),
-                     "max": _fmt(sc.max), "noise_free": _fmt(sc.noise_free),
-                     "stable_copies": sc.stable_copies, "copies": cfg.copies,
-                     "sigma": _fmt(cfg.sigma), "seed_mode": cfg.seed_mode,
-                     "seconds": _fmt(seconds), "file": str(s.path), "error": ""})
-        for seed, v, st in zip(sc.seeds, sc.scores, sc.stable):
-            copy_rows.append({"id": sc.id, "run": run, "rank": sc.rank, "seed": seed,
-                              "displacement": _fmt(v), "stable": str(st).lower()})
-    for s in slots:
-        if not s.ok:
-            rows.append({"id": s.id, "run": design_run(None, s.id), "rank": "", "copies": cfg.copies,
-                         "sigma": _fmt(cfg.sigma), "seed_mode": cfg.seed_mode,
-                         "seconds": _fmt(seconds), "file": str(s.path), "error": s.error})
+    ranked, by_slot, rows, copy_rows = robustness_rows(slots, good, scores, cfg, seconds)
 
     write_csv_atomic(args.out, COLUMNS, rows)
     copies_out = args.copies_out or args.out.with_name(args.out.stem + "_copies.csv")
