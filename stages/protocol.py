@@ -43,11 +43,11 @@ import sys
 from pathlib import Path
 
 from pipeline.design import load_design
-from pipeline.feedback.constraints import evidence_text
 from pipeline.protocol.constants import load_constants
 from pipeline.protocol.imaging_plan import write_lab_templates
+from pipeline.protocol.method import method_choice
 from pipeline.protocol.pdf import render_pdf
-from pipeline.protocol.plan import BUILD_METHODS, MethodChoice, make_plan, write_csvs
+from pipeline.protocol.plan import BUILD_METHODS, make_plan, write_csvs
 from pipeline.settings import Option, Settings, boolean, choice, integer, number, text
 
 log = logging.getLogger("xenoloop.protocol")
@@ -96,23 +96,6 @@ def resolve_settings(args: argparse.Namespace) -> Settings:
         flags["constants"] = str(flags["constants"])
     return Settings.layered("protocol", OPTIONS, config=args.config, config_json=args.config_json,
                             constraints=args.constraints, flags=flags)
-
-
-def method_choice(s: Settings) -> MethodChoice:
-    """The build method and why, for the front page."""
-    method, source = s.values["build_method"], s.sources["build_method"]
-    rec = next((r for r in s.constraints if r["applied"] and r["key"] == "protocol.build_method"), None)
-    if rec is not None:
-        return MethodChoice(method, "constraint", constraint_id=rec["id"], rule=rec.get("rule") or "",
-                            rationale=str(rec.get("rationale") or ""), evidence=evidence_text(rec.get("evidence")),
-                            file=s.constraints_file or "")
-    overridden = [r for r in s.constraints if r["key"] == "protocol.build_method" and not r["applied"]]
-    note = "; ".join(f"constraint {r['id']} (protocol.build_method = {r['value']}) {r['status']}" for r in overridden)
-    if source == "default":
-        return MethodChoice(method, "default", note=note)
-    if source.startswith("command line"):
-        return MethodChoice(method, "command line", detail="--build-method", note=note)
-    return MethodChoice(method, "config", detail=source, note=note)
 
 
 def main(args: argparse.Namespace) -> int:

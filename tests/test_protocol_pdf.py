@@ -274,7 +274,8 @@ def test_method_precedence_config_constraint_flag(tmp_path):
     """config < constraints < flags; a vetoed constraint is not applied."""
     import argparse
 
-    from stages.protocol import method_choice, resolve_settings
+    from pipeline.protocol.method import method_choice
+    from stages.protocol import resolve_settings
 
     def choose(*argv):
         p = argparse.ArgumentParser()
