@@ -109,7 +109,7 @@ def write_sample_results(root: str | Path, broken: bool = True, lab: bool = True
         write_csv_atomic(track, ["t", "x_um", "y_um"], [[f"{x:g}", f"{30 * x:.1f}", f"{8 * x:.1f}"] for x in t])
         write_csv_atomic(trx / "behaviour.csv", ["organism", "design", "orientation", "displacement_um", "track"],
                          [["org1", sel.id, "upright", 1850.0, "tracks/org1_upright.csv"]])
-        # the transfer check's noisy runs (S9.1), as stages/transfer.py stores them
+        # the transfer check's noisy runs (S9.1), as pipeline/transfer/behaviour.py stores them
         um_per_m = 850.0 / 8 / VOXEL
         runs = []
         for k, orient in enumerate(["upright", "upright", "inverted", "inverted"]):
@@ -140,7 +140,7 @@ def write_sample_results(root: str | Path, broken: bool = True, lab: bool = True
 def _write_fallback_cycle(cyc: Path, designs: list[Design], broken: bool) -> Path:
     """The ``fallback`` sample: c1-r003 (fails B3) and c1-r011 (fails B2);
     c1-r003 is passed on anyway, its selected copy records what it fails
-    (``extra.build.forced``, as stages/build_filter.py writes it)."""
+    (``extra.build.forced``, as pipeline/filters/selection.py writes it)."""
     for d in designs:
         run = d.provenance["run"]
         d.save(cyc / "generator" / f"run{run}" / "champion.design.json")
