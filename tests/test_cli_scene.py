@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.cli import main
+from stages.cli import main
 from pipeline.sim.scene import FORMAT
 
 ROOT = Path(__file__).parents[1]

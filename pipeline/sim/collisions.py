@@ -24,10 +24,7 @@ from scipy.sparse import csr_matrix, identity
 
 #: pairs at most this many links apart never collide
 EXCLUDE_HOPS = 5
-#: broad phase: list pairs closer than this (in L) ...
-LIST_RADIUS = 2.5
-#: ... and rebuild once any surface voxel moved this far (in L)
-REBUILD_MOVE = 0.5
+from pipeline.sim.contacts import LIST_RADIUS, REBUILD_MOVE, InterContacts  # one broad-phase rule for both
 
 
 def _within_hops(a: np.ndarray, c: np.ndarray, n: int, hops: int):
@@ -90,7 +87,6 @@ class Collider:
             self.ci = self.cj = self.cd = np.zeros(0, np.int64)
         self.inter = None
         if topo.interacting:
-            from pipeline.sim.contacts import InterContacts
             self.inter = InterContacts(topo, st.c.L)
         B = topo.n_designs
         self.cand_off = np.searchsorted(self.cd, np.arange(B + 1))

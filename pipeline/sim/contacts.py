@@ -19,7 +19,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.sim.collisions import LIST_RADIUS, REBUILD_MOVE
+#: broad phase (self-collision and contacts between components): list pairs
+#: closer than this (in L) ...
+LIST_RADIUS = 2.5
+#: ... and rebuild once any surface voxel moved this far (in L)
+REBUILD_MOVE = 0.5
 
 #: the 27 cell offsets (dx, dy, dz) of a cell and its neighbours
 _NEIGHBOURS = np.array([(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)], np.int64)

@@ -161,7 +161,7 @@ class BatchState:
         self.c = Constants(env)          # per voxel (scalars: one material)
         self.cl = self.c                 # per link
         self.mu_s, self.mu_k = env.mu_static, env.mu_kinetic
-        from pipeline.sim.scene import design_materials
+        from pipeline.sim.materials import design_materials
         mats = design_materials(topo, env)
         if mats is not None:             # a scene with objects of their own material (S10)
             E, rho, mus, muk = mats

@@ -168,7 +168,7 @@ class NumbaState:
         """Scenes (docs/scenes.md): a parameter vector per material and, when
         components touch each other, the step-by-step driver of
         :mod:`pipeline.sim.numba_scene`; None for a population batch."""
-        from pipeline.sim.scene import design_materials
+        from pipeline.sim.materials import design_materials
         mats = design_materials(topo, env)
         if mats is None and not topo.interacting:
             return None

@@ -42,6 +42,7 @@ import numpy as np
 from pipeline.design import (FORMAT as DESIGN_FORMAT, PASSIVE, Design, DesignError, design_from_dict,
                              load_design, validate_design_id)
 from pipeline.io import InputFileError, read_text, where_text
+from pipeline.sim.materials import TISSUE, Material, design_materials  # noqa: F401  (re-exported)
 
 FORMAT = "xenoloop.scene/1"
 SCENE_SUFFIX = ".scene.json"
@@ -61,24 +62,6 @@ class SceneError(ValueError):
         super().__init__(f"{self.source}: {where_text(key)}: {problem}")
 
 
-@dataclass(frozen=True)
-class Material:
-    """Material of one component; None takes the environment's (tissue) value."""
-
-    E: float | None = None
-    density: float | None = None
-    mu_static: float | None = None
-    mu_kinetic: float | None = None
-
-    def resolve(self, env) -> tuple[float, float, float, float]:
-        """(E, density, mu_static, mu_kinetic) with the environment's defaults."""
-        return (env.E if self.E is None else self.E,
-                env.density if self.density is None else self.density,
-                env.mu_static if self.mu_static is None else self.mu_static,
-                env.mu_kinetic if self.mu_kinetic is None else self.mu_kinetic)
-
-
-TISSUE = Material()
 
 
 @dataclass
@@ -359,19 +342,6 @@ def component_designs(scene: Scene) -> list[Design]:
         d.id = c.id
         out.append(d)
     return out
-
-
-def design_materials(topo, env) -> tuple[np.ndarray, ...] | None:
-    """(E, density, mu_static, mu_kinetic) per topology design, or None when
-    every design has the environment's material (the engine then keeps its
-    one-material scalars, so a design alone gives exactly its old numbers)."""
-    if topo.materials is None:
-        return None
-    vals = np.array([m.resolve(env) for m in topo.materials], float)
-    if (vals == np.array(TISSUE.resolve(env))).all():
-        return None
-    per = vals[topo.material_of_design]
-    return per[:, 0].copy(), per[:, 1].copy(), per[:, 2].copy(), per[:, 3].copy()
 
 
 # ---------------------------------------------------------------- running
