@@ -38,7 +38,8 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from pipeline.io import InputFileError, read_text, where_text, write_json_atomic
+from pipeline.errors import InputError
+from pipeline.io import InputFileError, read_text, write_json_atomic
 from pipeline.lattice import largest_component
 
 FORMAT = "xenoloop.design/1"
@@ -50,15 +51,11 @@ _KNOWN = {"format", "id", "body", "phase", "provenance", "fixed"}
 ID_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+-]{0,127}")
 
 
-class DesignError(ValueError):
+class DesignError(InputError):
     """A design file or design value is malformed; the message names the
     file and the field."""
 
-    def __init__(self, source: str | os.PathLike | None, field: str, problem: str):
-        self.source = str(source) if source is not None else "<design>"
-        self.field = field
-        self.problem = problem
-        super().__init__(f"{self.source}: {where_text(field, 'field')}: {problem}")
+    noun, default_source = "field", "<design>"
 
 
 @dataclass

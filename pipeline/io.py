@@ -22,21 +22,14 @@ import tempfile
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Sequence
 
-
-class InputFileError(ValueError):
-    """A file the program needs cannot be used. ``str(exc)`` is
-    ``"FILE: WHERE: PROBLEM"`` (``WHERE`` is a key, ``line L column C`` or
-    ``<file>``)."""
-
-    def __init__(self, path: str | os.PathLike, where: str, problem: str):
-        self.path, self.where, self.problem = str(path), where, problem
-        super().__init__(f"{self.path}: {where}: {problem}")
+from pipeline.errors import InputError, where_text  # noqa: F401 - where_text: re-exported
 
 
-def where_text(where: str, noun: str = "key") -> str:
-    """``key 'x'`` for a key, the position itself for ``line L ...`` or
-    ``<file>``-style places (for the error classes of the loaders)."""
-    return where if where.startswith(("<", "line ")) else f"{noun} '{where}'"
+class InputFileError(InputError):
+    """A file the program needs cannot be used: ``"FILE: WHERE: PROBLEM"``
+    (``WHERE`` is a key, ``line L column C`` or ``<file>``)."""
+
+    noun = ""
 
 
 def closest_key(name: str, known: Iterable[str]) -> str | None:

@@ -25,13 +25,11 @@ import os
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
+from pipeline.errors import InputError
 
-class SettingError(ValueError):
+
+class SettingError(InputError):
     """A bad option value; names where it came from and the key."""
-
-    def __init__(self, source: str | os.PathLike, key: str, problem: str):
-        self.source, self.key, self.problem = str(source), key, problem
-        super().__init__(f"{source}: key '{key}': {problem}")
 
 
 class _Problem(ValueError):

@@ -52,6 +52,7 @@ import networkx as nx
 import numpy as np
 
 from pipeline.design import CONTRACTILE, EMPTY, PASSIVE
+from pipeline.errors import InputError
 from pipeline.lattice import largest_component
 
 FORMAT = "xenoloop.cppn/1"
@@ -87,12 +88,10 @@ MAX_NEUTRAL_TRIES = 1500  # S4.1
 MAX_EDGE_TRIES = 1000     # S4.1: "erase it and retry, 999 times"
 
 
-class GenomeError(ValueError):
+class GenomeError(InputError):
     """A malformed serialised genome; the message names the field."""
 
-    def __init__(self, source: str | None, field: str, problem: str):
-        self.source, self.field, self.problem = source or "<genome>", field, problem
-        super().__init__(f"{self.source}: field '{field}': {problem}")
+    noun, default_source = "field", "<genome>"
 
 
 # ---------------------------------------------------------------------------

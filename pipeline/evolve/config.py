@@ -65,6 +65,7 @@ from typing import Any
 
 import yaml
 
+from pipeline.errors import InputError
 from pipeline.evolve import pareto
 from pipeline.evolve.afpo import OBJECTIVE_FUNCS, PERFORMANCE_NAMES
 from pipeline.filters.build_filter import CONDITIONALS, BuildFilterConfig
@@ -77,12 +78,10 @@ BUILD_FILTER_STAGE_KEYS = ("select", "fallback")
 _RULE_KEYS = tuple(f.name for f in fields(BuildFilterConfig))
 
 
-class ConfigError(ValueError):
+class ConfigError(InputError):
     """A bad generator configuration value; names the file and the key."""
 
-    def __init__(self, source: str | os.PathLike | None, key: str, problem: str):
-        self.source, self.key, self.problem = str(source or "<config>"), key, problem
-        super().__init__(f"{self.source}: key '{key}': {problem}")
+    noun, default_source = "key", "<config>"
 
 
 @dataclass(frozen=True)

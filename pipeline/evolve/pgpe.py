@@ -73,6 +73,7 @@ from typing import Any, TypeAlias
 import numpy as np
 
 from pipeline.design import CONTRACTILE, EMPTY, PASSIVE
+from pipeline.errors import InputError
 from pipeline.evolve.afpo import generation_rng
 from pipeline.io import write_json_atomic
 
@@ -86,12 +87,13 @@ EMPTY_BELOW, PASSIVE_ABOVE = -0.05, 0.05
 SGDRE_RESTART_EVERY = 1000
 
 
-class PGPEError(ValueError):
-    """A bad PGPE parameter or state (names the field)."""
+class PGPEError(InputError):
+    """A bad PGPE parameter or state: ``"pgpe: KEY: PROBLEM"``."""
 
-    def __init__(self, key: str, problem: str):
-        self.key, self.problem = key, problem
-        super().__init__(f"pgpe: {key}: {problem}")
+    noun = ""
+
+    def __init__(self, key: str, problem: str):   # the source is always PGPE itself
+        super().__init__("pgpe", key, problem)
 
 
 @dataclass(frozen=True)

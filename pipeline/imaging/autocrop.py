@@ -31,11 +31,13 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from pipeline.errors import InputError
+
 DEFAULT_SIZE = 50          # S9.1: "resized (downsampled) to a constant resolution (50x50)"
 DEFAULT_THRESHOLD = 10.0   # S9.1: "thresholding at 10/255"
 
 
-class AutocropError(ValueError):
+class AutocropError(InputError):
     """No organism could be found in a picture."""
 
 
@@ -64,7 +66,7 @@ def to_float_rgb(image: np.ndarray) -> np.ndarray:
     if img.ndim == 2:
         img = np.repeat(img[..., None], 3, axis=2)
     if img.ndim != 3 or img.shape[2] < 3:
-        raise AutocropError(f"expected an (H, W, 3) picture, got shape {img.shape}")
+        raise AutocropError(problem=f"expected an (H, W, 3) picture, got shape {img.shape}")
     img = img[..., :3]
     if img.dtype == np.uint8:
         return img.astype(np.float32) / 255.0
@@ -142,11 +144,11 @@ def autocrop(image: np.ndarray, *, threshold: float = DEFAULT_THRESHOLD, size: i
         binary = cv2.morphologyEx(binary, cv2.MORPH_OPEN, np.ones((k, k), np.uint8))
     contours, _ = cv2.findContours(binary, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     if not contours:
-        raise AutocropError(f"no organism above the threshold ({t * 255:.1f}/255)")
+        raise AutocropError(problem=f"no organism above the threshold ({t * 255:.1f}/255)")
     areas = [cv2.contourArea(c) for c in contours]
     c = contours[int(np.argmax(areas))]
     if max(areas) < 4:
-        raise AutocropError(f"largest bright region is only {max(areas):.0f} px")
+        raise AutocropError(problem=f"largest bright region is only {max(areas):.0f} px")
     x, y, bw, bh = cv2.boundingRect(c)
     full = np.zeros((h, w), np.uint8)
     cv2.drawContours(full, [c], -1, 1, thickness=cv2.FILLED)

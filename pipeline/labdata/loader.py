@@ -34,6 +34,7 @@ from typing import Any, Iterable
 
 import numpy as np
 
+from pipeline.errors import InputError
 from pipeline.io import InputFileError, closest_key, parse_yaml, read_text, yaml_key_lines
 from pipeline.protocol.imaging_plan import (IMAGE_DIR, IMAGE_KEYS, METADATA_KEYS, TRACK_DIR, TRACK_KEYS, VIDEO_DIR,
                                             VIDEO_KEYS, VIDEO_OVERLAY_SUFFIX, VIDEO_SUFFIXES, VIDEO_TRACK_SUFFIX)
@@ -55,15 +56,10 @@ TRACK_ENTRY_KEYS = (*TRACK_KEYS, "um_per_px")
 VIDEO_ENTRY_KEYS = VIDEO_KEYS
 
 
-class LabFileError(ValueError):
+class LabFileError(InputError):
     """A lab file that cannot be used; the message names file and field."""
 
-    def __init__(self, path: str | os.PathLike, field: str, problem: str):
-        self.path, self.field, self.problem = str(path), field, problem
-        super().__init__(f"{self.path}: {field}: {problem}")
-
-    def to_dict(self) -> dict:
-        return {"file": self.path, "field": self.field, "problem": self.problem}
+    noun = ""
 
 
 @dataclass

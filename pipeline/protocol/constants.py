@@ -24,6 +24,8 @@ from typing import Any
 
 import yaml
 
+from pipeline.errors import InputError
+
 #: the shipped templates (repository root / protocols)
 DEFAULT_DIR = Path(__file__).resolve().parents[2] / "protocols"
 FILES = {"constants": "lab_constants.yaml", "schedule": "schedule.yaml",
@@ -60,12 +62,10 @@ TEXT = ("shaping.cautery_tool", "shaping.forceps_tool")
 OPTIONAL_TEXT = ("shaping.cautery_setting", "shaping.forceps_setting")
 
 
-class ProtocolConfigError(ValueError):
+class ProtocolConfigError(InputError):
     """A lab constants/template file is missing, malformed or out of range."""
 
-    def __init__(self, source: str | os.PathLike, field_name: str, problem: str):
-        self.source, self.field, self.problem = str(source), field_name, problem
-        super().__init__(f"{source}: field '{field_name}': {problem}")
+    noun = "field"
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,8 @@ import os
 import sys
 from dataclasses import dataclass
 
+from pipeline.errors import InputError
+
 BACKENDS = ("auto", "numba", "numpy")
 _warned = False
 #: the process-wide choice a command sets once from its flags (configure);
@@ -22,7 +24,7 @@ _warned = False
 _default: dict[str, object] = {"backend": "auto", "threads": None}
 
 
-class BackendError(ValueError):
+class BackendError(InputError):
     """A bad backend or thread-count setting."""
 
 
@@ -68,10 +70,10 @@ def resolve(backend: str | None = None, threads: int | None = None) -> Simulator
         threads = _default["threads"]  # type: ignore[assignment]
     name = str(backend).strip().lower()
     if name not in BACKENDS:
-        raise BackendError(f"simulator backend '{backend}': expected one of {', '.join(BACKENDS)}")
+        raise BackendError(problem=f"simulator backend '{backend}': expected one of {', '.join(BACKENDS)}")
     if threads is not None:
         if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-            raise BackendError(f"simulator threads '{threads}': expected a whole number >= 1 (or null)")
+            raise BackendError(problem=f"simulator threads '{threads}': expected a whole number >= 1 (or null)")
     if name == "auto":
         if numba_available():
             name = "numba"
@@ -82,7 +84,7 @@ def resolve(backend: str | None = None, threads: int | None = None) -> Simulator
                       file=sys.stderr)
                 _warned = True
     elif name == "numba" and not numba_available():
-        raise BackendError("simulator backend 'numba': numba is not installed "
+        raise BackendError(problem="simulator backend 'numba': numba is not installed "
                            "(pip install numba, or choose --backend numpy)")
     n = threads if threads is not None else available_cpus()
     if name == "numpy":

@@ -70,17 +70,15 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from pipeline.errors import InputError
+
 EDGE_AMPLITUDE = 0.144714242553  # +-14.47 % edge length = +50 % peak volume
 
 
-class EnvironmentError_(ValueError):
+class EnvironmentError_(InputError):
     """A bad environment value or file; names the file and the key."""
 
-    def __init__(self, source: str | None, key: str, problem: str):
-        self.source, self.key, self.problem = source or "<environment>", key, problem
-        from pipeline.io import where_text
-
-        super().__init__(f"{self.source}: {where_text(key)}: {problem}")
+    noun, default_source = "key", "<environment>"
 
 
 @dataclass(frozen=True)

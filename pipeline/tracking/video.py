@@ -26,6 +26,8 @@ from typing import Iterator
 import cv2
 import numpy as np
 
+from pipeline.errors import InputError
+
 from pipeline.protocol.imaging_plan import VIDEO_SUFFIXES  # the video files a lab folder may hold
 
 #: the codec the virtual lab and the benchmark write per suffix (what this
@@ -38,12 +40,10 @@ FPS_RANGE = (0.01, 1000.0)
 MIN_DECODED_SHARE = 0.98
 
 
-class VideoError(ValueError):
+class VideoError(InputError):
     """A video that cannot be tracked; the message names file and field."""
 
-    def __init__(self, path: str | os.PathLike, field: str, problem: str):
-        self.path, self.field, self.problem = str(path), field, problem
-        super().__init__(f"{self.path}: {field}: {problem}")
+    noun = ""
 
 
 @dataclass(frozen=True)

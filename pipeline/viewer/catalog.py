@@ -39,13 +39,14 @@ from pathlib import Path
 from typing import Iterable
 
 from pipeline.design import Design, DesignError, load_design
+from pipeline.errors import InputError
 
 VERDICTS = ("B1", "B2", "B3")
 _CYCLE_RE = re.compile(r"^cycle(\d+)$")
 _RUN_RE = re.compile(r"run[_-]?0*(\d+)", re.I)
 
 
-class CatalogError(ValueError):
+class CatalogError(InputError):
     """No candidates can be found: missing or empty results directory."""
 
 
@@ -531,7 +532,7 @@ def build_catalog(inputs: Iterable[str | os.PathLike],
     for raw in inputs:
         p = Path(raw)
         if not p.exists():
-            raise CatalogError(f"{p}: no such file or directory")
+            raise CatalogError(p, None, "no such file or directory")
         if p.is_file():
             c = _load_candidate(p, _cycle_of(p), None)
             _attach_trajectories(c, [p.parent, p.parent / "trajectories"])
@@ -553,11 +554,11 @@ def build_catalog(inputs: Iterable[str | os.PathLike],
                 add(c)
                 found += 1
         if not found:
-            raise CatalogError(f"{p}: no design files found (looked for cycle*/champions/designs/*.design.json, "
+            raise CatalogError(p, None, "no design files found (looked for cycle*/champions/designs/*.design.json, "
                                f"cycle*/generator/run*/champion.design.json, "
                                f"cycle*/build_filter/selected/*.design.json and *.design.json)")
     if not cands:
-        raise CatalogError("no designs given")
+        raise CatalogError(problem="no designs given")
     return Catalog(candidates=cands, problems=problems, roots=roots)
 
 

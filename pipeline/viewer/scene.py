@@ -49,6 +49,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from pipeline.design import CONTRACTILE, PASSIVE, Design
+from pipeline.errors import InputError
 from pipeline.lattice import exposed_faces, rotation_matrices
 
 #: tissue colours (RGB 0-255) as the thesis draws them: passive epidermis
@@ -302,8 +303,10 @@ class TrajectoryData:
         return int(self.pos.shape[1])
 
 
-class TrajectoryError(ValueError):
+class TrajectoryError(InputError):
     """A trajectory file is unreadable or inconsistent (names file and field)."""
+
+    noun = "field"
 
 
 def load_trajectory(path: str | os.PathLike, label: str | None = None) -> TrajectoryData:
@@ -313,20 +316,20 @@ def load_trajectory(path: str | os.PathLike, label: str | None = None) -> Trajec
         with np.load(p, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
     except Exception as exc:  # zip/pickle/OS errors all mean "cannot read"
-        raise TrajectoryError(f"{p}: cannot read trajectory: {exc}") from None
+        raise TrajectoryError(p, None, f"cannot read trajectory: {exc}") from None
     for k in ("t", "com", "pos"):
         if k not in arrays:
-            raise TrajectoryError(f"{p}: field '{k}': missing")
+            raise TrajectoryError(p, k, "missing")
     t = np.asarray(arrays["t"], float)
     com = np.asarray(arrays["com"], float)
     pos = np.asarray(arrays["pos"], float)
     T = len(t)
     if t.ndim != 1 or T == 0:
-        raise TrajectoryError(f"{p}: field 't': must be a non-empty 1-D array, got shape {t.shape}")
+        raise TrajectoryError(p, "t", f"must be a non-empty 1-D array, got shape {t.shape}")
     if com.shape != (T, 3):
-        raise TrajectoryError(f"{p}: field 'com': shape {com.shape}, expected ({T}, 3)")
+        raise TrajectoryError(p, "com", f"shape {com.shape}, expected ({T}, 3)")
     if pos.ndim != 3 or pos.shape[0] != T or pos.shape[2] != 3:
-        raise TrajectoryError(f"{p}: field 'pos': shape {pos.shape}, expected ({T}, N, 3)")
+        raise TrajectoryError(p, "pos", f"shape {pos.shape}, expected ({T}, N, 3)")
     body = arrays.get("body")
     return TrajectoryData(t=t, com=com, pos=pos, label=label or trajectory_label(p), source=str(p),
                           body=None if body is None else np.asarray(body, np.int8))
