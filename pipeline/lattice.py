@@ -1,5 +1,6 @@
 """Lattice helpers shared by the encoding, the simulator and the filters
-(thesis S2, S7.2): face connectivity, surface cells, axis-aligned rotations."""
+(thesis S2, S7.2): face connectivity, surface cells, axis-aligned rotations,
+and the lattice's size in the lab."""
 
 from __future__ import annotations
 
@@ -7,6 +8,24 @@ import itertools
 from functools import lru_cache
 
 import numpy as np
+
+# Lab scale (thesis S7.2): the design's longest axis, 8 voxels of the 8x8x7
+# lattice, is the organism's body length after four days of healing,
+# 850 +- 100 um; so one voxel is 850 / 8 = 106.25 um. Every module that
+# turns voxels into micrometres (or back) takes these from here.
+#: body length of a built organism after four days of healing (um, S7.2)
+BODY_LENGTH_UM = 850.0
+#: voxels along the design lattice's longest axis (S7.2: 8x8x7)
+LATTICE_LENGTH_VOXELS = 8
+#: micrometres per voxel at the lab scale (106.25 um)
+VOXEL_UM = BODY_LENGTH_UM / LATTICE_LENGTH_VOXELS
+
+
+def voxel_um(body_length_um: float | None = None) -> float:
+    """Micrometres per voxel for a body length (default :data:`BODY_LENGTH_UM`)
+    spread over the lattice's :data:`LATTICE_LENGTH_VOXELS` voxels."""
+    return float(body_length_um if body_length_um else BODY_LENGTH_UM) / LATTICE_LENGTH_VOXELS
+
 
 #: 6-neighbourhood (face adjacency) structuring element
 FACE_STRUCTURE = np.array([[[0, 0, 0], [0, 1, 0], [0, 0, 0]],

@@ -54,10 +54,9 @@ import tempfile
 from dataclasses import asdict
 from pathlib import Path
 
-import numpy as np
-
 from pipeline.design import Design
 from pipeline.filters.build_filter import BuildFilterConfig, GAP_RULES, judge, orient_for_build, select
+from pipeline.filters.build_filter import forced_copy as _forced
 from pipeline.filters.inputs import (DesignSlot, design_run, load_slots, order_by_robustness,
                                      read_robustness_order)
 from pipeline.io import write_csv_atomic, write_json_atomic
@@ -156,22 +155,6 @@ def write_selected(directory: Path, designs: list[Design]) -> list[Path]:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
     return [directory / n for n in names]
-
-
-def _forced(design: Design, verdict) -> Design:
-    """A failing design passed on by ``--fallback top``: in its B1 rotation
-    when it has one, else as evolved; ``extra.build.forced`` lists why."""
-    rot = verdict.rotation if verdict.rotation is not None else np.eye(3, dtype=int)
-    try:
-        out = orient_for_build(design, rot)
-    except AssertionError:
-        out = design.with_body(design.body, design.phase)
-        out.extra = dict(design.extra)
-        out.extra["build"] = {"rotation": np.eye(3, dtype=int).tolist(), "source_id": design.id,
-                              "source_file": design.source, "up": "+z"}
-    out.extra["build"]["forced"] = list(verdict.failed)
-    out.extra["build"]["forced_reason"] = verdict.reason
-    return out
 
 
 def main(args: argparse.Namespace) -> int:

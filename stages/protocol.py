@@ -44,6 +44,7 @@ from pathlib import Path
 
 from pipeline.design import load_design
 from pipeline.feedback.constraints import evidence_text
+from pipeline.filters.build_record import build_record
 from pipeline.protocol.constants import load_constants
 from pipeline.protocol.imaging_plan import write_lab_templates
 from pipeline.protocol.pdf import render_pdf
@@ -134,7 +135,7 @@ def main(args: argparse.Namespace) -> int:
                      constraints=s.constraints)
     # a design the build filter passed on with --fallback top carries
     # extra.build.forced: print it, stamped, as --force would
-    forced = bool((design.extra.get("build") or {}).get("forced"))
+    forced = bool((rec := build_record(design)) and rec.fallback)
     if plan.verdict.failed and forced and not force:
         plan.printed_because = ("Printed because the build filter passed it on as its fallback "
                                 "(build_filter.fallback: top; no design passed B1-B3).")

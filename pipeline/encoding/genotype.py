@@ -24,10 +24,10 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.build_rules import BuildFilterConfig, validity_problem
 from pipeline.design import CONTRACTILE, EMPTY, Design, make_design
 from pipeline.encoding import cppn
 from pipeline.encoding.cppn import Genome, GenomeError
-from pipeline.filters.build_filter import BuildFilterConfig, first_failed
 from pipeline.encoding.phases import (PHASE_HIGH, PHASE_LOW, PHASE_MODES, PHASE_OUTPUTS,
                                       phases_from_cppn, random_phases, upscale_phases)
 from pipeline.lattice import largest_component
@@ -45,7 +45,7 @@ class Validity:
     at least this many contractile voxels; ``build``: build filter
     conditionals (S7.2: any of ``"B1"``, ``"B2"``, ``"B3"``) the design must
     pass, judged by the build filter's own rules
-    (:func:`pipeline.filters.build_filter.first_failed`) under
+    (:func:`pipeline.build_rules.validity_problem`) under
     ``build_rules`` (its thresholds). ``build=()`` is the thesis's
     unconstrained search."""
 
@@ -55,18 +55,8 @@ class Validity:
     build_rules: BuildFilterConfig = field(default_factory=BuildFilterConfig)
 
     def check(self, body: np.ndarray) -> str | None:
-        """None if valid, else the reason."""
-        n = int(np.count_nonzero(body))
-        need = self.min_fill * body.size
-        if n == 0 or n < need:
-            return f"fill {n}/{body.size} < {self.min_fill:g}"
-        if int(np.count_nonzero(body == CONTRACTILE)) < self.min_contractile:
-            return f"fewer than {self.min_contractile} contractile voxels"
-        if self.build:
-            failed = first_failed(body, self.build, self.build_rules)
-            if failed is not None:
-                return f"build constraint {failed.name}: {failed.reason}"
-        return None
+        """None if valid, else the reason (S4.1; :mod:`pipeline.build_rules`)."""
+        return validity_problem(body, self.min_fill, self.min_contractile, self.build, self.build_rules)
 
 
 @dataclass

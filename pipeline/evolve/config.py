@@ -68,7 +68,7 @@ import yaml
 from pipeline.errors import InputError
 from pipeline.evolve import pareto
 from pipeline.evolve.afpo import OBJECTIVE_FUNCS, PERFORMANCE_NAMES
-from pipeline.filters.build_filter import CONDITIONALS, BuildFilterConfig
+from pipeline.build_rules import CONDITIONALS, BuildFilterConfig
 
 PHASE_MODES = ("random", "cppn")
 ALGORITHMS = ("afpo", "pgpe", "pgpe-restart")

@@ -24,7 +24,7 @@ from pipeline.encoding.genotype import (CPPNEncoding, Genotype, Validity, design
 from pipeline.evolve import afpo, checkpoint
 from pipeline.evolve.config import ConfigError, GeneratorConfig
 from pipeline.evolve.history import history_row, plot_fitness, write_history
-from pipeline.filters.build_filter import check_conditionals
+from pipeline.build_rules import check_conditionals
 from pipeline.sim import Environment, load_environment, simulate
 
 log = logging.getLogger("xenoloop.evolve")

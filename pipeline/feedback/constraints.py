@@ -83,7 +83,9 @@ from typing import Any, Callable, Mapping, Sequence
 
 import yaml
 
+from pipeline.build_rules import CONDITIONALS, BuildFilterConfig
 from pipeline.io import write_text_atomic
+from pipeline.lattice import voxel_um
 
 FORMAT = "xenoloop.constraints/1"
 _CMP = {">": operator.gt, ">=": operator.ge, "<": operator.lt, "<=": operator.le}
@@ -111,8 +113,13 @@ def _get(cfg: Mapping[str, Any], dotted: str, default: Any = None) -> Any:
     return cur
 
 
-def _voxel_um(cfg: Mapping[str, Any]) -> float:
-    return float(_get(cfg, "build_filter.body_length_um", 850.0) or 850.0) / 8.0
+#: the build filter's thresholds when the config leaves them out (its one home)
+_BUILD = BuildFilterConfig()
+
+
+def _build_value(cfg: Mapping[str, Any], name: str) -> float:
+    """``build_filter.<name>`` of the config, else the build filter's default."""
+    return float(_get(cfg, f"build_filter.{name}") or getattr(_BUILD, name))
 
 
 RULES: tuple[Rule, ...] = (
@@ -128,11 +135,11 @@ RULES: tuple[Rule, ...] = (
          "Cardiac tissue cannot follow fast precise gaits (S6): actuate at 2 Hz (the water "
          "environment's frequency).", "water"),
     Rule("G1", "wider-minimal-gap", "concavity_fill", ">", 0.50, "build_filter.min_gap_um",
-         lambda c, ev: round(float(_get(c, "build_filter.min_gap_um", 100.0) or 100.0) + _voxel_um(c), 3),
+         lambda c, ev: round(_build_value(c, "min_gap_um") + voxel_um(_build_value(c, "body_length_um")), 3),
          "Concavities of the design closed in tissue (S7.2, Fig. S7): require wider gaps "
          "(current minimal gap + one voxel).", "current + 1 voxel"),
     Rule("M1", "more-passive-tissue", "contractile_excess", ">", 0.10, "build_filter.passive_threshold",
-         lambda c, ev: round(min(float(_get(c, "build_filter.passive_threshold", 0.5) or 0.5) + 0.1, 0.9), 3),
+         lambda c, ev: round(min(_build_value(c, "passive_threshold") + 0.1, 0.9), 3),
          "Cardiac tissue covers more of the built organism than designed (S7.2 B3: muscle is "
          "metabolically expensive, keep room for payloads): raise the passive fraction.",
          "min(current + 0.1, 0.9)"),
@@ -148,13 +155,11 @@ RULES: tuple[Rule, ...] = (
          "build filter's own rules.", "current + the conditionals the champions failed"),
 )
 
-CONDITIONAL_NAMES = ("B1", "B2", "B3")
-
 
 def _with_failed(current: Any, ev: "Evidence") -> list[str]:
     have = set(current or [])
     have |= {k for k, n in (ev.extra.get("failed") or {}).items() if n}
-    return [k for k in CONDITIONAL_NAMES if k in have]
+    return [k for k in CONDITIONALS if k in have]
 
 
 @dataclass
@@ -185,7 +190,7 @@ def build_filter_evidence(path: Any) -> Evidence:
     if not rows:
         return Evidence("unbuildable_share", None, detail=f"{path}: no judged design")
     failed = {k: [r.get("id", "?") for r in rows if k in re.findall(r"B[123]", r.get("failed") or "")]
-              for k in CONDITIONAL_NAMES}
+              for k in CONDITIONALS}
     bad = [r.get("id", "?") for r in rows if re.findall(r"B[123]", r.get("failed") or "")]
     detail = "; ".join(f"{k} failed by {len(v)}/{len(rows)}" + (f" ({', '.join(v[:4])}{', ...' if len(v) > 4 else ''})"
                                                                if v else "") for k, v in failed.items())

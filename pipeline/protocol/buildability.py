@@ -4,9 +4,9 @@ The build filter stage decides buildability; this module (a) reads its
 verdict for one design from ``build_filter.csv`` and (b) repeats, for a
 design handed in directly, the conditionals the layering plan depends on, so
 it is not turned into a protocol the lab cannot follow. The rules
-themselves live in one place, :mod:`pipeline.filters.build_filter` (the
-build filter, the generator's build constraints and this module all call
-:func:`pipeline.filters.build_filter.check_conditional`):
+themselves live in one place, :mod:`pipeline.build_rules` (the build
+filter, the generator's build constraints and this module all call
+:func:`pipeline.build_rules.check_conditional`):
 
 B1  contiguous tissue regions: each tissue type is one face-connected region
     and the ventral-most and dorsal-most layers each hold one tissue type,
@@ -28,9 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
+from pipeline.build_rules import BuildFilterConfig, build_rotation, check_conditionals, single_tissue_caps
 from pipeline.design import Design
-from pipeline.filters.build_filter import (BuildFilterConfig, build_rotation, check_conditionals,
-                                           single_tissue_caps)
+from pipeline.filters.build_record import build_record
 from pipeline.lattice import rotate_grid
 
 #: the conditionals this module checks itself (B2: see the module docstring)
@@ -63,14 +63,14 @@ def orient_for_layering(design: Design) -> tuple[Design, np.ndarray | None, str]
     """Return the design in an orientation that satisfies B1's layer rule:
     unchanged if it already does (or if the build filter oriented it),
     otherwise the build filter's build orientation
-    (:func:`pipeline.filters.build_filter.build_rotation`). The rotation
+    (:func:`pipeline.build_rules.build_rotation`). The rotation
     matrix is None when nothing was rotated."""
-    build = design.extra.get("build")
-    if build:
+    record = build_record(design)
+    if record is not None:
         how = "build orientation from the build filter (extra.build)"
-        if isinstance(build, dict):
-            bits = [f"{k} {build[k]}" for k in ("up", "rotation") if build.get(k) is not None]
-            how += (": " + ", ".join(bits)) if bits else ""
+        bits = [f"up {record.up}"] if record.up is not None else []
+        bits += [f"rotation {record.matrix.tolist()}"] if record.rotation is not None else []
+        how += (": " + ", ".join(bits)) if bits else ""
         return design, None, how
     if single_tissue_caps(design.body):
         return design, None, "design used as given (z = 0 ventral)"

@@ -40,6 +40,7 @@ from typing import Iterable
 
 from pipeline.design import Design, DesignError, load_design
 from pipeline.errors import InputError
+from pipeline.filters.build_record import build_record
 
 VERDICTS = ("B1", "B2", "B3")
 _CYCLE_RE = re.compile(r"^cycle(\d+)$")
@@ -311,9 +312,11 @@ def _selection(v: str) -> str | None:
 def _forced_by(design: Design | None) -> list[str]:
     """The conditionals a fallback selection fails, as the build filter
     records them in the selected copy (``extra.build.forced``)."""
-    build = (design.extra or {}).get("build") if design is not None else None
-    forced = build.get("forced") if isinstance(build, dict) else None
-    return [str(b) for b in forced] if isinstance(forced, list) else []
+    try:
+        record = build_record(design) if design is not None else None
+    except DesignError:
+        return []
+    return list(record.forced) if record is not None else []
 
 
 def _row_id(row: dict[str, str]) -> str | None:
