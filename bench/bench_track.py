@@ -48,12 +48,13 @@ def make_video(path: Path, frames: int, fps: float, seed: int) -> None:
     import numpy as np
 
     from pipeline.design import EMPTY, load_design
+    from pipeline.lattice import VOXEL_UM
     from pipeline.virtual_lab.videos import VideoLook, render_video
 
     d = load_design(ROOT / "examples/designs/blob-example.design.json")
     body = np.asarray(d.body)
     idx = np.argwhere(body != EMPTY).astype(float)
-    voxel_um = 850.0 / 8
+    voxel_um = VOXEL_UM
     xy0 = (idx[:, :2] - idx[:, :2].mean(0)) * voxel_um
     t = np.arange(frames) / fps
     ang = 0.05 * t                                  # slow turn

@@ -70,12 +70,13 @@ COLUMNS = ["id", "run", "rank", "B1", "B2", "B3", "failed", "reason", "b1_rotati
 #: the stage's options: the config schema's build_filter section, the same
 #: checks for config, constraints and flags (BuildFilterConfig checks again)
 OPTIONS = {
-    "min_gap_um": Option(number(0, lo_open=True), 100.0, "--min-gap-um"),
-    "body_length_um": Option(number(0, lo_open=True), 850.0, "--body-length-um"),
-    "min_gap_voxels": Option(integer(1, optional=True), None, "--min-gap-voxels"),
-    "gap_rule": Option(choice(*GAP_RULES), "box", "--gap-rule"),
-    "enclosed_cavities": Option(boolean(), True, "--enclosed-cavities"),
-    "passive_threshold": Option(number(0, 1, hi_open=True), 0.5, "--passive-threshold"),
+    "min_gap_um": Option(number(0, lo_open=True), BuildFilterConfig.min_gap_um, "--min-gap-um"),
+    "body_length_um": Option(number(0, lo_open=True), BuildFilterConfig.body_length_um, "--body-length-um"),
+    "min_gap_voxels": Option(integer(1, optional=True), BuildFilterConfig.min_gap_voxels, "--min-gap-voxels"),
+    "gap_rule": Option(choice(*GAP_RULES), BuildFilterConfig.gap_rule, "--gap-rule"),
+    "enclosed_cavities": Option(boolean(), BuildFilterConfig.enclosed_cavities, "--enclosed-cavities"),
+    "passive_threshold": Option(number(0, 1, hi_open=True), BuildFilterConfig.passive_threshold,
+                                "--passive-threshold"),
     "select": Option(integer(0), 1, "--select"),
     "fallback": Option(choice("none", "top"), "none", "--fallback"),
 }

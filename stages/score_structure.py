@@ -23,6 +23,7 @@ from pipeline.design import load_design
 from pipeline.imaging.autocrop import AutocropError
 from pipeline.imaging.structure import POSE_GRID_PRESETS, PoseGrid, save_overlay, score_picture
 from pipeline.labdata.loader import LabFileError, read_image
+from pipeline.lattice import BODY_LENGTH_UM
 
 
 def _grid_args(p: argparse.ArgumentParser) -> None:
@@ -58,7 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--design", action="append", type=Path, required=True,
                    help="candidate *.design.json (repeat for several)")
     p.add_argument("--um-per-px", type=float, default=None, help="picture scale (um per pixel)")
-    p.add_argument("--body-length-um", type=float, default=850.0,
+    p.add_argument("--body-length-um", type=float, default=BODY_LENGTH_UM,
                    help="assumed organism diameter without --um-per-px (S7.2: 850)")
     p.add_argument("--overlay", type=Path, default=None, help="write the best design's overlay PNG here")
     p.add_argument("--no-colour", action="store_true",

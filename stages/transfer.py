@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.angles import parse_angle as _number  # a number, or radians as 0.4pi / pi/2
 from pipeline.behaviour.silico import SilicoBehaviour, simulate_behaviour
 from pipeline.behaviour.stats import (TestResult, benjamini_hochberg, displacement_test, heading_test,
                                       pair_silico, pair_vivo)
@@ -53,6 +54,7 @@ from pipeline.imaging.structure import PoseGrid, save_overlay, score_picture
 from pipeline.io import (load_json, load_mapping, load_yaml, output_path, write_csv_atomic, write_json_atomic,
                          write_text_atomic)
 from pipeline.labdata.loader import LabFileError, load_cycle, load_organism, organism_folders
+from pipeline.lattice import BODY_LENGTH_UM, voxel_um
 
 log = logging.getLogger("xenoloop.transfer")
 
@@ -115,30 +117,14 @@ class TransferConfig:
                 raise ValueError(f"{source}: key 'transfer.{f.name}': {exc}") from None
             kw[f.name] = v
         if "body_length_um" not in kw:
-            kw["body_length_um"] = float((cfg.get("build_filter") or {}).get("body_length_um", 850.0))
+            kw["body_length_um"] = float((cfg.get("build_filter") or {}).get("body_length_um", BODY_LENGTH_UM))
         if "environment" not in kw:
             kw["environment"] = str(cfg.get("environment", "water"))
         return cls(**kw)
 
     @property
     def voxel_um(self) -> float:
-        return float(self.body_length_um or 850.0) / 8.0
-
-
-def _number(v: Any) -> float:
-    """A float, or an expression like ``0.4pi`` / ``pi/2``."""
-    if isinstance(v, (int, float)) and not isinstance(v, bool):
-        return float(v)
-    s = str(v).strip().replace(" ", "")
-    try:
-        return float(s)
-    except ValueError:
-        pass
-    expr = s.replace("pi", "*pi").lstrip("*").replace("/*", "/").replace("-*", "-")
-    try:
-        return float(eval(expr, {"__builtins__": {}}, {"pi": math.pi}))  # noqa: S307 - restricted names
-    except Exception:
-        raise ValueError(f"{v!r} is not a number") from None
+        return voxel_um(self.body_length_um)
 
 
 # -- designs -----------------------------------------------------------------
@@ -185,7 +171,7 @@ def score_organism(folder: Path, designs: dict[str, Design], tc: TransferConfig,
         for im in org.images:
             try:
                 pic, scores = score_picture(im.rgb, cands, um_per_px=im.um_per_px, grid=grid,
-                                            body_length_um=tc.body_length_um or 850.0, threshold=tc.threshold,
+                                            body_length_um=tc.body_length_um or BODY_LENGTH_UM, threshold=tc.threshold,
                                             use_colour=tc.use_colour, cache=cache)
             except AutocropError as exc:
                 result["errors"].append({"file": im.path, "field": "pixels", "problem": str(exc)})

@@ -26,6 +26,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from pipeline.lattice import BODY_LENGTH_UM
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("view", help="browse candidate designs in a viser web viewer",
@@ -42,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="evaluation time of on-demand simulation (default: the environment's)")
     p.add_argument("--lab-data", type=Path, default=None,
                    help="lab-data root with cycle{N}/{organism}/ (default: lab_data beside the results dir)")
-    p.add_argument("--body-length-um", type=float, default=850.0,
+    p.add_argument("--body-length-um", type=float, default=BODY_LENGTH_UM,
                    help="in-vivo body length used to scale lab tracks to voxels (S7.2: 850 um)")
     p.add_argument("--check", action="store_true",
                    help="build the catalogue, print it and exit without serving")

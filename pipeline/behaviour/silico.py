@@ -15,7 +15,8 @@ recorded as 0 but means "unknown"); the statistics leave it out
 (``pipeline.behaviour.stats.pair_silico``).
 
 Positions are turned into micrometres with the voxel's real size
-(``voxel_um``: 1 voxel = 1/8 of the ~850 um body, S7.2) over the
+(``voxel_um``: 1 voxel = 1/8 of the ~850 um body, S7.2;
+:data:`pipeline.lattice.VOXEL_UM`) over the
 simulator's voxel size.
 """
 
@@ -27,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pipeline.design import CONTRACTILE, Design
-from pipeline.lattice import rotate_grid
+from pipeline.lattice import VOXEL_UM, rotate_grid
 
 INVERT_AXES = {"x": np.diag([1, -1, -1]), "y": np.diag([-1, 1, -1])}
 
@@ -105,7 +106,7 @@ class SilicoBehaviour:
 
 def simulate_behaviour(design: Design, *, env="water", runs: int = 25, seconds: float = 60.0,
                        settle: float | None = None, sigma: float = 0.4 * math.pi, seed: int = 0,
-                       voxel_um: float = 850.0 / 8, invert_axis: str = "x",
+                       voxel_um: float = VOXEL_UM, invert_axis: str = "x",
                        record_hz: float = 2.0) -> SilicoBehaviour:
     """25 noisy runs upright and 25 inverted, batched in one simulator call."""
     from pipeline.sim import load_environment, simulate

@@ -54,13 +54,14 @@ from __future__ import annotations
 import hashlib
 import logging
 import math
-import re
 from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
 
+from pipeline.angles import parse_angle  # noqa: F401 - the robustness stage's --phase-min/max
 from pipeline.design import CONTRACTILE, Design
+from pipeline.errors import InputError
 
 log = logging.getLogger("xenoloop.robustness")
 
@@ -70,41 +71,12 @@ DEFAULT_COPIES = 20
 DEFAULT_PHASE_RANGE = (-math.pi / 2, math.pi / 2)
 SEED_MODES = ("common", "design")
 
-_PI_EXPR = re.compile(
-    r"^\s*(?P<sign>[+-])?\s*(?P<coef>(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)?\s*\*?\s*(?:pi|π)"
-    r"\s*(?:/\s*(?P<den>(?:\d+(?:\.\d*)?|\.\d+)))?\s*$", re.IGNORECASE)
-
-
-def parse_angle(value: str | float | int) -> float:
-    """Radians from a number or an expression in pi: ``1.2566``, ``0.4pi``,
-    ``0.4*pi``, ``0.4π``, ``pi/4``, ``pi``. Raises ValueError otherwise."""
-    if isinstance(value, bool):
-        raise ValueError(f"not an angle: {value!r}")
-    if isinstance(value, (int, float)):
-        v = float(value)
-    else:
-        s = str(value).strip()
-        m = _PI_EXPR.match(s)
-        if m:
-            coef = float(m.group("coef")) if m.group("coef") else 1.0
-            if m.group("sign") == "-":
-                coef = -coef
-            v = coef * math.pi / (float(m.group("den")) if m.group("den") else 1.0)
-        else:
-            try:
-                v = float(s)
-            except ValueError:
-                raise ValueError(f"not an angle: {value!r} (use radians, e.g. 1.2566, or 0.4pi, pi/4)") from None
-    if not math.isfinite(v):
-        raise ValueError(f"not a finite angle: {value!r}")
-    return v
-
-
-def parse_sigma(value: str | float | int) -> float:
-    """Noise standard deviation in radians (>= 0); see :func:`parse_angle`."""
-    v = parse_angle(value)
+def parse_sigma(value: str | float | int, source: str | None = None, key: str | None = "sigma") -> float:
+    """Noise standard deviation in radians (>= 0); see
+    :func:`pipeline.angles.parse_angle`."""
+    v = parse_angle(value, source, key)
     if v < 0:
-        raise ValueError(f"sigma must be >= 0, got {value!r}")
+        raise InputError(source, key, f"must be >= 0, got {value!r}")
     return v
 
 

@@ -61,6 +61,7 @@ import numpy as np
 from scipy import ndimage
 
 from pipeline.design import Design
+from pipeline.lattice import BODY_LENGTH_UM
 from pipeline.imaging.autocrop import DEFAULT_SIZE, DEFAULT_THRESHOLD, Crop, autocrop
 from pipeline.imaging.hausdorff import Hausdorff, hausdorff, pixel_points
 from pipeline.imaging.render import exposed_faces, projected_extent, render
@@ -280,7 +281,7 @@ def _share(labels: np.ndarray) -> float:
 
 
 def score_views(pic: VivoPicture, views: DesignViews, *, um_per_px: float | None = None,
-                body_length_um: float = 850.0) -> StructureScore:
+                body_length_um: float = BODY_LENGTH_UM) -> StructureScore:
     """Grid search for the perspective with the smallest structural error."""
     crop = pic.crop
     size = crop.mask.shape[0]
@@ -365,7 +366,7 @@ def score_views(pic: VivoPicture, views: DesignViews, *, um_per_px: float | None
 
 
 def score_picture(image: np.ndarray, designs: Sequence[Design], *, um_per_px: float | None = None,
-                  grid: PoseGrid = PoseGrid(), body_length_um: float = 850.0,
+                  grid: PoseGrid = PoseGrid(), body_length_um: float = BODY_LENGTH_UM,
                   threshold: float = DEFAULT_THRESHOLD, size: int = DEFAULT_SIZE, seed: int = 0,
                   use_colour: bool = True, cache: dict | None = None) -> tuple[VivoPicture, list[StructureScore]]:
     """Score one picture against candidate designs, best (smallest error)

@@ -28,6 +28,8 @@ import numpy as np
 
 from pipeline.design import CONTRACTILE, PASSIVE, Design
 from pipeline.io import output_path
+# in-vivo body length that puts lab tracks (um) into voxel units when the caller gives none
+from pipeline.lattice import BODY_LENGTH_UM
 from pipeline.viewer import scene as S
 from pipeline.viewer.catalog import VERDICTS, Candidate, Catalog
 
@@ -45,9 +47,6 @@ COMPARE_GAP = 4.0
 #: what the tissues are in the organism (thesis S8: Xenopus epidermis and
 #: cardiac muscle progenitors)
 TISSUE_NAMES = {PASSIVE: "passive tissue (epidermis)", CONTRACTILE: "contractile tissue (cardiac muscle)"}
-#: in-vivo body length used to put lab tracks (um) into voxel units when the
-#: caller gives none (S7.2: 850 +- 100 um after 4 days)
-BODY_LENGTH_UM = 850.0
 
 
 @dataclass

@@ -16,6 +16,7 @@ import numpy as np
 
 from pipeline.design import CONTRACTILE, PASSIVE, Design, make_design
 from pipeline.io import write_csv_atomic, write_text_atomic
+from pipeline.lattice import VOXEL_UM
 
 VOXEL = 0.05  # m, water preset (S6)
 
@@ -110,7 +111,7 @@ def write_sample_results(root: str | Path, broken: bool = True, lab: bool = True
         write_csv_atomic(trx / "behaviour.csv", ["organism", "design", "orientation", "displacement_um", "track"],
                          [["org1", sel.id, "upright", 1850.0, "tracks/org1_upright.csv"]])
         # the transfer check's noisy runs (S9.1), as stages/transfer.py stores them
-        um_per_m = 850.0 / 8 / VOXEL
+        um_per_m = VOXEL_UM / VOXEL
         runs = []
         for k, orient in enumerate(["upright", "upright", "inverted", "inverted"]):
             ang = (0.2 * k) if orient == "upright" else (math.pi / 2 + 0.2 * k)

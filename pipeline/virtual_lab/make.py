@@ -24,6 +24,7 @@ import yaml
 from pipeline.behaviour.silico import noisy_copies
 from pipeline.design import Design
 from pipeline.io import atomic_path, write_csv_atomic, write_text_atomic
+from pipeline.lattice import VOXEL_UM
 from pipeline.virtual_lab.images import fluorescence_picture, layer_cardiac_deeper
 from pipeline.virtual_lab.videos import VideoLook, render_video
 
@@ -42,7 +43,7 @@ class VirtualLabConfig:
     jitter_um: float = 3.0
     sigma: float = 0.4 * math.pi
     env: str = "water"
-    voxel_um: float = 850.0 / 8
+    voxel_um: float = VOXEL_UM
     date: str = "synthetic"
     videos: bool = False            # videos of each run (+ true tracks in truth/) instead of track CSVs
     video_suffix: str = ".mp4"      # .mp4 (mp4v) | .avi (MJPG) | .mov (mp4v)
