@@ -17,7 +17,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
+from pipeline.io import load_mapping
 
 
 @dataclass
@@ -120,7 +120,7 @@ def summarize_cycle(workspace: str | Path, cycle: int) -> CycleSummary:
         s.missing.append(str(bf))
     cons = c / "transfer" / "constraints.yaml"
     if cons.is_file():
-        data = yaml.safe_load(cons.read_text()) or {}
+        data = load_mapping(cons)
         s.constraints = [x for x in data.get("constraints") or [] if isinstance(x, dict)]
     return s
 

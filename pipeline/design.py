@@ -38,8 +38,8 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from pipeline.errors import InputError
-from pipeline.io import InputFileError, read_text, write_json_atomic
+from pipeline.errors import InputError, reraised_as
+from pipeline.io import read_text, write_json_atomic
 from pipeline.lattice import largest_component
 
 FORMAT = "xenoloop.design/1"
@@ -303,10 +303,8 @@ def load_design(path: str | os.PathLike, keep_largest: bool = True) -> Design:
     largest face-connected component are dropped a warning is logged.
     """
     p = Path(path)
-    try:
+    with reraised_as(DesignError):
         text = read_text(p)
-    except InputFileError as exc:
-        raise DesignError(p, exc.where, exc.problem) from None
     if not text.strip():
         raise DesignError(p, "<file>", "file is empty")
     try:

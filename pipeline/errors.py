@@ -15,8 +15,9 @@ none is given (``default_source``).
 
 from __future__ import annotations
 
+import contextlib
 import os
-from typing import ClassVar
+from typing import ClassVar, Iterator
 
 
 def where_text(where: str, noun: str = "key") -> str:
@@ -65,3 +66,16 @@ class InputError(ValueError):
     def to_dict(self) -> dict:
         """``{file, field, problem}``, as the lab-data error tables write it."""
         return {"file": self.source, "field": self.key, "problem": self.problem}
+
+
+@contextlib.contextmanager
+def reraised_as(kind: type[InputError]) -> Iterator[None]:
+    """Turn any :class:`InputError` raised in the block into ``kind`` (same
+    source, key and problem), so a module that reads its files through
+    :mod:`pipeline.io` still raises its own kind of error."""
+    try:
+        yield
+    except InputError as exc:
+        if isinstance(exc, kind):
+            raise
+        raise kind(exc.source, exc.key, exc.problem) from None

@@ -1,6 +1,7 @@
 """pipeline/io.py: the one file loader and the one output-path rule."""
 
 import os
+import re
 
 import pytest
 
@@ -66,3 +67,42 @@ def test_exponent_numbers_are_numbers(tmp_path):
     p = tmp_path / "env.yaml"
     p.write_text('E: 5e6\ndt: 1e-3\nlabel: "5e6"\nname: x1e3\n')
     assert load_yaml(p) == {"E": 5e6, "dt": 1e-3, "label": "5e6", "name": "x1e3"}
+
+
+# ---------------------------------------------------------------- one reader for every YAML/JSON file
+def test_generator_and_protocol_readers_name_the_file_and_line(tmp_path):
+    """evolve/config.py and protocol/constants.py read through pipeline.io:
+    invalid YAML is their own kind of error, naming the file and the line."""
+    from pipeline.errors import InputError
+    from pipeline.evolve.config import ConfigError, load_config
+    from pipeline.protocol.constants import ProtocolConfigError, load_constants
+
+    bad = tmp_path / "config.yaml"
+    bad.write_text("generator:\n  runs: [1, 2\n")
+    with pytest.raises(ConfigError, match=rf"^{re.escape(str(bad))}: line \d+ column \d+: invalid YAML") as ei:
+        load_config(bad)
+    assert isinstance(ei.value, InputError)
+    with pytest.raises(ConfigError, match=rf"^{re.escape(str(tmp_path / 'none.yaml'))}: <file>: no such file"):
+        load_config(tmp_path / "none.yaml")
+    lab = tmp_path / "lab_constants.yaml"
+    lab.write_text("format: xenoloop.lab_constants/1\nscale: {body_length_um: {value: 850\n")
+    with pytest.raises(ProtocolConfigError, match=rf"^{re.escape(str(lab))}: line \d+ column \d+: invalid YAML"):
+        load_constants(lab)
+
+
+def test_yaml_exponents_are_numbers_in_the_generator_config(tmp_path):
+    from pipeline.evolve.config import load_config
+
+    p = tmp_path / "config.yaml"
+    p.write_text("generator:\n  min_fill: 5e-1\n")
+    assert load_config(p).min_fill == 0.5       # YAML 1.1 would read the string '5e-1'
+
+
+def test_checkpoint_reader_names_the_file(tmp_path):
+    from pipeline.evolve.checkpoint import read_checked
+    from pipeline.evolve.config import ConfigError
+
+    p = tmp_path / "checkpoint.json"
+    p.write_text('{"format": ')
+    with pytest.raises(ConfigError, match=rf"^{re.escape(str(p))}: line 1 column \d+: invalid JSON"):
+        read_checked(p, "x", 0, {})

@@ -17,9 +17,10 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any, Callable
 
+from pipeline.errors import reraised_as
 from pipeline.evolve.afpo import Individual, State, generation_rng
 from pipeline.evolve.config import ConfigError
-from pipeline.io import write_json_atomic
+from pipeline.io import load_json, write_json_atomic
 
 FORMAT = "xenoloop.checkpoint/1"
 FILENAME = "checkpoint.json"
@@ -61,10 +62,10 @@ def read_checked(path: Path, fmt: str, seed: int, fingerprint: dict) -> dict:
     key) when unreadable, of another format, another seed or another
     configuration: resuming it would mix two runs. Shared by the AFPO and
     PGPE runs."""
-    try:
-        doc = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ConfigError(path, "<file>", f"unreadable checkpoint: {exc}") from None
+    with reraised_as(ConfigError):
+        doc = load_json(path)
+    if not isinstance(doc, dict):
+        raise ConfigError(path, "<root>", "not a checkpoint (must be a JSON object)")
     if doc.get("format") != fmt:
         raise ConfigError(path, "format", f"expected {fmt!r}")
     if doc.get("seed") != seed:

@@ -63,12 +63,11 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from pipeline.errors import InputError
+from pipeline.build_rules import CONDITIONALS, BuildFilterConfig
+from pipeline.errors import InputError, reraised_as
 from pipeline.evolve import pareto
 from pipeline.evolve.afpo import OBJECTIVE_FUNCS, PERFORMANCE_NAMES
-from pipeline.build_rules import CONDITIONALS, BuildFilterConfig
+from pipeline.io import load_yaml
 
 PHASE_MODES = ("random", "cppn")
 ALGORITHMS = ("afpo", "pgpe", "pgpe-restart")
@@ -302,17 +301,11 @@ def _objectives(src, key, v) -> tuple[tuple[str, str], ...]:
 
 
 def read_yaml(path: str | os.PathLike) -> Any:
-    p = Path(path)
-    from pipeline.io import InputFileError, read_text
-
-    try:
-        text = read_text(p)   # missing, unreadable, not UTF-8: named
-    except InputFileError as exc:
-        raise ConfigError(p, "<file>", str(exc)[len(str(p)) + 2:]) from None
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(p, "<yaml>", f"invalid YAML: {exc}") from None
+    """A YAML file through :func:`pipeline.io.load_yaml` (missing,
+    unreadable, not UTF-8, invalid YAML: a :class:`ConfigError` naming the
+    file and the line)."""
+    with reraised_as(ConfigError):
+        return load_yaml(path)
 
 
 def load_config(path: str | os.PathLike | None = None, data: dict | None = None,

@@ -65,7 +65,6 @@ the published numbers come from.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, TypeAlias
@@ -75,7 +74,7 @@ import numpy as np
 from pipeline.design import CONTRACTILE, EMPTY, PASSIVE
 from pipeline.errors import InputError
 from pipeline.evolve.afpo import generation_rng
-from pipeline.io import write_json_atomic
+from pipeline.io import load_json, write_json_atomic
 
 Solutions: TypeAlias = np.ndarray   # (P, n) float policy samples
 Fitness: TypeAlias = np.ndarray     # (P,) float
@@ -340,9 +339,11 @@ def load(path: str | Path, seed: int, params: Params) -> State | None:
     if not p.exists():
         return None
     try:
-        doc = json.loads(p.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise PGPEError(str(p), f"unreadable checkpoint: {exc}") from None
+        doc = load_json(p)
+    except InputError as exc:
+        raise PGPEError(str(p), f"unreadable checkpoint: {exc.key}: {exc.problem}") from None
+    if not isinstance(doc, dict):
+        raise PGPEError(str(p), "unreadable checkpoint: must be a JSON object")
     if doc.get("seed") != seed:
         raise PGPEError(f"{p}: seed", f"checkpoint is of seed {doc.get('seed')}, this run is seed {seed}")
     for k in params.__dataclass_fields__:

@@ -34,7 +34,7 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from pipeline.errors import InputError
+from pipeline.errors import InputError, reraised_as
 from pipeline.io import InputFileError, closest_key, parse_yaml, read_text, yaml_key_lines
 from pipeline.protocol.imaging_plan import (IMAGE_DIR, IMAGE_KEYS, METADATA_KEYS, TRACK_DIR, TRACK_KEYS, VIDEO_DIR,
                                             VIDEO_KEYS, VIDEO_OVERLAY_SUFFIX, VIDEO_SUFFIXES, VIDEO_TRACK_SUFFIX)
@@ -246,10 +246,8 @@ def read_track(path: str | os.PathLike, *, um_per_px: float | None = None,
         raise LabFileError(p, "file", "does not exist")
     if p.stat().st_size == 0:
         raise LabFileError(p, "file", "is empty (0 bytes)")
-    try:
+    with reraised_as(LabFileError):
         text = read_text(p)   # not UTF-8 (a spreadsheet's Latin-1 export): named, with the line
-    except InputFileError as exc:
-        raise LabFileError(p, exc.where, exc.problem) from None
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     # comma by default; semicolon or tab exports (spreadsheets, Ethovision) too
     delim = max((",", ";", "\t"), key=lambda d: lines[0].count(d)) if lines else ","

@@ -22,9 +22,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from pipeline.errors import InputError
+from pipeline.errors import InputError, reraised_as
+from pipeline.io import load_yaml
 
 #: the shipped templates (repository root / protocols)
 DEFAULT_DIR = Path(__file__).resolve().parents[2] / "protocols"
@@ -123,16 +122,8 @@ class LabConstants:
 
 
 def _read(path: Path, kind: str) -> dict:
-    from pipeline.io import InputFileError, read_text
-
-    try:
-        text = read_text(path)   # missing, unreadable, not UTF-8: named
-    except InputFileError as exc:
-        raise ProtocolConfigError(path, "<file>", str(exc)[len(str(path)) + 2:]) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ProtocolConfigError(path, "<yaml>", f"invalid YAML: {exc}") from None
+    with reraised_as(ProtocolConfigError):   # missing, unreadable, not UTF-8, invalid YAML: named
+        data = load_yaml(path)
     if not isinstance(data, dict):
         raise ProtocolConfigError(path, "<root>", "must be a mapping")
     if data.get("format") != FORMATS[kind]:

@@ -70,7 +70,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from pipeline.errors import InputError
+from pipeline.errors import InputError, reraised_as
 
 EDGE_AMPLITUDE = 0.144714242553  # +-14.47 % edge length = +50 % peak volume
 
@@ -283,13 +283,11 @@ def load_environment(spec: str | os.PathLike | Environment | None = None, **over
     elif str(spec) in PRESETS:
         env = PRESETS[str(spec)]
     else:
-        from pipeline.io import InputFileError, load_json, load_yaml
+        from pipeline.io import load_json, load_yaml
 
         p = Path(spec)
-        try:
+        with reraised_as(EnvironmentError_):   # missing, unreadable, not UTF-8, bad syntax
             data = (load_yaml(p) if p.suffix.lower() in (".yaml", ".yml") else load_json(p)) or {}
-        except InputFileError as exc:   # missing, unreadable, not UTF-8, bad syntax
-            raise EnvironmentError_(str(p), exc.where, exc.problem) from None
         env = environment_from_dict(data, source=str(p))
     if overrides:
         env = env.with_(**overrides)

@@ -187,12 +187,12 @@ class SilicoTrace:
 def read_silico(path: Path, problems: list[str]) -> list[SilicoTrace]:
     """Noisy runs from the transfer stage's ``silico/{design}.json``
     (``um_per_m`` and ``runs[].xy_um``); [] with a problem noted if unusable."""
-    import json
-
     import numpy as np
 
+    from pipeline.io import load_json
+
     try:
-        d = json.loads(path.read_text())
+        d = load_json(path)
         scale = float(d.get("um_per_m") or 0)
         if scale <= 0:
             raise ValueError("field 'um_per_m' missing or not positive")
@@ -203,7 +203,7 @@ def read_silico(path: Path, problems: list[str]) -> list[SilicoTrace]:
                                    xy_m=xy, displacement_um=_float(str(r.get("displacement_um"))),
                                    um_per_m=scale))
         return out
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
         problems.append(f"{path}: cannot read transfer-check runs: {exc}")
         return []
 
