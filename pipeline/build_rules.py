@@ -92,6 +92,10 @@ MAX_REASONS = 5  # gap regions spelled out in a B2 reason; all of them are in th
 CONDITIONALS: tuple[str, ...] = ("B1", "B2", "B3")
 #: cheapest first: the order :func:`first_failed` tries them in
 _COST_ORDER: tuple[str, ...] = ("B3", "B1", "B2")
+#: validity defaults (S4.1, as the published code): the design fills at least
+#: half of the lattice (pass 2; 0.25 in pass 1) and has one contractile voxel
+MIN_FILL = 0.5
+MIN_CONTRACTILE = 1
 
 
 @dataclass(frozen=True)

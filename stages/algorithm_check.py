@@ -57,6 +57,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pipeline.build_rules import actuator_problem
 from pipeline.design import CONTRACTILE, EMPTY, Design
 from pipeline.encoding.genotype import DirectEncoding, Validity
 from pipeline.evolve import afpo, pgpe
@@ -126,7 +127,7 @@ def enumerate_designs(shape: tuple[int, int, int], min_contractile: int = 1) -> 
         if not m.any():
             continue
         d = np.where(largest_component(m), b, EMPTY).astype(np.int8)
-        if int(np.count_nonzero(d == CONTRACTILE)) >= min_contractile:
+        if actuator_problem(d, min_contractile) is None:
             seen.setdefault(d.tobytes(), d)
     return np.stack(list(seen.values()))
 

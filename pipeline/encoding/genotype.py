@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.build_rules import BuildFilterConfig, validity_problem
+from pipeline.build_rules import MIN_CONTRACTILE, MIN_FILL, BuildFilterConfig, validity_problem
 from pipeline.design import CONTRACTILE, EMPTY, Design, make_design
 from pipeline.encoding import cppn
 from pipeline.encoding.cppn import Genome, GenomeError
@@ -49,8 +49,8 @@ class Validity:
     ``build_rules`` (its thresholds). ``build=()`` is the thesis's
     unconstrained search."""
 
-    min_fill: float = 0.5
-    min_contractile: int = 1
+    min_fill: float = MIN_FILL
+    min_contractile: int = MIN_CONTRACTILE
     build: tuple[str, ...] = ()
     build_rules: BuildFilterConfig = field(default_factory=BuildFilterConfig)
 

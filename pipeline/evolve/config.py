@@ -63,7 +63,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
-from pipeline.build_rules import CONDITIONALS, BuildFilterConfig
+from pipeline.build_rules import CONDITIONALS, MIN_CONTRACTILE, MIN_FILL, BuildFilterConfig
 from pipeline.errors import InputError, reraised_as
 from pipeline.evolve import pareto
 from pipeline.evolve.afpo import OBJECTIVE_FUNCS, PERFORMANCE_NAMES
@@ -96,8 +96,8 @@ class GeneratorConfig:
     phase_range: tuple[float, float] = (-math.pi / 2, math.pi / 2)
     objectives: tuple[tuple[str, str], ...] = (("displacement", "max"), ("age", "min"),
                                                ("contractile", "min"))
-    min_fill: float = 0.5
-    min_contractile: int = 1
+    min_fill: float = MIN_FILL
+    min_contractile: int = MIN_CONTRACTILE
     seconds: float = 10.0
     settle: float = 1.0
     cppn_style: str = "thesis"
