@@ -60,7 +60,6 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import asdict, dataclass, fields, replace
-from pathlib import Path
 from typing import Any
 
 from pipeline.build_rules import CONDITIONALS, MIN_CONTRACTILE, MIN_FILL, BuildFilterConfig

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.design import CONTRACTILE, PASSIVE, Design, make_design
+from pipeline.filters.build_record import BuildRecord, set_build_record
 from pipeline.io import write_csv_atomic, write_text_atomic
 from pipeline.lattice import VOXEL_UM
 
@@ -141,7 +142,7 @@ def write_sample_results(root: str | Path, broken: bool = True, lab: bool = True
 def _write_fallback_cycle(cyc: Path, designs: list[Design], broken: bool) -> Path:
     """The ``fallback`` sample: c1-r003 (fails B3) and c1-r011 (fails B2);
     c1-r003 is passed on anyway, its selected copy records what it fails
-    (``extra.build.forced``, as stages/build_filter.py writes it)."""
+    (``extra.build.forced``, as :func:`pipeline.filters.build_filter.forced_copy` writes it)."""
     for d in designs:
         run = d.provenance["run"]
         d.save(cyc / "generator" / f"run{run}" / "champion.design.json")
@@ -158,8 +159,8 @@ def _write_fallback_cycle(cyc: Path, designs: list[Design], broken: bool) -> Pat
                       [2, "c1-r011", 11, "pass", "fail", "pass", "B2", "B2: 1-voxel gap at x=1..2, y=0, z=2",
                        "", "no"]])
     forced = designs[0].with_body(designs[0].body, designs[0].phase)
-    forced.extra = {"build": {"rotation": np.eye(3, dtype=int).tolist(), "source_id": designs[0].id,
-                              "up": "+z", "forced": ["B3"], "forced_reason": reason}}
+    set_build_record(forced, BuildRecord(rotation=((1, 0, 0), (0, 1, 0), (0, 0, 1)), source_id=designs[0].id,
+                                         up="+z", forced=("B3",), forced_reason=reason))
     forced.save(cyc / "build_filter" / "selected" / f"{designs[0].id}.design.json")
     return cyc.parent
 
