@@ -60,14 +60,13 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import asdict, dataclass, fields, replace
-from pathlib import Path
 from typing import Any
 
-import yaml
-
+from pipeline.build_rules import CONDITIONALS, MIN_CONTRACTILE, MIN_FILL, BuildFilterConfig
+from pipeline.errors import InputError, reraised_as
 from pipeline.evolve import pareto
 from pipeline.evolve.afpo import OBJECTIVE_FUNCS, PERFORMANCE_NAMES
-from pipeline.filters.build_filter import CONDITIONALS, BuildFilterConfig
+from pipeline.io import load_yaml
 
 PHASE_MODES = ("random", "cppn")
 ALGORITHMS = ("afpo", "pgpe", "pgpe-restart")
@@ -77,12 +76,10 @@ BUILD_FILTER_STAGE_KEYS = ("select", "fallback")
 _RULE_KEYS = tuple(f.name for f in fields(BuildFilterConfig))
 
 
-class ConfigError(ValueError):
+class ConfigError(InputError):
     """A bad generator configuration value; names the file and the key."""
 
-    def __init__(self, source: str | os.PathLike | None, key: str, problem: str):
-        self.source, self.key, self.problem = str(source or "<config>"), key, problem
-        super().__init__(f"{self.source}: key '{key}': {problem}")
+    noun, default_source = "key", "<config>"
 
 
 @dataclass(frozen=True)
@@ -98,8 +95,8 @@ class GeneratorConfig:
     phase_range: tuple[float, float] = (-math.pi / 2, math.pi / 2)
     objectives: tuple[tuple[str, str], ...] = (("displacement", "max"), ("age", "min"),
                                                ("contractile", "min"))
-    min_fill: float = 0.5
-    min_contractile: int = 1
+    min_fill: float = MIN_FILL
+    min_contractile: int = MIN_CONTRACTILE
     seconds: float = 10.0
     settle: float = 1.0
     cppn_style: str = "thesis"
@@ -303,17 +300,11 @@ def _objectives(src, key, v) -> tuple[tuple[str, str], ...]:
 
 
 def read_yaml(path: str | os.PathLike) -> Any:
-    p = Path(path)
-    from pipeline.io import InputFileError, read_text
-
-    try:
-        text = read_text(p)   # missing, unreadable, not UTF-8: named
-    except InputFileError as exc:
-        raise ConfigError(p, "<file>", str(exc)[len(str(p)) + 2:]) from None
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(p, "<yaml>", f"invalid YAML: {exc}") from None
+    """A YAML file through :func:`pipeline.io.load_yaml` (missing,
+    unreadable, not UTF-8, invalid YAML: a :class:`ConfigError` naming the
+    file and the line)."""
+    with reraised_as(ConfigError):
+        return load_yaml(path)
 
 
 def load_config(path: str | os.PathLike | None = None, data: dict | None = None,

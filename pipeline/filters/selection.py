@@ -15,10 +15,9 @@ import shutil
 import tempfile
 from pathlib import Path
 
-import numpy as np
 
 from pipeline.design import Design
-from pipeline.filters.build_filter import BuildFilterConfig, BuildVerdict, judge, orient_for_build, select
+from pipeline.filters.build_filter import BuildFilterConfig, BuildVerdict, forced_copy, judge, orient_for_build, select
 from pipeline.filters.inputs import DesignSlot, design_run
 
 log = logging.getLogger("xenoloop.build_filter")
@@ -52,7 +51,7 @@ def select_for_build(ordered: list[tuple[DesignSlot, str]], verdicts: list[Build
                      details: list[dict], n_select: int, fallback: str) -> tuple[list[int], list[Design]]:
     """The first ``n_select`` passing designs (S7.2), in build orientation;
     with ``fallback == "top"`` too few are topped up with the best-ranked
-    failing ones (:func:`forced_design`). Marks ``selected`` in ``rows`` and
+    failing ones (:func:`pipeline.filters.build_filter.forced_copy`). Marks ``selected`` in ``rows`` and
     ``details``; returns the chosen indices and the designs to write."""
     chosen = select(verdicts, n_select)
     selected_designs = []
@@ -67,26 +66,10 @@ def select_for_build(ordered: list[tuple[DesignSlot, str]], verdicts: list[Build
             for i in spare[: n_select - len(chosen)]:
                 rows[i]["selected"] = details[i]["selected"] = "fallback"
                 slot = ordered[i][0]
-                selected_designs.append(forced_design(slot.design, verdicts[i]))
+                selected_designs.append(forced_copy(slot.design, verdicts[i]))
                 log.warning("fallback: passing on %s although it fails %s (protocol will be stamped)",
                             slot.id, ", ".join(verdicts[i].failed))
     return chosen, selected_designs
-
-
-def forced_design(design: Design, verdict: BuildVerdict) -> Design:
-    """A failing design passed on by ``--fallback top``: in its B1 rotation
-    when it has one, else as evolved; ``extra.build.forced`` lists why."""
-    rot = verdict.rotation if verdict.rotation is not None else np.eye(3, dtype=int)
-    try:
-        out = orient_for_build(design, rot)
-    except AssertionError:
-        out = design.with_body(design.body, design.phase)
-        out.extra = dict(design.extra)
-        out.extra["build"] = {"rotation": np.eye(3, dtype=int).tolist(), "source_id": design.id,
-                              "source_file": design.source, "up": "+z"}
-    out.extra["build"]["forced"] = list(verdict.failed)
-    out.extra["build"]["forced_reason"] = verdict.reason
-    return out
 
 
 def _safe_name(design_id: str) -> str:

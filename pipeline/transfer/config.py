@@ -7,7 +7,9 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from pipeline.angles import parse_angle as _number  # a number, or radians as 0.4pi / pi/2
 from pipeline.imaging.structure import PoseGrid
+from pipeline.lattice import BODY_LENGTH_UM, voxel_um
 
 
 @dataclass(frozen=True)
@@ -68,28 +70,11 @@ class TransferConfig:
                 raise ValueError(f"{source}: key 'transfer.{f.name}': {exc}") from None
             kw[f.name] = v
         if "body_length_um" not in kw:
-            kw["body_length_um"] = float((cfg.get("build_filter") or {}).get("body_length_um", 850.0))
+            kw["body_length_um"] = float((cfg.get("build_filter") or {}).get("body_length_um", BODY_LENGTH_UM))
         if "environment" not in kw:
             kw["environment"] = str(cfg.get("environment", "water"))
         return cls(**kw)
 
     @property
     def voxel_um(self) -> float:
-        return float(self.body_length_um or 850.0) / 8.0
-
-
-def _number(v: Any) -> float:
-    """A float, or an expression like ``0.4pi`` / ``pi/2``."""
-    if isinstance(v, (int, float)) and not isinstance(v, bool):
-        return float(v)
-    s = str(v).strip().replace(" ", "")
-    try:
-        return float(s)
-    except ValueError:
-        pass
-    expr = s.replace("pi", "*pi").lstrip("*").replace("/*", "/").replace("-*", "-")
-    try:
-        return float(eval(expr, {"__builtins__": {}}, {"pi": math.pi}))  # noqa: S307 - restricted names
-    except Exception:
-        raise ValueError(f"{v!r} is not a number") from None
-
+        return voxel_um(self.body_length_um)

@@ -9,6 +9,7 @@ import logging
 from pathlib import Path
 from typing import Any
 
+from pipeline.lattice import BODY_LENGTH_UM
 from pipeline.design import Design
 from pipeline.imaging.autocrop import AutocropError
 from pipeline.imaging.structure import PoseGrid, save_overlay, score_picture
@@ -44,7 +45,7 @@ def score_organism(folder: Path, designs: dict[str, Design], tc: TransferConfig,
         for im in org.images:
             try:
                 pic, scores = score_picture(im.rgb, cands, um_per_px=im.um_per_px, grid=grid,
-                                            body_length_um=tc.body_length_um or 850.0, threshold=tc.threshold,
+                                            body_length_um=tc.body_length_um or BODY_LENGTH_UM, threshold=tc.threshold,
                                             use_colour=tc.use_colour, cache=cache)
             except AutocropError as exc:
                 result["errors"].append({"file": im.path, "field": "pixels", "problem": str(exc)})

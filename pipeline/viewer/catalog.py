@@ -39,13 +39,15 @@ from pathlib import Path
 from typing import Iterable
 
 from pipeline.design import Design, DesignError, load_design
+from pipeline.errors import InputError
+from pipeline.filters.build_record import build_record
 
 VERDICTS = ("B1", "B2", "B3")
 _CYCLE_RE = re.compile(r"^cycle(\d+)$")
 _RUN_RE = re.compile(r"run[_-]?0*(\d+)", re.I)
 
 
-class CatalogError(ValueError):
+class CatalogError(InputError):
     """No candidates can be found: missing or empty results directory."""
 
 
@@ -185,12 +187,12 @@ class SilicoTrace:
 def read_silico(path: Path, problems: list[str]) -> list[SilicoTrace]:
     """Noisy runs from the transfer stage's ``silico/{design}.json``
     (``um_per_m`` and ``runs[].xy_um``); [] with a problem noted if unusable."""
-    import json
-
     import numpy as np
 
+    from pipeline.io import load_json
+
     try:
-        d = json.loads(path.read_text())
+        d = load_json(path)
         scale = float(d.get("um_per_m") or 0)
         if scale <= 0:
             raise ValueError("field 'um_per_m' missing or not positive")
@@ -201,7 +203,7 @@ def read_silico(path: Path, problems: list[str]) -> list[SilicoTrace]:
                                    xy_m=xy, displacement_um=_float(str(r.get("displacement_um"))),
                                    um_per_m=scale))
         return out
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
         problems.append(f"{path}: cannot read transfer-check runs: {exc}")
         return []
 
@@ -310,9 +312,11 @@ def _selection(v: str) -> str | None:
 def _forced_by(design: Design | None) -> list[str]:
     """The conditionals a fallback selection fails, as the build filter
     records them in the selected copy (``extra.build.forced``)."""
-    build = (design.extra or {}).get("build") if design is not None else None
-    forced = build.get("forced") if isinstance(build, dict) else None
-    return [str(b) for b in forced] if isinstance(forced, list) else []
+    try:
+        record = build_record(design) if design is not None else None
+    except DesignError:
+        return []
+    return list(record.forced) if record is not None else []
 
 
 def _row_id(row: dict[str, str]) -> str | None:
@@ -531,7 +535,7 @@ def build_catalog(inputs: Iterable[str | os.PathLike],
     for raw in inputs:
         p = Path(raw)
         if not p.exists():
-            raise CatalogError(f"{p}: no such file or directory")
+            raise CatalogError(p, None, "no such file or directory")
         if p.is_file():
             c = _load_candidate(p, _cycle_of(p), None)
             _attach_trajectories(c, [p.parent, p.parent / "trajectories"])
@@ -553,11 +557,11 @@ def build_catalog(inputs: Iterable[str | os.PathLike],
                 add(c)
                 found += 1
         if not found:
-            raise CatalogError(f"{p}: no design files found (looked for cycle*/champions/designs/*.design.json, "
+            raise CatalogError(p, None, "no design files found (looked for cycle*/champions/designs/*.design.json, "
                                f"cycle*/generator/run*/champion.design.json, "
                                f"cycle*/build_filter/selected/*.design.json and *.design.json)")
     if not cands:
-        raise CatalogError("no designs given")
+        raise CatalogError(problem="no designs given")
     return Catalog(candidates=cands, problems=problems, roots=roots)
 
 
