@@ -7,8 +7,12 @@ recorded frame within 1e-9 L, and displacements within 1e-9 relative. The
 two are not bit-identical (NumPy's own SIMD arccos differs from libm's in
 the last bit on ~9 % of arguments on AVX-512 machines, and the compiled
 kernel fuses a * b + c into FMA instructions); observed differences are
-1e-16 .. 2e-11 L. Within the compiled backend, results are
-bit-identical for any thread count and batch composition.
+1e-16 .. 2e-11 L. One land case amplifies these differences: a bar whose
+floor voxels chatter in the settle phase. It is held to the bound that its
+own rounding sensitivity allows, and every single step of it is checked
+from the reference's state (docs/simulator.md, "Agreement"). Within the
+compiled backend, results are bit-identical for any thread count and batch
+composition.
 """
 
 from __future__ import annotations
@@ -86,6 +90,86 @@ def test_voxelyze_reference_cases_agree(name, collisions):
 def test_random_batches_agree(preset, collisions):
     env = load_environment(preset).with_(collisions=collisions, settle_time=0.1, eval_time=0.6)
     assert_agree(*both(blobs(5), env), env.voxel_size)
+
+
+def test_random_land_batch_with_default_settle_agrees():
+    # the land preset's own 0.4 s settle, where bodies come to rest on the floor
+    env = load_environment("land").with_(eval_time=0.6)
+    assert_agree(*both(blobs(5), env), env.voxel_size)
+
+
+# --- a land case that amplifies rounding -----------------------------------------
+# bar422-wave (a y-symmetric 4 x 2 x 2 bar) on land: at step 0 its floor voxels at
+# x = 2, 3 break static friction (N = 0 there, and 0.03 - 0.02 != 0.01 leaves 1.7e-13 N
+# of link force), then slide with a horizontal velocity that reverses every step (a
+# cycle that the work-energy stop test does not end), and the y-antisymmetric part
+# of that motion grows x1.33 per step from rounding noise in either backend. The two backends' per-step rounding (FMA, acos) seeds it slightly
+# differently, so their positions part by up to ~2e-6 L in the settle phase although
+# every single step agrees to rounding (the first test below). docs/simulator.md,
+# "Agreement", has the numbers.
+BAR = Path(__file__).resolve().parents[1] / "examples" / "designs" / "bar422-wave.design.json"
+
+
+def _copy_reference_state(ref, new):
+    """Put the NumPy engine's full state (one design) into the compiled backend's."""
+    for name in ("x", "p", "q", "h", "s", "hs"):
+        getattr(new, name)[...] = getattr(ref, name)
+    new.static[:] = ref.static
+    new.large[:] = ref.large_mask
+    new.Zp[:] = ref.Zp.T            # this step's bond-damping terms, per link
+    new.t1p[:] = ref.t1_prev.T
+    new.first[0] = ref.first
+    new.Dprev[0] = ref.D_prev
+
+
+def test_land_bar_every_step_agrees_from_the_reference_state():
+    # From the reference's state at every step, one compiled step gives the same
+    # state to rounding and takes every discrete decision (floor contact, static
+    # friction, large-angle mode, ToRotationVector's |w| >= 1) the same way: the
+    # departure of the next test is amplified rounding, not a formula difference.
+    from pipeline.sim.run import make_stepper
+    from pipeline.sim.topology import build_topology
+    env = load_environment("land")
+    topo = build_topology([load_design(BAR)])
+    ref_step, ref = make_stepper(topo, env, backend="numpy")
+    new_step, new = make_stepper(topo, env, backend="numba")
+    assert (new.lneg == topo.neg).all() and (new.lpos == topo.pos).all()
+    L, worst, large_seen = env.voxel_size, 0.0, 0
+    for k in range(env.settle_steps + 300):       # the settle phase and 0.14 s of actuation
+        _copy_reference_state(ref, new)
+        ref_step.advance(k, k + 1)
+        new_step.advance(k, k + 1)
+        worst = max(worst, np.abs(ref.x - new.x).max() / L)
+        assert np.abs(ref.q - new.q).max() <= 1e-14, k
+        assert (ref.static == new.static).all() and (ref.large_mask == new.large).all(), k
+        large_seen = max(large_seen, int(ref.large_mask.sum()))
+    assert worst <= 1e-14, worst                   # observed 9e-16 L
+    assert large_seen > 0                          # the actuated steps use large-angle links
+
+
+@pytest.mark.parametrize("preset,seconds", [("land", 1.0), ("water", 3.0)])
+def test_bar_agrees_to_the_amplified_rounding_bound(preset, seconds):
+    # Observed: land 2.3e-6 L in the settle phase, 1e-7 L in the evaluation, displacement
+    # 8e-11 relative; water 1.5e-8 L, 1.0e-9 relative. The bound cannot be derived: a
+    # one-ulp nudge of one voxel's y moves the land run by 0.27 L and its displacement by
+    # 2 % (checked below on the compiled backend), so 1e-9 is out of reach for anything
+    # but bit equality; 1e-4 L and 1e-6 relative are 40x / 1000x the observed values.
+    env = load_environment(preset).with_(eval_time=seconds)
+    d = load_design(BAR)
+    ref, new = both([d], env, rate=200.0)
+    a, b = ref[0], new[0]
+    assert a.stable and b.stable
+    dpos = np.abs(a.trajectory.pos - b.trajectory.pos).max(axis=(1, 2)) / env.voxel_size
+    assert dpos.max() <= 1e-4, dpos.max()    # (bit-equal, as without FMA, passes too)
+    assert abs(a.displacement - b.displacement) <= 1e-6 * a.displacement
+    assert a.contact_fraction == b.contact_fraction
+
+    def nudge(k, st):                # one ulp (1.7e-18 m) on voxel (0, 1, 0)'s y at t = 0
+        if k == 0:
+            st.x[1, 2] = np.nextafter(st.x[1, 2], 1.0)
+    nudged = run_batch([d], env, record=200.0, backend="numba", observer=nudge)[0]
+    self_sens = np.abs(nudged.trajectory.pos - b.trajectory.pos).max() / env.voxel_size
+    assert self_sens > 100 * dpos.max(), self_sens
 
 
 def test_soft_body_with_large_angle_links_agrees():
