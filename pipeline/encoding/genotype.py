@@ -114,6 +114,9 @@ class CPPNEncoding:
     max_random_tries: int = 1000
     validity: Validity = field(default_factory=Validity)
     name: str = "cppn"
+    #: cells the design must leave empty whatever the CPPN says (thesis S10.2: "a mask was placed on
+    #: the design", the transport task's pouch); cleared before the largest component is taken
+    empty_cells: tuple[tuple[int, int, int], ...] = ()
 
     def __post_init__(self) -> None:
         if self.phase_mode not in PHASE_MODES:
@@ -122,7 +125,17 @@ class CPPNEncoding:
 
     # -- expression ----------------------------------------------------------
     def express(self, g: Genotype, upscale: int = 1) -> Phenotype:
-        body = cppn.express_body(g.body, self.lattice, upscale)
+        if self.empty_cells:
+            body = cppn.express_body(g.body, self.lattice, upscale, keep_largest=False)
+            mask = np.zeros(self.lattice, bool)
+            mask[tuple(np.asarray(self.empty_cells).T)] = True
+            if upscale != 1:     # a coarse cell is a k^3 block of fine cells
+                mask = mask.repeat(upscale, 0).repeat(upscale, 1).repeat(upscale, 2)
+            body[mask] = EMPTY
+            if body.any():
+                body[~largest_component(body > 0)] = EMPTY
+        else:
+            body = cppn.express_body(g.body, self.lattice, upscale)
         if self.phase_mode == "random":
             phase = g.phase if upscale == 1 else upscale_phases(g.phase, upscale)
         else:
@@ -177,13 +190,16 @@ class CPPNEncoding:
 
     # -- serialisation -------------------------------------------------------
     def to_dict(self, g: Genotype) -> dict[str, Any]:
-        return {
+        d = {
             "format": GENOME_FORMAT, "encoding": "cppn", "lattice": list(self.lattice),
             "phase_mode": self.phase_mode, "phase_range": [float(v) for v in self.phase_range],
             "body": g.body.to_dict(),
             "phase_genome": None if g.phase_genome is None else g.phase_genome.to_dict(),
             "phase": None if g.phase is None else np.asarray(g.phase, float).tolist(),
         }
+        if self.empty_cells:     # only masked genomes carry the key (older genomes read unchanged)
+            d["empty_cells"] = [list(c) for c in self.empty_cells]
+        return d
 
 
 def genotype_from_dict(data: Any, source: str | None = None) -> tuple[CPPNEncoding, Genotype]:
@@ -202,8 +218,13 @@ def genotype_from_dict(data: Any, source: str | None = None) -> tuple[CPPNEncodi
         raise GenomeError(source, "genome.phase_mode", f"must be one of {PHASE_MODES}, got {mode!r}")
     pr = data.get("phase_range", [PHASE_LOW, PHASE_HIGH])
     body = Genome.from_dict(data.get("body"), source=f"{source or '<genome>'}: genome.body")
+    try:
+        empty = tuple(tuple(int(v) for v in c) for c in data.get("empty_cells", []))
+        assert all(len(c) == 3 and all(0 <= v < n for v, n in zip(c, lattice)) for c in empty)
+    except (TypeError, ValueError, AssertionError):
+        raise GenomeError(source, "genome.empty_cells", "must be a list of [x, y, z] cells inside the lattice") from None
     enc = CPPNEncoding(lattice=lattice, phase_mode=mode, phase_range=(float(pr[0]), float(pr[1])),
-                       style=body.style)
+                       style=body.style, empty_cells=empty)
     if mode == "random":
         ph = data.get("phase")
         try:
