@@ -48,6 +48,8 @@ OBJECTIVE_FUNCS: dict[str, Callable[["Individual"], float]] = {
     "voxels": lambda i: float(i.n_voxels),
     # build constraints as an objective (generator.build_mode: objective): conditionals failed
     "build_failures": lambda i: float(i.build_failures),
+    # S10.3 expulsion: exposed faces per voxel (pipeline.tasks.scores.surface_to_volume), maximised for limbs
+    "surface_to_volume": lambda i: float(i.surface_to_volume),
 }
 PERFORMANCE_NAMES = ("displacement", "performance")
 
@@ -110,6 +112,7 @@ class Individual:
     evaluated: bool = False
     note: str | None = None
     build_failures: int = 0      # build constraints (S7.2) failed; always 0 under build_mode validity
+    surface_to_volume: float = 0.0   # S10.3 expulsion; measured only when it is an objective
 
     def objective(self, name: str) -> float:
         return float(OBJECTIVE_FUNCS[name](self))
@@ -129,6 +132,7 @@ class Score:
     stable: bool = True
     note: str | None = None
     build_failures: int = 0
+    surface_to_volume: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -191,7 +195,8 @@ def tell(rng: np.random.Generator, candidates: Sequence[Individual], scores: Seq
         raise ValueError(f"{len(candidates)} candidates but {len(scores)} scores")
     scored = [replace(c, performance=float(s.performance), n_voxels=int(s.n_voxels),
                       n_contractile=int(s.n_contractile), valid=bool(s.valid), stable=bool(s.stable),
-                      evaluated=True, note=s.note, build_failures=int(s.build_failures))
+                      evaluated=True, note=s.note, build_failures=int(s.build_failures),
+                      surface_to_volume=float(s.surface_to_volume))
               for c, s in zip(candidates, scores)]
     parents = [replace(p, age=p.age + 1) for p in state.population]
     pool = parents + scored

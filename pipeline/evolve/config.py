@@ -52,6 +52,11 @@ warm_start             cycle N > 1: start each run's first population from
                        cycle N-1's champions (``--warm-start``), re-mutated
                        until valid under the new constraints
 constraints            path of a constraints.yaml from the transfer stage
+task                   the goal behaviour (docs/tasks.md): locomotion (S5.2,
+                       default) | manipulation (S10.1) | transport (S10.2;
+                       the 4x4x4 pouch is masked out of the design) |
+                       expulsion (S10.3) | aggregation (S10.4: evolves for
+                       locomotion; champions are scored together after)
 =====================  ======================================================
 """
 
@@ -68,6 +73,7 @@ import yaml
 from pipeline.evolve import pareto
 from pipeline.evolve.afpo import OBJECTIVE_FUNCS, PERFORMANCE_NAMES
 from pipeline.filters.build_filter import CONDITIONALS, BuildFilterConfig
+from pipeline.tasks import TASKS
 
 PHASE_MODES = ("random", "cppn")
 ALGORITHMS = ("afpo", "pgpe", "pgpe-restart")
@@ -116,6 +122,7 @@ class GeneratorConfig:
     build_filter: BuildFilterConfig = BuildFilterConfig()
     warm_start: bool = False
     constraints: str | None = None
+    task: str = "locomotion"
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -133,6 +140,8 @@ class GeneratorConfig:
         d = self.to_dict()
         for k in ("generations", "runs", "checkpoint_every", "constraints", "algorithm"):
             d.pop(k)   # algorithm: AFPO and PGPE keep different checkpoint files
+        if self.task == "locomotion":
+            d.pop("task")   # checkpoints made before tasks existed resume unchanged
         return d
 
 
@@ -182,6 +191,9 @@ def generator_config(data: dict[str, Any] | None, source: str | os.PathLike | No
             raise ConfigError(source, k, f"unknown key; known keys: {sorted(_KEYS)}")
         if key == "algorithm":
             ch[key] = _choice(source, k, v, ALGORITHMS)
+            continue
+        if key == "task":
+            ch[key] = _choice(source, k, v, TASKS)
             continue
         if key in ("runs", "generations", "population", "checkpoint_every", "max_neutral_tries", "cycle"):
             lo = 0 if key == "generations" else 1

@@ -26,6 +26,7 @@ from pipeline.evolve.config import ConfigError, GeneratorConfig
 from pipeline.evolve.history import history_row, plot_fitness, write_history
 from pipeline.filters.build_filter import check_conditionals
 from pipeline.sim import Environment, load_environment, simulate
+from pipeline.tasks.scores import surface_to_volume
 
 log = logging.getLogger("xenoloop.evolve")
 
@@ -38,7 +39,32 @@ def make_encoding(cfg: GeneratorConfig) -> CPPNEncoding:
     return CPPNEncoding(lattice=cfg.lattice, phase_mode=cfg.phase_mode, phase_range=cfg.phase_range,
                         style=cfg.cppn_style, max_tries=cfg.max_neutral_tries,
                         mutation_mode=cfg.mutation_mode, retry_invalid=cfg.retry_invalid,
-                        validity=Validity(cfg.min_fill, cfg.min_contractile, build, cfg.build_filter))
+                        validity=Validity(cfg.min_fill, cfg.min_contractile, build, cfg.build_filter),
+                        empty_cells=task_empty_cells(cfg))
+
+
+def task_empty_cells(cfg: GeneratorConfig) -> tuple[tuple[int, int, int], ...]:
+    """Cells the task masks out of every design: the transport pouch (S10.2), else none."""
+    if cfg.task != "transport":
+        return ()
+    from pipeline.tasks.scores import pouch_mask
+    try:
+        mask = pouch_mask(cfg.lattice)
+    except ValueError as exc:
+        raise ConfigError("generator", "lattice", f"task transport: {exc} (thesis S10.2: 10x10x9)") from None
+    return tuple(tuple(int(v) for v in c) for c in np.argwhere(mask))
+
+
+def task_simulate_fn(cfg: GeneratorConfig, simulate_fn: Callable[..., list]) -> Callable[..., list]:
+    """The generator's simulation for its task: designs alone (locomotion,
+    and aggregation, which is scored together only after evolution, S10.4),
+    else each design in its task's scene (:class:`pipeline.tasks.evaluate.TaskSimulator`).
+    A ``simulate_fn`` other than :func:`pipeline.sim.simulate` (a test's) is kept."""
+    from pipeline.tasks import SCENE_TASKS
+    if cfg.task not in SCENE_TASKS or simulate_fn is not simulate:
+        return simulate_fn
+    from pipeline.tasks.evaluate import TaskSimulator
+    return TaskSimulator(cfg.task)
 
 
 def make_params(cfg: GeneratorConfig) -> afpo.Params:
@@ -69,6 +95,7 @@ class Evaluator:
     settle: float | None = None
     simulate_fn: Callable[..., list] = simulate
     count_build_failures: Callable[[np.ndarray], int] | None = None   # build_mode objective
+    measure_surface: bool = False       # S10.3: surface area to volume is an objective
     sim_seconds: float = 0.0
     expr_seconds: float = 0.0
 
@@ -86,15 +113,17 @@ class Evaluator:
                 continue
             designs.append(Design(id=f"i{c.id}", body=ph.body, phase=ph.phase))
             nb = self.count_build_failures(ph.body) if self.count_build_failures else 0
-            slots.append((i, n_vox, n_con, nb))
+            sv = surface_to_volume(ph.body) if self.measure_surface else 0.0
+            slots.append((i, n_vox, n_con, nb, sv))
         t1 = time.perf_counter()
         results = self.simulate_fn(designs, self.env, seconds=self.seconds, settle=self.settle) if designs else []
         self.sim_seconds = time.perf_counter() - t1
         self.expr_seconds = t1 - t0
-        for (i, n_vox, n_con, nb), r in zip(slots, results):
+        for (i, n_vox, n_con, nb, sv), r in zip(slots, results):
             ok = bool(r.stable) and np.isfinite(r.displacement)
             scores[i] = afpo.Score(float(r.displacement) if ok else 0.0, n_vox, n_con, valid=True,
-                                   stable=ok, note=None if ok else (r.error or "unstable"), build_failures=nb)
+                                   stable=ok, note=None if ok else (r.error or "unstable"), build_failures=nb,
+                                   surface_to_volume=sv)
         return scores  # type: ignore[return-value]
 
 
@@ -125,6 +154,9 @@ def run_evolution(cfg: GeneratorConfig, run: int, out: str | Path, env: Environm
     process-equivalent early after that generation (a simulated kill, for
     tests) without writing the final outputs.
     """
+    if cfg.algorithm != "afpo" and cfg.task != "locomotion":
+        raise ConfigError("generator", "task", f"task {cfg.task!r} needs algorithm afpo (the thesis's S10 "
+                                               f"runs); {cfg.algorithm!r} evolves for locomotion only")
     if cfg.algorithm != "afpo":   # the policy-gradient baseline (S5.5, Fig. S16)
         from pipeline.evolve.pgpe import SGDRE_RESTART_EVERY
         from pipeline.evolve.pgpe_run import run_pgpe
@@ -157,7 +189,8 @@ def run_evolution(cfg: GeneratorConfig, run: int, out: str | Path, env: Environm
     else:
         state, history = afpo.init(params), []
     counter = (lambda body: build_failures(body, cfg)) if cfg.build_constraints and cfg.build_mode == "objective" else None
-    evaluator = Evaluator(enc, env, cfg.seconds, cfg.settle, simulate_fn, counter)
+    evaluator = Evaluator(enc, env, cfg.seconds, cfg.settle, task_simulate_fn(cfg, simulate_fn), counter,
+                          measure_surface="surface_to_volume" in dict(cfg.objectives))
     timings = {"mutation": 0.0, "expression": 0.0, "simulation": 0.0, "selection": 0.0, "io": 0.0}
     while state.generation < cfg.generations:
         gen = state.generation + 1
@@ -250,8 +283,12 @@ def write_outputs(out: Path, cfg: GeneratorConfig, run: int, enc: CPPNEncoding, 
                                             "build_constraints": list(cfg.build_constraints),
                                             "build_mode": cfg.build_mode,
                                             "build_failures": best.build_failures}}
+    if cfg.task != "locomotion":     # the score is the task's (docs/tasks.md), not the design's displacement
+        design.extra["scores"]["generator"].update(task=cfg.task, score=best.performance,
+                                                   surface_to_volume=best.surface_to_volume)
     out.mkdir(parents=True, exist_ok=True)
     write_history(out / "history.csv", history)
-    plot_fitness(out / "fitness.png", history, title=f"cycle {cfg.cycle}, run {run}: AFPO (S5.1)")
+    title = f"cycle {cfg.cycle}, run {run}: AFPO (S5.1)" + ("" if cfg.task == "locomotion" else f", task {cfg.task}")
+    plot_fitness(out / "fitness.png", history, title=title)
     design.save(out / "champion.design.json")
     return design

@@ -49,10 +49,8 @@ from typing import Sequence
 
 import numpy as np
 
+from pipeline.tasks import TASKS
 from pipeline.tasks.scenes import OBJECT_SHAPE, POUCH, pouch_cells
-
-#: the generator's goal behaviours (``generator.task``); locomotion is S5.2
-TASKS = ("locomotion", "manipulation", "transport", "expulsion", "aggregation")
 #: id of the scored object in each task's scene (pipeline/tasks/scenes.py)
 OBJECT_ID = {"manipulation": "object", "transport": "object", "expulsion": "projectile"}
 #: id of the debris field of the collective scene (its particles are ``debris/n``)
