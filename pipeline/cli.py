@@ -21,6 +21,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("stages.simulate", "simulate design files (batched) and print JSON results"),
     "evolve": ("stages.evolve", "run one AFPO trial over CPPN genomes (S4, S5.1)"),
     "champions": ("stages.evolve", "gather run champions into champions.csv + designs/"),
+    "task": ("stages.task", "replay champions in their S10 task's scene: scores, scenes, figure (S10)"),
     "upscale": ("stages.upscale", "a design on K-times finer lattices, simulated at each (S11, Fig. S18)"),
     "algorithm-check": ("stages.algorithm_check", "enumerate tiny workspaces; AFPO vs PGPE vs the optimum (S5.4-5.5)"),
     "robustness": ("stages.robustness", "robustness filter: rank designs under phase noise (S7.1)"),
@@ -36,7 +37,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
 #: the commands that simulate: each takes --backend/--threads (one choice,
 #: set once for the whole process, honoured by every simulate() call)
 SIMULATING = ("simulate", "evolve", "champions", "upscale", "algorithm-check", "robustness", "transfer",
-              "virtual-lab", "view")
+              "virtual-lab", "view", "task")
 #: kept for tools that list the stage modules
 STAGE_MODULES = list(dict.fromkeys(m for m, _ in COMMANDS.values()))
 

@@ -88,3 +88,23 @@ def test_collective_evaluation_of_one_champion():
     scores, doc, res = collective_evaluation([BAR], WATER, seconds=0.3, settle=0.1)
     assert len(doc["bodies"]) == 5 and scores["particles"] > 200 and scores["stable"]
     assert abs(scores["aggregation"]) < 0.05 and len(scores["bodies"]) == 5
+
+
+def test_xenoloop_task_writes_scores_scenes_trajectories_figure(tmp_path):
+    import csv
+
+    from pipeline.cli import main as cli_main
+    from pipeline.sim.scene import load_scene
+    design = ROOT / "examples/designs/bar422-wave.design.json"
+    assert cli_main(["task", str(design), "--task", "manipulation", "--out", str(tmp_path / "m"),
+                     "--seconds", "0.4", "--settle", "0.1", "--backend", "numpy"]) == 0
+    rows = list(csv.DictReader((tmp_path / "m/manipulation.csv").open()))
+    assert len(rows) == 1 and rows[0]["stable"] == "True" and float(rows[0]["score"]) >= 0
+    sc = load_scene(tmp_path / "m" / rows[0]["scene"])
+    assert [c.kind for c in sc.components] == ["body", "object"]
+    npz = np.load(tmp_path / "m" / rows[0]["trajectory"])
+    assert list(npz["ids"]) == ["bar422-wave", "object"] and npz["com"].shape[1] == 2
+    assert (tmp_path / "m/manipulation.png").stat().st_size > 10_000
+    assert cli_main(["task", str(design), "--task", "aggregation", "--out", str(tmp_path / "a"),
+                     "--seconds", "0.3", "--settle", "0.1"]) == 0
+    assert (tmp_path / "a/trajectories/collective.npz").exists() and (tmp_path / "a/aggregation.png").exists()

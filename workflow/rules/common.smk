@@ -93,6 +93,7 @@ STAGE_RULE_FILES = [
     "workflow/rules/transfer.smk",
     "workflow/rules/viewer.smk",
     "workflow/rules/upscale.smk",
+    "workflow/rules/tasks.smk",
 ]
 
 EXAMPLE_DESIGNS = sorted(p.name[: -len(".design.json")] for p in Path("examples/designs").glob("*.design.json"))
@@ -170,7 +171,7 @@ def final_outputs():
     waiting for the lab and says so."""
     targets = []
     for cycle in range(1, CYCLES + 1):
-        targets += cycle_outputs(cycle) + upscale_targets(cycle)
+        targets += cycle_outputs(cycle) + upscale_targets(cycle) + task_targets(cycle)
         if _lab_cycle_ready(cycle):
             targets += transfer_targets(cycle) + [f"{WS}/cycle{cycle}/transfer/next_cycle.yaml"]
         else:

@@ -91,6 +91,8 @@ properties:
       environment: {type: string, description: "overrides the top-level environment for the generator"}
       cycle: {type: integer, minimum: 1}
       constraints: {type: ["string", "null"], description: "constraints.yaml to apply (set by the workflow for cycle > 1)"}
+      task: {enum: [locomotion, manipulation, transport, expulsion, aggregation], default: locomotion,
+             description: "goal behaviour (docs/tasks.md): locomotion (S5.2) or an S10 application; config/tasks/{task}.yaml"}
   robustness:
     type: object
     additionalProperties: false

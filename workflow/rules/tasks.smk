@@ -1,0 +1,60 @@
+# The S10 applications (docs/tasks.md): with generator.task other than
+# locomotion, each cycle's champions are replayed in their task's scene
+# (stages/task.py): results/cycle{N}/task/{task.csv, task.png, summary.json,
+# scenes/, trajectories/}. For aggregation the champions were evolved for
+# locomotion and are scored together amid the debris here (S10.4: "evaluated
+# together at a later stage in the pipeline").
+
+TASK = (config.get("generator") or {}).get("task", "locomotion")
+
+
+def task_targets(cycle):
+    """The task replay's table, when generator.task is an S10 application."""
+    return [] if TASK == "locomotion" else [f"{WS}/cycle{cycle}/task/{TASK}.csv"]
+
+
+def _task_histories(wildcards):
+    return expand(f"{WS}/cycle{wildcards.cycle}/generator/run{{seed}}/history.csv", seed=_generator_runs())
+
+
+def _task_eval_args():
+    """The champions are replayed under the evaluation they were evolved with."""
+    g = config.get("generator") or {}
+    return f" --seconds {float(g.get('seconds', 10.0))} --settle {float(g.get('settle', 1.0))}"
+
+
+rule task_replay:
+    """S10: the champions in their task's scene (the collective scene for
+    aggregation): scores, scene files, trajectories and the task figure."""
+    input:
+        designs=f"{WS}/cycle{{cycle}}/champions/designs",
+        histories=_task_histories,
+    output:
+        table=f"{WS}/cycle{{cycle}}/task/{TASK}.csv",
+        summary=f"{WS}/cycle{{cycle}}/task/summary.json",
+        figure=report(
+            f"{WS}/cycle{{cycle}}/task/{TASK}.png",
+            caption="../report/task.rst",
+            category="1. Generator",
+            subcategory="cycle {cycle}",
+        ),
+    conda:
+        "../envs/xenoloop.yaml"
+    log:
+        "logs/task_replay/cycle{cycle}.log",
+    benchmark:
+        "benchmarks/task_replay/cycle{cycle}.tsv"
+    wildcard_constraints:
+        cycle=r"\d+",
+    params:
+        sim=simulator_args,
+        out=output_ancestor("table"),
+        env=_champions_env(),
+        args=_task_eval_args(),
+    threads: SIM_THREADS
+    resources:
+        mem_mb=2000,
+        runtime=30,
+    shell:
+        "xenoloop task {input.designs} --task " + TASK + " --out {params.out} --env {params.env}"
+        "{params.args} --history {input.histories}{params.sim} 2> {log}"
