@@ -37,6 +37,8 @@ SHOW_FILTERS = ["all", "selected", "passes B1-B3", "fails B1-B3", "unreadable", 
 NO_TRAJ = "(at rest)"
 COM_COLOUR = (30, 30, 30)
 NOISY_COLOUR = (150, 150, 150)
+OBJECT_COLOUR = (235, 200, 30)        # S10 objects, debris and pills: yellow, as in Figs. S10, S12, S13
+OTHER_BODY_COLOUR = (120, 120, 220)   # other bodies of a collective scene
 LAB_COLOUR = (255, 140, 0)
 #: height of traces drawn on the floor (clear of the semi-transparent floor plane)
 FLOOR_LINE_Z = 0.08
@@ -442,6 +444,13 @@ class ViewerApp:
             h = sc.add_mesh_simple(f"{root}/design/{p.name}", v, p.faces.astype(np.uint32),
                                    color=p.color, flat_shading=True, side="double")
             slot.handles.append(h)
+        tr = slot.trajectories.get(slot.traj_label)
+        if slot.anim is not None and tr is not None:      # a task scene's object(s), S10
+            for oid, pts in tr.others.items():
+                col = OBJECT_COLOUR if tr.other_kinds.get(oid) == "object" else OTHER_BODY_COLOUR
+                slot.handles.append(sc.add_point_cloud(f"{root}/others/{oid}",
+                                                       (pts[0] / slot.anim.voxel_size).astype(np.float32),
+                                                       colors=col, point_size=0.9, point_shape="square"))
         lo, hi = self._slot_extent(slot)
         title = c.id + (f"  ★ {c.selection_text()}" if c.selected else "")
         slot.handles.append(sc.add_label(f"{root}/label", title, position=(lo[0], lo[1], hi[2] + 0.8)))
@@ -693,6 +702,12 @@ class ViewerApp:
             mesh_handles = [h for h in slot.handles if "/design/" in getattr(h, "name", "")]
             for h, v in zip(mesh_handles, verts):
                 h.vertices = v.astype(np.float32)
+            tr = slot.trajectories.get(slot.traj_label)
+            if tr is not None and tr.others:
+                for h in slot.handles:
+                    oid = getattr(h, "name", "").partition("/others/")[2]
+                    if oid in tr.others:
+                        h.points = (tr.others[oid][min(kk, tr.n_frames - 1)] / slot.anim.voxel_size).astype(np.float32)
             if slot.layers_frame is not None:
                 slot.layers_frame.position = tuple(float(x) for x in slot.anim.com[kk] - slot.anim.com[0])
         if self.main.anim is not None:

@@ -651,7 +651,8 @@ def _scan_cycle(cd: Path, add, problems: list[str], root: Path,
             c.silico_runs = read_silico(sj, problems)
     for c in ordered:
         dirs = [cd / "viewer" / "trajectories", cd / "viewer" / "trajectories" / c.id,
-                tdir / "trajectories", tdir / "trajectories" / c.id]
+                tdir / "trajectories", tdir / "trajectories" / c.id,
+                cd / "task" / "trajectories"]       # S10 task replays (xenoloop task): design + object
         if c.path is not None:
             dirs = [c.path.parent, c.path.parent / "trajectories"] + dirs
         _attach_trajectories(c, dirs)

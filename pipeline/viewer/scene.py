@@ -292,6 +292,10 @@ class TrajectoryData:
     label: str = "upright"
     source: str | None = None
     body: np.ndarray | None = None
+    #: a scene trajectory (docs/scenes.md, thesis S10): the other components' voxel centres
+    #: (T, n, 3) in metres by id (the object, a pill, debris, other bodies); the design is the first body
+    others: dict[str, np.ndarray] = field(default_factory=dict)
+    other_kinds: dict[str, str] = field(default_factory=dict)
 
     @property
     def n_frames(self) -> int:
@@ -320,6 +324,17 @@ def load_trajectory(path: str | os.PathLike, label: str | None = None) -> Trajec
     t = np.asarray(arrays["t"], float)
     com = np.asarray(arrays["com"], float)
     pos = np.asarray(arrays["pos"], float)
+    others, kinds = {}, {}
+    if "voxel_offsets" in arrays:      # a scene: the first component is the design, the rest ride along
+        off = np.asarray(arrays["voxel_offsets"], np.int64)
+        ids = [str(v) for v in arrays.get("ids", [])]
+        kk = [str(v) for v in arrays.get("kinds", [])]
+        if com.ndim != 3 or len(ids) != com.shape[1] or len(off) != len(ids) + 1 or off[-1] != pos.shape[1]:
+            raise TrajectoryError(f"{p}: fields 'com', 'ids', 'voxel_offsets': inconsistent scene trajectory")
+        for c in range(1, len(ids)):
+            others[ids[c]] = pos[:, off[c]:off[c + 1]]
+            kinds[ids[c]] = kk[c] if c < len(kk) else "object"
+        com, pos = com[:, 0], pos[:, off[0]:off[1]]
     T = len(t)
     if t.ndim != 1 or T == 0:
         raise TrajectoryError(f"{p}: field 't': must be a non-empty 1-D array, got shape {t.shape}")
@@ -329,7 +344,8 @@ def load_trajectory(path: str | os.PathLike, label: str | None = None) -> Trajec
         raise TrajectoryError(f"{p}: field 'pos': shape {pos.shape}, expected ({T}, N, 3)")
     body = arrays.get("body")
     return TrajectoryData(t=t, com=com, pos=pos, label=label or trajectory_label(p), source=str(p),
-                          body=None if body is None else np.asarray(body, np.int8))
+                          body=None if body is None else np.asarray(body, np.int8), others=others,
+                          other_kinds=kinds)
 
 
 def trajectory_label(path: str | os.PathLike, design_id: str | None = None) -> str:
