@@ -108,3 +108,9 @@ def test_xenoloop_task_writes_scores_scenes_trajectories_figure(tmp_path):
     assert cli_main(["task", str(design), "--task", "aggregation", "--out", str(tmp_path / "a"),
                      "--seconds", "0.3", "--settle", "0.1"]) == 0
     assert (tmp_path / "a/trajectories/collective.npz").exists() and (tmp_path / "a/aggregation.png").exists()
+
+
+def test_recorded_object_path_has_frames():
+    r = evaluate_designs("manipulation", [BAR], WATER, seconds=0.5, settle=0.1, record=20.0)[0]
+    assert r.object_path is not None and len(r.object_path) >= 10
+    assert np.allclose(r.object_path[-1], r.object_end)

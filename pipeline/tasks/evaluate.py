@@ -89,7 +89,7 @@ class TaskSimulator:
     task: str
     backend: str | None = None
     threads: int | None = None
-    record: float | None = None            # s between recorded frames (object paths), None: none
+    record: float | None = None            # frames per second recorded (object paths); None: none
     last_results: list = field(default_factory=list, repr=False)
 
     def __post_init__(self) -> None:

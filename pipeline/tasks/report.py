@@ -57,7 +57,7 @@ def replay(task: str, designs: Sequence[Design], env, out: str | Path, seconds: 
     designs = rank_designs(designs)
     rows, paths = [], {}
     if task in SCENE_TASKS:
-        sim = TaskSimulator(task, backend=backend, record=1.0 / RECORD_HZ)
+        sim = TaskSimulator(task, backend=backend, record=RECORD_HZ)
         results = sim(designs, env, seconds=seconds, settle=settle)
         for d, r, res in zip(designs, results, sim.last_results):
             stem = f"{d.id}.{task}"
@@ -73,7 +73,7 @@ def replay(task: str, designs: Sequence[Design], env, out: str | Path, seconds: 
                    "best": max((r["score"] for r in rows), default=0.0)}
     else:
         scores, doc, res = collective_evaluation(designs, env, seconds=seconds, settle=settle, backend=backend,
-                                                 record=1.0 / RECORD_HZ)
+                                                 record=RECORD_HZ)
         (out / "scenes" / "collective.scene.json").write_text(json.dumps(doc))
         save_scene_trajectory(out / "trajectories" / "collective.npz", res)
         for c in res:
