@@ -140,3 +140,15 @@ def test_pouch_mask_in_the_encoding_keeps_every_design_valid():
     assert not fine[pouch_mask(shape).repeat(2, 0).repeat(2, 1).repeat(2, 2)].any()
     plain = CPPNEncoding(lattice=shape)
     assert "empty_cells" not in plain.to_dict(g)          # unmasked genomes are written as before
+
+
+def test_an_all_muscle_thrower_fails_the_build_filter_on_b3():
+    """S10.3: the throwers were 100 % muscle and failed the build filter;
+    here conditional B3 (mostly passive) rejects any such design."""
+    from pipeline.design import CONTRACTILE
+    from pipeline.filters.build_filter import judge
+    body = np.zeros((8, 8, 7), int)
+    body[1:7, 1:7, 0:3] = CONTRACTILE
+    body[0:8, 3:5, 0:2] = CONTRACTILE                       # limbs
+    v = judge(make_design(body, id="thrower"))
+    assert not v.passed and "B3" in v.failed
