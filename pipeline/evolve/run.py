@@ -63,7 +63,10 @@ def task_simulate_fn(cfg: GeneratorConfig, simulate_fn: Callable[..., list]) -> 
     from pipeline.tasks import SCENE_TASKS
     if cfg.task not in SCENE_TASKS or simulate_fn is not simulate:
         return simulate_fn
-    from pipeline.tasks.evaluate import TaskSimulator
+    from pipeline.tasks.evaluate import PAPER_LATTICE, TaskSimulator
+    if cfg.task in PAPER_LATTICE and tuple(cfg.lattice) != PAPER_LATTICE[cfg.task]:
+        log.warning("task %s on a %s workspace; the thesis used %s (config/tasks/%s.yaml)", cfg.task,
+                    "x".join(map(str, cfg.lattice)), "x".join(map(str, PAPER_LATTICE[cfg.task])), cfg.task)
     return TaskSimulator(cfg.task)
 
 
