@@ -124,7 +124,7 @@ def plot_task(path: Path, task: str, histories: dict, paths: dict, debris, voxel
         en = np.array([d[1] for d in debris]) / voxel
         b.scatter(st[:, 0], st[:, 1], s=6, c="0.75", label="debris at start")
         b.scatter(en[:, 0], en[:, 1], s=6, c="gold", label="debris at end")
-    for name, xy in paths.items():
+    for name, xy in sorted(paths.items()):      # run order, as the histories (same colours)
         b.plot(xy[:, 0], xy[:, 1], lw=1.2, label=name)
         b.plot(xy[-1, 0], xy[-1, 1], "o", ms=3, color=b.lines[-1].get_color())
     b.set_aspect("equal", adjustable="datalim")
