@@ -20,6 +20,11 @@ from pipeline.tasks.evaluate import (TaskSimulator, collective_designs, collecti
                                      evaluate_designs)
 from pipeline.tasks.scores import pouch_violation
 
+try:      # the dispatcher: pipeline/cli.py before its move to stages/cli.py
+    from pipeline.cli import main as cli_main
+except ModuleNotFoundError:
+    from stages.cli import main as cli_main
+
 ROOT = Path(__file__).resolve().parents[1]
 BAR = load_design(ROOT / "examples/designs/bar422-wave.design.json")
 WATER = load_environment("water")
@@ -93,7 +98,6 @@ def test_collective_evaluation_of_one_champion():
 def test_xenoloop_task_writes_scores_scenes_trajectories_figure(tmp_path):
     import csv
 
-    from pipeline.cli import main as cli_main
     from pipeline.sim.scene import load_scene
     design = ROOT / "examples/designs/bar422-wave.design.json"
     assert cli_main(["task", str(design), "--task", "manipulation", "--out", str(tmp_path / "m"),

@@ -10,9 +10,13 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.cli import main as cli_main
 from pipeline.viewer.catalog import build_catalog
 from pipeline.viewer.scene import load_trajectory
+
+try:      # the dispatcher: pipeline/cli.py before its move to stages/cli.py
+    from pipeline.cli import main as cli_main
+except ModuleNotFoundError:
+    from stages.cli import main as cli_main
 
 ROOT = Path(__file__).resolve().parents[1]
 
