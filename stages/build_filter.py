@@ -23,13 +23,13 @@ Writes
   --figure/--markdown  the Fig. S4 table (default fig_s4.png / fig_s4.md
                  beside OUT)
 
-Options (``--min-gap-um`` ... ``--fallback``) come in layers, lowest first:
-built-in defaults < ``--config FILE`` (its ``build_filter:`` section) <
-``--config-json`` (the workflow passes the config section here) <
+Options (``--min-gap-um`` ... ``--fallback``) come in layers, lowest first
+(docs/settings.md): defaults (``pipeline/filters/settings.py``) <
+``--config FILE`` (its ``build_filter:`` section) < ``--settings JSON`` (the
+document the workflow passes) <
 ``--constraints constraints.yaml`` (the previous cycle's transfer stage: every
 enabled ``build_filter.<option>`` constraint, e.g. G1 ``min_gap_um``, M1
-``passive_threshold``) < command-line flags -- the generator's order
-(``stages/evolve.py``, :mod:`pipeline.settings`). Each constraint is logged as
+``passive_threshold``) < command-line flags (:mod:`pipeline.settings`). Each constraint is logged as
 applied (old -> new) or not applied (another stage's key, disabled,
 overridden), and listed under ``constraints`` in ``--details`` with the
 resolved ``settings`` (value and source of every option). A bad value is an
@@ -57,29 +57,22 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.design import Design
-from pipeline.filters.build_filter import BuildFilterConfig, GAP_RULES, judge, orient_for_build, select
+from pipeline.filters.build_filter import GAP_RULES, judge, orient_for_build, select
+from pipeline.filters.settings import FALLBACKS, OPTIONS as BF_OPTIONS, BuildFilterSection
 from pipeline.filters.inputs import (DesignSlot, design_run, load_slots, order_by_robustness,
                                      read_robustness_order)
 from pipeline.io import write_csv_atomic, write_json_atomic
-from pipeline.settings import Option, Settings, boolean, choice, integer, number
+from pipeline import settings as _settings
+from pipeline.settings import Settings
 
 log = logging.getLogger("xenoloop.build_filter")
 
 COLUMNS = ["id", "run", "rank", "B1", "B2", "B3", "failed", "reason", "b1_rotation", "build_up",
            "selected", "passive_fraction", "min_gap_voxels", "file", "error"]
 
-#: the stage's options: the config schema's build_filter section, the same
-#: checks for config, constraints and flags (BuildFilterConfig checks again)
-OPTIONS = {
-    "min_gap_um": Option(number(0, lo_open=True), 100.0, "--min-gap-um"),
-    "body_length_um": Option(number(0, lo_open=True), 850.0, "--body-length-um"),
-    "min_gap_voxels": Option(integer(1, optional=True), None, "--min-gap-voxels"),
-    "gap_rule": Option(choice(*GAP_RULES), "box", "--gap-rule"),
-    "enclosed_cavities": Option(boolean(), True, "--enclosed-cavities"),
-    "passive_threshold": Option(number(0, 1, hi_open=True), 0.5, "--passive-threshold"),
-    "select": Option(integer(0), 1, "--select"),
-    "fallback": Option(choice("none", "top"), "none", "--fallback"),
-}
+#: the stage's options: one per key of the build_filter section, defaults
+#: from its dataclass (pipeline/filters/settings.py), checked once
+OPTIONS = BF_OPTIONS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -92,22 +85,21 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="robustness CSV: judge designs in its rank order and report its rank")
     p.add_argument("--selected-dir", type=Path, default=None,
                    help="write the selected designs here, in build orientation")
-    p.add_argument("--select", type=int, default=None, help="how many passing designs to select (1)")
-    p.add_argument("--fallback", choices=["none", "top"], default=None,
+    p.add_argument("--select", type=int, default=None,
+                   help=f"how many passing designs to select ({BF_OPTIONS['select'].default})")
+    p.add_argument("--fallback", choices=FALLBACKS, default=None,
                    help="when fewer than --select designs pass: none (select nothing more; the "
-                        "paper's rule; default) or top (also pass on the best-ranked failing designs, "
+                        f"paper's rule) or top (also pass on the best-ranked failing designs, "
                         "marked selected=fallback and extra.build.forced, so the realizability "
-                        "stage prints protocols stamped 'not buildable')")
+                        f"stage prints protocols stamped 'not buildable'); default {BF_OPTIONS['fallback'].default}")
     p.add_argument("--details", type=Path, default=None, help="details JSON (default OUT.json)")
     p.add_argument("--figure", type=Path, default=None, help="Fig. S4 PNG (default fig_s4.png beside OUT)")
     p.add_argument("--markdown", type=Path, default=None, help="Fig. S4 Markdown (default fig_s4.md)")
-    p.add_argument("--config", type=Path, default=None, help="workflow config YAML (its build_filter: section)")
-    p.add_argument("--config-json", default=None,
-                   help="build filter settings as a JSON object (the workflow's build_filter section)")
+    _settings.add_arguments(p, "build_filter: section")
     p.add_argument("--constraints", type=Path, default=None,
                    help="constraints.yaml from the previous cycle's transfer stage (build_filter.* keys)")
-    p.add_argument("--min-gap-um", type=float, default=None, help="smallest stable concavity (100 um)")
-    p.add_argument("--body-length-um", type=float, default=None, help="organism length (850 um)")
+    p.add_argument("--min-gap-um", type=float, default=None, help=f"smallest stable concavity, um ({BF_OPTIONS['min_gap_um'].default:g})")
+    p.add_argument("--body-length-um", type=float, default=None, help=f"organism length, um ({BF_OPTIONS['body_length_um'].default:g})")
     p.add_argument("--min-gap-voxels", type=int, default=None,
                    help="fixed minimal gap width in voxels (overrides the um computation)")
     p.add_argument("--gap-rule", choices=GAP_RULES, default=None,
@@ -115,7 +107,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--enclosed-cavities", action=argparse.BooleanOptionalAction, default=None,
                    help="enclosed cavities fail B2 (default on)")
     p.add_argument("--passive-threshold", type=float, default=None,
-                   help="B3: passive fraction must be strictly above this (0.5)")
+                   help=f"B3: passive fraction must be strictly above this ({BF_OPTIONS['passive_threshold'].default:g})")
     p.set_defaults(func=main)
 
 
@@ -181,10 +173,7 @@ def main(args: argparse.Namespace) -> int:
     for line in settings.constraint_log_lines():
         log.info("%s", line)
     opt = settings.values
-    cfg = BuildFilterConfig(min_gap_um=opt["min_gap_um"], body_length_um=opt["body_length_um"],
-                            min_gap_voxels=opt["min_gap_voxels"], gap_rule=opt["gap_rule"],
-                            enclosed_cavities=opt["enclosed_cavities"],
-                            passive_threshold=opt["passive_threshold"])
+    cfg = BuildFilterSection(**opt).rules()
     n_select, fallback = opt["select"], opt["fallback"]
     slots = load_slots(args.designs, keep_largest=False)  # judge the file as written
     if args.robustness is not None:
@@ -240,8 +229,8 @@ def main(args: argparse.Namespace) -> int:
 
 
 def resolve_settings(args: argparse.Namespace) -> Settings:
-    """defaults < --config < --config-json < --constraints < flags."""
-    return Settings.layered("build_filter", OPTIONS, config=args.config, config_json=args.config_json,
+    """defaults < --config < --settings < --constraints < flags (pipeline/settings.py)."""
+    return Settings.layered("build_filter", OPTIONS, config=args.config, settings=args.settings,
                             constraints=args.constraints,
                             flags={name: getattr(args, name) for name in OPTIONS})
 
