@@ -37,8 +37,8 @@ class SettingError(ValueError):
     """A bad option value; names where it came from and the key."""
 
     def __init__(self, source: str | os.PathLike, key: str, problem: str):
-        self.source, self.key, self.problem = str(source), key, problem
-        super().__init__(f"{source}: key '{key}': {problem}")
+        self.source, self.key, self.problem = str(source or "<config>"), key, problem
+        super().__init__(f"{self.source}: key '{key}': {problem}")
 
 
 class Problem(ValueError):
@@ -178,12 +178,14 @@ def field_default(cls: type, name: str) -> Any:
     raise KeyError(f"{cls.__name__} has no field {name!r}")
 
 
-def options_from(cls: type, checks: Mapping[str, Check | tuple[Check, str | None]]) -> dict[str, Option]:
+def options_from(cls: type, checks: Mapping[str, Check | tuple[Check, str | None]],
+                 exclude: Iterable[str] = ()) -> dict[str, Option]:
     """The options of a config section: one per field of its dataclass
     ``cls``, the default read off the field (the one place it is written),
-    the check and flag from ``checks`` -- which must name every field, so no
-    key goes unchecked."""
-    names = [f.name for f in dataclasses.fields(cls)]
+    the check and flag from ``checks`` -- which must name every field but
+    those in ``exclude`` (fields filled from elsewhere), so no key goes
+    unchecked."""
+    names = [f.name for f in dataclasses.fields(cls) if f.name not in set(exclude)]
     missing, extra = set(names) - set(checks), set(checks) - set(names)
     if missing or extra:
         raise TypeError(f"options of {cls.__name__}: checks missing for {sorted(missing)}, "

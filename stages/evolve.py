@@ -9,16 +9,15 @@ Each command's ``--help`` text is its own (``EVOLVE_HELP``,
 from __future__ import annotations
 
 import argparse
-import json
 import logging
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from pipeline.design import DesignError, load_design
-from pipeline.evolve.config import (ConfigError, apply_constraints, generator_config, generator_section,
-                                    load_config)
+from pipeline import settings as _settings
+from pipeline.settings import ENVIRONMENT
+from pipeline.evolve.config import IGNORE, OPTIONS, SHARED, applied_records, config_of
 from pipeline.evolve.run import load_warm_start, run_evolution
 from pipeline.io import output_path, write_csv_atomic
 from pipeline.sim import load_environment
@@ -42,9 +41,12 @@ either way the result equals an uninterrupted run.
 baseline instead (S5.5, Fig. S16; ``pipeline/evolve/pgpe_run.py``): same
 outputs, a direct design (no genome) and ``checkpoint/pgpe.json``.
 
-Precedence: built-in paper defaults < ``--config`` file (its ``generator:``
-section and top-level ``environment``) < ``--config-json`` < constraints
-(``--constraints`` or ``generator.constraints``) < command-line flags.
+Settings (docs/settings.md): the ``generator:`` section, the top-level
+``environment`` and the ``build_filter:`` thresholds the build constraints
+are judged with; lowest first: defaults (the paper's,
+``pipeline/evolve/config.py``) < ``--config`` file < ``--settings`` JSON
+document (the workflow's) < constraints (``--constraints``) < command-line
+flags.
 """
 
 CHAMPIONS_HELP = """\
@@ -74,8 +76,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="run number r (S5.1); its random seed is generator.base_seed + r in cycle 1, "
                         "and one drawn from (base_seed + r, cycle) in a later cycle")
     p.add_argument("--out", type=Path, required=True, help="run directory")
-    p.add_argument("--config", type=Path, default=None, help="workflow config YAML (generator: section)")
-    p.add_argument("--config-json", default=None, help="generator settings as a JSON object (Snakemake)")
+    _settings.add_arguments(p, "generator: section, environment and build_filter:")
     p.add_argument("--generations", type=int, default=None)
     p.add_argument("--population", type=int, default=None)
     p.add_argument("--env", default=None, help="land | water | ENV.yaml")
@@ -92,7 +93,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("runs", nargs="+", type=Path, help="run directories (or champion.design.json files)")
     c.add_argument("--out", type=Path, required=True, help="champions directory")
     c.add_argument("--cycle", type=int, default=None)
-    c.add_argument("--env", default=None, help="land | water | ENV.yaml for the re-simulation (default water)")
+    c.add_argument("--env", default=None, help="land | water | ENV.yaml for the re-simulation "
+                                              f"(default: the settings' environment, else {ENVIRONMENT['environment'].default})")
+    _settings.add_arguments(c, "top-level environment")
     c.add_argument("--paper-seconds", type=float, default=None,
                    help="evaluation time (s) of the re-simulation; default the environment's (10 s, S5.2); "
                         "0 skips it")
@@ -100,27 +103,16 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def resolve_config(args: argparse.Namespace):
-    cfg = load_config(args.config) if args.config else load_config(None)
-    if args.config_json:
-        try:
-            data = json.loads(args.config_json)
-        except json.JSONDecodeError as exc:
-            raise ConfigError("--config-json", "<json>", f"invalid JSON: {exc}") from None
-        if isinstance(data, dict):
-            data = generator_section(data)
-        cfg = generator_config(data, "--config-json", base=cfg)
-    applied = []
-    cpath = args.constraints or (Path(cfg.constraints) if cfg.constraints else None)
-    if cpath is not None:
-        cfg, applied = apply_constraints(cfg, cpath)
-        for a in applied:
-            log.info("%s", a.log_line())
-        cfg = replace(cfg, constraints=str(cpath))
-    flags = {"generations": args.generations, "population": args.population, "environment": args.env,
-             "seconds": args.seconds, "cycle": args.cycle}
-    cfg = generator_config({k: v for k, v in flags.items() if v is not None}, "command line", base=cfg,
-                           prefix="--")
-    return cfg, applied
+    """defaults < --config < --settings < --constraints < flags (pipeline/settings.py)."""
+    s = _settings.Settings.layered(
+        "generator", OPTIONS, shared=SHARED, ignore=IGNORE, config=args.config, settings=args.settings,
+        constraints=args.constraints,
+        flags={"generations": args.generations, "population": args.population, "environment": args.env,
+               "seconds": args.seconds, "cycle": args.cycle})
+    applied = applied_records(s)
+    for a in applied:
+        log.info("%s", a.log_line())
+    return config_of(s, str(args.constraints) if args.constraints else None), applied
 
 
 def main(args: argparse.Namespace) -> int:
@@ -181,7 +173,9 @@ def main_champions(args: argparse.Namespace) -> int:
     if designs and (args.paper_seconds is None or args.paper_seconds > 0):
         from pipeline.sim import simulate
 
-        env = load_environment(args.env or "water")
+        env = load_environment(_settings.Settings.layered(
+            "", {}, shared=ENVIRONMENT, config=args.config, settings=args.settings,
+            flags={"environment": args.env}).values["environment"])
         seconds = env.eval_time if args.paper_seconds is None else float(args.paper_seconds)
         log.info("re-simulating %d champion(s) for %.3g s (the paper's evaluation, S5.2) in %s",
                  len(designs), seconds, env.name)

@@ -25,12 +25,12 @@ opens with it and the lab-data templates record it (``build_method``).
 
 Options (``--constants``, ``--body-length-um``, ``--upsample``,
 ``--organisms``, ``--force``, ``--build-method``) come in layers, lowest
-first: built-in defaults < ``--config FILE`` (its ``protocol:`` section) <
-``--config-json`` (the workflow passes the config section here) <
+first (docs/settings.md): defaults (``pipeline/protocol/settings.py``) <
+``--config FILE`` (its ``protocol:`` section) < ``--settings JSON`` (the
+document the workflow passes) <
 ``--constraints constraints.yaml`` (the previous cycle's transfer stage: every
 enabled ``protocol.<option>`` constraint, e.g. S1 ``build_method =
-dissociated``) < command-line flags -- the generator's order
-(``stages/evolve.py``, :mod:`pipeline.settings`). Each constraint is logged
+dissociated``) < command-line flags (:mod:`pipeline.settings`). Each constraint is logged
 as applied or not applied (another stage's key, disabled, overridden); a bad
 value is an error naming the file, the constraint id and the key.
 """
@@ -48,21 +48,15 @@ from pipeline.protocol.constants import load_constants
 from pipeline.protocol.imaging_plan import write_lab_templates
 from pipeline.protocol.pdf import render_pdf
 from pipeline.protocol.plan import BUILD_METHODS, MethodChoice, make_plan, write_csvs
-from pipeline.settings import Option, Settings, boolean, choice, integer, number, text
+from pipeline import settings as _settings
+from pipeline.protocol.settings import OPTIONS as PROTOCOL_OPTIONS
+from pipeline.settings import Settings
 
 log = logging.getLogger("xenoloop.protocol")
 EXIT_REFUSED = 3
 
-#: the stage's options (the config schema's protocol section); the same
-#: checks for config, constraints and flags
-OPTIONS = {
-    "constants": Option(text(optional=True), None, "--constants"),
-    "body_length_um": Option(number(0, lo_open=True, optional=True), None, "--body-length-um"),
-    "upsample": Option(integer(1, optional=True), None, "--upsample"),
-    "organisms": Option(integer(1, optional=True), None, "--organisms"),
-    "force": Option(boolean(), False, "--force"),
-    "build_method": Option(choice(*BUILD_METHODS), "stacked", "--build-method"),
-}
+#: the stage's options: the protocol section's (pipeline/protocol/settings.py)
+OPTIONS = PROTOCOL_OPTIONS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -81,20 +75,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--build-method", choices=BUILD_METHODS, default=None,
                    help="layering plan to follow: stacked tissue layers (default) or dissociated cells (S8.2)")
     p.add_argument("--cycle", type=int, default=None, help="design-manufacture cycle (default: provenance.cycle or 1)")
-    p.add_argument("--config", type=Path, default=None, help="workflow config YAML (its protocol: section)")
-    p.add_argument("--config-json", default=None,
-                   help="protocol settings as a JSON object (the workflow's protocol section)")
+    _settings.add_arguments(p, "protocol: section")
     p.add_argument("--constraints", type=Path, default=None,
                    help="constraints.yaml from the previous cycle's transfer stage (protocol.* keys)")
     p.set_defaults(func=main)
 
 
 def resolve_settings(args: argparse.Namespace) -> Settings:
-    """defaults < --config < --config-json < --constraints < flags."""
+    """defaults < --config < --settings < --constraints < flags (pipeline/settings.py)."""
     flags = {name: getattr(args, name) for name in OPTIONS}
     if flags["constants"] is not None:
         flags["constants"] = str(flags["constants"])
-    return Settings.layered("protocol", OPTIONS, config=args.config, config_json=args.config_json,
+    return Settings.layered("protocol", OPTIONS, config=args.config, settings=args.settings,
                             constraints=args.constraints, flags=flags)
 
 

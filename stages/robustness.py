@@ -19,6 +19,11 @@ Writes
   --copies-out every noisy copy's score (id, seed, displacement, stable);
                default: <out stem>_copies.csv
 
+Settings (docs/settings.md): the ``robustness:`` section and the top-level
+``environment``, lowest first: defaults (``pipeline/filters/settings.py``,
+the paper's) < ``--config FILE`` < ``--settings JSON`` (the workflow's) <
+flags.
+
 A design file that fails to load gets a row with ``error`` (file and field)
 and no rank; the others are still ranked. Exit status 0 when at least one
 design was ranked, 1 when none could be.
@@ -32,8 +37,9 @@ import math
 from pathlib import Path
 
 from pipeline.filters.inputs import design_run, load_slots
-from pipeline.filters.robustness import (DEFAULT_COPIES, SEED_MODES, RobustnessConfig,
-                                         evaluate_robustness, parse_angle, parse_sigma)
+from pipeline import settings as _settings
+from pipeline.filters.robustness import SEED_MODES, evaluate_robustness
+from pipeline.filters.settings import ROBUSTNESS_OPTIONS, RobustnessSection
 from pipeline.io import write_csv_atomic
 
 log = logging.getLogger("xenoloop.robustness")
@@ -52,20 +58,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plot", type=Path, default=None, help="score distribution PNG (default: OUT.png)")
     p.add_argument("--copies-out", type=Path, default=None,
                    help="per-copy scores CSV (default: OUT_copies.csv)")
-    p.add_argument("--copies", type=int, default=DEFAULT_COPIES, help="noisy copies per design (20)")
-    p.add_argument("--sigma", default="0.4pi",
+    d = {k: o.default for k, o in ROBUSTNESS_OPTIONS.items()}
+    p.add_argument("--copies", type=int, default=None, help=f"noisy copies per design ({d['copies']})")
+    p.add_argument("--sigma", default=None,
                    help="noise standard deviation in rad: a number or e.g. 0.4pi, pi/4 (0.4pi)")
-    p.add_argument("--seed-mode", choices=SEED_MODES, default="common",
-                   help="common: copy k uses seed k for every design (paper); design: seed from (k, id)")
-    p.add_argument("--first-seed", type=int, default=1, help="seed of the first copy (1)")
-    p.add_argument("--clip", action=argparse.BooleanOptionalAction, default=True,
+    p.add_argument("--seed-mode", choices=SEED_MODES, default=None,
+                   help="common: copy k uses seed k for every design (paper, default); design: seed from (k, id)")
+    p.add_argument("--first-seed", type=int, default=None, help=f"seed of the first copy ({d['first_seed']})")
+    p.add_argument("--clip", action=argparse.BooleanOptionalAction, default=None,
                    help="clip noisy phases to the phase range (default on)")
-    p.add_argument("--phase-min", default="-pi/2",
+    p.add_argument("--phase-min", default=None,
                    help="lower bound of valid phase offsets, rad (default -pi/2; write --phase-min=-X)")
-    p.add_argument("--phase-max", default="pi/2", help="upper bound of valid phase offsets, rad (pi/2)")
-    p.add_argument("--env", default="water", help="land | water | ENV.yaml/json (default water)")
+    p.add_argument("--phase-max", default=None, help="upper bound of valid phase offsets, rad (pi/2)")
+    p.add_argument("--env", default=None, help="land | water | ENV.yaml/json (default: the settings', else water)")
     p.add_argument("--seconds", type=float, default=None, help="evaluation time (s; env default)")
     p.add_argument("--settle", type=float, default=None, help="settle time (s; env default)")
+    _settings.add_arguments(p, "robustness: section and environment")
     p.set_defaults(func=main)
 
 
@@ -73,21 +81,28 @@ def _fmt(v: float) -> str:
     return repr(float(v))
 
 
+def resolve_settings(args: argparse.Namespace) -> _settings.Settings:
+    """defaults < --config < --settings < flags (pipeline/settings.py)."""
+    return _settings.Settings.layered(
+        "robustness", ROBUSTNESS_OPTIONS, shared=_settings.ENVIRONMENT, config=args.config,
+        settings=args.settings,
+        flags={**{n: getattr(args, n) for n in ROBUSTNESS_OPTIONS}, "environment": args.env})
+
+
 def main(args: argparse.Namespace) -> int:
     from pipeline.sim import load_environment
 
-    cfg = RobustnessConfig(copies=args.copies, sigma=parse_sigma(args.sigma), seed_mode=args.seed_mode,
-                           clip=args.clip,
-                           phase_range=(parse_angle(args.phase_min), parse_angle(args.phase_max)),
-                           first_seed=args.first_seed)
-    env = load_environment(args.env)
-    seconds = args.seconds if args.seconds is not None else env.eval_time
+    s = resolve_settings(args)
+    sec = RobustnessSection(**s.section_values("robustness"))
+    cfg = sec.config()
+    env = load_environment(s.values["environment"])
+    seconds = sec.seconds if sec.seconds is not None else env.eval_time
     slots = load_slots(args.designs)
     for s in slots:
         log.info("read %s%s", s.path, "" if s.ok else f" (error: {s.error})")
     good = [s for s in slots if s.ok]
     scores = evaluate_robustness([s.design for s in good], cfg, env,
-                                 seconds=args.seconds, settle=args.settle)
+                                 seconds=sec.seconds, settle=sec.settle)
     by_slot = {id(s): sc for s, sc in zip(good, scores)}
 
     rows, copy_rows = [], []

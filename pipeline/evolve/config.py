@@ -33,9 +33,9 @@ max_neutral_tries      neutral-mutation retries (S4.1: 1500)
 retry_invalid          also retry mutations giving an invalid design (code)
 ranking                fronts (thesis) | count (published "Pareto level")
 tie_break              none (thesis) | newer (published code)
-environment            land | water | ENV.yaml (else the top-level key)
-cycle                  design-manufacture cycle; cycle c > 1 draws its own
-                       seeds (:func:`pipeline.evolve.afpo.run_seed`)
+environment            the top-level ``environment`` key: land | water | ENV.yaml
+cycle                  design-manufacture cycle (``--cycle``); cycle c > 1
+                       draws its own seeds (:func:`pipeline.evolve.afpo.run_seed`)
 base_seed              run r of cycle 1 uses seed base_seed + r (S5.1: 0,
                        i.e. seed = run number 1..100)
 build_constraints      build filter conditionals (S7.2) evolution must
@@ -45,44 +45,44 @@ build_mode             validity: a child failing a build constraint is
                        re-mutated, as for min_fill (default) | objective:
                        the number failed is one more AFPO objective (min)
 build_filter           the build filter's rule thresholds the constraints
-                       are judged with (the workflow passes the top-level
-                       ``build_filter:`` section; the stage's ``select`` and
-                       ``fallback`` are ignored here)
+                       are judged with (read from the top-level
+                       ``build_filter:`` section, checked by its options in
+                       ``pipeline/filters/settings.py``; ``select`` and
+                       ``fallback`` are the build filter stage's, not read here)
 warm_start             cycle N > 1: start each run's first population from
                        cycle N-1's champions (``--warm-start``), re-mutated
                        until valid under the new constraints
-constraints            path of a constraints.yaml from the transfer stage
+constraints            path of the constraints.yaml applied (``--constraints``;
+                       a record, not a config key)
 =====================  ======================================================
+
+The defaults are :class:`GeneratorConfig`'s, the checks :data:`OPTIONS`'s;
+the layering (config < ``--settings`` < constraints < flags) is
+:class:`pipeline.settings.Settings`'s, as for every stage (docs/settings.md).
 """
 
 from __future__ import annotations
 
 import math
 import os
-from dataclasses import asdict, dataclass, fields, replace
-from pathlib import Path
+from dataclasses import asdict, dataclass, replace
 from typing import Any
-
-import yaml
 
 from pipeline.evolve import pareto
 from pipeline.evolve.afpo import OBJECTIVE_FUNCS, PERFORMANCE_NAMES
 from pipeline.filters.build_filter import CONDITIONALS, BuildFilterConfig
+from pipeline.filters.settings import RULE_KEYS, STAGE_KEYS
+from pipeline.filters.settings import SHARED as BUILD_FILTER_OPTIONS
+from pipeline.settings import (ENVIRONMENT, Option, Problem, SettingError, Settings, angle, boolean, choice,
+                               field_default, integer, number, options_from, text)
 
 PHASE_MODES = ("random", "cppn")
 ALGORITHMS = ("afpo", "pgpe", "pgpe-restart")
 BUILD_MODES = ("validity", "objective")
-#: keys of the build filter's section that are stage options, not rule thresholds
-BUILD_FILTER_STAGE_KEYS = ("select", "fallback")
-_RULE_KEYS = tuple(f.name for f in fields(BuildFilterConfig))
 
 
-class ConfigError(ValueError):
-    """A bad generator configuration value; names the file and the key."""
-
-    def __init__(self, source: str | os.PathLike | None, key: str, problem: str):
-        self.source, self.key, self.problem = str(source or "<config>"), key, problem
-        super().__init__(f"{self.source}: key '{key}': {problem}")
+#: the generator's errors are the settings' (one error type; names source and key)
+ConfigError = SettingError
 
 
 @dataclass(frozen=True)
@@ -136,214 +136,190 @@ class GeneratorConfig:
         return d
 
 
-_KEYS = {f.name for f in fields(GeneratorConfig)}
+
+# -- the checks of the structured keys (the others use pipeline.settings') --
+def _lattice(v):
+    if not (isinstance(v, (list, tuple)) and len(v) == 3):
+        raise Problem(f"must be [X, Y, Z], got {v!r}")
+    each = integer(1)
+    out = []
+    for i, x in enumerate(v):
+        try:
+            out.append(each(x))
+        except Problem as exc:
+            raise Problem(str(exc), f"[{i}]") from None
+    return tuple(out)
 
 
-def _int(src, key, v, lo=None):
-    if isinstance(v, bool) or not isinstance(v, int):
-        if isinstance(v, float) and v.is_integer():
-            v = int(v)
-        else:
-            raise ConfigError(src, key, f"must be an integer, got {v!r}")
-    if lo is not None and v < lo:
-        raise ConfigError(src, key, f"must be >= {lo}, got {v}")
-    return v
+def _phase_range(v):
+    if not (isinstance(v, (list, tuple)) and len(v) == 2):
+        raise Problem(f"must be [low, high] radians, got {v!r}")
+    each = angle()
+    vals = []
+    for i, x in enumerate(v):
+        try:
+            vals.append(each(x))
+        except Problem as exc:
+            raise Problem(str(exc), f"[{i}]") from None
+    if not vals[0] < vals[1]:
+        raise Problem(f"low must be < high, got {v!r}")
+    return tuple(vals)
 
 
-def _num(src, key, v, lo=None, hi=None, strict_lo=False):
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ConfigError(src, key, f"must be a finite number, got {v!r}")
-    v = float(v)
-    if lo is not None and (v < lo or (strict_lo and v == lo)):
-        raise ConfigError(src, key, f"must be {'>' if strict_lo else '>='} {lo}, got {v}")
-    if hi is not None and v > hi:
-        raise ConfigError(src, key, f"must be <= {hi}, got {v}")
-    return v
+def _build_constraints(v) -> tuple[str, ...]:
+    if v is None:
+        return ()
+    if not isinstance(v, (list, tuple)):
+        raise Problem(f"must be a list, a subset of {list(CONDITIONALS)}, got {v!r}")
+    for i, name in enumerate(v):
+        if name not in CONDITIONALS:
+            raise Problem(f"must be one of {list(CONDITIONALS)}, got {name!r}", f"[{i}]")
+    if len(set(v)) != len(v):
+        raise Problem(f"names repeat: {list(v)}")
+    return tuple(n for n in CONDITIONALS if n in set(v))   # Fig. S4's order
 
 
-def _choice(src, key, v, options):
-    if v not in options:
-        raise ConfigError(src, key, f"must be one of {list(options)}, got {v!r}")
-    return v
+def _objectives(v) -> tuple[tuple[str, str], ...]:
+    if isinstance(v, tuple) and all(isinstance(o, tuple) for o in v):
+        v = [{"name": n, "sense": s} for n, s in v]    # the dataclass's own form
+    if not isinstance(v, list) or not v:
+        raise Problem("must be a non-empty list of {name, sense}")
+    out = []
+    for i, o in enumerate(v):
+        if not isinstance(o, dict) or set(o) != {"name", "sense"}:
+            raise Problem(f"must be {{name, sense}}, got {o!r}", f"[{i}]")
+        if o["name"] not in OBJECTIVE_FUNCS:
+            raise Problem(f"unknown objective {o['name']!r}; known: {sorted(OBJECTIVE_FUNCS)}", f"[{i}].name")
+        if o["sense"] not in pareto.SENSES:
+            raise Problem(f"must be 'max' or 'min', got {o['sense']!r}", f"[{i}].sense")
+        out.append((o["name"], o["sense"]))
+    names = [n for n, _ in out]
+    if len(set(names)) != len(names):
+        raise Problem(f"objective names repeat: {names}")
+    perf = [(n, s) for n, s in out if n in PERFORMANCE_NAMES]
+    if not perf:
+        raise Problem("must include {name: displacement, sense: max} (S5.2)")
+    if perf[0][1] != "max":
+        raise Problem("displacement must be maximised")
+    return tuple(out)
+
+
+#: fields of GeneratorConfig that are not ``generator:`` keys: the top-level
+#: environment, the build filter's thresholds, the cycle (--cycle) and the
+#: constraints file applied (--constraints)
+NOT_SECTION_KEYS = ("environment", "build_filter", "cycle", "constraints")
+
+#: the generator section's options (defaults: GeneratorConfig)
+OPTIONS: dict[str, Option] = options_from(GeneratorConfig, {
+    "algorithm": choice(*ALGORITHMS),
+    "runs": integer(1),
+    "generations": (integer(0), "--generations"),
+    "population": (integer(2), "--population"),
+    "n_random": integer(0),
+    "checkpoint_every": integer(1),
+    "lattice": _lattice,
+    "phase_mode": choice(*PHASE_MODES),
+    "phase_range": _phase_range,
+    "objectives": _objectives,
+    "min_fill": number(0, 1),
+    "min_contractile": integer(0),
+    "seconds": (number(0, lo_open=True), "--seconds"),
+    "settle": number(0),
+    "cppn_style": choice("thesis", "code"),
+    "mutation_mode": choice("accumulate", "restart"),
+    "max_neutral_tries": integer(1),
+    "retry_invalid": boolean(),
+    "ranking": choice(*pareto.RANKINGS),
+    "tie_break": choice(*pareto.TIE_BREAKS),
+    "base_seed": integer(0),
+    "build_constraints": _build_constraints,
+    "build_mode": choice(*BUILD_MODES),
+    "warm_start": boolean(),
+}, exclude=NOT_SECTION_KEYS)
+
+#: what the generator reads besides its section
+SHARED: dict[str, Option] = {
+    **ENVIRONMENT,
+    "cycle": Option(integer(1), field_default(GeneratorConfig, "cycle"), "--cycle"),
+    **{k: o for k, o in BUILD_FILTER_OPTIONS.items() if k.split(".", 1)[1] in RULE_KEYS},
+}
+#: the build filter stage's own keys: in the document, not read here
+IGNORE = tuple(f"build_filter.{k}" for k in STAGE_KEYS)
+
+
+def settings_of(cfg: GeneratorConfig | None = None, source: str = "config") -> Settings:
+    """A :class:`Settings` of the generator's options, holding ``cfg``'s values."""
+    s = Settings("generator", OPTIONS, SHARED, IGNORE)
+    if cfg is not None:
+        for name in OPTIONS:
+            s._set(f"generator.{name}", getattr(cfg, name), source, 1)
+        s._set("environment", cfg.environment, source, 1)
+        s._set("cycle", cfg.cycle, source, 1)
+        for k in RULE_KEYS:
+            s._set(f"build_filter.{k}", getattr(cfg.build_filter, k), source, 1)
+    return s
+
+
+def config_of(s: Settings, constraints: str | None = None) -> GeneratorConfig:
+    """The :class:`GeneratorConfig` of resolved settings."""
+    bf = s.section_values("build_filter")
+    return GeneratorConfig(**s.section_values("generator"), environment=s.values["environment"],
+                           cycle=s.values["cycle"], constraints=constraints,
+                           build_filter=BuildFilterConfig(**{k: bf[k] for k in RULE_KEYS}))
 
 
 def generator_config(data: dict[str, Any] | None, source: str | os.PathLike | None = None,
                      base: GeneratorConfig | None = None, prefix: str = "generator.") -> GeneratorConfig:
-    """Validate a ``generator:`` mapping on top of ``base`` (paper defaults)."""
+    """A ``generator:`` mapping on top of ``base`` (paper defaults), each key
+    checked by :data:`OPTIONS`; ``environment``, ``cycle`` and a nested
+    ``build_filter`` mapping (its rule thresholds) are accepted too."""
     cfg = base or GeneratorConfig()
     if data is None:
         return cfg
+    src = str(source or "<config>")
     if not isinstance(data, dict):
         raise ConfigError(source, prefix.rstrip("."), "must be a mapping")
-    ch: dict[str, Any] = {}
+    s = settings_of(cfg)
+    constraints = cfg.constraints
     for key, v in data.items():
-        k = f"{prefix}{key}"
-        if key not in _KEYS:
-            raise ConfigError(source, k, f"unknown key; known keys: {sorted(_KEYS)}")
-        if key == "algorithm":
-            ch[key] = _choice(source, k, v, ALGORITHMS)
-            continue
-        if key in ("runs", "generations", "population", "checkpoint_every", "max_neutral_tries", "cycle"):
-            lo = 0 if key == "generations" else 1
-            if key == "population":
-                lo = 2
-            ch[key] = _int(source, k, v, lo)
-        elif key in ("n_random", "min_contractile", "base_seed"):
-            ch[key] = _int(source, k, v, 0)
-        elif key == "build_constraints":
-            ch[key] = _build_constraints(source, k, v)
-        elif key == "build_mode":
-            ch[key] = _choice(source, k, v, BUILD_MODES)
-        elif key == "build_filter":
-            ch[key] = build_rules(v, source, k, base=ch.get(key, cfg.build_filter))
-        elif key == "warm_start":
-            if not isinstance(v, bool):
-                raise ConfigError(source, k, f"must be true or false, got {v!r}")
-            ch[key] = v
-        elif key == "lattice":
-            if not (isinstance(v, (list, tuple)) and len(v) == 3):
-                raise ConfigError(source, k, f"must be [X, Y, Z], got {v!r}")
-            ch[key] = tuple(_int(source, f"{k}[{i}]", x, 1) for i, x in enumerate(v))
-        elif key == "phase_mode":
-            ch[key] = _choice(source, k, v, PHASE_MODES)
-        elif key == "phase_range":
-            if not (isinstance(v, (list, tuple)) and len(v) == 2):
-                raise ConfigError(source, k, f"must be [low, high] radians, got {v!r}")
-            lo_, hi_ = (_num(source, f"{k}[{i}]", x) for i, x in enumerate(v))
-            if not lo_ < hi_:
-                raise ConfigError(source, k, f"low must be < high, got {v!r}")
-            ch[key] = (lo_, hi_)
-        elif key == "objectives":
-            ch[key] = _objectives(source, k, v)
-        elif key == "min_fill":
-            ch[key] = _num(source, k, v, 0.0, 1.0)
-        elif key == "seconds":
-            ch[key] = _num(source, k, v, 0.0, strict_lo=True)
-        elif key == "settle":
-            ch[key] = _num(source, k, v, 0.0)
-        elif key == "cppn_style":
-            ch[key] = _choice(source, k, v, ("thesis", "code"))
-        elif key == "mutation_mode":
-            ch[key] = _choice(source, k, v, ("accumulate", "restart"))
-        elif key == "retry_invalid":
-            if not isinstance(v, bool):
-                raise ConfigError(source, k, f"must be true or false, got {v!r}")
-            ch[key] = v
-        elif key == "ranking":
-            ch[key] = _choice(source, k, v, pareto.RANKINGS)
-        elif key == "tie_break":
-            ch[key] = _choice(source, k, v, pareto.TIE_BREAKS)
-        elif key in ("environment", "constraints"):
+        label = f"{prefix}{key}"
+        if key == "constraints":
             if v is not None and not (isinstance(v, str) and v.strip()):
-                raise ConfigError(source, k, f"must be a name or path, got {v!r}")
-            if key == "environment" and v is None:
-                raise ConfigError(source, k, "must be land, water or an environment file")
-            ch[key] = v
-    return replace(cfg, **ch)
-
-
-def _build_constraints(src, key, v) -> tuple[str, ...]:
-    if v is None:
-        return ()
-    if not isinstance(v, (list, tuple)):
-        raise ConfigError(src, key, f"must be a list, a subset of {list(CONDITIONALS)}, got {v!r}")
-    for i, name in enumerate(v):
-        if name not in CONDITIONALS:
-            raise ConfigError(src, f"{key}[{i}]", f"must be one of {list(CONDITIONALS)}, got {name!r}")
-    if len(set(v)) != len(v):
-        raise ConfigError(src, key, f"names repeat: {list(v)}")
-    return tuple(n for n in CONDITIONALS if n in set(v))   # Fig. S4's order
-
-
-def build_rules(data: Any, source: str | os.PathLike | None = None, key: str = "build_filter",
-                base: BuildFilterConfig | None = None) -> BuildFilterConfig:
-    """The build filter's rule thresholds (S7.2) from its config section, as
-    the generator's build constraints use them; the stage's own options
-    (``select``, ``fallback``) are ignored, unknown keys are errors."""
-    base = base or BuildFilterConfig()
-    if data is None:
-        return base
-    if not isinstance(data, dict):
-        raise ConfigError(source, key, "must be a mapping")
-    ch = {}
-    for name, v in data.items():
-        if name in BUILD_FILTER_STAGE_KEYS:
-            continue
-        if name not in _RULE_KEYS:
-            raise ConfigError(source, f"{key}.{name}", f"unknown key; known keys: {sorted(_RULE_KEYS + BUILD_FILTER_STAGE_KEYS)}")
-        ch[name] = v
-    try:
-        return replace(base, **ch)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(source, key, str(exc)) from None
-
-
-def _objectives(src, key, v) -> tuple[tuple[str, str], ...]:
-    if not isinstance(v, list) or not v:
-        raise ConfigError(src, key, "must be a non-empty list of {name, sense}")
-    out = []
-    for i, o in enumerate(v):
-        k = f"{key}[{i}]"
-        if not isinstance(o, dict) or set(o) != {"name", "sense"}:
-            raise ConfigError(src, k, f"must be {{name, sense}}, got {o!r}")
-        if o["name"] not in OBJECTIVE_FUNCS:
-            raise ConfigError(src, f"{k}.name", f"unknown objective {o['name']!r}; known: {sorted(OBJECTIVE_FUNCS)}")
-        if o["sense"] not in pareto.SENSES:
-            raise ConfigError(src, f"{k}.sense", f"must be 'max' or 'min', got {o['sense']!r}")
-        out.append((o["name"], o["sense"]))
-    names = [n for n, _ in out]
-    if len(set(names)) != len(names):
-        raise ConfigError(src, key, f"objective names repeat: {names}")
-    perf = [(n, s) for n, s in out if n in PERFORMANCE_NAMES]
-    if not perf:
-        raise ConfigError(src, key, "must include {name: displacement, sense: max} (S5.2)")
-    if perf[0][1] != "max":
-        raise ConfigError(src, key, "displacement must be maximised")
-    return tuple(out)
-
-
-def read_yaml(path: str | os.PathLike) -> Any:
-    p = Path(path)
-    from pipeline.io import InputFileError, read_text
-
-    try:
-        text = read_text(p)   # missing, unreadable, not UTF-8: named
-    except InputFileError as exc:
-        raise ConfigError(p, "<file>", str(exc)[len(str(p)) + 2:]) from None
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(p, "<yaml>", f"invalid YAML: {exc}") from None
+                raise ConfigError(src, label, f"must be a path or null, got {v!r}")
+            constraints = v
+        elif key in ("environment", "cycle"):
+            s._set(key, s.check(key, v, src, label), src, 1)
+        elif key == "build_filter":
+            if not isinstance(v, dict):
+                raise ConfigError(src, label, "must be a mapping")
+            for k, x in v.items():
+                if k in STAGE_KEYS:
+                    continue
+                if k not in RULE_KEYS:
+                    raise ConfigError(src, f"{label}.{k}", f"unknown key; known keys: {sorted(RULE_KEYS + STAGE_KEYS)}")
+                try:
+                    s._set(f"build_filter.{k}", s.check(f"build_filter.{k}", x, src), src, 1)
+                except SettingError as exc:
+                    raise ConfigError(src, label, f"{k} {exc.problem}") from None
+        elif f"generator.{key}" in s.options:
+            s._set(f"generator.{key}", s.check(f"generator.{key}", v, src, label), src, 1)
+        else:
+            raise ConfigError(src, label, f"unknown key; known keys: {sorted(OPTIONS)}")
+    return config_of(s, constraints)
 
 
 def load_config(path: str | os.PathLike | None = None, data: dict | None = None,
                 source: str | None = None) -> GeneratorConfig:
     """Generator config from a workflow config file (its ``generator:``
-    section and top-level ``environment``), or from an already parsed
-    mapping. A file holding only generator keys is accepted too."""
+    section, the top-level ``environment`` and the ``build_filter:``
+    thresholds), or from an already parsed mapping; a mapping of generator
+    keys alone is accepted too."""
+    s = settings_of()
     if path is not None:
-        data = read_yaml(path)
-        source = str(path)
-    if data is None:
-        return GeneratorConfig()
-    if not isinstance(data, dict):
-        raise ConfigError(source, "<root>", "must be a mapping")
-    return generator_config(generator_section(data), source)
-
-
-def generator_section(data: dict[str, Any]) -> dict[str, Any]:
-    """The generator's keys of a whole workflow config: its ``generator:``
-    section plus the top-level ``environment`` and ``build_filter:`` (the
-    thresholds build constraints are judged with) unless the section sets
-    them itself. A mapping without a ``generator:`` key is taken as the
-    section already."""
-    if "generator" not in data:
-        return dict(data)
-    gen = dict(data.get("generator") or {})
-    for key in ("environment", "build_filter"):
-        if data.get(key) is not None and key not in gen:
-            gen[key] = data[key]
-    return gen
+        s.update_file(path)
+    elif data is not None:
+        s.update(data, source or "<config>")
+    return config_of(s)
 
 
 # ---------------------------------------------------------------------------
@@ -369,48 +345,25 @@ class AppliedConstraint:
         return f"constraint {self.id} ({self.key} = {self.value!r}): {self.status}"
 
 
+def applied_records(s: Settings) -> list[AppliedConstraint]:
+    """The generator's view of the constraints :class:`Settings` applied."""
+    out = []
+    for r in s.constraints:
+        status = r["status"]
+        if status.startswith("not applied:") and not status.startswith(("not applied: disabled",
+                                                                        "not applied: overridden")):
+            status = "not applied: not a generator key"
+        out.append(AppliedConstraint(r["id"], r["key"], r["value"], status,
+                                     str(r.get("evidence") or "") if r["applied"] or status == "no change" else ""))
+    return out
+
+
 def apply_constraints(cfg: GeneratorConfig, path: str | os.PathLike) -> tuple[GeneratorConfig, list[AppliedConstraint]]:
     """Apply the enabled constraints whose key the generator reads from a
     ``constraints.yaml``: ``environment``, ``generator.<key>`` and the build
-    filter's rule thresholds ``build_filter.<rule key>`` (the generator's
-    build constraints are judged with them)::
-
-        constraints:
-          - {id: water, key: environment, value: water, evidence: "...", enabled: true}
-
-    Each is reported ``applied`` or ``no change`` (the value was already in
-    force); constraints for other stages are reported as not applied. A bad
-    value raises :class:`ConfigError` naming the file and the constraint."""
-    data = read_yaml(path)
-    src = str(path)
-    if not isinstance(data, dict) or not isinstance(data.get("constraints"), list):
-        raise ConfigError(src, "constraints", "must be a mapping with a list 'constraints:'")
-    report: list[AppliedConstraint] = []
-    for i, c in enumerate(data["constraints"]):
-        where = f"constraints[{i}]"
-        if not isinstance(c, dict) or "key" not in c or "value" not in c:
-            raise ConfigError(src, where, "must have at least 'key' and 'value'")
-        cid = str(c.get("id", where))
-        key, value = c["key"], c["value"]
-        enabled = c.get("enabled", True)
-        if not isinstance(enabled, bool):
-            raise ConfigError(src, f"{where}.enabled", f"must be true or false, got {enabled!r}")
-        if not isinstance(key, str):
-            raise ConfigError(src, f"{where}.key", f"must be a dotted config key, got {key!r}")
-        if not enabled:
-            report.append(AppliedConstraint(cid, key, value, "not applied: disabled (enabled: false)"))
-            continue
-        if key == "environment":
-            sub = {"environment": value}
-        elif key.startswith("generator."):
-            sub = {key.split(".", 1)[1]: value}
-        elif key.startswith("build_filter.") and key.split(".", 1)[1] in _RULE_KEYS:
-            sub = {"build_filter": {key.split(".", 1)[1]: value}}
-        else:
-            report.append(AppliedConstraint(cid, key, value, "not applied: not a generator key"))
-            continue
-        new = generator_config(sub, f"{src} ({where}, id {cid})", base=cfg)
-        status = "no change" if new == cfg else "applied"
-        cfg = new
-        report.append(AppliedConstraint(cid, key, value, status, str(c.get("evidence", ""))))
-    return cfg, report
+    filter's rule thresholds ``build_filter.<rule key>``; each reported
+    ``applied`` or ``no change``, the others as not applied. A bad value
+    raises :class:`SettingError` naming the file and the constraint."""
+    s = settings_of(cfg)
+    s.apply_constraints(path)
+    return config_of(s, cfg.constraints), applied_records(s)
