@@ -263,7 +263,7 @@ class Settings:
 
     def _key(self, name: str) -> str:
         """A name as ``values`` uses it (or a dotted key) -> the dotted key."""
-        if name in self.options:
+        if name in self.options or "." in name:
             return name
         return _dotted(self.section, name)
 
@@ -452,3 +452,11 @@ def add_arguments(parser, what: str) -> None:
     parser.add_argument("--settings", "--config-json", dest="settings", default=None, metavar="JSON",
                         help=f"settings document as JSON: {{\"{what}\": {{...}}, \"environment\": ...}} "
                              "(the workflow passes one; above --config, below --constraints and flags)")
+
+
+def environment_of(args) -> str:
+    """The environment of a stage that reads no section of its own (simulate,
+    champions, algorithm-check): defaults < --config < --settings < --env."""
+    return Settings.layered("", {}, shared=ENVIRONMENT, config=getattr(args, "config", None),
+                            settings=getattr(args, "settings", None),
+                            flags={"environment": getattr(args, "env", None)}).values["environment"]

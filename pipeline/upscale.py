@@ -232,3 +232,27 @@ def rank_preservation(displacement: dict[str, dict[int, float]]) -> dict[int, fl
             continue
         out[k] = float(spearmanr(a, b).statistic)
     return out
+
+
+# -- the upscale: section (thesis S11, Fig. S18) --------------------------------
+@dataclass(frozen=True)
+class UpscaleSection:
+    """The upscaling filter's keys (``stages/upscale.py``)."""
+
+    top: int = 0                       # the N best-ranked designs passing B1-B3; the workflow: 0 = off;
+                                       #   the command without --top: every design given
+    factors: tuple[int, ...] = tuple(k for k in DEFAULT_FACTORS if k > 1)   # K; K = 1 is always the reference
+    seconds: float | None = None       # evaluation time (s) at every K; null = the environment's (10 s)
+
+
+def _options():
+    from pipeline.settings import int_list, integer, number, options_from
+
+    return options_from(UpscaleSection, {
+        "top": (integer(0), "--top"),
+        "factors": (int_list(1), "--factor"),
+        "seconds": (number(0, lo_open=True, optional=True), "--seconds"),
+    })
+
+
+OPTIONS = _options()

@@ -97,7 +97,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--restart-every", type=int, default=pgpe.SGDRE_RESTART_EVERY,
                    help="pgpe-restart: evaluations between restarts (default 1000)")
     p.add_argument("--seed", type=int, default=1, help="search seed of every algorithm (default 1)")
-    p.add_argument("--env", default="water")
+    p.add_argument("--env", default=None, help="land | water | ENV.yaml (default: the settings', else water)")
+    from pipeline.settings import add_arguments
+    add_arguments(p, "top-level environment")
     p.add_argument("--seconds", type=float, default=None, help="evaluation time (s); default the env's (10)")
     p.add_argument("--settle", type=float, default=None, help="settle time (s); default the env's (1)")
     p.add_argument("--cache", type=Path, default=None,
@@ -467,7 +469,9 @@ def main(args: argparse.Namespace) -> int:
     for ws in shapes:
         if any(s < 1 for s in ws):
             raise ValueError(f"--workspace must be positive, got {ws}")
-    s = run_check(shapes, args.patterns, args.budget, args.out, args.env, args.seconds, args.settle,
+    from pipeline.settings import environment_of
+
+    s = run_check(shapes, args.patterns, args.budget, args.out, environment_of(args), args.seconds, args.settle,
                   args.population, args.seed, args.algorithms, args.restart_every, cache=args.cache)
     for r in table_rows(s):
         log.info("%s %-12s %d/%d found within %d evaluations (thesis: %s)", r["workspace"], r["algorithm"],

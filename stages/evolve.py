@@ -173,9 +173,7 @@ def main_champions(args: argparse.Namespace) -> int:
     if designs and (args.paper_seconds is None or args.paper_seconds > 0):
         from pipeline.sim import simulate
 
-        env = load_environment(_settings.Settings.layered(
-            "", {}, shared=ENVIRONMENT, config=args.config, settings=args.settings,
-            flags={"environment": args.env}).values["environment"])
+        env = load_environment(_settings.environment_of(args))
         seconds = env.eval_time if args.paper_seconds is None else float(args.paper_seconds)
         log.info("re-simulating %d champion(s) for %.3g s (the paper's evaluation, S5.2) in %s",
                  len(designs), seconds, env.name)

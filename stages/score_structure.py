@@ -58,8 +58,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--design", action="append", type=Path, required=True,
                    help="candidate *.design.json (repeat for several)")
     p.add_argument("--um-per-px", type=float, default=None, help="picture scale (um per pixel)")
-    p.add_argument("--body-length-um", type=float, default=850.0,
-                   help="assumed organism diameter without --um-per-px (S7.2: 850)")
+    from pipeline.filters.build_filter import BuildFilterConfig
+
+    p.add_argument("--body-length-um", type=float, default=BuildFilterConfig.body_length_um,
+                   help="assumed organism diameter without --um-per-px (build_filter.body_length_um's default, "
+                        "S7.2: 850)")
     p.add_argument("--overlay", type=Path, default=None, help="write the best design's overlay PNG here")
     p.add_argument("--no-colour", action="store_true",
                    help="match k-means labels by overlap only (the paper), ignoring the channel convention")

@@ -23,7 +23,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="simulate design files (batched) and print JSON results",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("designs", nargs="+", type=Path, help="*.design.json files")
-    p.add_argument("--env", default="water", help="land | water | ENV.yaml/json (default water)")
+    p.add_argument("--env", default=None, help="land | water | ENV.yaml/json (default: the settings', else water)")
+    from pipeline.settings import add_arguments
+    add_arguments(p, "top-level environment")
     p.add_argument("--seconds", type=float, default=None, help="evaluation time (s)")
     p.add_argument("--settle", type=float, default=None, help="settle time (s)")
     p.add_argument("--trajectory", type=Path, default=None,
@@ -49,7 +51,9 @@ def _traj_path(template: Path, design_id: str, n: int) -> Path:
 
 
 def main(args: argparse.Namespace) -> int:
-    env = load_environment(args.env)
+    from pipeline.settings import environment_of
+
+    env = load_environment(environment_of(args))
     designs, slots, errors = [], [], {}
     for i, path in enumerate(args.designs):
         try:

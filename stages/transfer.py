@@ -53,6 +53,8 @@ from pipeline.imaging.structure import PoseGrid, save_overlay, score_picture
 from pipeline.io import (load_json, load_mapping, load_yaml, output_path, write_csv_atomic, write_json_atomic,
                          write_text_atomic)
 from pipeline.labdata.loader import LabFileError, load_cycle, load_organism, organism_folders
+from pipeline.settings import (ENVIRONMENT, Problem, Settings, angle, boolean, choice, integer, number,
+                               options_from, text)
 
 log = logging.getLogger("xenoloop.transfer")
 
@@ -83,41 +85,19 @@ class TransferConfig:
 
     @classmethod
     def from_config(cls, cfg: dict | None, source: str = "config") -> "TransferConfig":
-        cfg = dict(cfg or {})
-        sec = dict(cfg.get("transfer") or {})
-        names = {f.name for f in fields(cls)}
-        bad = sorted(set(sec) - names)
-        if bad:
-            raise ValueError(f"{source}: key 'transfer.{bad[0]}': unknown (known: {', '.join(sorted(names))})")
-        kw: dict[str, Any] = {}
-        for f in fields(cls):
-            if f.name not in sec or sec[f.name] is None:
-                continue
-            v = sec[f.name]
-            try:
-                if f.name in ("runs", "seed"):
-                    v = int(v)
-                elif f.name in ("seconds", "settle", "sigma", "smooth_sigma_s", "record_hz", "threshold",
-                                "body_length_um"):
-                    v = _number(v)
-                elif f.name in ("use_colour", "score_all_candidates", "overlays", "from_build_filter"):
-                    if isinstance(v, str) and v.strip().lower() in ("true", "false"):
-                        v = v.strip().lower() == "true"   # as `snakemake --config` passes it
-                    if not isinstance(v, bool):
-                        raise ValueError(f"must be true or false, got {v!r}")
-                elif f.name == "pose_grid":
-                    PoseGrid.from_dict(v)
-                elif f.name == "invert_axis" and v not in ("x", "y"):
-                    raise ValueError(f"must be x or y, got {v!r}")
-                elif f.name == "designs" and not isinstance(v, list):
-                    raise ValueError("must be a list of paths")
-            except (TypeError, ValueError) as exc:
-                raise ValueError(f"{source}: key 'transfer.{f.name}': {exc}") from None
-            kw[f.name] = v
-        if "body_length_um" not in kw:
-            kw["body_length_um"] = float((cfg.get("build_filter") or {}).get("body_length_um", 850.0))
-        if "environment" not in kw:
-            kw["environment"] = str(cfg.get("environment", "water"))
+        """From a whole config mapping (every key the stage reads checked once,
+        by :func:`transfer_settings`' options)."""
+        s = transfer_settings()
+        s.update(dict(cfg or {}), source)
+        return cls.from_settings(s)
+
+    @classmethod
+    def from_settings(cls, s: Settings) -> "TransferConfig":
+        kw = s.section_values("transfer")
+        if kw["body_length_um"] is None:
+            kw["body_length_um"] = s.values["build_filter.body_length_um"]
+        if kw["environment"] is None:
+            kw["environment"] = s.values["environment"]
         return cls(**kw)
 
     @property
@@ -125,20 +105,42 @@ class TransferConfig:
         return float(self.body_length_um or 850.0) / 8.0
 
 
-def _number(v: Any) -> float:
-    """A float, or an expression like ``0.4pi`` / ``pi/2``."""
-    if isinstance(v, (int, float)) and not isinstance(v, bool):
-        return float(v)
-    s = str(v).strip().replace(" ", "")
+def _pose_grid(v: Any) -> Any:
     try:
-        return float(s)
-    except ValueError:
-        pass
-    expr = s.replace("pi", "*pi").lstrip("*").replace("/*", "/").replace("-*", "-")
-    try:
-        return float(eval(expr, {"__builtins__": {}}, {"pi": math.pi}))  # noqa: S307 - restricted names
-    except Exception:
-        raise ValueError(f"{v!r} is not a number") from None
+        PoseGrid.from_dict(v)
+    except (TypeError, ValueError) as exc:
+        raise Problem(str(exc)) from None
+    return v
+
+
+def _paths(v: Any) -> list:
+    if not (isinstance(v, list) and all(isinstance(x, str) for x in v)):
+        raise Problem(f"must be a list of paths, got {v!r}")
+    return v
+
+
+#: the transfer section's options (defaults: TransferConfig)
+OPTIONS = options_from(TransferConfig, {
+    "runs": integer(0), "seconds": number(0, lo_open=True), "settle": number(0, optional=True),
+    "sigma": angle(), "seed": integer(0), "smooth_sigma_s": number(0, lo_open=True),
+    "invert_axis": choice("x", "y"), "record_hz": number(0, lo_open=True), "threshold": number(0, 255),
+    "use_colour": boolean(), "score_all_candidates": boolean(), "pose_grid": _pose_grid,
+    "body_length_um": number(0, lo_open=True, optional=True), "environment": text(optional=True),
+    "overlays": boolean(), "lab_dir": text(), "designs": _paths, "from_build_filter": boolean(),
+})
+
+
+def transfer_settings() -> Settings:
+    """The transfer stage reads its section, the top-level environment and
+    the generator, build filter and protocol sections (the feedback rules
+    compare their values; next_cycle.yaml previews them), each key checked
+    by the option of the stage that owns it."""
+    from pipeline.evolve.config import OPTIONS as GENERATOR
+    from pipeline.filters.settings import SHARED as BUILD_FILTER
+    from pipeline.protocol.settings import SHARED as PROTOCOL
+
+    return Settings("transfer", OPTIONS, {**ENVIRONMENT, **BUILD_FILTER, **PROTOCOL,
+                                          **{f"generator.{k}": o for k, o in GENERATOR.items()}})
 
 
 # -- designs -----------------------------------------------------------------
@@ -532,7 +534,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, required=True, help="output folder, e.g. results/cycle1/transfer")
     p.add_argument("--config", type=Path, default=Path("config/config.yaml"),
                    help="workflow config with the transfer: section (default config/config.yaml)")
-    p.add_argument("--config-json", default=None, help="JSON object overriding config keys (as Snakemake passes)")
+    p.add_argument("--settings", "--config-json", dest="settings", default=None, metavar="JSON",
+                   help="settings document as JSON (the workflow passes one): transfer, environment, "
+                        "generator, build_filter, protocol; above --config (docs/settings.md)")
     p.add_argument("--step", choices=("all", "structure", "silico", "gather"), default="all")
     p.add_argument("--organism", default=None, help="with --step structure: the organism folder name")
     p.add_argument("--design-id", default=None, help="with --step silico: the design id")
@@ -545,26 +549,32 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=main)
 
 
-def _load_cfg(args: argparse.Namespace) -> dict:
+def _load_cfg(args: argparse.Namespace) -> tuple[dict, Settings]:
+    """The config as given (``--config`` file, then the ``--settings``
+    document over it, section by section) and its resolved, checked
+    settings: defaults < --config < --settings (pipeline/settings.py)."""
     cfg: dict = {}
+    s = transfer_settings()
     if args.config and args.config.exists():
         cfg = load_mapping(args.config)
-    if args.config_json:
+        s.update(cfg, str(args.config))
+    if args.settings:
         try:
-            over = json.loads(args.config_json)
+            over = json.loads(args.settings)
         except json.JSONDecodeError as exc:
-            raise ValueError(f"--config-json: invalid JSON: {exc}") from None
+            raise ValueError(f"--settings: invalid JSON: {exc}") from None
+        s.update(over, "--settings", layer=2)
         for k, v in over.items():
             if isinstance(v, dict) and isinstance(cfg.get(k), dict):
                 cfg[k] = {**cfg[k], **v}
             else:
                 cfg[k] = v
-    return cfg
+    return cfg, s
 
 
 def main(args: argparse.Namespace) -> int:
-    cfg = _load_cfg(args)
-    tc = TransferConfig.from_config(cfg, str(args.config))
+    cfg, settings = _load_cfg(args)
+    tc = TransferConfig.from_settings(settings)
     designs, derr = find_designs(list(args.designs))
     if args.step != "silico":
         organism_folders(args.lab_dir)   # missing or empty lab folder: error before anything is written

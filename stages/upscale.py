@@ -38,8 +38,10 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.design import CONTRACTILE, PASSIVE, Design, load_design
+from pipeline import settings as _settings
 from pipeline.io import atomic_path, write_csv_atomic, write_json_atomic, write_text_atomic
 from pipeline.sim import load_environment
+from pipeline.upscale import OPTIONS as UPSCALE_OPTIONS
 from pipeline.upscale import (DAMPING_MODES, DEFAULT_DAMPING, ResolutionRow, compare_resolutions, surface_voxels,
                               upscale)
 
@@ -52,10 +54,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     u.add_argument("design", type=Path, nargs="+",
                    help="design files or run directories (their champion.design.json), or a folder of designs")
-    u.add_argument("--factor", "--k", dest="factor", type=int, nargs="+", default=[2, 3],
-                   help="refinement factors K (default 2 3); K = 1 is always included")
+    u.add_argument("--factor", "--k", dest="factor", type=int, nargs="+", default=None,
+                   help="refinement factors K (default " + " ".join(map(str, UPSCALE_OPTIONS["factors"].default))
+                        + "); K = 1 is always included")
     u.add_argument("--out", type=Path, required=True, help="output directory")
-    u.add_argument("--env", default="water", help="land | water | ENV.yaml (the K = 1 environment)")
+    u.add_argument("--env", default=None, help="land | water | ENV.yaml (the K = 1 environment; default: "
+                                                "the settings', else water)")
     u.add_argument("--seconds", type=float, default=None, help="evaluation time (s); default the env's")
     u.add_argument("--settle", type=float, default=None, help="settle time (s); default the env's")
     u.add_argument("--damping", choices=DAMPING_MODES, default=DEFAULT_DAMPING,
@@ -64,6 +68,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     u.add_argument("--build-filter", type=Path, default=None,
                    help="build_filter.csv: keep the designs that pass B1-B3, in its rank order")
     u.add_argument("--top", type=int, default=None, help="with --build-filter: the N best-ranked passing designs")
+    _settings.add_arguments(u, "upscale: section and environment")
     u.set_defaults(func=main)
 
 
@@ -98,12 +103,19 @@ def _passing_in_rank_order(files: list[Path], table: Path, top: int | None) -> l
     return chosen[:top] if top is not None else chosen
 
 
+def resolve_settings(args: argparse.Namespace) -> None:
+    """defaults < --config < --settings < flags (pipeline/settings.py), the
+    resolved values written back onto ``args``."""
+    s = _settings.Settings.layered(
+        "upscale", UPSCALE_OPTIONS, shared=_settings.ENVIRONMENT, config=args.config, settings=args.settings,
+        flags={"top": args.top, "factors": args.factor, "seconds": args.seconds, "environment": args.env})
+    v = s.values
+    args.factor, args.seconds, args.env = list(v["factors"]), v["seconds"], v["environment"]
+    args.top = v["top"] or None   # 0: no limit here (in the workflow, 0 keeps the rule off)
+
+
 def main(args: argparse.Namespace) -> int:
-    for k in args.factor:
-        if k < 1:
-            raise ValueError(f"--factor must be positive integers, got {args.factor}")
-    if args.top is not None and args.top < 1:
-        raise ValueError(f"--top must be a positive integer, got {args.top}")
+    resolve_settings(args)
     files = _design_files(list(args.design))
     if args.build_filter is not None:
         files = _passing_in_rank_order(files, args.build_filter, args.top)

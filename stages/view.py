@@ -37,32 +37,56 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="port (default 8080; 0 = any free port; a busy port moves to the next free one)")
     p.add_argument("--export-dir", type=Path, default=Path("viewer_exports"),
                    help="where the Export GLB/STL buttons write (default ./viewer_exports)")
-    p.add_argument("--env", default="water", help="environment for on-demand simulation (default water)")
+    p.add_argument("--env", default=None, help="environment for on-demand simulation (default: the settings', "
+                                              "else water)")
     p.add_argument("--sim-seconds", type=float, default=None,
                    help="evaluation time of on-demand simulation (default: the environment's)")
     p.add_argument("--lab-data", type=Path, default=None,
                    help="lab-data root with cycle{N}/{organism}/ (default: lab_data beside the results dir)")
-    p.add_argument("--body-length-um", type=float, default=850.0,
-                   help="in-vivo body length used to scale lab tracks to voxels (S7.2: 850 um)")
+    p.add_argument("--body-length-um", type=float, default=None,
+                   help="in-vivo body length used to scale lab tracks to voxels (default: the settings' "
+                        "build_filter.body_length_um, S7.2: 850 um)")
     p.add_argument("--check", action="store_true",
                    help="build the catalogue, print it and exit without serving")
     g = p.add_argument_group("precompute replays instead of serving (the Snakemake rule uses this)")
     g.add_argument("--prepare", type=Path, default=None, metavar="OUT_DIR",
                    help="simulate the chosen candidates upright + inverted and write "
                         "OUT_DIR/{id}[.inverted|.noisyNN].trajectory.npz, then exit")
-    g.add_argument("--which", default="champions", choices=["champions", "selected", "passing"],
-                   help="candidates to prepare (default champions = all readable ones)")
-    g.add_argument("--rate", type=float, default=30.0, help="trajectory sample rate in Hz (default 30)")
-    g.add_argument("--noisy", type=int, default=0,
-                   help="also write this many noisy runs (S9.1 phase noise; default 0)")
-    g.add_argument("--sigma", type=float, default=0.4 * 3.141592653589793,
-                   help="phase noise sigma in radians for --noisy (default 0.4 pi)")
-    g.add_argument("--seed", type=int, default=1, help="noise seed for --noisy (default 1)")
+    g.add_argument("--which", default=None, choices=["champions", "selected", "passing"],
+                   help="whose replays: champions (all, default), selected, passing")
+    g.add_argument("--rate", type=float, default=None, help="trajectory sample rate in Hz (default 30)")
+    g.add_argument("--noisy", type=int, default=None,
+                   help="also N noisy runs per orientation (S9.1 phase noise; default 0)")
+    g.add_argument("--sigma", type=float, default=None,
+                   help="phase noise s.d. (rad) for --noisy (default 0.4 pi)")
+    g.add_argument("--seed", type=int, default=None, help="noise seed for --noisy (default 1)")
+    from pipeline.settings import add_arguments
+    add_arguments(p, "viewer: section and environment")
     p.set_defaults(func=main)
+
+
+def resolve_settings(args: argparse.Namespace) -> None:
+    """defaults < --config < --settings < flags (pipeline/settings.py), the
+    resolved values written back onto ``args``."""
+    from pipeline.filters.settings import SHARED as BUILD_FILTER
+    from pipeline.settings import ENVIRONMENT, Settings
+    from pipeline.viewer.prepare import OPTIONS
+
+    body = "build_filter.body_length_um"
+    flags = {"which": args.which, "rate_hz": args.rate, "seconds": args.sim_seconds, "noisy": args.noisy,
+             "sigma": args.sigma, "seed": args.seed, "environment": args.env, body: args.body_length_um}
+    v = Settings.layered("viewer", OPTIONS, shared={**ENVIRONMENT, body: BUILD_FILTER[body]},
+                         ignore=set(BUILD_FILTER) - {body}, config=args.config, settings=args.settings,
+                         flags=flags).values
+    args.body_length_um = v[body]
+    args.which, args.rate, args.sim_seconds = v["which"], v["rate_hz"], v["seconds"]
+    args.noisy, args.sigma, args.seed, args.env = v["noisy"], v["sigma"], v["seed"], v["environment"]
 
 
 def main(args: argparse.Namespace) -> int:
     from pipeline.viewer.catalog import CatalogError, build_catalog
+
+    resolve_settings(args)
 
     try:
         catalog = build_catalog(args.inputs, lab_data=args.lab_data)

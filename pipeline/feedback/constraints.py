@@ -83,7 +83,11 @@ from typing import Any, Callable, Mapping, Sequence
 
 import yaml
 
+from pipeline.filters.build_filter import BuildFilterConfig
 from pipeline.io import write_text_atomic
+
+#: the build filter's defaults (one place: its dataclass), for a config that leaves them out
+_BF = BuildFilterConfig()
 
 FORMAT = "xenoloop.constraints/1"
 _CMP = {">": operator.gt, ">=": operator.ge, "<": operator.lt, "<=": operator.le}
@@ -112,7 +116,7 @@ def _get(cfg: Mapping[str, Any], dotted: str, default: Any = None) -> Any:
 
 
 def _voxel_um(cfg: Mapping[str, Any]) -> float:
-    return float(_get(cfg, "build_filter.body_length_um", 850.0) or 850.0) / 8.0
+    return float(_get(cfg, "build_filter.body_length_um", None) or _BF.body_length_um) / 8.0
 
 
 RULES: tuple[Rule, ...] = (
@@ -128,11 +132,11 @@ RULES: tuple[Rule, ...] = (
          "Cardiac tissue cannot follow fast precise gaits (S6): actuate at 2 Hz (the water "
          "environment's frequency).", "water"),
     Rule("G1", "wider-minimal-gap", "concavity_fill", ">", 0.50, "build_filter.min_gap_um",
-         lambda c, ev: round(float(_get(c, "build_filter.min_gap_um", 100.0) or 100.0) + _voxel_um(c), 3),
+         lambda c, ev: round(float(_get(c, "build_filter.min_gap_um", None) or _BF.min_gap_um) + _voxel_um(c), 3),
          "Concavities of the design closed in tissue (S7.2, Fig. S7): require wider gaps "
          "(current minimal gap + one voxel).", "current + 1 voxel"),
     Rule("M1", "more-passive-tissue", "contractile_excess", ">", 0.10, "build_filter.passive_threshold",
-         lambda c, ev: round(min(float(_get(c, "build_filter.passive_threshold", 0.5) or 0.5) + 0.1, 0.9), 3),
+         lambda c, ev: round(min(float(_get(c, "build_filter.passive_threshold", None) or _BF.passive_threshold) + 0.1, 0.9), 3),
          "Cardiac tissue covers more of the built organism than designed (S7.2 B3: muscle is "
          "metabolically expensive, keep room for payloads): raise the passive fraction.",
          "min(current + 0.1, 0.9)"),

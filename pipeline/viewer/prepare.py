@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +28,34 @@ from pipeline.viewer.scene import invert_body
 log = logging.getLogger("xenoloop.view")
 
 WHICH = ("selected", "champions", "passing")
+
+
+@dataclass(frozen=True)
+class ViewerSection:
+    """The ``viewer:`` section (replays the workflow precomputes)."""
+
+    which: str = "champions"       # champions (all) | selected | passing: whose replays
+    rate_hz: float = 30.0          # trajectory sample rate (Hz)
+    seconds: float | None = None   # evaluation time (s) of each replay; null = the environment's (10 s)
+    noisy: int = 0                 # extra noisy runs per orientation (S9.1 phase noise)
+    sigma: float = 0.4 * math.pi   # phase noise s.d. (rad) of the noisy runs, N(0, (0.4 pi)^2) (S9.1)
+    seed: int = 1                  # noise seed of the noisy runs
+
+
+def _options():
+    from pipeline.settings import choice, integer, number, options_from
+
+    return options_from(ViewerSection, {
+        "which": (choice(*WHICH), "--which"),
+        "rate_hz": (number(0, lo_open=True), "--rate"),
+        "seconds": (number(0, lo_open=True, optional=True), "--sim-seconds"),
+        "noisy": (integer(0), "--noisy"),
+        "sigma": (number(0), "--sigma"),
+        "seed": (integer(0), "--seed"),
+    })
+
+
+OPTIONS = _options()
 
 
 def choose(catalog: Catalog, which: str = "champions") -> list[Candidate]:
@@ -50,8 +79,9 @@ def noisy_phase(design: Design, i: int, sigma: float, seed: int) -> np.ndarray:
 
 
 def prepare_trajectories(cands: list[Candidate], out_dir: str | Path, env: str = "water",
-                         seconds: float | None = None, record_hz: float = 30.0, noisy: int = 0,
-                         sigma: float = 0.4 * math.pi, seed: int = 1) -> list[Path]:
+                         seconds: float | None = ViewerSection.seconds, record_hz: float = ViewerSection.rate_hz,
+                         noisy: int = ViewerSection.noisy, sigma: float = ViewerSection.sigma,
+                         seed: int = ViewerSection.seed) -> list[Path]:
     """Simulate and write the replays; returns the files written."""
     from pipeline.sim import simulate
 

@@ -45,8 +45,8 @@ if _config_problems:
     raise SystemExit(1)
 validate(config, schema="../schemas/config.schema.yaml")  # passes now; fills in the defaults
 
-WS = config.get("workspace", "results")
-CYCLES = int(config.get("cycles", 1))
+WS = config["workspace"]     # the schema filled in the defaults of the workflow-only keys
+CYCLES = int(config["cycles"])
 
 
 def _simulator_threads():
@@ -120,17 +120,33 @@ def constraints_arg(wildcards, input):
     return f" --constraints {input.constraints}" if input.constraints else ""
 
 
-def section_json(section):
-    """A stage's section of the effective config as JSON for its
-    `--config-json` (below the constraints and any typed flag; precedence:
-    pipeline/settings.py)."""
-    return json.dumps(dict(config.get(section) or {}), sort_keys=True)
+def stage_settings(*sections):
+    """THE way settings reach a stage (docs/settings.md): one JSON document
+    for its `--settings` -- the shared top-level `environment` plus the
+    config sections the stage reads, as the effective config has them
+    (profiles and --config included). The stage layers it (pipeline/
+    settings.py): defaults < --config < this document < the previous
+    cycle's constraints < flags. A params value, so a changed setting
+    reruns exactly the stages that read it."""
+    doc = {"environment": setting("", "environment")}
+    for section in sections:
+        doc[section] = dict(config.get(section) or {})
+    return json.dumps(doc, sort_keys=True, separators=(",", ":"))
+
+
+def setting(section, key):
+    """A config value the workflow itself needs (a target, a resource
+    estimate), or its one default (pipeline/sections.py) when left out."""
+    from pipeline.sections import default
+
+    values = config if not section else (config.get(section) or {})
+    return values[key] if values.get(key) is not None else default(section, key)
 
 
 def _lab_cycle_ready(cycle):
     """Lab data for ``cycle`` is in (at least one organism folder with a
     metadata.yaml under lab_data/cycle{N})."""
-    lab = Path(str((config.get("transfer") or {}).get("lab_dir", "lab_data"))) / f"cycle{cycle}"
+    lab = Path(str(setting("transfer", "lab_dir"))) / f"cycle{cycle}"
     return lab.is_dir() and any((p / "metadata.yaml").is_file() for p in lab.iterdir())
 
 
@@ -148,18 +164,9 @@ def cycle_outputs(cycle):
     ]
 
 
-def _upscale_args():
-    """The upscale: section as flags for xenoloop upscale (S11)."""
-    up = config.get("upscale") or {}
-    args = f" --top {int(up.get('top', 0))} --factor " + " ".join(str(int(k)) for k in up.get("factors", [2]))
-    if up.get("seconds") is not None:
-        args += f" --seconds {float(up['seconds'])}"
-    return args
-
-
 def upscale_targets(cycle):
     """The upscaling filter's table when upscale.top > 0 (off by default)."""
-    return [f"{WS}/cycle{cycle}/upscale/ranks.csv"] if int((config.get("upscale") or {}).get("top", 0)) > 0 else []
+    return [f"{WS}/cycle{cycle}/upscale/ranks.csv"] if int(setting("upscale", "top")) > 0 else []
 
 
 def final_outputs():
@@ -205,22 +212,11 @@ def print_cycle_summary():
 # reads the constraints the transfer stage wrote in cycle N-1.
 
 
-def _generator_settings():
-    """The generator section of the effective config (profiles and --config
-    included) as JSON for `xenoloop evolve --config-json`, with the top-level
-    environment and the build filter's section (the thresholds its build
-    constraints are judged with, S7.2)."""
-    gen = dict(config.get("generator", {}))
-    gen.setdefault("environment", config.get("environment", "water"))
-    gen.setdefault("build_filter", dict(config.get("build_filter") or {}))
-    return json.dumps(gen, sort_keys=True)
-
-
 def _generator_warm(wildcards):
     """Cycle N > 1 with generator.warm_start: cycle N-1's champions open
     each run's first population."""
     cycle = int(wildcards.cycle)
-    if cycle > 1 and _truthy(config.get("generator", {}).get("warm_start", False)):
+    if cycle > 1 and _truthy(setting("generator", "warm_start")):
         return [f"{WS}/cycle{cycle - 1}/champions/designs"]
     return []
 
@@ -235,7 +231,7 @@ def _truthy(value):
 
 
 def _generator_runs():
-    return list(range(1, int(config.get("generator", {}).get("runs", 1)) + 1))
+    return list(range(1, int(setting("generator", "runs")) + 1))
 
 
 def _generator_run_dir(wildcards):
@@ -248,14 +244,10 @@ def _generator_runtime(wildcards):
     one core (paper generation: 108.7 s, i.e. 30 h per 1000 generations), so
     the margin is ~1.5x; a job killed at its time limit resumes from its
     checkpoint when restarted."""
-    g = config.get("generator", {})
-    steps = (float(g.get("seconds", 10.0)) + float(g.get("settle", 1.0))) / 0.0032
-    sec = (int(g.get("generations", 1000)) + 1) * (int(g.get("population", 50)) + 1) * 450 * steps / 1e6
+    g = lambda key: float(setting("generator", key))
+    steps = (g("seconds") + g("settle")) / 0.0032
+    sec = (g("generations") + 1) * (g("population") + 1) * 450 * steps / 1e6
     return max(10, int(2 * sec / 60))
-
-
-def _champions_env():
-    return config.get("generator", {}).get("environment") or config.get("environment", "water")
 
 
 def _generator_champions(wildcards):
@@ -272,32 +264,8 @@ def _generator_champions(wildcards):
 # Thin shells around `xenoloop robustness` and `xenoloop build-filter`.
 # The champions directory is the generator's output (workflow/rules/generator.smk).
 # Cycle N > 1's build filter also reads cycle N-1's constraints.yaml
-# (build_filter.* keys); the config section goes in as --config-json, below
-# the constraints (precedence: stages/build_filter.py).
-import shlex
-
-
-def _filters_opt(section, key, flag):
-    """' --flag=value' when config[section][key] is set, else ''."""
-    value = config.get(section, {}).get(key)
-    if value is None:
-        return ""
-    return f" {flag}={shlex.quote(str(value))}"
-
-
-def _robustness_args():
-    c = config.get("robustness", {})
-    args = (
-        _filters_opt("robustness", "copies", "--copies")
-        + _filters_opt("robustness", "first_seed", "--first-seed")
-        + _filters_opt("robustness", "sigma", "--sigma")
-        + _filters_opt("robustness", "seed_mode", "--seed-mode")
-        + _filters_opt("robustness", "phase_min", "--phase-min")
-        + _filters_opt("robustness", "phase_max", "--phase-max")
-        + _filters_opt("robustness", "seconds", "--seconds")
-        + _filters_opt("robustness", "settle", "--settle")
-    )
-    return args + ("" if c.get("clip", True) else " --no-clip")
+# (build_filter.* keys); the settings document goes in as --settings, below
+# the constraints (docs/settings.md).
 
 
 def selected_designs(wildcards):
@@ -351,22 +319,13 @@ import yaml as _yaml
 from pipeline.labdata.loader import video_entries
 from pipeline.protocol.imaging_plan import VIDEO_OVERLAY_SUFFIX, VIDEO_TRACK_SUFFIX
 
-_TR = config.get("transfer") or {}
-TRANSFER_LAB = str(_TR.get("lab_dir", "lab_data"))
-TRANSFER_DESIGN_PATHS = [str(p) for p in (_TR.get("designs") or [])]
+TRANSFER_LAB = str(setting("transfer", "lab_dir"))
+TRANSFER_DESIGN_PATHS = [str(p) for p in setting("transfer", "designs")]
 # `--config transfer={from_build_filter: false}` arrives as the string "false"
-TRANSFER_FROM_BUILD_FILTER = str(_TR.get("from_build_filter", True)).strip().lower() not in ("false", "0", "no", "off")
-# what the command needs from the workflow config (Snakemake may override config/config.yaml)
-TRANSFER_CONFIG_JSON = _json.dumps(
-    {
-        "environment": config.get("environment", "water"),
-        "build_filter": config.get("build_filter") or {},
-        "generator": config.get("generator") or {},
-        "protocol": config.get("protocol") or {},
-        "transfer": {k: v for k, v in _TR.items() if k not in ("lab_dir", "designs", "from_build_filter")},
-    },
-    separators=(",", ":"),
-)
+TRANSFER_FROM_BUILD_FILTER = _truthy(setting("transfer", "from_build_filter"))
+# the transfer stage reads its section, and the generator's, build filter's and
+# protocol's (its feedback rules compare their values; next_cycle.yaml previews them)
+TRANSFER_SETTINGS = stage_settings("transfer", "generator", "build_filter", "protocol")
 
 
 def transfer_lab_dir(cycle):
@@ -516,11 +475,4 @@ def transfer_targets(cycle=1):
 # Serving is interactive, so it is not a rule.
 
 
-def _viewer_args():
-    c = config.get("viewer", {})
-    args = f" --which {c.get('which', 'champions')} --rate {c.get('rate_hz', 30.0)}"
-    if c.get("seconds") is not None:
-        args += f" --sim-seconds {c['seconds']}"
-    if int(c.get("noisy", 0) or 0) > 0:
-        args += f" --noisy {int(c['noisy'])} --sigma {c.get('sigma', 1.2566370614359172)} --seed {c.get('seed', 1)}"
-    return args
+

@@ -21,15 +21,14 @@ rule robustness_filter:
         cycle=r"\d+",
     params:
         sim=simulator_args,
-        env=config.get("environment", "water"),
-        args=_robustness_args(),
+        settings=stage_settings("robustness"),
     threads: SIM_THREADS
     resources:
         mem_mb=2000,
         runtime=120,
     shell:
         "xenoloop robustness {input.designs} --out {output.table} --copies-out {output.copies}"
-        " --plot {output.plot} --env {params.env}{params.args}{params.sim} 2> {log}"
+        " --plot {output.plot} --settings {params.settings:q}{params.sim} 2> {log}"
 
 
 checkpoint build_filter:
@@ -58,7 +57,7 @@ checkpoint build_filter:
     wildcard_constraints:
         cycle=r"\d+",
     params:
-        settings=section_json("build_filter"),
+        settings=stage_settings("build_filter"),
         constraints=constraints_arg,
     threads: 1
     resources:
@@ -68,4 +67,4 @@ checkpoint build_filter:
         "xenoloop build-filter {input.designs} --robustness {input.robustness}"
         " --out {output.table} --details {output.details} --figure {output.figure}"
         " --markdown {output.markdown} --selected-dir {output.selected}"
-        " --config-json {params.settings:q}{params.constraints} 2> {log}"
+        " --settings {params.settings:q}{params.constraints} 2> {log}"

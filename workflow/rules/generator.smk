@@ -23,7 +23,7 @@ rule evolve_run:
         seed=r"\d+",
     params:
         sim=simulator_args,
-        settings=_generator_settings(),
+        settings=stage_settings("generator", "build_filter"),
         constraints=constraints_arg,
         warm=_generator_warm_arg,
         out=_generator_run_dir,
@@ -33,7 +33,7 @@ rule evolve_run:
         runtime=_generator_runtime,
     shell:
         "xenoloop evolve --seed {wildcards.seed} --cycle {wildcards.cycle} --out {params.out}"
-        " --config-json {params.settings:q}{params.constraints}{params.warm}{params.sim} 2> {log}"
+        " --settings {params.settings:q}{params.constraints}{params.warm}{params.sim} 2> {log}"
 
 
 rule gather_champions:
@@ -55,13 +55,13 @@ rule gather_champions:
     params:
         sim=simulator_args,
         out=f"{WS}/cycle{{cycle}}/champions",
-        env=_champions_env(),
+        settings=stage_settings(),
     threads: SIM_THREADS
     resources:
         mem_mb=500,
         runtime=5,
     shell:
-        "xenoloop champions {input.champions} --cycle {wildcards.cycle} --out {params.out} --env {params.env}{params.sim} 2> {log}"
+        "xenoloop champions {input.champions} --cycle {wildcards.cycle} --out {params.out} --settings {params.settings:q}{params.sim} 2> {log}"
 
 
 rule algorithm_check:
@@ -80,10 +80,10 @@ rule algorithm_check:
     params:
         sim=simulator_args,
         out=output_ancestor("summary"),
-        env=config.get("environment", "water"),
+        settings=stage_settings(),
     threads: SIM_THREADS
     resources:
         mem_mb=2000,
         runtime=60,
     shell:
-        "xenoloop algorithm-check --out {params.out} --env {params.env}{params.sim} 2> {log}"
+        "xenoloop algorithm-check --out {params.out} --settings {params.settings:q}{params.sim} 2> {log}"

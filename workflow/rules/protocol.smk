@@ -28,7 +28,7 @@ rule protocol:
         design=r"[^/]+",
     params:
         out=_protocol_out,
-        settings=section_json("protocol"),
+        settings=stage_settings("protocol"),
         constraints=constraints_arg,
     threads: 1
     resources:
@@ -36,7 +36,7 @@ rule protocol:
         runtime=10,
     shell:
         "xenoloop protocol {input.design} --out {params.out} --build-filter {input.build_filter}"
-        " --cycle {wildcards.cycle} --config-json {params.settings:q}{params.constraints} 2> {log}"
+        " --cycle {wildcards.cycle} --settings {params.settings:q}{params.constraints} 2> {log}"
 
 
 rule protocols:

@@ -12,10 +12,10 @@ rule simulate_example:
         "benchmarks/simulate_example/{name}.tsv"
     params:
         sim=simulator_args,
-        env=config.get("environment", "water"),
+        settings=stage_settings(),
     threads: SIM_THREADS
     resources:
         mem_mb=1000,
         runtime=10,
     shell:
-        "xenoloop simulate {input.design} --env {params.env}{params.sim} > {output} 2> {log}"
+        "xenoloop simulate {input.design} --settings {params.settings:q}{params.sim} > {output} 2> {log}"

@@ -54,14 +54,14 @@ rule transfer_structure:
     params:
         lab=lambda wc: transfer_lab_dir(wc.cycle),
         out=lambda wc: f"{WS}/cycle{wc.cycle}/transfer",
-        cfg=TRANSFER_CONFIG_JSON,
+        settings=TRANSFER_SETTINGS,
     threads: 1
     resources:
         mem_mb=1500,
         runtime=30,
     shell:
         "mkdir -p {output.overlays} && xenoloop transfer {params.lab} --designs {input.designs} --out {params.out}"
-        " --step structure --organism {wildcards.organism} --config-json '{params.cfg}' 2> {log}"
+        " --step structure --organism {wildcards.organism} --settings {params.settings:q} 2> {log}"
 
 
 rule transfer_silico:
@@ -83,14 +83,14 @@ rule transfer_silico:
         sim=simulator_args,
         lab=lambda wc: transfer_lab_dir(wc.cycle),
         out=lambda wc: f"{WS}/cycle{wc.cycle}/transfer",
-        cfg=TRANSFER_CONFIG_JSON,
+        settings=TRANSFER_SETTINGS,
     threads: SIM_THREADS
     resources:
         mem_mb=2000,
         runtime=120,
     shell:
         "xenoloop transfer {params.lab} --designs {input.design} --out {params.out}"
-        " --step silico --design-id {wildcards.design_id} --config-json '{params.cfg}'{params.sim} 2> {log}"
+        " --step silico --design-id {wildcards.design_id} --settings {params.settings:q}{params.sim} 2> {log}"
 
 
 rule transfer:
@@ -149,7 +149,7 @@ rule transfer:
     params:
         lab=lambda wc: transfer_lab_dir(wc.cycle),
         out=lambda wc: f"{WS}/cycle{wc.cycle}/transfer",
-        cfg=TRANSFER_CONFIG_JSON,
+        settings=TRANSFER_SETTINGS,
         build_filter=transfer_build_filter_arg,
     threads: 1
     resources:
@@ -157,4 +157,4 @@ rule transfer:
         runtime=30,
     shell:
         "mkdir -p {output.plots} && xenoloop transfer {params.lab} --designs {input.designs} --out {params.out}"
-        " --step gather --cycle {wildcards.cycle}{params.build_filter} --config-json '{params.cfg}' 2> {log}"
+        " --step gather --cycle {wildcards.cycle}{params.build_filter} --settings {params.settings:q} 2> {log}"

@@ -25,12 +25,11 @@ rule upscale_filter:
     params:
         sim=simulator_args,
         out=output_ancestor("table"),
-        env=config.get("environment", "water"),
-        args=_upscale_args(),
+        settings=stage_settings("upscale"),
     threads: SIM_THREADS
     resources:
         mem_mb=2000,
         runtime=60,
     shell:
         "xenoloop upscale {input.designs} --build-filter {input.build_filter} --out {params.out}"
-        " --env {params.env}{params.args}{params.sim} 2> {log}"
+        " --settings {params.settings:q}{params.sim} 2> {log}"

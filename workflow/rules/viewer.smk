@@ -16,12 +16,11 @@ rule viewer_trajectories:
     params:
         sim=simulator_args,
         cycle_dir=output_ancestor("trajectories", up=2),
-        env=config.get("environment", "water"),
-        args=_viewer_args(),
+        settings=stage_settings("viewer"),
     threads: SIM_THREADS
     resources:
         mem_mb=2000,
         runtime=60,
     shell:
-        "xenoloop view {params.cycle_dir} --prepare {output.trajectories} --env {params.env}"
-        "{params.args}{params.sim} > {log} 2>&1"
+        "xenoloop view {params.cycle_dir} --prepare {output.trajectories} --settings {params.settings:q}"
+        "{params.sim} > {log} 2>&1"

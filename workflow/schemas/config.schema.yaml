@@ -3,7 +3,9 @@ description: >-
   xenoloop workflow configuration (config/config.yaml; profiles in
   config/profiles/). Every number the thesis fixes is a named value with the
   paper's value noted. Validated at start-up by snakemake.utils.validate, so a
-  typo or out-of-range value stops the workflow naming the key.
+  typo or out-of-range value stops the workflow naming the key. Every
+  default here equals the one in the dataclass of the section's library
+  module (pipeline/sections.py; tests/test_settings.py checks it).
 type: object
 additionalProperties: false
 definitions:
@@ -37,21 +39,21 @@ properties:
     additionalProperties: false
     description: "generator stage, thesis S4 (CPPN) and S5 (AFPO)"
     properties:
-      runs: {type: integer, minimum: 1, default: 4, description: "independent runs r = 1..runs, seed base_seed + r (paper 100)"}
+      runs: {type: integer, minimum: 1, default: 100, description: "independent runs r = 1..runs, seed base_seed + r (S5.1: 100)"}
       base_seed: {type: integer, minimum: 0, default: 0, description: "run r of cycle 1 uses seed base_seed + r (paper 0: seed = run number, S5.1); later cycles draw theirs from (base_seed + r, cycle)"}
       build_constraints:
         type: array
         items: {enum: [B1, B2, B3]}
         uniqueItems: true
-        default: [B1, B2, B3]
+        default: []
         description: "build filter conditionals (S7.2) evolution must respect, judged by the build filter's rules and the build_filter section's thresholds; [] = the thesis's unconstrained search (paper profile)"
       build_mode: {enum: [validity, objective], default: validity, description: "validity: a child failing a build constraint is re-mutated (as for min_fill) | objective: the number failed is one more AFPO objective (min)"}
       algorithm: {enum: [afpo, pgpe, pgpe-restart], default: afpo, description: "afpo: AFPO over CPPN genomes (S5.1) | pgpe: PGPE + Adam on the ternary cells under a fixed random actuation pattern (S5.5, Fig. S16) | pgpe-restart: the same, restarted every 1000 evaluations (SGDre)"}
       warm_start: {type: boolean, default: false, description: "cycle N > 1: each run's first population starts from cycle N-1's champions (re-mutated until valid under the new constraints)"}
-      generations: {type: integer, minimum: 1, default: 5, description: "AFPO generations (paper 1000)"}
-      population: {type: integer, minimum: 2, default: 8, description: "population size (paper 50)"}
+      generations: {type: integer, minimum: 0, default: 1000, description: "AFPO generations (S5.1: 1000)"}
+      population: {type: integer, minimum: 2, default: 50, description: "population size (S5.1: 50)"}
       n_random: {type: integer, minimum: 0, default: 1, description: "random individuals injected per generation (S5.1)"}
-      checkpoint_every: {type: integer, minimum: 1, default: 2, description: "generations between checkpoints"}
+      checkpoint_every: {type: integer, minimum: 1, default: 10, description: "generations between checkpoints"}
       lattice:
         type: array
         items: {type: integer, minimum: 1}
@@ -80,7 +82,7 @@ properties:
             sense: {enum: [max, min]}
       min_fill: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "validity: share of lattice cells filled (pass 2: 0.5, pass 1: 0.25)"}
       min_contractile: {type: integer, minimum: 0, default: 1, description: "validity: contractile voxels required"}
-      seconds: {type: number, exclusiveMinimum: 0, default: 2.0, description: "evaluation time (s), paper 10 (S5.2)"}
+      seconds: {type: number, exclusiveMinimum: 0, default: 10.0, description: "evaluation time (s), S5.2: 10"}
       settle: {type: number, minimum: 0, default: 1.0, description: "settle time under gravity (s), paper 1"}
       max_neutral_tries: {type: integer, minimum: 1, default: 1500, description: "neutral mutation retries (S4.1)"}
       mutation_mode: {enum: [accumulate, restart], default: accumulate, description: "neutral retries accumulate (thesis) or restart (published code)"}
@@ -88,22 +90,19 @@ properties:
       retry_invalid: {type: boolean, default: true, description: "retry mutations that give invalid designs"}
       ranking: {enum: [fronts, count], default: fronts, description: "Pareto fronts (thesis) or dominator count (published code)"}
       tie_break: {enum: [none, newer], default: none, description: "exact ties: none (thesis) or the older loses (code)"}
-      environment: {type: string, description: "overrides the top-level environment for the generator"}
-      cycle: {type: integer, minimum: 1}
-      constraints: {type: ["string", "null"], description: "constraints.yaml to apply (set by the workflow for cycle > 1)"}
   robustness:
     type: object
     additionalProperties: false
     description: "robustness filter, thesis S7.1"
     properties:
-      copies: {type: integer, minimum: 1, default: 8, description: "noisy copies per design (paper 20)"}
+      copies: {type: integer, minimum: 1, default: 20, description: "noisy copies per design (S7.1: 20)"}
       first_seed: {type: integer, minimum: 0, default: 1, description: "copy k uses seed first_seed + k - 1"}
       sigma: {$ref: "#/definitions/angle", default: 0.4pi, description: "phase noise s.d. (rad), 0.4 pi"}
       seed_mode: {enum: [common, design], default: common, description: "same seeds for every design (paper) or mixed with the design id"}
       clip: {type: boolean, default: true, description: "clip noisy phases to [phase_min, phase_max]"}
       phase_min: {$ref: "#/definitions/angle", default: -pi/2}
       phase_max: {$ref: "#/definitions/angle", default: pi/2}
-      seconds: {type: number, exclusiveMinimum: 0, default: 2.0, description: "evaluation time of every copy (s), paper 10"}
+      seconds: {oneOf: [{type: "null"}, {type: number, exclusiveMinimum: 0}], default: null, description: "evaluation time of every copy (s); null = the environment's (10 s, S5.2)"}
       settle: {$ref: "#/definitions/seconds_or_null", default: null, description: "settle time (s); null = environment default"}
   build_filter:
     type: object
@@ -117,13 +116,13 @@ properties:
       enclosed_cavities: {type: boolean, default: true, description: "B2: enclosed cavities fail"}
       passive_threshold: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.5, description: "B3: passive share must be strictly above"}
       select: {type: integer, minimum: 0, default: 1, description: "designs selected for build"}
-      fallback: {enum: [none, top], default: top, description: "none: the paper's rule; top: if none pass, pass on the best-ranked one, stamped not buildable"}
+      fallback: {enum: [none, top], default: none, description: "none: the paper's rule; top: if none pass, pass on the best-ranked one, stamped not buildable"}
   protocol:
     type: object
     additionalProperties: false
     description: "realizability generator, thesis 7.4 / S8"
     properties:
-      constants: {type: string, default: protocols, description: "lab constants folder or YAML"}
+      constants: {type: ["string", "null"], default: null, description: "lab constants folder or YAML; null = the shipped protocols/"}
       body_length_um: {oneOf: [{type: "null"}, {type: number, exclusiveMinimum: 0}], default: null}
       upsample: {oneOf: [{type: "null"}, {type: integer, minimum: 1}], default: null}
       organisms: {oneOf: [{type: "null"}, {type: integer, minimum: 1}], default: null}
@@ -135,10 +134,10 @@ properties:
     description: "transferability filter, thesis S9"
     properties:
       lab_dir: {type: string, default: lab_data}
-      designs: {type: array, items: {type: string}, default: [examples/designs]}
+      designs: {type: array, items: {type: string}, default: [], description: "extra design folders/files searched for the ids in metadata.yaml"}
       from_build_filter: {type: boolean, default: true, description: "also search the build filter's selected designs"}
-      runs: {type: integer, minimum: 1, default: 10, description: "noisy silico runs per orientation (paper 25)"}
-      seconds: {type: number, exclusiveMinimum: 0, default: 20.0, description: "silico evaluation time (s), paper 60"}
+      runs: {type: integer, minimum: 0, default: 25, description: "noisy silico runs per orientation (S9.1: 25; 0 = none)"}
+      seconds: {type: number, exclusiveMinimum: 0, default: 60.0, description: "silico evaluation time (s), S9.1: 60"}
       settle: {$ref: "#/definitions/seconds_or_null", default: null}
       sigma: {$ref: "#/definitions/angle", default: 0.4pi}
       seed: {type: integer, minimum: 0, default: 0}
@@ -175,7 +174,7 @@ properties:
         type: array
         items: {type: integer, minimum: 2}
         minItems: 1
-        default: [2]
+        default: [2, 3]
         description: "refinement factors K (voxel edge L/K, same physical size)"
       seconds: {$ref: "#/definitions/seconds_or_null", default: null, description: "evaluation time (s) at every K; null = environment default"}
   viewer:
