@@ -217,7 +217,9 @@ def key_owner(key: str) -> str | None:
         return "the build filter"
     if key.startswith("protocol."):
         return "the protocol stage"
-    return None
+    owners = {"robustness.": "the robustness filter", "transfer.": "the transfer stage",
+              "upscale.": "the upscaling filter", "viewer.": "the viewer"}
+    return next((who for p, who in owners.items() if key.startswith(p)), None)
 
 
 #: the top-level keys of a workflow config (workflow/schemas/config.schema.yaml)

@@ -35,7 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--inverted-tracks", type=int, default=2)
     p.add_argument("--track-seconds", type=float, default=20.0, help="simulated seconds per track")
     p.add_argument("--fps", type=float, default=10.0, help="track frame rate (the lab's video: 30)")
-    p.add_argument("--env", default="water")
+    p.add_argument("--env", default=None, help="land | water | ENV.yaml (default water)")
     p.add_argument("--videos", action="store_true",
                    help="write each run as a video (videos/, listed under 'videos:'; true tracks in truth/) "
                         "instead of a track CSV, for `xenoloop track`")
@@ -53,11 +53,13 @@ def main(args: argparse.Namespace) -> int:
         raise ValueError("--video-width: must be >= 32")
     if args.track_seconds <= 0 or args.fps <= 0:
         raise ValueError("--track-seconds and --fps must be > 0")
+    from pipeline.settings import environment_of
+
     design = load_design(args.design)
     cfg = VirtualLabConfig(organisms=args.organisms, seed=args.seed, built_wrong=args.built_wrong,
                            images=args.images, image_size=args.image_size, upright_tracks=args.upright_tracks,
                            inverted_tracks=args.inverted_tracks, track_seconds=args.track_seconds,
-                           fps=args.fps, env=args.env, videos=args.videos,
+                           fps=args.fps, env=environment_of(args), videos=args.videos,
                            video_suffix="." + args.video_format, video_width=args.video_width)
     folders = make_virtual_lab(design, args.out, cfg)
     for f in folders:

@@ -114,7 +114,7 @@ def _jobs(dry_run_stdout):
 def test_cycle2_build_filter_and_protocol_read_cycle1_constraints(tmp_path):
     """Cycle N > 1's build filter and protocol jobs take cycle N-1's
     transfer/constraints.yaml as an input and pass it on (as the generator's
-    runs do); the config sections go in as --config-json, below it."""
+    runs do); the settings document goes in as --settings, below it."""
     import numpy as np
     import yaml
 
@@ -147,7 +147,7 @@ def test_cycle2_build_filter_and_protocol_read_cycle1_constraints(tmp_path):
         job = jobs[(rule, 2)]
         assert want in job["input"], job
         assert f"--constraints {want}" in job["shell"], job
-        assert "--config-json" in job["shell"]
+        assert "--settings" in job["shell"]
     assert '"build_method": "stacked"' in jobs[("protocol", 2)]["shell"]
     assert '"passive_threshold": 0.5' in jobs[("build_filter", 2)]["shell"]
     first = jobs[("build_filter", 1)]                  # cycle 1 has nothing fed back

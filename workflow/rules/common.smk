@@ -131,7 +131,7 @@ def stage_settings(*sections):
     doc = {"environment": setting("", "environment")}
     for section in sections:
         doc[section] = dict(config.get(section) or {})
-    return json.dumps(doc, sort_keys=True, separators=(",", ":"))
+    return json.dumps(doc, sort_keys=True)
 
 
 def setting(section, key):
