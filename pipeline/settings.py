@@ -132,7 +132,7 @@ def angle(*, optional: bool = False) -> Check:
         try:
             return parse_angle(v)
         except (TypeError, ValueError) as exc:
-            raise _Problem(f"must be radians (a number or e.g. 0.4pi, -pi/2), got {v!r}: {exc}") from None
+            raise _Problem(str(exc)) from None   # names the value and the accepted forms
     return check
 
 
@@ -415,18 +415,17 @@ class Settings:
     @classmethod
     def layered(cls, section: str, options: Mapping[str, Option], *, shared: Mapping[str, Option] | None = None,
                 ignore: Iterable[str] = (), config=None, settings=None, constraints=None,
-                flags: Mapping[str, Any] | None = None, config_json=None) -> "Settings":
+                flags: Mapping[str, Any] | None = None) -> "Settings":
         """THE layering: defaults < config file < --settings document <
-        constraints < flags. ``config_json``: the old name of ``settings``."""
+        constraints < flags; ``settings``: the JSON text or the mapping."""
         s = cls(section, options, shared, ignore)
         if config is not None:
             s.update_file(config)
-        doc = settings if settings is not None else config_json
-        if doc:
-            if isinstance(doc, Mapping):
-                s.update(doc, "--settings", layer=2)
+        if settings:
+            if isinstance(settings, Mapping):
+                s.update(settings, "--settings", layer=2)
             else:
-                s.update_json(doc)
+                s.update_json(settings)
         if constraints is not None:
             s.apply_constraints(constraints)
         s.update_flags(flags or {})
@@ -452,8 +451,9 @@ def add_arguments(parser, what: str) -> None:
     parser.add_argument("--config", type=Path, default=None,
                         help=f"workflow config YAML (its {what} and the shared top-level keys)")
     parser.add_argument("--settings", "--config-json", dest="settings", default=None, metavar="JSON",
-                        help=f"settings document as JSON: {{\"{what}\": {{...}}, \"environment\": ...}} "
-                             "(the workflow passes one; above --config, below --constraints and flags)")
+                        help=f"settings document as JSON with the {what} (the workflow passes one; above "
+                             "--config, below --constraints and flags; docs/settings.md). --config-json: "
+                             "its former name")
 
 
 def environment_of(args) -> str:

@@ -44,7 +44,7 @@ class MethodChoice:
 
     method: str = "stacked"
     source: str = "default"        # default | config | constraint | command line
-    detail: str = ""               # e.g. "--config-json"
+    detail: str = ""               # e.g. "--settings"
     constraint_id: str = ""
     rule: str = ""
     rationale: str = ""
