@@ -350,7 +350,9 @@ class Settings:
                     self._set(key, self.check(key, vv, source), source, layer)
             elif k == self.section and v is None:
                 continue
-            # else: a key or section no option of this stage reads
+            elif k not in WORKFLOW_KEYS:
+                raise SettingError(source, k, f"unknown key; a workflow config has {sorted(WORKFLOW_KEYS)}")
+            # else: a section of the workflow config this stage does not read
 
     def update_file(self, path: str | os.PathLike) -> None:
         from pipeline.io import load_yaml

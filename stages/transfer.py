@@ -532,8 +532,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--designs", nargs="+", type=Path, required=True,
                    help="design files and/or folders searched for *.design.json (e.g. results/cycle1)")
     p.add_argument("--out", type=Path, required=True, help="output folder, e.g. results/cycle1/transfer")
-    p.add_argument("--config", type=Path, default=Path("config/config.yaml"),
-                   help="workflow config with the transfer: section (default config/config.yaml)")
+    p.add_argument("--config", type=Path, default=None,
+                   help="workflow config YAML (its transfer: section, environment, generator:, build_filter:, "
+                        "protocol:)")
     p.add_argument("--settings", "--config-json", dest="settings", default=None, metavar="JSON",
                    help="settings document as JSON (the workflow passes one): transfer, environment, "
                         "generator, build_filter, protocol; above --config (docs/settings.md)")
@@ -555,8 +556,8 @@ def _load_cfg(args: argparse.Namespace) -> tuple[dict, Settings]:
     settings: defaults < --config < --settings (pipeline/settings.py)."""
     cfg: dict = {}
     s = transfer_settings()
-    if args.config and args.config.exists():
-        cfg = load_mapping(args.config)
+    if args.config is not None:
+        cfg = load_mapping(args.config)   # missing or malformed: an error naming the file
         s.update(cfg, str(args.config))
     if args.settings:
         try:

@@ -314,7 +314,7 @@ def test_cycle2_with_shipped_lab_data_differs_and_logs_each_constraint(tmp_path,
            "transfer": {"runs": 2, "seconds": 0.5, "pose_grid": {"step": 20}}}
     out = tmp_path / "transfer"
     assert main(["transfer", str(ROOT / "lab_data" / "cycle1"), "--designs", str(ROOT / "examples" / "designs"),
-                 "--out", str(out), "--config", str(tmp_path / "none.yaml"), "--config-json", json.dumps(cfg),
+                 "--out", str(out), "--settings", json.dumps(cfg),
                  "--build-filter", str(bf)]) == 0
     cons = yaml.safe_load((out / "constraints.yaml").read_text())["constraints"]
     f1 = next(c for c in cons if c["rule"] == "F1")
@@ -327,7 +327,7 @@ def test_cycle2_with_shipped_lab_data_differs_and_logs_each_constraint(tmp_path,
     runs = {}
     for cycle in (1, 2):
         args = ["evolve", "--seed", "1", "--cycle", str(cycle), "--out", str(tmp_path / f"c{cycle}"),
-                "--config-json", json.dumps(cfg)]
+                "--settings", json.dumps(cfg)]
         if cycle == 2:
             args += ["--constraints", str(out / "constraints.yaml")]
         caplog.clear()

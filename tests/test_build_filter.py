@@ -534,7 +534,7 @@ def test_constraints_raise_passive_threshold_and_are_reported(tmp_path, caplog):
     assert cli(["build-filter", str(f), "--out", str(out)]) == 0
     assert read_csv(out)[0]["B3"] == "pass"
     with caplog.at_level("INFO", logger="xenoloop.build_filter"):
-        assert cli(["build-filter", str(f), "--out", str(out), "--config-json", '{"passive_threshold": 0.5}',
+        assert cli(["build-filter", str(f), "--out", str(out), "--settings", '{"passive_threshold": 0.5}',
                     "--constraints", str(cons)]) == 0
     row = read_csv(out)[0]
     assert (row["B3"], row["failed"], row["selected"]) == ("fail", "B3", "no")

@@ -202,7 +202,7 @@ def test_constraints_applied_to_generator_keys_only(tmp_path):
 
 # -- the command, with the real simulator ---------------------------------------
 EVOLVE = [sys.executable, "-m", "stages.evolve", "evolve", "--population", "3", "--seconds", "0.2",
-          "--config-json", json.dumps({"settle": 0.1, "checkpoint_every": 1, "max_neutral_tries": 100})]
+          "--settings", json.dumps({"settle": 0.1, "checkpoint_every": 1, "max_neutral_tries": 100})]
 
 
 def _run(args, **kw):

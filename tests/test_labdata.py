@@ -38,8 +38,7 @@ def _write(folder: Path, text: str, picture, pictures=("a.png",)) -> Path:
 
 
 def _transfer(lab: Path, out: Path, capsys) -> tuple[int, str]:
-    rc = main(["transfer", str(lab), "--designs", str(BLOB), "--out", str(out), "--config", str(out / "none.yaml"),
-               "--config-json", json.dumps(QUICK)])
+    rc = main(["transfer", str(lab), "--designs", str(BLOB), "--out", str(out), "--settings", json.dumps(QUICK)])
     return rc, capsys.readouterr().err
 
 

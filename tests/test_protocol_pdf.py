@@ -284,14 +284,14 @@ def test_method_precedence_config_constraint_flag(tmp_path):
 
     cons = str(tmp_path / _constraints(tmp_path, S1))
     assert choose().method == "stacked" and choose().source == "default"
-    m = choose("--config-json", '{"build_method": "stacked", "force": false}', "--constraints", cons)
+    m = choose("--settings", '{"build_method": "stacked", "force": false}', "--constraints", cons)
     assert (m.method, m.source, m.constraint_id) == ("dissociated", "constraint", "precise-build-method")
     m = choose("--constraints", cons, "--build-method", "stacked")
     assert (m.method, m.source) == ("stacked", "command line") and "overridden by command line" in m.note
     _constraints(tmp_path, {**S1, "enabled": False})
     m = choose("--constraints", cons)
     assert (m.method, m.source) == ("stacked", "default") and "disabled" in m.why()
-    m = choose("--config-json", '{"build_method": "dissociated"}')
+    m = choose("--settings", '{"build_method": "dissociated"}')
     assert (m.method, m.source) == ("dissociated", "config")
 
 

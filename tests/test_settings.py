@@ -95,7 +95,7 @@ def _settings():
 
 def test_layers_in_order_with_provenance(tmp_path):
     cfg = tmp_path / "config.yaml"
-    cfg.write_text("environment: land\nsec:\n  a: 2\n  b: 0.1\nother: {x: 1}\n")
+    cfg.write_text("environment: land\nsec:\n  a: 2\n  b: 0.1\nviewer: {noisy: 1}\n")
     cons = tmp_path / "constraints.yaml"
     cons.write_text(yaml.safe_dump({"constraints": [{"id": "c1", "key": "sec.b", "value": 0.3},
                                                     {"id": "c2", "key": "environment", "value": "water"}]}))
@@ -114,6 +114,7 @@ def test_layers_in_order_with_provenance(tmp_path):
     ('{"sec": {"c": 1}}', "--settings", "sec.c"),
     ('{"b": 2}', "--settings", "sec.b"),            # the section alone
     ('{"sec": 3}', "--settings", "sec"),
+    ('{"environment": "water", "bulid_filter": {}}', "--settings", "bulid_filter"),   # a misspelt section
 ])
 def test_a_bad_value_names_its_source_and_key(doc, where, key):
     with pytest.raises(SettingError) as exc:
@@ -137,3 +138,21 @@ def test_workflow_passes_each_stage_one_settings_document():
                    "_viewer_args", "_champions_env", "TRANSFER_CONFIG_JSON"):
         assert helper not in text
     assert text.count("stage_settings(") >= 10
+
+
+def test_config_json_is_the_former_name_of_settings():
+    from pipeline.cli import build_parser
+
+    args = build_parser("build-filter").parse_args(["build-filter", "d", "--out", "o", "--config-json", "{}"])
+    assert args.settings == "{}"
+
+
+def test_transfer_reads_a_given_config_file_or_none(tmp_path, capsys):
+    """No config file is read unless named (the workflow passes the document
+    only); a named one that is missing is an error naming it."""
+    from pipeline.cli import main
+
+    missing = tmp_path / "missing.yaml"
+    rc = main(["transfer", str(ROOT / "lab_data" / "cycle1"), "--designs", str(ROOT / "examples" / "designs"),
+               "--out", str(tmp_path / "t"), "--config", str(missing)])
+    assert rc == 1 and str(missing) in capsys.readouterr().err

@@ -141,7 +141,7 @@ def test_transfer_scores_the_rest_and_reports_bad_files(lab, tmp_path):
 
     out = tmp_path / "out"
     rc = main(["transfer", str(lab), "--designs", str(ROOT / "examples/designs"), "--out", str(out),
-               "--config", str(tmp_path / "none.yaml"), "--config-json", json.dumps(QUICK)])
+               "--settings", json.dumps(QUICK)])
     assert rc == 0
     rows = list(__import__("csv").DictReader(open(out / "structure.csv")))
     assert [(r["organism"], r["image"]) for r in rows] == [("good", "a.png"), ("good", "fitc.png")]
@@ -212,8 +212,7 @@ def test_virtual_lab_and_full_transfer_with_simulation(tmp_path):
     cfg = json.loads(json.dumps(QUICK))
     cfg["transfer"].update({"runs": 2, "seconds": 0.5})
     out = tmp_path / "out"
-    assert main(["transfer", str(lab), "--designs", str(BLOB), "--out", str(out), "--config",
-                 str(tmp_path / "none.yaml"), "--config-json", json.dumps(cfg)]) == 0
+    assert main(["transfer", str(lab), "--designs", str(BLOB), "--out", str(out), "--settings", json.dumps(cfg)]) == 0
     silico = list(__import__("csv").DictReader(open(out / "silico.csv")))
     assert len(silico) == 4 and {r["orientation"] for r in silico} == {"upright", "inverted"}
     stats = json.loads((out / "stats.json").read_text())
@@ -277,8 +276,7 @@ def test_transfer_is_deterministic(lab, tmp_path):
     outs = []
     for k in range(2):
         out = tmp_path / f"out{k}"
-        assert main(["transfer", str(lab), "--designs", str(BLOB), "--out", str(out), "--config",
-                     str(tmp_path / "none.yaml"), "--config-json", json.dumps(cfg)]) == 0
+        assert main(["transfer", str(lab), "--designs", str(BLOB), "--out", str(out), "--settings", json.dumps(cfg)]) == 0
         outs.append(out)
     for name in ("structure.csv", "behaviour.csv", "stats.json", "constraints.yaml", "errors.json",
                  "overlays/good/a.png"):
