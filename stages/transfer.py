@@ -39,7 +39,9 @@ from pathlib import Path
 
 from pipeline.io import load_mapping
 from pipeline.labdata.loader import LabFileError, organism_folders
+from pipeline.settings import Settings
 from pipeline.transfer import TransferConfig, find_designs, gather, score_organism, silico_for
+from pipeline.transfer.config import transfer_settings
 
 
 # -- command -----------------------------------------------------------------
@@ -50,9 +52,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--designs", nargs="+", type=Path, required=True,
                    help="design files and/or folders searched for *.design.json (e.g. results/cycle1)")
     p.add_argument("--out", type=Path, required=True, help="output folder, e.g. results/cycle1/transfer")
-    p.add_argument("--config", type=Path, default=Path("config/config.yaml"),
-                   help="workflow config with the transfer: section (default config/config.yaml)")
-    p.add_argument("--config-json", default=None, help="JSON object overriding config keys (as Snakemake passes)")
+    p.add_argument("--config", type=Path, default=None,
+                   help="workflow config YAML (its transfer: section, environment, generator:, build_filter:, "
+                        "protocol:)")
+    p.add_argument("--settings", "--config-json", dest="settings", default=None, metavar="JSON",
+                   help="settings document as JSON (the workflow passes one): transfer, environment, "
+                        "generator, build_filter, protocol; above --config (docs/settings.md)")
     p.add_argument("--step", choices=("all", "structure", "silico", "gather"), default="all")
     p.add_argument("--organism", default=None, help="with --step structure: the organism folder name")
     p.add_argument("--design-id", default=None, help="with --step silico: the design id")
@@ -65,26 +70,32 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=main)
 
 
-def _load_cfg(args: argparse.Namespace) -> dict:
+def _load_cfg(args: argparse.Namespace) -> tuple[dict, Settings]:
+    """The config as given (``--config`` file, then the ``--settings``
+    document over it, section by section) and its resolved, checked
+    settings: defaults < --config < --settings (pipeline/settings.py)."""
     cfg: dict = {}
-    if args.config and args.config.exists():
-        cfg = load_mapping(args.config)
-    if args.config_json:
+    s = transfer_settings()
+    if args.config is not None:
+        cfg = load_mapping(args.config)   # missing or malformed: an error naming the file
+        s.update(cfg, str(args.config))
+    if args.settings:
         try:
-            over = json.loads(args.config_json)
+            over = json.loads(args.settings)
         except json.JSONDecodeError as exc:
-            raise ValueError(f"--config-json: invalid JSON: {exc}") from None
+            raise ValueError(f"--settings: invalid JSON: {exc}") from None
+        s.update(over, "--settings", layer=2)
         for k, v in over.items():
             if isinstance(v, dict) and isinstance(cfg.get(k), dict):
                 cfg[k] = {**cfg[k], **v}
             else:
                 cfg[k] = v
-    return cfg
+    return cfg, s
 
 
 def main(args: argparse.Namespace) -> int:
-    cfg = _load_cfg(args)
-    tc = TransferConfig.from_config(cfg, str(args.config))
+    cfg, settings = _load_cfg(args)
+    tc = TransferConfig.from_settings(settings)
     designs, derr = find_designs(list(args.designs))
     if args.step != "silico":
         organism_folders(args.lab_dir)   # missing or empty lab folder: error before anything is written

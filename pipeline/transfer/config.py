@@ -1,15 +1,18 @@
 """The transferability filter's settings: the ``transfer:`` section of the
-workflow config (thesis S9.1; paper values noted beside each field)."""
+workflow config (thesis S9.1; paper values noted beside each field), its
+options (defaults from :class:`TransferConfig`, each key checked once) and
+the settings the stage reads besides its section (docs/settings.md)."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
-from pipeline.angles import parse_angle as _number  # a number, or radians as 0.4pi / pi/2
 from pipeline.imaging.structure import PoseGrid
-from pipeline.lattice import BODY_LENGTH_UM, voxel_um
+from pipeline.lattice import voxel_um
+from pipeline.settings import (ENVIRONMENT, Problem, Settings, angle, boolean, choice, integer, number,
+                               options_from, text)
 
 
 @dataclass(frozen=True)
@@ -38,43 +41,59 @@ class TransferConfig:
 
     @classmethod
     def from_config(cls, cfg: dict | None, source: str = "config") -> "TransferConfig":
-        cfg = dict(cfg or {})
-        sec = dict(cfg.get("transfer") or {})
-        names = {f.name for f in fields(cls)}
-        bad = sorted(set(sec) - names)
-        if bad:
-            raise ValueError(f"{source}: key 'transfer.{bad[0]}': unknown (known: {', '.join(sorted(names))})")
-        kw: dict[str, Any] = {}
-        for f in fields(cls):
-            if f.name not in sec or sec[f.name] is None:
-                continue
-            v = sec[f.name]
-            try:
-                if f.name in ("runs", "seed"):
-                    v = int(v)
-                elif f.name in ("seconds", "settle", "sigma", "smooth_sigma_s", "record_hz", "threshold",
-                                "body_length_um"):
-                    v = _number(v)
-                elif f.name in ("use_colour", "score_all_candidates", "overlays", "from_build_filter"):
-                    if isinstance(v, str) and v.strip().lower() in ("true", "false"):
-                        v = v.strip().lower() == "true"   # as `snakemake --config` passes it
-                    if not isinstance(v, bool):
-                        raise ValueError(f"must be true or false, got {v!r}")
-                elif f.name == "pose_grid":
-                    PoseGrid.from_dict(v)
-                elif f.name == "invert_axis" and v not in ("x", "y"):
-                    raise ValueError(f"must be x or y, got {v!r}")
-                elif f.name == "designs" and not isinstance(v, list):
-                    raise ValueError("must be a list of paths")
-            except (TypeError, ValueError) as exc:
-                raise ValueError(f"{source}: key 'transfer.{f.name}': {exc}") from None
-            kw[f.name] = v
-        if "body_length_um" not in kw:
-            kw["body_length_um"] = float((cfg.get("build_filter") or {}).get("body_length_um", BODY_LENGTH_UM))
-        if "environment" not in kw:
-            kw["environment"] = str(cfg.get("environment", "water"))
+        """From a whole config mapping (every key the stage reads checked once,
+        by :func:`transfer_settings`' options)."""
+        s = transfer_settings()
+        s.update(dict(cfg or {}), source)
+        return cls.from_settings(s)
+
+    @classmethod
+    def from_settings(cls, s: Settings) -> "TransferConfig":
+        kw = s.section_values("transfer")
+        if kw["body_length_um"] is None:
+            kw["body_length_um"] = s.values["build_filter.body_length_um"]
+        if kw["environment"] is None:
+            kw["environment"] = s.values["environment"]
         return cls(**kw)
 
     @property
     def voxel_um(self) -> float:
         return voxel_um(self.body_length_um)
+
+
+def _pose_grid(v: Any) -> Any:
+    try:
+        PoseGrid.from_dict(v)
+    except (TypeError, ValueError) as exc:
+        raise Problem(str(exc)) from None
+    return v
+
+
+def _paths(v: Any) -> list:
+    if not (isinstance(v, list) and all(isinstance(x, str) for x in v)):
+        raise Problem(f"must be a list of paths, got {v!r}")
+    return v
+
+
+#: the transfer section's options (defaults: TransferConfig)
+OPTIONS = options_from(TransferConfig, {
+    "runs": integer(0), "seconds": number(0, lo_open=True), "settle": number(0, optional=True),
+    "sigma": angle(), "seed": integer(0), "smooth_sigma_s": number(0, lo_open=True),
+    "invert_axis": choice("x", "y"), "record_hz": number(0, lo_open=True), "threshold": number(0, 255),
+    "use_colour": boolean(), "score_all_candidates": boolean(), "pose_grid": _pose_grid,
+    "body_length_um": number(0, lo_open=True, optional=True), "environment": text(optional=True),
+    "overlays": boolean(), "lab_dir": text(), "designs": _paths, "from_build_filter": boolean(),
+})
+
+
+def transfer_settings() -> Settings:
+    """The transfer stage reads its section, the top-level environment and
+    the generator, build filter and protocol sections (the feedback rules
+    compare their values; next_cycle.yaml previews them), each key checked
+    by the option of the stage that owns it."""
+    from pipeline.evolve.config import OPTIONS as GENERATOR
+    from pipeline.filters.settings import SHARED as BUILD_FILTER
+    from pipeline.protocol.settings import SHARED as PROTOCOL
+
+    return Settings("transfer", OPTIONS, {**ENVIRONMENT, **BUILD_FILTER, **PROTOCOL,
+                                          **{f"generator.{k}": o for k, o in GENERATOR.items()}})

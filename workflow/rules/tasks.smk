@@ -5,7 +5,7 @@
 # locomotion and are scored together amid the debris here (S10.4: "evaluated
 # together at a later stage in the pipeline").
 
-TASK = (config.get("generator") or {}).get("task", "locomotion")
+TASK = setting("generator", "task")
 
 
 def task_targets(cycle):
@@ -15,12 +15,6 @@ def task_targets(cycle):
 
 def _task_histories(wildcards):
     return expand(f"{WS}/cycle{wildcards.cycle}/generator/run{{seed}}/history.csv", seed=_generator_runs())
-
-
-def _task_eval_args():
-    """The champions are replayed under the evaluation they were evolved with."""
-    g = config.get("generator") or {}
-    return f" --seconds {float(g.get('seconds', 10.0))} --settle {float(g.get('settle', 1.0))}"
 
 
 rule task_replay:
@@ -49,12 +43,11 @@ rule task_replay:
     params:
         sim=simulator_args,
         out=output_ancestor("table"),
-        env=_champions_env(),
-        args=_task_eval_args(),
+        settings=stage_settings("generator", "build_filter"),
     threads: SIM_THREADS
     resources:
         mem_mb=2000,
         runtime=30,
     shell:
-        "xenoloop task {input.designs} --task " + TASK + " --out {params.out} --env {params.env}"
-        "{params.args} --history {input.histories}{params.sim} 2> {log}"
+        "xenoloop task {input.designs} --out {params.out} --settings {params.settings:q}"
+        " --history {input.histories}{params.sim} 2> {log}"
