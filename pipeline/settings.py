@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping
 
 from pipeline.angles import parse_angle
-from pipeline.errors import InputError
+from pipeline.errors import InputError, reraised_as
 
 
 class SettingError(InputError):
@@ -356,7 +356,9 @@ class Settings:
     def update_file(self, path: str | os.PathLike) -> None:
         from pipeline.io import load_yaml
 
-        self.update(load_yaml(path), str(path))   # load_yaml names the file and line of any problem
+        with reraised_as(SettingError):   # load_yaml names the file and line of any problem
+            data = load_yaml(path)
+        self.update(data, str(path))
 
     def update_json(self, text_: str, source: str = "--settings") -> None:
         try:

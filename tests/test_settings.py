@@ -141,7 +141,7 @@ def test_workflow_passes_each_stage_one_settings_document():
 
 
 def test_config_json_is_the_former_name_of_settings():
-    from pipeline.cli import build_parser
+    from stages.cli import build_parser
 
     args = build_parser("build-filter").parse_args(["build-filter", "d", "--out", "o", "--config-json", "{}"])
     assert args.settings == "{}"
@@ -150,7 +150,7 @@ def test_config_json_is_the_former_name_of_settings():
 def test_transfer_reads_a_given_config_file_or_none(tmp_path, capsys):
     """No config file is read unless named (the workflow passes the document
     only); a named one that is missing is an error naming it."""
-    from pipeline.cli import main
+    from stages.cli import main
 
     missing = tmp_path / "missing.yaml"
     rc = main(["transfer", str(ROOT / "lab_data" / "cycle1"), "--designs", str(ROOT / "examples" / "designs"),
