@@ -45,11 +45,11 @@ from pipeline.sim.topology import build_topology  # noqa: E402
 
 
 @njit(cache=False)
-def _links(n, st_loff, hD, x, q, hs, lneg, lpos, laxis, large, t1p, Zp, strain, loads, prm, G, slow):
+def _links(n, st_loff, hD, x, q, hs, lneg, lpos, laxis, large, t1p, Zp, strain, loads, prm, ev):
     for b in range(st_loff.shape[0] - 1):
         for _ in range(n):
-            K._link_pass_fast(st_loff[b], st_loff[b + 1], False, hD, hD, x, q, hs, lneg, lpos, laxis,
-                              large, t1p, Zp, strain, loads, prm, G, slow)
+            K._link_pass(st_loff[b], st_loff[b + 1], False, hD, hD, x, q, hs, lneg, lpos, laxis, large,
+                         t1p, Zp, strain, loads, prm, False, ev)
 
 
 @njit(cache=False)
@@ -103,7 +103,7 @@ def main(argv=None) -> int:
 
     def run_links():
         _links(n, st.loff, hD, st.x, st.q, st.hs, st.lneg, st.lpos, st.laxis, st.large, st.t1p, st.Zp,
-               st.strain, st.loads, st.prm, st.G, st.slow)
+               st.strain, st.loads, st.prm, st.ev)
 
     def run_voxels():
         restore()

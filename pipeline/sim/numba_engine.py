@@ -121,8 +121,6 @@ class NumbaState:
         self.Zp = np.zeros((8, Lk))
         self.strain = np.zeros(Lk + 1)                # [Lk] stays 0 (missing links)
         self.loads = np.zeros((12, Lk + 1))
-        self.G = np.zeros((12, Lk))                   # link pass scratch (inputs, flags)
-        self.slow = np.zeros(Lk, np.bool_)
         # per design
         self.first = np.ones(B, np.bool_)
         self.Dprev = np.zeros(B)
@@ -180,8 +178,7 @@ class NumbaState:
                   self.slot, self.lneg, self.lpos, self.laxis, self.large, self.t1p, self.Zp,
                   self.strain, self.loads, self.first, self.Dprev, self.unstable, self.reason, self.hits,
                   self.ci, self.cj, self.cand_off, self.plist, self.plen, self.built, self.ref_pos,
-                  self.surface, self.accI, self.accJ, self.count, self.tension, self.all_tension, self.ev,
-                  self.G, self.slow)
+                  self.surface, self.accI, self.accJ, self.count, self.tension, self.all_tension, self.ev)
 
     def advance(self, k0: int, k1: int) -> None:
         """Steps k0 .. k1 - 1 of every design."""

@@ -10,12 +10,8 @@ independent work items for threads (:mod:`pipeline.sim.numba_engine`). Per
 design and step the order is the engine's:
 
 1. actuation (edge lengths), contact sampling,
-2. the design's links: kinematics, small/large-angle mode with hysteresis,
-   elastic and bond-damping loads, back-transform; without Poisson effects
-   in three loops (_link_pass_fast): each link's inputs gathered into
-   contiguous rows, the links that are and stay in small-angle mode with a
-   small relative rotation (~85 %) in one branch-free loop that LLVM
-   vectorises (8 links per AVX-512 instruction), the rest one by one,
+2. one pass over the design's links: kinematics, small/large-angle mode with
+   hysteresis, elastic and bond-damping loads, back-transform,
 3. self-collision forces from start-of-step positions,
 4. one pass over the design's voxels: link loads summed in the engine's
    order, drag, global damping, gravity, floor contact and friction,
@@ -27,8 +23,7 @@ summed per voxel in the order of the engine's CSR product. The two differ
 only in rounding: NumPy uses its own SIMD arccos where this backend calls
 the C library's acos (they differ in the last bit on ~9 % of arguments), and
 this backend lets the compiler fuse a * b + c into one FMA (one rounding
-instead of two; 10-15 % faster), where it may fuse differently in the
-vector loop than in the scalar one. tests/test_sim_backends.py bounds the
+instead of two; 10-15 % faster). tests/test_sim_backends.py bounds the
 difference at 1e-9 (observed <= 2e-11 L).
 
 All functions are compiled with ``error_model="numpy"`` (a division by zero
@@ -43,26 +38,13 @@ from __future__ import annotations
 
 import math
 
-import llvmlite.binding as _llvm
 import numpy as np
 from numba import njit
-
-# The link pass's vector loop reads and writes ~40 rows of several arrays;
-# Numba cannot tell LLVM that they do not overlap, so LLVM guards the loop
-# with run-time overlap checks, and by default gives up beyond 8 of them.
-# Allowing more lets it vectorise that loop (the checks run once per
-# design and step). Process-wide LLVM options: they only allow more loops
-# to be vectorised behind such checks, never change what a loop computes.
-for _opt in ("-runtime-memory-check-threshold=1000", "-vectorize-memory-check-threshold=1000",
-             "-pragma-vectorize-memory-check-threshold=1000"):
-    _llvm.set_option("", _opt)
 
 from pipeline.sim.quaternion import (DBL_EPSILONx24, DISCARD_ANGLE_RAD, PI, SLTHRESH_ACOS2SQRT,
                                      SMALL_ANGLE_RAD)
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-# small helpers inlined in Numba's IR, so that the loops calling them can be vectorised
-_INL = dict(_JIT, inline="always")
 
 # indices into the float parameter vector (see numba_engine.pack_params)
 P_L, P_M, P_MINV, P_I, P_IINV, P_CM, P_CI = 0, 1, 2, 3, 4, 5, 6
@@ -99,7 +81,7 @@ def _to_rotation_vector_factor(w):
     return math.sqrt((1.0 - w) * 8.0 / S)
 
 
-@njit(**_INL)
+@njit(**_JIT)
 def _rotation_matrix(w, x, y, z):
     """Row-major matrix of v -> q v q* as Voxelyze's RotateVec3D expands it,
     without dividing by |q|^2 (quaternion.rotation_matrix, the same doubles)."""
@@ -112,7 +94,7 @@ def _rotation_matrix(w, x, y, z):
             xz - wy, yz + wx, ww - xx - yy + zz)
 
 
-@njit(**_INL)
+@njit(**_JIT)
 def _mat_vec(R, x, y, z):
     """R v for a row-major 3x3 tuple (quaternion.mat_vec)."""
     return (R[0] * x + R[1] * y + R[2] * z,
@@ -120,7 +102,7 @@ def _mat_vec(R, x, y, z):
             R[6] * x + R[7] * y + R[8] * z)
 
 
-@njit(**_INL)
+@njit(**_JIT)
 def _mat_t_vec(R, x, y, z):
     """R^T v, the inverse rotation (quaternion.mat_t_vec)."""
     return (R[0] * x + R[3] * y + R[6] * z,
@@ -151,175 +133,12 @@ def _angle_to_pos_x(vx, vy, vz):
     return math.cos(a), nz * axis_inv * s, -ny * axis_inv * s
 
 
-@njit(**_INL)
-def _link_inputs(j, x, q, hs, lneg, lpos, laxis):
-    """Link j's relabelled d = x2 - x1, orientations q1, q2 and rest length
-    l0 (Voxelyze's fixed 90-degree relabelling: Y: (x, y, z) -> (y, -x, z);
-    Z: (x, y, z) -> (z, y, -x))."""
-    a = lneg[j]
-    b = lpos[j]
-    ax = laxis[j]
-    if ax == 0:
-        dx = x[0, b] - x[0, a]
-        dy = x[1, b] - x[1, a]
-        dz = x[2, b] - x[2, a]
-        q1w, q1x, q1y, q1z = q[0, a], q[1, a], q[2, a], q[3, a]
-        q2w, q2x, q2y, q2z = q[0, b], q[1, b], q[2, b], q[3, b]
-    elif ax == 1:
-        dx = x[1, b] - x[1, a]
-        dy = (-x[0, b]) - (-x[0, a])
-        dz = x[2, b] - x[2, a]
-        q1w, q1x, q1y, q1z = q[0, a], q[2, a], -q[1, a], q[3, a]
-        q2w, q2x, q2y, q2z = q[0, b], q[2, b], -q[1, b], q[3, b]
-    else:
-        dx = x[2, b] - x[2, a]
-        dy = x[1, b] - x[1, a]
-        dz = (-x[0, b]) - (-x[0, a])
-        q1w, q1x, q1y, q1z = q[0, a], q[3, a], q[2, a], -q[1, a]
-        q2w, q2x, q2y, q2z = q[0, b], q[3, b], q[2, b], -q[1, b]
-    return dx, dy, dz, q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z, hs[a] + hs[b]
-
-
-@njit(**_INL)
-def _link_kinematics(dx, dy, dz, q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z):
-    """conj(q1) d q1 (RotateVec3DInv) and conj(q1) q2."""
-    tw = q1x * dx + q1y * dy + q1z * dz
-    tx = q1w * dx - q1y * dz + q1z * dy
-    ty = q1w * dy + q1x * dz - q1z * dx
-    tz = q1w * dz - q1x * dy + q1y * dx
-    px = tw * q1x + tx * q1w + ty * q1z - tz * q1y
-    py = tw * q1y - tx * q1z + ty * q1w + tz * q1x
-    pz = tw * q1z + tx * q1y - ty * q1x + tz * q1w
-    aw = q1w * q2w + q1x * q2x + q1y * q2y + q1z * q2z
-    axq = q1w * q2x - q1x * q2w - q1y * q2z + q1z * q2y
-    ayq = q1w * q2y + q1x * q2z - q1y * q2w - q1z * q2x
-    azq = q1w * q2z - q1x * q2y + q1y * q2x - q1z * q2w
-    return px, py, pz, aw, axq, ayq, azq
-
-
-@njit(**_INL)
-def _link_mode(px, py, pz, l0, was):
-    """Small/large-angle mode with Voxelyze's hysteresis."""
-    turn = (abs(pz) + abs(py)) / px
-    stretch = abs(px / l0 - 1.0)
-    if was:
-        return not ((turn < SA_BOND_BEND_RAD) and (stretch < SA_BOND_EXT_PERC))
-    return (turn > _BEND_HI) or (stretch > _EXT_HI)
-
-
-@njit(**_INL)
-def _damping_terms(ux, uy, uz, t2x, t2y, t2z, kA1, kB1, kB2, kA2, kB2m, kB3):
-    """Bond damping terms P(u, theta2) of this step (Voxelyze CVX_Link)."""
-    Bz = kB2m * uz
-    By = kB2m * uy
-    return (ux * kA1, uy * kB1 - kB2 * t2z, uz * kB1 + kB2 * t2y, t2x * kA2,
-            t2y * (-kB3) - Bz, t2z * (-kB3) + By,
-            t2y * (-2.0 * kB3) - Bz, t2z * (-2.0 * kB3) + By)
-
-
-@njit(**_INL)
-def _link_end_loads(f1x, uy, uz, t2x, t2y, t2z, z0, p, b1, b2, b3, a2c, kB1, kB2, kA2, kB2m, kB3):
-    """F1, M1, M2 of the theta2 terms: elastic (f1x: axial) plus damping z - p."""
-    f1x = f1x + z0 - p[0]
-    f1y = uy * (b1 + kB1) - (b2 + kB2) * t2z - p[1]
-    f1z = uz * (b1 + kB1) + (b2 + kB2) * t2y - p[2]
-    m1x = t2x * (a2c + kA2) - p[3]
-    Az = (-(b2 + kB2m)) * uz
-    Ay = (b2 + kB2m) * uy
-    m1y = t2y * (-(b3 + kB3)) + Az - p[4]
-    m1z = t2z * (-(b3 + kB3)) + Ay - p[5]
-    m2y = (-2.0 * (b3 + kB3)) * t2y + Az - p[6]
-    m2z = (-2.0 * (b3 + kB3)) * t2z + Ay - p[7]
-    return f1x, f1y, f1z, m1x, m1y, m1z, m2y, m2z
-
-
-@njit(**_INL)
-def _far_end_loads(aw, axq, ayq, azq, f1x, f1y, f1z, m1x, m2y, m2z):
-    """Back to the Pos voxel's body frame: -F2 = R2^T F1, M2 = R2^T (-M1x, M2y, M2z)
-    (load rows 3-5 and 9-11)."""
-    R2 = _rotation_matrix(aw, axq, ayq, azq)
-    r0, r1, r2, r3, r4, r5, r6, r7, r8 = R2
-    l3, l4, l5 = _mat_t_vec(R2, f1x, f1y, f1z)
-    return (l3, l4, l5, r3 * m2y + r6 * m2z - r0 * m1x, r4 * m2y + r7 * m2z - r1 * m1x,
-            r5 * m2y + r8 * m2z - r2 * m1x)
-
-
-@njit(**_JIT)
-def _link_pass_fast(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
-                    strain, loads, prm, G, slow):
-    """_link_pass without Poisson effects, in three loops: gather each link's
-    inputs into rows of G (scalar), then the links that stay in small-angle
-    mode with a small relative rotation (most links) in one branch-free loop
-    that the compiler vectorises, then every other link through _link_pass
-    (flagged in ``slow``; the vector loop leaves their state untouched).
-    The same formulas as _link_pass, so the same doubles."""
-    b1, b2, b3, a2c = prm[P_B1], prm[P_B2], prm[P_B3], prm[P_A2]
-    kA1, kB1, kB2 = hD * prm[P_SA1], hD * prm[P_SB1], hD * prm[P_SB2]
-    kA2, kB2m, kB3 = 0.5 * hD * prm[P_SA2], 0.5 * hD * prm[P_SB2], 0.5 * hD * prm[P_SB3]
-    EL2 = prm[P_E] * prm[P_L] * prm[P_L]
-    rescale = (not first) and hD != Dprev
-    scale = hD / Dprev if rescale else 1.0      # x * 1.0 == x: no branch needed below
-    for j in range(lo, hi):
-        (G[0, j], G[1, j], G[2, j], G[3, j], G[4, j], G[5, j], G[6, j], G[7, j], G[8, j], G[9, j],
-         G[10, j], G[11, j]) = _link_inputs(j, x, q, hs, lneg, lpos, laxis)
-    # unsigned j: no negative-index wrap-around, so the compiler sees unit-stride rows
-    for j in range(np.uint64(lo), np.uint64(hi)):
-        px, py, pz, aw, axq, ayq, azq = _link_kinematics(G[0, j], G[1, j], G[2, j], G[3, j], G[4, j],
-                                                         G[5, j], G[6, j], G[7, j], G[8, j], G[9, j],
-                                                         G[10, j])
-        l0 = G[11, j]
-        was = large[j]
-        lm = _link_mode(px, py, pz, l0, was)
-        S = 1.0 - aw * aw
-        # small mode now and last step, and _to_rotation_vector_factor's sqrt branch
-        fast = (not was) and (not lm) and S > 0.0 and S < SLTHRESH_ACOS2SQRT
-        slow[j] = not fast
-        f = np.sqrt((1.0 - aw) * 8.0 / S)      # np.sqrt vectorises; the same double
-        t2x = axq * f
-        t2y = ayq * f
-        t2z = azq * f
-        ux = px - l0
-        s_now = ux / l0
-        strain[j] = s_now           # a slow link overwrites it
-        z0, z1, z2, z3, z4, z5, z6, z7 = _damping_terms(ux, py, pz, t2x, t2y, t2z,
-                                                        kA1, kB1, kB2, kA2, kB2m, kB3)
-        o0, o1, o2, o3, o4, o5, o6, o7 = Zp[0, j], Zp[1, j], Zp[2, j], Zp[3, j], Zp[4, j], Zp[5, j], \
-            Zp[6, j], Zp[7, j]
-        if first:
-            p = (z0, z1, z2, z3, z4, z5, z6, z7)
-        else:
-            p = (o0 * scale, o1 * scale, o2 * scale, o3 * scale, o4 * scale, o5 * scale, o6 * scale,
-                 o7 * scale)
-        # a slow link keeps last step's terms for _link_pass
-        Zp[0, j] = z0 if fast else o0
-        Zp[1, j] = z1 if fast else o1
-        Zp[2, j] = z2 if fast else o2
-        Zp[3, j] = z3 if fast else o3
-        Zp[4, j] = z4 if fast else o4
-        Zp[5, j] = z5 if fast else o5
-        Zp[6, j] = z6 if fast else o6
-        Zp[7, j] = z7 if fast else o7
-        f1x, f1y, f1z, m1x, m1y, m1z, m2y, m2z = _link_end_loads(
-            s_now * EL2, py, pz, t2x, t2y, t2z, z0, p, b1, b2, b3, a2c, kB1, kB2, kA2, kB2m, kB3)
-        loads[3, j], loads[4, j], loads[5, j], loads[9, j], loads[10, j], loads[11, j] = _far_end_loads(
-            aw, axq, ayq, azq, f1x, f1y, f1z, m1x, m2y, m2z)
-        loads[0, j] = f1x
-        loads[1, j] = f1y
-        loads[2, j] = f1z
-        loads[6, j] = m1x
-        loads[7, j] = m1y
-        loads[8, j] = m1z
-    _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
-               strain, loads, prm, False, G, slow, True)       # G: unread (no Poisson)
-
-
 @njit(**_JIT)
 def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
-               strain, loads, prm, poisson, ev, slow, only_slow):
+               strain, loads, prm, poisson, ev):
     """Beam forces (Voxelyze CVX_Link) for links lo..hi of one design: loads of each link end
     in its voxel's body frame, 12 per link (F1, -F2, M1, M2 in the link's
-    canonical frame), and the link state for the next step. With
-    ``only_slow``, only the links flagged in ``slow`` (_link_pass_fast's rest)."""
+    canonical frame), and the link state for the next step."""
     L = prm[P_L]
     b1, b2, b3, a2c = prm[P_B1], prm[P_B2], prm[P_B3], prm[P_A2]
     kA1, kB1, kB2 = hD * prm[P_SA1], hD * prm[P_SB1], hD * prm[P_SB2]
@@ -329,12 +148,50 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
     rescale = (not first) and hD != Dprev
     scale = hD / Dprev if rescale else 1.0
     for j in range(lo, hi):
-        if only_slow and not slow[j]:
-            continue
-        dx, dy, dz, q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z, l0 = _link_inputs(j, x, q, hs, lneg, lpos, laxis)
-        px, py, pz, aw, axq, ayq, azq = _link_kinematics(dx, dy, dz, q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z)
+        a = lneg[j]
+        b = lpos[j]
+        ax = laxis[j]
+        # relabelled d = x2 - x1 and orientations (Voxelyze's fixed 90-degree relabelling):
+        # Y: (x, y, z) -> (y, -x, z); Z: (x, y, z) -> (z, y, -x)
+        if ax == 0:
+            dx = x[0, b] - x[0, a]
+            dy = x[1, b] - x[1, a]
+            dz = x[2, b] - x[2, a]
+            q1w, q1x, q1y, q1z = q[0, a], q[1, a], q[2, a], q[3, a]
+            q2w, q2x, q2y, q2z = q[0, b], q[1, b], q[2, b], q[3, b]
+        elif ax == 1:
+            dx = x[1, b] - x[1, a]
+            dy = (-x[0, b]) - (-x[0, a])
+            dz = x[2, b] - x[2, a]
+            q1w, q1x, q1y, q1z = q[0, a], q[2, a], -q[1, a], q[3, a]
+            q2w, q2x, q2y, q2z = q[0, b], q[2, b], -q[1, b], q[3, b]
+        else:
+            dx = x[2, b] - x[2, a]
+            dy = x[1, b] - x[1, a]
+            dz = (-x[0, b]) - (-x[0, a])
+            q1w, q1x, q1y, q1z = q[0, a], q[3, a], q[2, a], -q[1, a]
+            q2w, q2x, q2y, q2z = q[0, b], q[3, b], q[2, b], -q[1, b]
+        # conj(q1) d q1 (RotateVec3DInv)
+        tw = q1x * dx + q1y * dy + q1z * dz
+        tx = q1w * dx - q1y * dz + q1z * dy
+        ty = q1w * dy + q1x * dz - q1z * dx
+        tz = q1w * dz - q1x * dy + q1y * dx
+        px = tw * q1x + tx * q1w + ty * q1z - tz * q1y
+        py = tw * q1y - tx * q1z + ty * q1w + tz * q1x
+        pz = tw * q1z + tx * q1y - ty * q1x + tz * q1w
+        # conj(q1) q2
+        aw = q1w * q2w + q1x * q2x + q1y * q2y + q1z * q2z
+        axq = q1w * q2x - q1x * q2w - q1y * q2z + q1z * q2y
+        ayq = q1w * q2y + q1x * q2z - q1y * q2w - q1z * q2x
+        azq = q1w * q2z - q1x * q2y + q1y * q2x - q1z * q2w
+        l0 = hs[a] + hs[b]
+        turn = (abs(pz) + abs(py)) / px
+        stretch = abs(px / l0 - 1.0)
         was = large[j]
-        lm = _link_mode(px, py, pz, l0, was)
+        if was:
+            lm = not ((turn < SA_BOND_BEND_RAD) and (stretch < SA_BOND_EXT_PERC))
+        else:
+            lm = (turn > _BEND_HI) or (stretch > _EXT_HI)
         switched = lm != was
         large[j] = lm
         ux = px - l0
@@ -374,22 +231,47 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
         t2z = azq * f
         s_now = ux / l0
         strain[j] = s_now      # last step's strains were read by _voxel_strains
-        z0, z1, z2, z3, z4, z5, z6, z7 = _damping_terms(ux, uy, uz, t2x, t2y, t2z, kA1, kB1, kB2, kA2, kB2m, kB3)
+        # bond damping terms P(u, theta2) of this step (Voxelyze CVX_Link)
+        Bz = kB2m * uz
+        By = kB2m * uy
+        z0 = ux * kA1
+        z1 = uy * kB1 - kB2 * t2z
+        z2 = uz * kB1 + kB2 * t2y
+        z3 = t2x * kA2
+        z4 = t2y * (-kB3) - Bz
+        z5 = t2z * (-kB3) + By
+        z6 = t2y * (-2.0 * kB3) - Bz
+        z7 = t2z * (-2.0 * kB3) + By
         if first or switched:     # no damping on a first or mode-switch step
-            p = (z0, z1, z2, z3, z4, z5, z6, z7)
-        elif rescale:
-            p = (Zp[0, j] * scale, Zp[1, j] * scale, Zp[2, j] * scale, Zp[3, j] * scale,
-                 Zp[4, j] * scale, Zp[5, j] * scale, Zp[6, j] * scale, Zp[7, j] * scale)
+            p0, p1, p2, p3, p4, p5, p6, p7 = z0, z1, z2, z3, z4, z5, z6, z7
         else:
-            p = (Zp[0, j], Zp[1, j], Zp[2, j], Zp[3, j], Zp[4, j], Zp[5, j], Zp[6, j], Zp[7, j])
+            p0, p1, p2, p3 = Zp[0, j], Zp[1, j], Zp[2, j], Zp[3, j]
+            p4, p5, p6, p7 = Zp[4, j], Zp[5, j], Zp[6, j], Zp[7, j]
+            if rescale:
+                p0 *= scale
+                p1 *= scale
+                p2 *= scale
+                p3 *= scale
+                p4 *= scale
+                p5 *= scale
+                p6 *= scale
+                p7 *= scale
         Zp[0, j], Zp[1, j], Zp[2, j], Zp[3, j] = z0, z1, z2, z3
         Zp[4, j], Zp[5, j], Zp[6, j], Zp[7, j] = z4, z5, z6, z7
         if poisson:
-            f1x = _poisson_axial(ev, lneg[j], lpos[j], laxis[j], s_now, L, nu, prm[P_EHAT])
+            f1x = _poisson_axial(ev, a, b, ax, s_now, L, nu, prm[P_EHAT])
         else:
             f1x = s_now * EL2
-        f1x, f1y, f1z, m1x, m1y, m1z, m2y, m2z = _link_end_loads(
-            f1x, uy, uz, t2x, t2y, t2z, z0, p, b1, b2, b3, a2c, kB1, kB2, kA2, kB2m, kB3)
+        f1x = f1x + z0 - p0
+        f1y = uy * (b1 + kB1) - (b2 + kB2) * t2z - p1
+        f1z = uz * (b1 + kB1) + (b2 + kB2) * t2y - p2
+        m1x = t2x * (a2c + kA2) - p3
+        Az = (-(b2 + kB2m)) * uz
+        Ay = (b2 + kB2m) * uy
+        m1y = t2y * (-(b3 + kB3)) + Az - p4
+        m1z = t2z * (-(b3 + kB3)) + Ay - p5
+        m2y = (-2.0 * (b3 + kB3)) * t2y + Az - p6
+        m2z = (-2.0 * (b3 + kB3)) * t2z + Ay - p7
         if lm or was:
             # theta1 terms of links large now (elastic, damping) or last step (damping)
             cy = b2 * gz
@@ -416,8 +298,13 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
             m2z -= mz2
             t1p[0, j] = gy          # 0 unless large now
             t1p[1, j] = gz
-        loads[3, j], loads[4, j], loads[5, j], loads[9, j], loads[10, j], loads[11, j] = _far_end_loads(
-            aw, axq, ayq, azq, f1x, f1y, f1z, m1x, m2y, m2z)
+        # back to each voxel's body frame: -F2 = R2^T F1, M2 = R2^T (-M1x, M2y, M2z)
+        R2 = _rotation_matrix(aw, axq, ayq, azq)
+        r0, r1, r2, r3, r4, r5, r6, r7, r8 = R2
+        loads[3, j], loads[4, j], loads[5, j] = _mat_t_vec(R2, f1x, f1y, f1z)
+        loads[9, j] = r3 * m2y + r6 * m2z - r0 * m1x
+        loads[10, j] = r4 * m2y + r7 * m2z - r1 * m1x
+        loads[11, j] = r5 * m2y + r8 * m2z - r2 * m1x
         if lm:
             # F1, M1 of a large link by qa^-1 (rotation_matrix_x0 transposed)
             ww, yy, zz = qaw * qaw, qay * qay, qaz * qaz
@@ -761,9 +648,8 @@ def advance(designs, k0, k1, flg, prm, sample_at, voff, loff,
             slot, lneg, lpos, laxis, large, t1p, Zp, strain, loads,
             first, Dprev, unstable, reason, hits,
             ci, cj, cand_off, plist, plen, built, ref_pos, surface, accI, accJ,
-            count, tension, all_tension, ev, G, slow):
-    """Advance each design in ``designs`` from step k0 to k1 (exclusive).
-    G (12, links) and slow (links,) are the link pass's scratch rows."""
+            count, tension, all_tension, ev):
+    """Advance each design in ``designs`` from step k0 to k1 (exclusive)."""
     floor = flg[F_FLOOR] != 0
     drag = flg[F_DRAG] != 0
     coll = flg[F_COLL] != 0
@@ -800,12 +686,8 @@ def advance(designs, k0, k1, flg, prm, sample_at, voff, loff,
                 hs[i] = s[i] * 0.5
             if poisson:
                 _voxel_strains(v0, v1, slot, strain, count, tension, all_tension, prm[P_NU], ev)
-            if poisson:
-                _link_pass(lo, hi, first[b], hD, Dprev[b], x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
-                           strain, loads, prm, poisson, ev, slow, False)
-            else:
-                _link_pass_fast(lo, hi, first[b], hD, Dprev[b], x, q, hs, lneg, lpos, laxis, large, t1p,
-                                Zp, strain, loads, prm, G, slow)
+            _link_pass(lo, hi, first[b], hD, Dprev[b], x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
+                       strain, loads, prm, poisson, ev)
             first[b] = False
             Dprev[b] = hD
             hit = False
