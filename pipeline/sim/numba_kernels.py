@@ -365,7 +365,7 @@ def _voxel_strains(v0, v1, slot, strain_prev, count, tension, all_tension, nu, e
 #   Fy/My: (Y, 0, +) (X, 1, +) (Z, 1, +)
 #   Fz/Mz: (Z, 0, +) (X, 2, +) (Y, 2, +)
 # and -F2 (rows 3-5) enters with one more minus sign.
-@njit(**_JIT)
+@njit(**dict(_JIT, inline="always"))     # one call per voxel otherwise
 def _sum_loads(slot, i, loads):
     jx, jy, jz = slot[i, 0], slot[i, 1], slot[i, 2]
     kx, ky, kz = slot[i, 3], slot[i, 4], slot[i, 5]
