@@ -164,6 +164,25 @@ def test_threads_and_batch_composition_do_not_change_a_single_double():
     assert mixed[:5][::-1] == one
 
 
+def test_compiled_candidate_pairs_are_the_sparse_products_pairs(monkeypatch):
+    from pipeline.sim import collisions
+    from pipeline.sim.numba_engine import candidate_pairs
+    from pipeline.sim.topology import build_topology
+    two_parts = np.zeros((6, 6, 5), int)
+    two_parts[:2, :2, :2] = 1
+    two_parts[4:, 4:, 3:] = 2                                  # not connected to the first part
+    line = np.zeros((6, 6, 5), int)
+    line[:, 0, 0] = 1                                          # ends 5 links apart: no pair
+    topo = build_topology(blobs(6, seed=11) + [make_design(two_parts, id="two"), make_design(line, id="line")])
+    for hops in (5, 2):
+        monkeypatch.setattr(collisions, "EXCLUDE_HOPS", hops)
+        ref = collisions.candidate_pairs(topo)
+        got = candidate_pairs(topo, hops)
+        assert len(ref[0]) > 0
+        for a, b in zip(ref, got):
+            np.testing.assert_array_equal(a, b)
+
+
 def test_balanced_groups_cover_every_design_once():
     from pipeline.sim.numba_engine import balanced_groups
     sizes = np.array([300, 20, 250, 250, 10, 90, 5])

@@ -23,7 +23,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from pipeline.sim import numba_kernels as K
-from pipeline.sim.collisions import LIST_RADIUS, REBUILD_MOVE, candidate_pairs
+from pipeline.sim.collisions import EXCLUDE_HOPS, LIST_RADIUS, REBUILD_MOVE
 from pipeline.sim.engine import CHECK_EVERY, Constants, PoissonEffects
 from pipeline.sim.environment import Environment
 from pipeline.sim.topology import Topology
@@ -54,6 +54,27 @@ def pack_params(c: Constants, env: Environment, dt: float) -> np.ndarray:
     prm[K.P_FREQ], prm[K.P_AMP], prm[K.P_DRAGC] = env.freq, env.edge_amplitude, env.drag.coefficient
     prm[K.P_LISTR2], prm[K.P_MOVER2] = (LIST_RADIUS * c.L) ** 2, (REBUILD_MOVE * c.L) ** 2
     return prm
+
+
+def candidate_pairs(topo: Topology, hops: int = EXCLUDE_HOPS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """collisions.candidate_pairs (the same pairs in the same order), by a
+    compiled breadth-first search per surface voxel instead of sparse matrix
+    products: a paper-scale batch's pairs in tens of milliseconds instead of
+    ~0.35 s."""
+    N = topo.n_voxels
+    ends = np.concatenate([topo.neg, topo.pos]).astype(np.int64)
+    other = np.concatenate([topo.pos, topo.neg]).astype(np.int64)
+    order = np.argsort(ends, kind="stable")
+    adj_idx = np.ascontiguousarray(other[order])
+    adj_ptr = np.zeros(N + 1, np.int64)
+    np.cumsum(np.bincount(ends, minlength=N), out=adj_ptr[1:])
+    offsets = np.asarray(topo.offsets, np.int64)
+    surface = np.ascontiguousarray(topo.n_links_of < 6)
+    z = np.zeros(0, np.int64)
+    n = K._candidate_count_or_fill(offsets, adj_ptr, adj_idx, surface, hops, z, z, z, False)
+    ci, cj, cd = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
+    K._candidate_count_or_fill(offsets, adj_ptr, adj_idx, surface, hops, ci, cj, cd, True)
+    return ci, cj, cd
 
 
 def balanced_groups(sizes: np.ndarray, n: int) -> list[np.ndarray]:
@@ -216,4 +237,4 @@ def warm_up() -> float:
     return time.perf_counter() - t0
 
 
-__all__ = ["NumbaState", "balanced_groups", "pack_params", "warm_up"]
+__all__ = ["NumbaState", "balanced_groups", "candidate_pairs", "pack_params", "warm_up"]

@@ -699,3 +699,47 @@ def advance(designs, k0, k1, flg, prm, sample_at, voff, loff,
             if k % check_every == check_every - 1 or k == total - 1:
                 _check_and_freeze(b, v0, v1, lo, hi, dt, floor, x, p, q, h, pos0, strain, Zp, t1p,
                                   large, hold, unstable, reason, prm)
+
+
+@njit(cache=True)
+def _candidate_count_or_fill(offsets, adj_ptr, adj_idx, surface, hops, ci, cj, cd, fill):
+    """collisions.candidate_pairs' pairs by a breadth-first search of at most
+    ``hops`` links from each surface voxel: per design, surface voxels i < j
+    that the search from i does not reach, in the same (i, j) order. Counts
+    them, or with ``fill`` also writes them."""
+    N = offsets[-1]
+    dist = np.full(N, -1, np.int64)
+    queue = np.empty(N, np.int64)
+    n = 0
+    for b in range(offsets.shape[0] - 1):
+        lo, hi = offsets[b], offsets[b + 1]
+        if hi - lo < 2:
+            continue
+        for i in range(lo, hi):
+            if not surface[i]:
+                continue
+            # search from i, at most `hops` links
+            dist[i] = 0
+            queue[0] = i
+            head, tail = 0, 1
+            while head < tail:
+                u = queue[head]
+                head += 1
+                if dist[u] == hops:
+                    continue
+                for e in range(adj_ptr[u], adj_ptr[u + 1]):
+                    v = adj_idx[e]
+                    if dist[v] < 0:
+                        dist[v] = dist[u] + 1
+                        queue[tail] = v
+                        tail += 1
+            for j in range(i + 1, hi):
+                if surface[j] and dist[j] < 0:
+                    if fill:
+                        ci[n] = i
+                        cj[n] = j
+                        cd[n] = b
+                    n += 1
+            for t in range(tail):
+                dist[queue[t]] = -1
+    return n
