@@ -5,9 +5,7 @@ layout as :class:`pipeline.sim.engine.BatchState` (``x``, ``p``, ``q``,
 ``h``, ``s``, ``static`` as (3|4, N) / (N,) float arrays, ``c``, ``topo``),
 so observers and the driver read and write either the same way. Links are
 re-ordered so that each design's links are contiguous; link state
-(``Zp`` (8, links), ``t1p`` (2, links), ``large``, ``strain``) and the link
-loads (12, links + 1) are one contiguous row per field, the order the
-link pass writes them.
+(``Zp``, ``t1p``, ``large``, ``strain``) is per link, row-major.
 
 Designs are independent, so :meth:`NumbaState.advance` splits them into
 ``threads`` groups of about equal voxel count and steps each group in its
@@ -138,10 +136,10 @@ class NumbaState:
         self.slot[self.lneg, self.laxis] = np.arange(Lk)
         self.slot[self.lpos, 3 + self.laxis] = np.arange(Lk)
         self.large = np.zeros(Lk, np.bool_)
-        self.t1p = np.zeros((2, Lk))
-        self.Zp = np.zeros((8, Lk))
+        self.t1p = np.zeros((Lk, 2))
+        self.Zp = np.zeros((Lk, 8))
         self.strain = np.zeros(Lk + 1)                # [Lk] stays 0 (missing links)
-        self.loads = np.zeros((12, Lk + 1))
+        self.loads = np.zeros((Lk + 1, 12))
         # per design
         self.first = np.ones(B, np.bool_)
         self.Dprev = np.zeros(B)

@@ -245,8 +245,8 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
         if first or switched:     # no damping on a first or mode-switch step
             p0, p1, p2, p3, p4, p5, p6, p7 = z0, z1, z2, z3, z4, z5, z6, z7
         else:
-            p0, p1, p2, p3 = Zp[0, j], Zp[1, j], Zp[2, j], Zp[3, j]
-            p4, p5, p6, p7 = Zp[4, j], Zp[5, j], Zp[6, j], Zp[7, j]
+            p0, p1, p2, p3 = Zp[j, 0], Zp[j, 1], Zp[j, 2], Zp[j, 3]
+            p4, p5, p6, p7 = Zp[j, 4], Zp[j, 5], Zp[j, 6], Zp[j, 7]
             if rescale:
                 p0 *= scale
                 p1 *= scale
@@ -256,8 +256,8 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
                 p5 *= scale
                 p6 *= scale
                 p7 *= scale
-        Zp[0, j], Zp[1, j], Zp[2, j], Zp[3, j] = z0, z1, z2, z3
-        Zp[4, j], Zp[5, j], Zp[6, j], Zp[7, j] = z4, z5, z6, z7
+        Zp[j, 0], Zp[j, 1], Zp[j, 2], Zp[j, 3] = z0, z1, z2, z3
+        Zp[j, 4], Zp[j, 5], Zp[j, 6], Zp[j, 7] = z4, z5, z6, z7
         if poisson:
             f1x = _poisson_axial(ev, a, b, ax, s_now, L, nu, prm[P_EHAT])
         else:
@@ -279,8 +279,8 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
             my1, mz1 = (2.0 * b3) * gy, (2.0 * b3) * gz
             my2, mz2 = b3 * gy, b3 * gz
             if not first:
-                ey = gy - t1p[0, j]
-                ez = gz - t1p[1, j]
+                ey = gy - t1p[j, 0]
+                ez = gz - t1p[j, 1]
                 if switched:
                     ey = ey * 0.0
                     ez = ez * 0.0
@@ -296,15 +296,15 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
             m1z -= mz1
             m2y -= my2
             m2z -= mz2
-            t1p[0, j] = gy          # 0 unless large now
-            t1p[1, j] = gz
+            t1p[j, 0] = gy          # 0 unless large now
+            t1p[j, 1] = gz
         # back to each voxel's body frame: -F2 = R2^T F1, M2 = R2^T (-M1x, M2y, M2z)
         R2 = _rotation_matrix(aw, axq, ayq, azq)
         r0, r1, r2, r3, r4, r5, r6, r7, r8 = R2
-        loads[3, j], loads[4, j], loads[5, j] = _mat_t_vec(R2, f1x, f1y, f1z)
-        loads[9, j] = r3 * m2y + r6 * m2z - r0 * m1x
-        loads[10, j] = r4 * m2y + r7 * m2z - r1 * m1x
-        loads[11, j] = r5 * m2y + r8 * m2z - r2 * m1x
+        loads[j, 3], loads[j, 4], loads[j, 5] = _mat_t_vec(R2, f1x, f1y, f1z)
+        loads[j, 9] = r3 * m2y + r6 * m2z - r0 * m1x
+        loads[j, 10] = r4 * m2y + r7 * m2z - r1 * m1x
+        loads[j, 11] = r5 * m2y + r8 * m2z - r2 * m1x
         if lm:
             # F1, M1 of a large link by qa^-1 (rotation_matrix_x0 transposed)
             ww, yy, zz = qaw * qaw, qay * qay, qaz * qaz
@@ -316,12 +316,12 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
             Ra = (r0, r1, r2, r3, r4, r5, r6, r7, r8)
             f1x, f1y, f1z = _mat_t_vec(Ra, f1x, f1y, f1z)
             m1x, m1y, m1z = _mat_t_vec(Ra, m1x, m1y, m1z)
-        loads[0, j] = f1x
-        loads[1, j] = f1y
-        loads[2, j] = f1z
-        loads[6, j] = m1x
-        loads[7, j] = m1y
-        loads[8, j] = m1z
+        loads[j, 0] = f1x
+        loads[j, 1] = f1y
+        loads[j, 2] = f1z
+        loads[j, 6] = m1x
+        loads[j, 7] = m1y
+        loads[j, 8] = m1z
 
 
 @njit(**_JIT)
@@ -369,12 +369,12 @@ def _voxel_strains(v0, v1, slot, strain_prev, count, tension, all_tension, nu, e
 def _sum_loads(slot, i, loads):
     jx, jy, jz = slot[i, 0], slot[i, 1], slot[i, 2]
     kx, ky, kz = slot[i, 3], slot[i, 4], slot[i, 5]
-    fx = 0.0 + loads[0, jx] - loads[1, jy] - loads[2, jz] - loads[3, kx] + loads[4, ky] + loads[5, kz]
-    fy = 0.0 + loads[0, jy] + loads[1, jx] + loads[1, jz] - loads[3, ky] - loads[4, kx] - loads[4, kz]
-    fz = 0.0 + loads[0, jz] + loads[2, jx] + loads[2, jy] - loads[3, kz] - loads[5, kx] - loads[5, ky]
-    mx = 0.0 + loads[6, jx] - loads[7, jy] - loads[8, jz] + loads[9, kx] - loads[10, ky] - loads[11, kz]
-    my = 0.0 + loads[6, jy] + loads[7, jx] + loads[7, jz] + loads[9, ky] + loads[10, kx] + loads[10, kz]
-    mz = 0.0 + loads[6, jz] + loads[8, jx] + loads[8, jy] + loads[9, kz] + loads[11, kx] + loads[11, ky]
+    fx = 0.0 + loads[jx, 0] - loads[jy, 1] - loads[jz, 2] - loads[kx, 3] + loads[ky, 4] + loads[kz, 5]
+    fy = 0.0 + loads[jy, 0] + loads[jx, 1] + loads[jz, 1] - loads[ky, 3] - loads[kx, 4] - loads[kz, 4]
+    fz = 0.0 + loads[jz, 0] + loads[jx, 2] + loads[jy, 2] - loads[kz, 3] - loads[kx, 5] - loads[ky, 5]
+    mx = 0.0 + loads[jx, 6] - loads[jy, 7] - loads[jz, 8] + loads[kx, 9] - loads[ky, 10] - loads[kz, 11]
+    my = 0.0 + loads[jy, 6] + loads[jx, 7] + loads[jz, 7] + loads[ky, 9] + loads[kx, 10] + loads[kz, 10]
+    mz = 0.0 + loads[jz, 6] + loads[jx, 8] + loads[jy, 8] + loads[kz, 9] + loads[kx, 11] + loads[ky, 11]
     return fx, fy, fz, mx, my, mz
 
 
@@ -636,9 +636,9 @@ def _check_and_freeze(b, v0, v1, lo, hi, dt, floor, x, p, q, h, pos0, strain, Zp
         _reset_voxel(i, x, p, h, q, pos0)
     for j in range(lo, hi):
         for r in range(8):
-            Zp[r, j] = 0.0
-        t1p[0, j] = 0.0
-        t1p[1, j] = 0.0
+            Zp[j, r] = 0.0
+        t1p[j, 0] = 0.0
+        t1p[j, 1] = 0.0
         large[j] = False
 
 
