@@ -9,7 +9,7 @@ from __future__ import annotations
 from functools import lru_cache
 from typing import Any
 
-from pipeline.settings import ENVIRONMENT, Option
+from pipeline.settings import ENVIRONMENT, SIMULATOR, Option
 
 
 @lru_cache(maxsize=None)
@@ -23,7 +23,8 @@ def section_options() -> dict[str, dict[str, Option]]:
     from pipeline.viewer.prepare import OPTIONS as VIEWER
     from pipeline.transfer.config import OPTIONS as TRANSFER
 
-    return {"": dict(ENVIRONMENT), "generator": GENERATOR, "robustness": ROBUSTNESS_OPTIONS,
+    return {"": dict(ENVIRONMENT), "simulator": {k.split(".", 1)[1]: o for k, o in SIMULATOR.items()},
+            "generator": GENERATOR, "robustness": ROBUSTNESS_OPTIONS,
             "build_filter": BUILD_FILTER, "protocol": PROTOCOL, "transfer": TRANSFER, "upscale": UPSCALE,
             "viewer": VIEWER}
 

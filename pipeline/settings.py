@@ -208,6 +208,30 @@ class SharedSettings:
 ENVIRONMENT = {"environment": Option(text(), field_default(SharedSettings, "environment"), "--env")}
 
 
+@dataclass(frozen=True)
+class SimulatorSection:
+    """The ``simulator:`` section (docs/simulator.md): the backend every
+    simulating stage uses, and its threads. A job's threads are what the
+    workflow allocated it (the rule's ``threads:``, passed as ``--threads``),
+    so the flag wins over the document there."""
+
+    backend: str = "auto"        # auto (numba when it imports, else numpy) | numba | numpy
+    threads: int | None = None   # None: the CPUs the process may use (the workflow: its --cores)
+
+
+def _backend(v: Any) -> str:
+    from pipeline.sim.backend import BACKENDS   # the simulator's own list of backends
+
+    if v not in BACKENDS:
+        raise _Problem(f"must be one of {list(BACKENDS)}, got {v!r}")
+    return v
+
+
+#: ``simulator.*``: read by every command that simulates (flags ``--backend``, ``--threads``)
+SIMULATOR = {f"simulator.{k}": o for k, o in options_from(SimulatorSection, {
+    "backend": (_backend, "--backend"), "threads": (integer(1, optional=True), "--threads")}).items()}
+
+
 #: who reads a constraint key (for "not applied: ..." reports)
 def key_owner(key: str) -> str | None:
     if key == "environment" or key.startswith("generator."):
@@ -457,6 +481,16 @@ def add_arguments(parser, what: str) -> None:
                         help=f"settings document as JSON with the {what} (the workflow passes one; above "
                              "--config, below --constraints and flags; docs/settings.md). --config-json: "
                              "its former name")
+
+
+def simulator_of(args) -> tuple[str, int | None]:
+    """(backend, threads) of a simulating command: defaults < --config <
+    --settings < --backend/--threads."""
+    v = Settings.layered("", {}, shared=SIMULATOR, config=getattr(args, "config", None),
+                         settings=getattr(args, "settings", None),
+                         flags={"simulator.backend": getattr(args, "backend", None),
+                                "simulator.threads": getattr(args, "threads", None)}).values
+    return v["simulator.backend"], v["simulator.threads"]
 
 
 def environment_of(args) -> str:

@@ -121,8 +121,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         if args.command in SIMULATING:
+            from pipeline.settings import simulator_of
             from pipeline.sim.backend import configure
-            configure(args.backend, args.threads)
+            configure(*simulator_of(args))   # defaults < --config < --settings < --backend/--threads
         return int(args.func(args) or 0)
     except (ValueError, OSError) as exc:
         # DesignError / EnvironmentError_ / config errors name the file and field

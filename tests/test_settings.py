@@ -15,7 +15,7 @@ from pipeline.settings import ENVIRONMENT, Settings, SettingError, integer, numb
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = yaml.safe_load((ROOT / "workflow" / "schemas" / "config.schema.yaml").read_text())
 #: keys only the workflow reads (Snakefile, common.smk): the schema holds their one default
-WORKFLOW_ONLY = {"workspace", "cycles", "simulator"}
+WORKFLOW_ONLY = {"workspace", "cycles"}
 
 
 def _schema_defaults():
@@ -58,7 +58,8 @@ def test_config_files_leave_defaults_out_unless_meant_to_be_edited():
     from config/config.yaml's effective value."""
     meant = {("protocol", "constants"), ("transfer", "lab_dir"), ("transfer", "designs"),
              ("transfer", "from_build_filter"), ("", "environment"),
-             ("generator", "build_constraints")}   # the quick profile's point: build-aware evolution
+             ("generator", "build_constraints"),
+             ("simulator", "backend")}                    # a user picks the backend here   # the quick profile's point: build-aware evolution
     opts = section_options()
     base = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
 
@@ -156,3 +157,21 @@ def test_transfer_reads_a_given_config_file_or_none(tmp_path, capsys):
     rc = main(["transfer", str(ROOT / "lab_data" / "cycle1"), "--designs", str(ROOT / "examples" / "designs"),
                "--out", str(tmp_path / "t"), "--config", str(missing)])
     assert rc == 1 and str(missing) in capsys.readouterr().err
+
+
+def test_the_simulator_backend_reaches_a_stage_in_the_settings_document(capsys):
+    """simulator.backend comes in the one document like every setting; the
+    --backend flag (a person typing) wins over it; a bad value names the key."""
+    from stages.cli import main
+
+    design = str(ROOT / "examples" / "designs" / "bar422-wave.design.json")
+    doc = json.dumps({"environment": "water", "simulator": {"backend": "numpy"}})
+    args = ["simulate", design, "--seconds", "0.01", "--settle", "0"]
+    assert main(args + ["--settings", doc]) == 0
+    assert json.loads(capsys.readouterr().out.splitlines()[-1])["backend"] == "numpy"
+    assert main(args + ["--settings", doc, "--backend", "numba"]) == 0
+    assert json.loads(capsys.readouterr().out.splitlines()[-1])["backend"] == "numba"
+    bad = json.dumps({"simulator": {"backend": "gpu"}})
+    assert main(args + ["--settings", bad]) == 1
+    err = capsys.readouterr().err
+    assert "simulator.backend" in err and "gpu" in err

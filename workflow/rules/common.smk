@@ -80,9 +80,10 @@ SIM_THREADS = _simulator_threads()
 
 
 def simulator_args(wildcards, threads):
-    """' --backend B --threads N' for a simulating job (N = its threads)."""
-    backend = (config.get("simulator") or {}).get("backend", "auto")
-    return f" --backend {backend} --threads {threads}"
+    """' --threads N' for a simulating job: N = the threads the workflow
+    allocated it (its rule's `threads:`); the backend reaches the stage in
+    the settings document (stage_settings), as every setting does."""
+    return f" --threads {threads}"
 
 # rule modules in loop order (thesis Fig. 7.1)
 STAGE_RULE_FILES = [
@@ -123,13 +124,15 @@ def constraints_arg(wildcards, input):
 
 def stage_settings(*sections):
     """THE way settings reach a stage (docs/settings.md): one JSON document
-    for its `--settings` -- the shared top-level `environment` plus the
+    for its `--settings` -- the shared top-level `environment` and
+    `simulator.backend` plus the
     config sections the stage reads, as the effective config has them
     (profiles and --config included). The stage layers it (pipeline/
     settings.py): defaults < --config < this document < the previous
     cycle's constraints < flags. A params value, so a changed setting
     reruns exactly the stages that read it."""
-    doc = {"environment": setting("", "environment")}
+    doc = {"environment": setting("", "environment"),
+           "simulator": {"backend": setting("simulator", "backend")}}
     for section in sections:
         doc[section] = dict(config.get(section) or {})
     return json.dumps(doc, sort_keys=True)
