@@ -1,0 +1,43 @@
+"""docs/settings-reference.md is generated from workflow/schemas/*.yaml
+(pipeline.settings_reference); this keeps the committed page in sync."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+
+from pipeline import settings_reference as ref
+
+PAGE = Path(__file__).resolve().parents[1] / "docs" / "settings-reference.md"
+
+
+def test_committed_page_matches_the_schemas():
+    assert PAGE.read_text() == ref.render(), (
+        f"docs/settings-reference.md is out of date with workflow/schemas/; "
+        f"regenerate it from the repository root with:\n    {ref.COMMAND}")
+
+
+def test_every_schema_key_is_listed_with_its_default():
+    page = ref.render()
+    schema = yaml.safe_load((ref.SCHEMA_DIR / "config.schema.yaml").read_text())
+    for section, node in schema["properties"].items():
+        for key, sub in node.get("properties", {}).items():
+            row = next(line for line in page.splitlines() if line.startswith(f"| `{section}.{key}` |"))
+            if "default" in sub:
+                assert f"`{ref._literal(sub['default'])}`" in row
+
+
+def test_a_tiny_schema_renders_type_default_range_and_description(tmp_path):
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump({
+        "definitions": {"angle": {"description": "radians", "type": "number"}},
+        "properties": {
+            "n": {"type": "integer", "minimum": 1, "exclusiveMaximum": 9, "default": 2,
+                  "description": "how many | a pipe"},
+            "grp": {"type": "object", "description": "a group", "properties": {
+                "mode": {"enum": ["a", "b"], "default": "a"},
+                "phi": {"$ref": "#/definitions/angle", "default": "0.4pi"}}}}}))
+    page = ref.render(tmp_path)
+    assert "| `n` | integer | `2` | >= 1, < 9 | how many \\| a pipe |" in page
+    assert "| `grp.mode` | one of `a`, `b` | `a` |  |  |" in page
+    assert "| `grp.phi` | angle (radians) | `0.4pi` |  |  |" in page
