@@ -489,7 +489,8 @@ def transfer_gather_inputs(wildcards):
         "lab": transfer_all_lab_files(wildcards),
         "designs": transfer_design_paths(wildcards),
         # the cycle's build filter verdicts: evidence for the next cycle's generator constraints
-        # (rule F1); a transfer stage run on its own (from_build_filter: false) goes without
+        # (feedback rule F1); a transfer stage run on its own, with from_build_filter
+        # false, goes without
         "build_filter": [f"{WS}/cycle{c}/build_filter/build_filter.csv"] if TRANSFER_FROM_BUILD_FILTER else [],
     }
 
