@@ -347,13 +347,10 @@ def test_cycle2_with_shipped_lab_data_differs_and_logs_each_constraint(tmp_path,
     assert judge(d2).b3.passed                       # cycle 2 evolved under B3
 
 
-def test_workflow_warm_start_feeds_cycle1_champions_to_cycle2_runs(tmp_path):
+def test_workflow_warm_start_feeds_cycle1_champions_to_cycle2_runs(tmp_path, snakemake):
     """generator.warm_start: cycle 2's runs take cycle 1's champions folder
     as an input and pass it as --warm-start; cycle 1's runs take nothing;
     every run gets the build filter's thresholds."""
-    import subprocess
-    import sys
-
     import yaml
 
     champs = tmp_path / "results/cycle1/champions/designs"       # cycle 1 as it ended
@@ -365,10 +362,8 @@ def test_workflow_warm_start_feeds_cycle1_champions_to_cycle2_runs(tmp_path):
     shells = []
     for cycle in (1, 2):          # one dry run per cycle: cycle 1's runs would renew the champions
         targets = [f"results/cycle{cycle}/generator/run{r}/champion.design.json" for r in (1, 2)]
-        cmd = [sys.executable, "-m", "snakemake", *targets, "--snakefile", str(ROOT / "Snakefile"),
-               "--directory", str(tmp_path), "--configfile", str(ROOT / "config/config.yaml"), "--cores", "1",
-               "-n", "-p", "--config", "cycles=2", "generator={runs: 2, warm_start: true}"]
-        p = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=170)
+        p = snakemake("-n", "-p", "--config", "cycles=2", "generator={runs: 2, warm_start: true}",
+                      targets=targets, timeout=170)
         out = p.stdout + p.stderr
         assert p.returncode == 0, out[-3000:]
         shells += [l for l in out.splitlines() if "xenoloop evolve " in l]

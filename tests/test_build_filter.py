@@ -426,26 +426,21 @@ def _workflow_dir(tmp_path):
     return tmp_path
 
 
-def _snakemake(tmp_path, *extra):
-    import subprocess
-    import sys
-    # the running interpreter's snakemake: no `snakemake` needed on PATH
-    cmd = [sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"), "--directory", str(tmp_path),
-           "--configfile", str(ROOT / "config" / "config.yaml"), "--cores", "1", *extra,
-           "--", "results/cycle1/build_filter/build_filter.csv"]
-    return subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=300)
+BUILD_FILTER_CSV = "results/cycle1/build_filter/build_filter.csv"
 
 
-def test_workflow_dry_run_chains_robustness_into_build_filter(tmp_path):
-    r = _snakemake(_workflow_dir(tmp_path), "-n")
+def test_workflow_dry_run_chains_robustness_into_build_filter(tmp_path, snakemake):
+    _workflow_dir(tmp_path)
+    r = snakemake("-n", targets=[BUILD_FILTER_CSV], timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "rule robustness_filter:" in r.stdout and "checkpoint build_filter:" in r.stdout
 
 
 @pytest.mark.slow
-def test_workflow_runs_both_filters(tmp_path):
+def test_workflow_runs_both_filters(tmp_path, snakemake):
     wd = _workflow_dir(tmp_path)
-    r = _snakemake(wd, "--config", 'robustness={"copies": 2, "seconds": 0.2, "settle": 0.1}')
+    r = snakemake("--config", 'robustness={"copies": 2, "seconds": 0.2, "settle": 0.1}',
+                  targets=[BUILD_FILTER_CSV], timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     rows = read_csv(wd / "results/cycle1/build_filter/build_filter.csv")
     assert {r["id"]: r["selected"] for r in rows} == {"c1-r001": "yes", "c1-r002": "no"}

@@ -5,7 +5,6 @@ scoring, and a new video re-tracks and rescores only its organism."""
 from __future__ import annotations
 
 import subprocess
-import sys
 from pathlib import Path
 
 import cv2
@@ -38,13 +37,8 @@ def _organism(lab: Path, name: str, videos: list[str]) -> None:
     (d / "metadata.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
 
 
-def _snakemake(tmp: Path, *args: str) -> subprocess.CompletedProcess:
-    cfg = f"transfer={{from_build_filter: false, designs: [{ROOT / 'examples/designs'}]}}"
-    targets = [f"results/cycle1/transfer/organisms/{o}/structure.json" for o in ("org01", "org02")]
-    cmd = [sys.executable, "-m", "snakemake", *targets, "--snakefile", str(ROOT / "Snakefile"),
-           "--directory", str(tmp), "--configfile", str(ROOT / "config/config.yaml"), "--cores", "1",
-           "--config", cfg, *args]
-    return subprocess.run(cmd, capture_output=True, text=True, cwd=tmp)
+TRACK_CONFIG = f"transfer={{from_build_filter: false, designs: [{ROOT / 'examples/designs'}]}}"
+STRUCTURE_TARGETS = [f"results/cycle1/transfer/organisms/{o}/structure.json" for o in ("org01", "org02")]
 
 
 def _jobs(dry: subprocess.CompletedProcess) -> list[tuple[str, str]]:
@@ -58,13 +52,13 @@ def _jobs(dry: subprocess.CompletedProcess) -> list[tuple[str, str]]:
     return out
 
 
-def test_new_video_retracks_and_rescores_only_its_organism(tmp_path):
+def test_new_video_retracks_and_rescores_only_its_organism(tmp_path, snakemake):
     """Also: an unreadable video is recorded in its track file, not fatal."""
     lab = tmp_path / "lab_data"
     _organism(lab, "org01", ["up_1.avi", "bad.mp4"])
     (lab / "cycle1/org01/videos/bad.mp4").write_bytes(b"not a video at all" * 100)
     _organism(lab, "org02", ["up_1.mp4"])
-    p = _snakemake(tmp_path)
+    p = snakemake("--config", TRACK_CONFIG, targets=STRUCTURE_TARGETS)
     assert p.returncode == 0, p.stderr[-3000:]
     for o, v in (("org01", "up_1"), ("org02", "up_1")):
         track = lab / "cycle1" / o / "tracks" / f"{v}.tracked.csv"
@@ -72,10 +66,10 @@ def test_new_video_retracks_and_rescores_only_its_organism(tmp_path):
         assert sum(1 for line in track.read_text().splitlines() if line[:1].isdigit()) == 20
     text = (lab / "cycle1/org01/tracks/bad.tracked.csv").read_text()
     assert "ERROR" in text and "not a readable video" in text
-    assert _jobs(_snakemake(tmp_path, "-n")) == []
+    assert _jobs(snakemake("-n", "--config", TRACK_CONFIG, targets=STRUCTURE_TARGETS)) == []
     # the lab adds a second video to org02
     _organism(lab, "org02", ["up_1.mp4", "up_2.mp4"])
-    jobs = _jobs(_snakemake(tmp_path, "-n"))
+    jobs = _jobs(snakemake("-n", "--config", TRACK_CONFIG, targets=STRUCTURE_TARGETS))
     rules = sorted(r for r, _ in jobs)
     assert rules == ["track_video", "transfer_structure"], jobs
     assert all("organism=org02" in w for _, w in jobs)

@@ -15,20 +15,11 @@ TINY = ("generator={runs: 3, generations: 6, population: 4, seconds: 1.0, settle
         "checkpoint_every: 1}")
 
 
-def _snakemake(tmp_path, *args, target=None, **kw):
-    # targets go before --config, which takes every following word
-    cmd = [sys.executable, "-m", "snakemake", *([target] if target else []),
-           "--snakefile", str(ROOT / "Snakefile"),
-           "--directory", str(tmp_path), "--configfile", str(ROOT / "config/config.yaml"),
-           "--cores", "1", *args]
-    return subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, **kw)
-
-
-def test_config_typo_fails_at_start_naming_the_key(tmp_path):
-    p = _snakemake(tmp_path, "-n", "--config", "generator={generatoins: 3}")
+def test_config_typo_fails_at_start_naming_the_key(snakemake):
+    p = snakemake("-n", "--config", "generator={generatoins: 3}")
     assert p.returncode != 0
     assert "generatoins" in (p.stdout + p.stderr)
-    p = _snakemake(tmp_path, "-n", "--config", "robustness={copies: 0}")
+    p = snakemake("-n", "--config", "robustness={copies: 0}")
     assert p.returncode != 0 and "copies" in (p.stdout + p.stderr)
 
 
@@ -42,7 +33,7 @@ def _wait_for(condition, proc, what: str, guard_s: float = 600.0) -> None:
         time.sleep(0.05)
 
 
-def test_kill_and_rerun_resumes_without_redoing_finished_runs(tmp_path):
+def test_kill_and_rerun_resumes_without_redoing_finished_runs(tmp_path, snakemake):
     """Ctrl-C mid-cycle, then the same command again (README): finished runs
     are kept, the rest are done. The interruption is placed by events, not by
     time: the test freezes snakemake and its jobs (SIGSTOP) the moment
@@ -72,21 +63,21 @@ def test_kill_and_rerun_resumes_without_redoing_finished_runs(tmp_path):
             except subprocess.TimeoutExpired:         # a hard kill leaves snakemake's lock:
                 os.killpg(proc.pid, signal.SIGKILL)   # `--unlock` clears it (README)
                 proc.wait()
-                assert _snakemake(tmp_path, "--unlock").returncode == 0
+                assert snakemake("--unlock").returncode == 0
         finally:
             if proc.poll() is None:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
     assert finished, (tmp_path / "first_attempt.log").read_text()[-2000:]
     assert len(finished) < 3 and not (tmp_path / target).exists(), finished
-    p = _snakemake(tmp_path, "--config", TINY, target=target)
+    p = snakemake("--config", TINY, targets=[target])
     assert p.returncode == 0, p.stderr[-2000:]
     for run, mtime in finished.items():               # finished runs not redone
         assert (tmp_path / f"results/cycle1/generator/{run}/champion.design.json").stat().st_mtime_ns == mtime
     assert (tmp_path / target).exists()
     runs = sorted(p.parent.name for p in tmp_path.glob(champions))
     assert runs == ["run1", "run2", "run3"]
-    p = _snakemake(tmp_path, "-n", "--config", TINY, target=target)
+    p = snakemake("-n", "--config", TINY, targets=[target])
     assert p.returncode == 0 and "Nothing to be done" in (p.stdout + p.stderr)
 
 
@@ -111,7 +102,7 @@ def _jobs(dry_run_stdout):
     return jobs
 
 
-def test_cycle2_build_filter_and_protocol_read_cycle1_constraints(tmp_path):
+def test_cycle2_build_filter_and_protocol_read_cycle1_constraints(tmp_path, snakemake):
     """Cycle N > 1's build filter and protocol jobs take cycle N-1's
     transfer/constraints.yaml as an input and pass it on (as the generator's
     runs do); the config sections go in as --config-json, below it."""
@@ -136,10 +127,8 @@ def test_cycle2_build_filter_and_protocol_read_cycle1_constraints(tmp_path):
         {"id": "precise-build-method", "key": "protocol.build_method", "value": "dissociated"}]}))
     targets = ["results/cycle1/build_filter/build_filter.csv", "results/cycle2/build_filter/build_filter.csv",
                "results/cycle2/protocols/c2-r001/protocol.pdf"]
-    cmd = [sys.executable, "-m", "snakemake", *targets, "--snakefile", str(ROOT / "Snakefile"),
-           "--directory", str(tmp_path), "--configfile", str(ROOT / "config/config.yaml"), "--cores", "1",
-           "-n", "-p", "--config", "protocol={build_method: stacked}"]    # --config last: it takes every word
-    p = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=170)
+    # --config last: it takes every word
+    p = snakemake("-n", "-p", "--config", "protocol={build_method: stacked}", targets=targets, timeout=170)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     jobs = _jobs(p.stdout)
     want = "results/cycle1/transfer/constraints.yaml"

@@ -3,8 +3,6 @@ naming the key and the closest known key; environments that can load."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -61,19 +59,13 @@ def test_environment_files_are_loaded_and_overrides_checked(config, tmp_path):
     assert msg.startswith("key 'generator.environment'") and "'land'" in msg
 
 
-def _snakemake(tmp_path, *config):
-    cmd = [sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"), "--directory", str(tmp_path),
-           "--configfile", str(ROOT / "config/config.yaml"), "--cores", "1", "-n", "--config", *config]
-    return subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
-
-
-def test_snakemake_stops_at_start_up_with_a_short_message(tmp_path):
-    p = _snakemake(tmp_path, "cylces=2")
+def test_snakemake_stops_at_start_up_with_a_short_message(tmp_path, snakemake):
+    p = snakemake("-n", "--config", "cylces=2")
     out = p.stdout + p.stderr
     assert p.returncode == 1
     assert "key 'cylces': unknown; closest known key: 'cycles'" in out
     assert len(out.splitlines()) < 10 and "properties" not in out      # no schema dump
-    p = _snakemake(tmp_path, "environment=watr")
+    p = snakemake("-n", "--config", "environment=watr")
     out = p.stdout + p.stderr
     assert p.returncode == 1 and "'watr' is neither a preset" in out and "did you mean 'water'" in out
     assert "Job stats" not in out and not (tmp_path / "results").exists()
