@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 
 from pipeline.design import load_design
-from pipeline.sim import load_environment
 from pipeline.sim.api import simulate
 
 BENCH = Path(__file__).resolve().parents[1] / "bench"
@@ -23,17 +22,6 @@ import naive_sim  # noqa: E402
 
 DATA = Path(__file__).parent / "data" / "voxelyze"
 RTOL = 1e-6
-
-
-def _water(steps=300):
-    return load_environment("water").with_(settle_time=0.0, eval_time=steps * 0.0032,
-                                           collisions=False)
-
-
-def _land(settle=50, steps=250, **kw):
-    env = load_environment("land").with_(collisions=False, **kw)
-    dt = env.time_step
-    return env.with_(settle_time=settle * dt, eval_time=steps * dt)
 
 
 def _agree(design, env):
@@ -51,22 +39,22 @@ def bench_designs():
 
 
 @pytest.mark.parametrize("i", [0, 1])
-def test_water_bench_designs(bench_designs, i):
+def test_water_bench_designs(bench_designs, short_env, i):
     # the benchmark's own seeded 8x8x7 blobs, water preset (drag, floor), no settling
-    _agree(bench_designs[i], _water())
+    _agree(bench_designs[i], short_env("water", 300, collisions=False))
 
 
 @pytest.mark.parametrize("name", ["bar422_wave", "rand443_land"])
-def test_land_preset(name):
+def test_land_preset(short_env, name):
     # land preset with a short settle: actuation switches on after settling
     # and the displacement is measured from there
-    _agree(load_design(DATA / f"{name}.design.json"), _land())
+    _agree(load_design(DATA / f"{name}.design.json"), short_env("land", 250, settle_steps=50, collisions=False))
 
 
-def test_large_angle_links(monkeypatch):
+def test_large_angle_links(monkeypatch, short_env):
     # a soft body collapsing under land gravity: many links in large-angle
     # mode and mode switches, which the preset runs above barely reach
-    env = _land(settle=0, steps=400, E=1e5, dt=None)
+    env = short_env("land", 400, collisions=False, E=1e5, dt=None)
     seen = {"large": 0}
     orig = naive_sim.NaiveState.link_loads
 

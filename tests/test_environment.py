@@ -4,16 +4,11 @@ an explicit dt above the stable step is refused unless overridden."""
 from __future__ import annotations
 
 import logging
-from pathlib import Path
 
 import pytest
 
-from pipeline.design import load_design
 from pipeline.sim import load_environment
 from pipeline.sim.environment import EnvironmentError_
-
-ROOT = Path(__file__).resolve().parents[1]
-
 
 @pytest.mark.parametrize("preset", ["land", "water"])
 def test_presets_run_at_or_below_the_stable_step(preset):
@@ -46,12 +41,12 @@ def test_override_accepts_it_with_a_loud_warning(tmp_path, caplog):
     assert any("above the stable step" in r.getMessage() and str(f) in r.getMessage() for r in caplog.records)
 
 
-def test_why_it_is_refused_an_oversized_dt_looks_stable_but_moves_wrongly():
+def test_why_it_is_refused_an_oversized_dt_looks_stable_but_moves_wrongly(example_design):
     """S3: the bar's displacement at 1.4 x the stable step is far from the
     one at the preset's dt, while the run still says stable."""
     from pipeline.sim import simulate
 
-    bar = load_design(ROOT / "examples/designs/bar422-wave.design.json")
+    bar = example_design("bar422-wave")
     water = load_environment("water")
     good, = simulate([bar], water, seconds=4.0)
     bad, = simulate([bar], water.with_(dt=0.005, allow_unstable_dt=True), seconds=4.0)

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from pipeline.design import load_design, make_design
+from pipeline.design import make_design
 from pipeline.sim import load_environment, simulate
 from pipeline.sim import backend as sim_backend
 from pipeline.sim.run import run_batch
@@ -64,19 +64,13 @@ def assert_agree(ref, new, L):
         assert a.contact_fraction == b.contact_fraction
 
 
-def _reference_case(name):
-    ref = json.loads((DATA / f"{name}.voxelyze.json").read_text())
-    env = load_environment(DATA / f"{name}.env.json").with_(dt=ref["dt"])
-    return load_design(DATA / f"{name}.design.json"), env
-
-
 CASES = sorted(p.name[: -len(".design.json")] for p in DATA.glob("*.design.json"))
 
 
 @pytest.mark.parametrize("name,collisions", [(n, False) for n in CASES]
                          + [(n, True) for n in CASES if n in ("rand443_land", "rand443_water")])
-def test_voxelyze_reference_cases_agree(name, collisions):
-    d, env = _reference_case(name)
+def test_voxelyze_reference_cases_agree(voxelyze_case, name, collisions):
+    d, env, _ = voxelyze_case(name)
     env = env.with_(collisions=collisions)
     assert_agree(*both([d], env), env.voxel_size)
 

@@ -59,13 +59,11 @@ def test_mirror_image_moves_the_opposite_way(bars):
     assert abs(m.displacement / a.displacement - 1) < 0.25
 
 
-def test_rotating_the_design_rotates_its_trajectory():
+def test_rotating_the_design_rotates_its_trajectory(example_design):
     """A 90-degree turn about z turns the trajectory by 90 degrees. (It also
     swaps Neg/Pos of the y links, so - as in Voxelyze - agreement is to
     second order: ~1 % here, growing slowly with time.)"""
-    from pathlib import Path
-    from pipeline.design import load_design
-    d = load_design(Path(__file__).parents[1] / "examples/designs/blob-example.design.json")
+    d = example_design("blob-example")
     env = load_environment("water").with_(eval_time=1.0)
     a, r = simulate([d, transformed(d, RZ90, "rot90")], env)
     v = np.array(a.displacement_xy)
@@ -116,8 +114,8 @@ def test_water_drag_slows_a_moving_body_as_quadratic_drag():
     assert np.all(nodrag == 2.0) and v[-1] < 0.98 * 2.0
 
 
-def test_buoyant_gravity_settles_slowly():
-    d = make_design(np.ones((1, 1, 1), int))
+def test_buoyant_gravity_settles_slowly(single_voxel):
+    d = single_voxel
     water = load_environment("water").with_(collisions=False, zeta_global=0.0, settle_time=0.0,
                                             eval_time=1.0)
     land = load_environment("land").with_(collisions=False, zeta_global=0.0, settle_time=0.0,
@@ -160,10 +158,8 @@ def test_batch_equals_single_and_runs_are_deterministic():
             assert r.contact_fraction == b.contact_fraction
 
 
-def test_contact_fraction_and_trajectory_recording():
-    from pathlib import Path
-    from pipeline.design import load_design
-    blob = load_design(Path(__file__).parents[1] / "examples/designs/blob-example.design.json")
+def test_contact_fraction_and_trajectory_recording(example_design):
+    blob = example_design("blob-example")
     d = wave_bar()
     env = load_environment("water").with_(eval_time=1.0, collisions=False)
     rb, r = simulate([blob, d], env, record=20.0)

@@ -193,9 +193,8 @@ def test_kinetic_friction_decelerates_at_mu_k_g():
 # --- 5. breathing cube: see test_sim_reference.py (cube2_breathe drifts < 1 % L)
 
 # --- 6. stability at 0.9 x recommended -------------------------------------------
-def test_stable_at_recommended_step_with_full_actuation():
-    from pipeline.design import load_design
-    d = load_design(Path(__file__).parents[1] / "examples/designs/blob-example.design.json")
+def test_stable_at_recommended_step_with_full_actuation(example_design):
+    d = example_design("blob-example")
     env = load_environment("water").with_(dt=None, dt_frac=0.9, settle_time=0.0,
                                           eval_time=3437 * 0.9 * load_environment("water").recommended_dt,
                                           actuation_from_t0=True)
@@ -204,10 +203,8 @@ def test_stable_at_recommended_step_with_full_actuation():
     assert 0 < r.displacement < 2.0     # it moves, and no explosion
 
 
-def test_divergence_is_detected_and_isolated():
-    from pipeline.design import load_design
-    root = Path(__file__).parents[1]
-    good = load_design(root / "examples/designs/bar422-wave.design.json")
+def test_divergence_is_detected_and_isolated(example_design):
+    good = example_design("bar422-wave")
     env = load_environment("land").with_(eval_time=0.3)
     bad_env = env.with_(dt=8 * env.time_step, allow_unstable_dt=True)   # deliberately oversized
     # a step 8x too large explodes: reported, scored 0, never NaN

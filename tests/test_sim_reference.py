@@ -4,32 +4,19 @@ planar displacement, and the collisions-on variants. A plain float64
 implementation of PHYSICS.md reproduces them to ~1e-6, so the tolerances
 are tight: a 1 % disagreement is a real difference in the model."""
 
-import json
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-from pipeline.design import load_design
-from pipeline.sim import load_environment
 from pipeline.sim.run import com as _com, run_batch
 
 # the Voxelyze reference on both backends
 pytestmark = pytest.mark.usefixtures("each_backend")
 
-DATA = Path(__file__).parent / "data" / "voxelyze"
 LAND_CASES = ["cube2_breathe", "cube2_antiphase", "bar422_wave", "rand443_land"]
 
 
-def _case(name):
-    d = load_design(DATA / f"{name}.design.json")
-    ref = json.loads((DATA / f"{name}.voxelyze.json").read_text())
-    env = load_environment(DATA / f"{name}.env.json").with_(dt=ref["dt"])
-    return d, env, ref
-
-
-def _run(names, collisions=False):
-    cases = [_case(n) for n in names]
+def _run(voxelyze_case, names, collisions=False):
+    cases = [voxelyze_case(n) for n in names]
     env = cases[0][1].with_(collisions=collisions)
     assert all(c[1].with_(collisions=collisions, name=env.name) == env for c in cases)
     samples = {}
@@ -43,9 +30,9 @@ def _run(names, collisions=False):
 
 
 @pytest.fixture(scope="module")
-def land_batch(each_backend):
+def land_batch(each_backend, voxelyze_case):
     # the four land cases share every parameter: one batch
-    return _run(LAND_CASES)
+    return _run(voxelyze_case, LAND_CASES)
 
 
 @pytest.mark.parametrize("i,name", list(enumerate(LAND_CASES)))
@@ -66,8 +53,8 @@ def test_land_cases_match_voxelyze(land_batch, i, name):
         assert r.displacement < 0.01 * L
 
 
-def test_water_case_matches_voxelyze():
-    cases, res, samples = _run(["rand443_water"])
+def test_water_case_matches_voxelyze(voxelyze_case):
+    cases, res, samples = _run(voxelyze_case, ["rand443_water"])
     d, env, ref = cases[0]
     L = env.voxel_size
     err = max(np.abs(samples[int(s[0])][0] - np.array(s[1:])).max() for s in ref["com_samples_step_x_y_z"])
@@ -77,16 +64,16 @@ def test_water_case_matches_voxelyze():
 
 
 @pytest.mark.parametrize("name", ["rand443_water", "rand443_land"])
-def test_collisions_on_match_voxelyze(name):
-    cases, res, _ = _run([name], collisions=True)
+def test_collisions_on_match_voxelyze(voxelyze_case, name):
+    cases, res, _ = _run(voxelyze_case, [name], collisions=True)
     ref = cases[0][2]["with_collisions"]
     # collisions move these bodies by 5-70 %: the match shows the model is right
     assert abs(res[0].displacement / ref["planar_displacement"] - 1) < 1e-5
     np.testing.assert_allclose(res[0].displacement_xy, ref["displacement_xy"], rtol=1e-4)
 
 
-def test_poisson_case_matches_voxelyze():
-    cases, res, _ = _run(["rand443_land_nu035"])
+def test_poisson_case_matches_voxelyze(voxelyze_case):
+    cases, res, _ = _run(voxelyze_case, ["rand443_land_nu035"])
     d, env, ref = cases[0]
     assert env.poisson == 0.35
     assert abs(res[0].displacement / ref["planar_displacement"] - 1) < 1e-4

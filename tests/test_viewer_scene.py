@@ -7,7 +7,6 @@ known motion; a hand-made results directory with a broken design file.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -81,10 +80,8 @@ def test_face_normals_point_out_of_their_voxel():
     assert m.volume == pytest.approx(d.n_voxels)
 
 
-def test_example_blob_is_watertight_with_exact_volume():
-    from pipeline.design import load_design
-
-    d = load_design(Path(__file__).parents[1] / "examples/designs/blob-example.design.json")
+def test_example_blob_is_watertight_with_exact_volume(example_design):
+    d = example_design("blob-example")
     m = S.merged_mesh(d)
     ex = S.surface_quads(d.body).n_quads
     assert sum(p.n_faces for p in S.design_parts(d)) == 2 * ex == len(m.faces)
@@ -387,15 +384,14 @@ def test_diverged_frames_freeze_instead_of_nan():
     assert all(np.isfinite(v).all() for v in anim.frame_vertices(3))
 
 
-def test_prepare_and_export_refuse_ids_that_leave_their_folder(tmp_path):
+def test_prepare_and_export_refuse_ids_that_leave_their_folder(tmp_path, example_design):
     """An id set in memory (bypassing the loader's check) still cannot make
     view --prepare or the viewer's export write outside their folder."""
-    from pipeline.design import load_design
     from pipeline.io import output_path
     from pipeline.viewer.catalog import Candidate
     from pipeline.viewer.prepare import prepare_trajectories
 
-    d = load_design(Path(__file__).parents[1] / "examples/designs/bar422-wave.design.json")
+    d = example_design("bar422-wave")
     d.id = "../../escaped"
     out = tmp_path / "deep" / "er" / "traj"
     with pytest.raises(ValueError, match="refusing to write"):
