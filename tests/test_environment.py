@@ -10,6 +10,7 @@ import pytest
 from pipeline.sim import load_environment
 from pipeline.sim.environment import EnvironmentError_
 
+
 @pytest.mark.parametrize("preset", ["land", "water"])
 def test_presets_run_at_or_below_the_stable_step(preset):
     env = load_environment(preset)
