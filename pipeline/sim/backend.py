@@ -27,6 +27,13 @@ class BackendError(ValueError):
 
 
 def numba_available() -> bool:
+    """Whether the compiled backend can be used (numba imports).
+
+    Returns
+    -------
+    bool
+        True when ``import numba`` succeeds.
+    """
     try:
         import numba  # noqa: F401
     except ImportError:
@@ -35,7 +42,14 @@ def numba_available() -> bool:
 
 
 def available_cpus() -> int:
-    """CPUs this process may run on (its affinity mask, not the machine's count)."""
+    """CPUs this process may run on (its affinity mask, not the machine's count).
+
+    Returns
+    -------
+    int
+        ``len(os.sched_getaffinity(0))`` where available, else the machine's
+        CPU count (at least 1).
+    """
     try:
         return len(os.sched_getaffinity(0))
     except (AttributeError, OSError):  # pragma: no cover - not Linux
@@ -51,7 +65,27 @@ class SimulatorChoice:
 def configure(backend: str | None = None, threads: int | None = None) -> SimulatorChoice:
     """Set the process-wide default (a command does this once, from
     ``--backend``/``--threads``); returns it resolved. None keeps ``auto`` /
-    all available CPUs."""
+    all available CPUs.
+
+    Parameters
+    ----------
+    backend : {'auto', 'numba', 'numpy'} or None
+        The default backend for later :func:`pipeline.sim.simulate` calls;
+        None means ``auto``.
+    threads : int or None
+        Default thread count (>= 1); None means all available CPUs.
+
+    Returns
+    -------
+    SimulatorChoice
+        The choice resolved as :func:`resolve` does.
+
+    Raises
+    ------
+    BackendError
+        An unknown backend, a bad thread count, or ``numba`` requested but
+        not installed.
+    """
     choice = resolve(backend, threads)
     _default["backend"] = "auto" if backend is None else backend
     _default["threads"] = threads
@@ -60,7 +94,28 @@ def configure(backend: str | None = None, threads: int | None = None) -> Simulat
 
 def resolve(backend: str | None = None, threads: int | None = None) -> SimulatorChoice:
     """Resolve ``auto`` and a default thread count; reject bad values.
-    None takes the process-wide default (see :func:`configure`)."""
+    None takes the process-wide default (see :func:`configure`).
+
+    Parameters
+    ----------
+    backend : {'auto', 'numba', 'numpy'} or None
+        Requested backend (case-insensitive); None takes the process-wide
+        default. ``auto`` is numba when it imports, else numpy with one
+        warning on stderr.
+    threads : int or None
+        Requested threads (>= 1); None takes the process-wide default, then
+        :func:`available_cpus`. Always 1 for numpy.
+
+    Returns
+    -------
+    SimulatorChoice
+        ``backend`` ('numba' or 'numpy') and ``threads``.
+
+    Raises
+    ------
+    BackendError
+        As for :func:`configure`.
+    """
     global _warned
     if backend is None:
         backend = _default["backend"]  # type: ignore[assignment]
@@ -91,7 +146,13 @@ def resolve(backend: str | None = None, threads: int | None = None) -> Simulator
 
 
 def add_arguments(parser) -> None:
-    """``--backend`` and ``--threads`` for a command that simulates."""
+    """``--backend`` and ``--threads`` for a command that simulates.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser; gets a "simulator" argument group.
+    """
     g = parser.add_argument_group("simulator")
     g.add_argument("--backend", choices=BACKENDS, default=None,
                    help="simulator backend: auto (numba when installed, else numpy; the default), "

@@ -44,7 +44,22 @@ def _within_hops(a: np.ndarray, c: np.ndarray, n: int, hops: int):
 
 
 def candidate_pairs(topo) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(i, j, design) of all candidate pairs, i < j, grouped by design."""
+    """(i, j, design) of all candidate pairs, i < j, grouped by design.
+
+    Candidates are surface voxels (fewer than six links) of the same design
+    more than ``EXCLUDE_HOPS`` links apart (docs/physics.md 2.9).
+
+    Parameters
+    ----------
+    topo : Topology
+        The batch's voxels and links (:func:`pipeline.sim.topology.build_topology`).
+
+    Returns
+    -------
+    i, j, design : ndarray of int64
+        Global voxel indices with i < j, and the design index of each pair,
+        grouped by design.
+    """
     ci, cj, cd = [], [], []
     surface = topo.n_links_of < 6
     for b in range(topo.n_designs):

@@ -229,7 +229,34 @@ def _coerce(key: str, value: Any, default: Any, src: str | None) -> Any:
 def environment_from_dict(data: dict[str, Any], source: str | None = None,
                           base: str | Environment | None = None) -> Environment:
     """Build an environment from a mapping of documented keys (see module
-    docstring); unknown keys are an error naming the key."""
+    docstring); unknown keys are an error naming the key.
+
+    Parameters
+    ----------
+    data : dict
+        Environment keys (a ``base`` key picks the preset to start from);
+        keys starting with ``_`` and ``note``/``notes``/``description`` are
+        ignored.
+    source : str or None
+        File the mapping came from, named in errors; its stem becomes the
+        environment's ``name``.
+    base : str or Environment or None
+        Start from this preset or environment instead of ``data["base"]``
+        (default ``water``).
+
+    Returns
+    -------
+    Environment
+        Validated; a file that changes the stable step (``dt_frac``,
+        ``voxel_size``, ``E``, ``density``, ``poisson``) without giving
+        ``dt`` gets ``dt = None`` (``dt_frac`` x recommended).
+
+    Raises
+    ------
+    EnvironmentError_
+        Unknown key, wrong type, out-of-range value or a dt above the
+        stable step, naming the source and the key.
+    """
     if not isinstance(data, dict):
         raise EnvironmentError_(source, "<root>", "must be a mapping")
     data = dict(data)
@@ -277,7 +304,34 @@ def environment_from_dict(data: dict[str, Any], source: str | None = None,
 
 def load_environment(spec: str | os.PathLike | Environment | None = None, **overrides: Any) -> Environment:
     """``land``, ``water``, a YAML/JSON file path, or an Environment; keyword
-    overrides are applied last (and validated)."""
+    overrides are applied last (and validated).
+
+    Parameters
+    ----------
+    spec : str, os.PathLike, Environment or None
+        A preset name (``land``, ``water``), a ``.yaml``/``.yml``/``.json``
+        environment file, or an Environment; None is ``water``.
+    **overrides
+        Environment fields to replace (``drag`` may be a partial mapping).
+
+    Returns
+    -------
+    Environment
+
+    Raises
+    ------
+    EnvironmentError_
+        A missing or unreadable file, bad syntax or a bad value, naming the
+        file and the key.
+
+    Examples
+    --------
+    >>> from pipeline.sim import load_environment
+    >>> load_environment("water").time_step
+    0.0032
+    >>> load_environment("land", eval_time=1.0).eval_steps
+    2208
+    """
     if spec is None:
         env = WATER
     elif isinstance(spec, Environment):

@@ -40,6 +40,23 @@ def _pool(n: int) -> ThreadPoolExecutor:
 
 
 def pack_params(c: Constants, env: Environment, dt: float) -> np.ndarray:
+    """The constants of one batch as the compiled kernel's parameter vector.
+
+    Parameters
+    ----------
+    c : Constants
+        Per-material constants (docs/physics.md 1, 2.1).
+    env : Environment
+        Damping, friction, gravity, actuation and drag settings.
+    dt : float
+        The time step (s).
+
+    Returns
+    -------
+    ndarray, shape (K.N_PARAMS,)
+        Float64 entries at the ``P_*`` indices of
+        :mod:`pipeline.sim.numba_kernels`.
+    """
     prm = np.zeros(K.N_PARAMS)
     prm[K.P_L], prm[K.P_M], prm[K.P_MINV], prm[K.P_I], prm[K.P_IINV] = c.L, c.m, 1.0 / c.m, c.I, 1.0 / c.I
     prm[K.P_CM], prm[K.P_CI] = c.cM, c.cI
@@ -56,7 +73,20 @@ def pack_params(c: Constants, env: Environment, dt: float) -> np.ndarray:
 
 def balanced_groups(sizes: np.ndarray, n: int) -> list[np.ndarray]:
     """Split design indices into at most n groups of about equal total size
-    (largest first onto the lightest group); each group in index order."""
+    (largest first onto the lightest group); each group in index order.
+
+    Parameters
+    ----------
+    sizes : ndarray
+        Work per design (voxel counts).
+    n : int
+        Number of groups wanted (threads); clipped to 1..len(sizes).
+
+    Returns
+    -------
+    list of ndarray of int64
+        The non-empty groups; together they cover every design exactly once.
+    """
     n = max(1, min(n, len(sizes)))
     loads = np.zeros(n)
     groups: list[list[int]] = [[] for _ in range(n)]
@@ -198,7 +228,13 @@ class NumbaState:
 
 
 def warm_up() -> float:
-    """Compile (or load from the cache) the kernel once; returns seconds."""
+    """Compile (or load from the cache) the kernel once; returns seconds.
+
+    Returns
+    -------
+    float
+        Wall-clock seconds the compile or cache load took.
+    """
     import time
 
     from pipeline.design import make_design

@@ -23,7 +23,18 @@ DBL_EPSILONx24 = 5.328e-15    # FromRotationVector Taylor switch
 
 
 def qmul(a: Quat, b: Quat) -> Quat:
-    """Hamilton product a*b."""
+    """Hamilton product a*b.
+
+    Parameters
+    ----------
+    a, b : tuple of 4 ndarray
+        Quaternions (w, x, y, z), one per array element, as structure of arrays.
+
+    Returns
+    -------
+    tuple of 4 ndarray
+        a*b, elementwise.
+    """
     aw, ax, ay, az = a
     bw, bx, by, bz = b
     return (aw * bw - ax * bx - ay * by - az * bz,
@@ -33,7 +44,18 @@ def qmul(a: Quat, b: Quat) -> Quat:
 
 
 def qmul_conj(a: Quat, b: Quat) -> Quat:
-    """conj(a)*b with the conjugation folded into the signs (no negation pass)."""
+    """conj(a)*b with the conjugation folded into the signs (no negation pass).
+
+    Parameters
+    ----------
+    a, b : tuple of 4 ndarray
+        Quaternions (w, x, y, z), one per array element, as structure of arrays.
+
+    Returns
+    -------
+    tuple of 4 ndarray
+        conj(a)*b, elementwise.
+    """
     aw, ax, ay, az = a
     bw, bx, by, bz = b
     return (aw * bw + ax * bx + ay * by + az * bz,
@@ -43,7 +65,20 @@ def qmul_conj(a: Quat, b: Quat) -> Quat:
 
 
 def qmul_x0(a: tuple[np.ndarray, np.ndarray, np.ndarray], b: Quat) -> Quat:
-    """a*b for a = (w, 0, y, z), the form FromAngleToPosX returns."""
+    """a*b for a = (w, 0, y, z), the form FromAngleToPosX returns.
+
+    Parameters
+    ----------
+    a : tuple of 3 ndarray
+        (w, y, z) of quaternions whose x part is 0.
+    b : tuple of 4 ndarray
+        Quaternions (w, x, y, z).
+
+    Returns
+    -------
+    tuple of 4 ndarray
+        a*b, elementwise.
+    """
     aw, ay, az = a
     bw, bx, by, bz = b
     return (aw * bw - ay * by - az * bz,
@@ -53,11 +88,36 @@ def qmul_x0(a: tuple[np.ndarray, np.ndarray, np.ndarray], b: Quat) -> Quat:
 
 
 def conj(q: Quat) -> Quat:
+    """Quaternion conjugate (w, -x, -y, -z).
+
+    Parameters
+    ----------
+    q : tuple of 4 ndarray
+        Quaternions (w, x, y, z), one per array element, as structure of arrays.
+
+    Returns
+    -------
+    tuple of 4 ndarray
+        The conjugates.
+    """
     return (q[0], -q[1], -q[2], -q[3])
 
 
 def rotate(q: Quat, v: Vec) -> Vec:
-    """Voxelyze Quat3D::RotateVec3D: q (0, v) q* for (near-)unit q."""
+    """Voxelyze Quat3D::RotateVec3D: q (0, v) q* for (near-)unit q.
+
+    Parameters
+    ----------
+    q : tuple of 4 ndarray
+        Quaternions (w, x, y, z), one per array element, as structure of arrays.
+    v : tuple of 3 ndarray
+        Vectors (x, y, z).
+
+    Returns
+    -------
+    tuple of 3 ndarray
+        v rotated by q.
+    """
     w, x, y, z = q
     fx, fy, fz = v
     tw = fx * x + fy * y + fz * z
@@ -70,7 +130,20 @@ def rotate(q: Quat, v: Vec) -> Vec:
 
 
 def rotate_inv(q: Quat, v: Vec) -> Vec:
-    """Voxelyze Quat3D::RotateVec3DInv: q* (0, v) q."""
+    """Voxelyze Quat3D::RotateVec3DInv: q* (0, v) q.
+
+    Parameters
+    ----------
+    q : tuple of 4 ndarray
+        Quaternions (w, x, y, z), one per array element, as structure of arrays.
+    v : tuple of 3 ndarray
+        Vectors (x, y, z).
+
+    Returns
+    -------
+    tuple of 3 ndarray
+        v rotated by the inverse of q.
+    """
     w, x, y, z = q
     fx, fy, fz = v
     tw = x * fx + y * fy + z * fz
@@ -87,7 +160,18 @@ def to_rotation_vector(q: Quat) -> Vec:
     evaluated only where it is used (near-identity rotations dominate).
     2 sqrt((2 - 2w)/S) is computed as sqrt(8 (1 - w)/S), the same double
     (scaling by powers of two commutes with rounding), and |w| >= 1 as
-    S <= 0, which is the same set."""
+    S <= 0, which is the same set.
+
+    Parameters
+    ----------
+    q : tuple of 4 ndarray
+        Quaternions (w, x, y, z), one per array element, as structure of arrays.
+
+    Returns
+    -------
+    tuple of 3 ndarray
+        Rotation vectors (rad), 0 where |w| >= 1.
+    """
     w, x, y, z = q
     S = w * w
     np.subtract(1.0, S, out=S)
@@ -114,7 +198,18 @@ def from_rotation_vector(r: Vec) -> Quat:
     so for m^2 < 2.5e-4 (m the half angle) cos m and sin(m)/m are evaluated
     as their Taylor series to m^6 (truncation < 1e-19 relative, i.e. the
     same doubles up to rounding) - NumPy's sin/cos cost ~30x a multiply.
-    Both exceptions are evaluated on their (small) subsets only."""
+    Both exceptions are evaluated on their (small) subsets only.
+
+    Parameters
+    ----------
+    r : tuple of 3 ndarray
+        Rotation vectors (rad).
+
+    Returns
+    -------
+    tuple of 4 ndarray
+        Unit quaternions (w, x, y, z).
+    """
     tx, ty, tz = r[0] * 0.5, r[1] * 0.5, r[2] * 0.5
     m2 = tx * tx + ty * ty + tz * tz
     w = 1.0 + m2 * (-0.5 + m2 * (1.0 / 24.0 + m2 * (-1.0 / 720.0)))
@@ -136,7 +231,18 @@ def rotation_matrix(q: Quat) -> tuple[np.ndarray, ...]:
     """Row-major entries (r00, r01, ..., r22) of the map v -> q v q* as
     Voxelyze's RotateVec3D expands it (no division by |q|^2). The doubled
     products x*(2y) equal 2*(x*y) exactly, so the off-diagonals are the same
-    doubles as 2*(xy - wz)."""
+    doubles as 2*(xy - wz).
+
+    Parameters
+    ----------
+    q : tuple of 4 ndarray
+        Quaternions (w, x, y, z), one per array element, as structure of arrays.
+
+    Returns
+    -------
+    tuple of 9 ndarray
+        The matrix entries, row-major.
+    """
     w, x, y, z = q
     ww, xx, yy, zz = w * w, x * x, y * y, z * z
     x2, y2, z2 = x + x, y + y, z + z
@@ -148,6 +254,20 @@ def rotation_matrix(q: Quat) -> tuple[np.ndarray, ...]:
 
 
 def mat_vec(R: tuple[np.ndarray, ...], v: Vec) -> Vec:
+    """Matrix product R v (the rotation q v q* for R = rotation_matrix(q)).
+
+    Parameters
+    ----------
+    R : tuple of 9 ndarray
+        Row-major matrix entries.
+    v : tuple of 3 ndarray
+        Vectors (x, y, z).
+
+    Returns
+    -------
+    tuple of 3 ndarray
+        R v, elementwise.
+    """
     vx, vy, vz = v
     return (R[0] * vx + R[1] * vy + R[2] * vz,
             R[3] * vx + R[4] * vy + R[5] * vz,
@@ -155,7 +275,22 @@ def mat_vec(R: tuple[np.ndarray, ...], v: Vec) -> Vec:
 
 
 def mat_t_vec(R: tuple[np.ndarray, ...], v: Vec, out: Vec | None = None) -> Vec:
-    """Transpose product: the inverse rotation q* v q (into ``out`` if given)."""
+    """Transpose product: the inverse rotation q* v q (into ``out`` if given).
+
+    Parameters
+    ----------
+    R : tuple of 9 ndarray
+        Row-major matrix entries.
+    v : tuple of 3 ndarray
+        Vectors (x, y, z).
+    out : tuple of 3 ndarray, optional
+        Arrays to write the result into.
+
+    Returns
+    -------
+    tuple of 3 ndarray
+        R^T v (``out`` when given).
+    """
     vx, vy, vz = v
     if out is None:
         return (R[0] * vx + R[3] * vy + R[6] * vz,
@@ -170,7 +305,18 @@ def mat_t_vec(R: tuple[np.ndarray, ...], v: Vec, out: Vec | None = None) -> Vec:
 
 
 def rotation_matrix_x0(q: tuple[np.ndarray, np.ndarray, np.ndarray]) -> tuple[np.ndarray, ...]:
-    """rotation_matrix of q = (w, 0, y, z), FromAngleToPosX's form."""
+    """rotation_matrix of q = (w, 0, y, z), FromAngleToPosX's form.
+
+    Parameters
+    ----------
+    q : tuple of 3 ndarray
+        (w, y, z) of quaternions whose x part is 0.
+
+    Returns
+    -------
+    tuple of 9 ndarray
+        The matrix entries, row-major.
+    """
     w, y, z = q
     ww, yy, zz = w * w, y * y, z * z
     y2, z2 = y + y, z + z
@@ -183,7 +329,18 @@ def rotation_matrix_x0(q: tuple[np.ndarray, np.ndarray, np.ndarray]) -> tuple[np
 def angle_to_pos_x(v: Vec) -> Quat:
     """Quat3D::FromAngleToPosX (Voxelyze 0.9.92): shortest rotation taking v
     onto +X, with its small-angle intercept (which also takes v along -X to
-    the identity) and its 180-degree case (about y)."""
+    the identity) and its 180-degree case (about y).
+
+    Parameters
+    ----------
+    v : tuple of 3 ndarray
+        Vectors (x, y, z), not necessarily unit.
+
+    Returns
+    -------
+    tuple of 4 ndarray
+        Quaternions (w, x, y, z) taking v onto +X.
+    """
     vx, vy, vz = v
     with np.errstate(divide="ignore", invalid="ignore"):
         yx = vy / vx
@@ -223,7 +380,22 @@ def align_to_x(v: Vec) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.nda
     rounding. Where Voxelyze's acos is ill-conditioned (theta < 0.03 or near
     pi), and for its special cases (|v| = 0, the small-angle intercept,
     which needs |n_yz|^2 < 2 SMALL_ANGLE_RAD^2 < 1e-3), its own formulas are
-    used on that subset, so the two agree to ~1e-12 everywhere."""
+    used on that subset, so the two agree to ~1e-12 everywhere.
+
+    Parameters
+    ----------
+    v : tuple of 3 ndarray
+        Link offset vectors d (x, y, z) of the large-angle links.
+
+    Returns
+    -------
+    norm : ndarray
+        |v|.
+    qa : tuple of 3 ndarray
+        (w, y, z) of the rotation taking v onto +X.
+    theta1 : tuple of 3 ndarray
+        rotvec(qa) as (0, y, z).
+    """
     vx, vy, vz = v
     n = np.sqrt(vx * vx + vy * vy + vz * vz)
     with np.errstate(divide="ignore", invalid="ignore"):

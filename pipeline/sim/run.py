@@ -21,7 +21,18 @@ from pipeline.sim.topology import build_topology
 
 
 def com(st) -> np.ndarray:
-    """(B, 3) centre of mass (plain mean of voxel centres: equal masses)."""
+    """(B, 3) centre of mass (plain mean of voxel centres: equal masses).
+
+    Parameters
+    ----------
+    st : BatchState or NumbaState
+        A backend's state (``topo`` and voxel positions ``x`` of shape (3, N)).
+
+    Returns
+    -------
+    ndarray, shape (B, 3)
+        Centre of mass of each design of the batch (m).
+    """
     topo = st.topo
     n = np.diff(topo.offsets).astype(float)
     return np.stack([np.bincount(topo.design_of, weights=st.x[k], minlength=topo.n_designs) / n
@@ -29,6 +40,28 @@ def com(st) -> np.ndarray:
 
 
 def make_stepper(topo, env: Environment, external_force=None, backend: str = "numpy", threads: int = 1):
+    """A backend's stepper and the state observers see, for one batch.
+
+    Parameters
+    ----------
+    topo : Topology
+        The batch's voxels and links.
+    env : Environment
+        Physical constants and run length.
+    external_force : ndarray, shape (3, N), optional
+        Constant world-frame force per voxel (N).
+    backend : {'numpy', 'numba'}
+        Resolved backend name.
+    threads : int
+        Threads for the compiled backend.
+
+    Returns
+    -------
+    stepper, state
+        ``stepper.advance(k0, k1)`` runs steps k0..k1-1; ``state`` holds the
+        voxel arrays (``x``, ``p``, ``q``, ``h``, ``s``, ``static``). On
+        numba they are the same object.
+    """
     if backend == "numba":
         from pipeline.sim.numba_engine import NumbaState
         st = NumbaState(topo, env, external_force, threads=threads)
@@ -47,7 +80,31 @@ def run_batch(designs: list[Design], env: Environment, record: float | None = No
     step with k = total) and may read or set the state (``x``, ``p``, ``q``,
     ``h``, ``s``, ``static``; tests use it to set initial velocities).
     ``external_force`` (3, N) is a constant world-frame force per voxel
-    (F_ext of the voxel update; the friction checks use it)."""
+    (F_ext of the voxel update; the friction checks use it).
+
+    Parameters
+    ----------
+    designs : list of Design
+        Simulated together; results do not depend on the batch's make-up.
+    env : Environment
+        Physical constants, time step and run length.
+    record : float, optional
+        Trajectory sampling rate (Hz); None records no trajectory.
+    observer : callable, optional
+        ``observer(k, state)``, as above.
+    external_force : ndarray, shape (3, N), optional
+        Constant world-frame force per voxel of the batch (N).
+    backend : {'auto', 'numba', 'numpy'}, optional
+        None takes the process-wide choice (:mod:`pipeline.sim.backend`).
+    threads : int, optional
+        Threads for the compiled backend.
+
+    Returns
+    -------
+    list of SimResult
+        One per design, in input order; an unstable design is reported
+        (``stable`` False, displacement 0) without affecting the others.
+    """
     choice = resolve(backend, threads)
     topo = build_topology(designs)
     stepper, st = make_stepper(topo, env, external_force, choice.backend, choice.threads)

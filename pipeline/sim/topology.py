@@ -38,6 +38,22 @@ class Topology:
 
 
 def build_topology(designs: list[Design]) -> Topology:
+    """Flatten a batch of designs into one voxel list and one link list.
+
+    Voxels are numbered design by design in C order of their lattice cells;
+    links join face-adjacent voxels, grouped by axis (docs/physics.md 1).
+
+    Parameters
+    ----------
+    designs : list of Design
+        The batch.
+
+    Returns
+    -------
+    Topology
+        Offsets, lattice cells, tissue, phases (cycles), clamped voxels,
+        exposed faces and the link end points of the whole batch.
+    """
     offsets = [0]
     lat, act, ph, fixed, exposed, dof = [], [], [], [], [], []
     links = {0: [], 1: [], 2: []}
