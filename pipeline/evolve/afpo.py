@@ -142,6 +142,18 @@ class State:
 
 
 def init(params: Params) -> State:
+    """The state before the first generation (S5.1).
+
+    Parameters
+    ----------
+    params : Params
+        AFPO parameters (unused; kept for the ``init / ask / tell`` interface).
+
+    Returns
+    -------
+    State
+        No population, generation -1.
+    """
     return State()
 
 
@@ -150,7 +162,31 @@ def ask(rng: np.random.Generator, state: State, params: Params, encoding: Any,
     """Candidates of the next generation (see module docstring). ``seeds``:
     genotypes that take the place of the first random individuals of the
     first generation (a warm start from an earlier cycle's champions); each
-    is a new clade of age 0."""
+    is a new clade of age 0.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        This generation's randomness (:func:`generation_rng`).
+    state : State
+        The population after the last :func:`tell`.
+    params : Params
+        Population size and random injections per generation.
+    encoding : object
+        Provides ``random(rng)`` and ``mutate(genotype, rng)`` (the CPPN
+        encoding of S4.1).
+    seeds : sequence of genotypes, optional
+        Warm-start genotypes for the first generation.
+
+    Returns
+    -------
+    candidates : list of Individual
+        The first generation: ``population_size`` random individuals; later:
+        one mutated child per survivor (age inherited + 1) and ``n_random``
+        new random individuals of age 0.
+    state : State
+        ``state`` with its id counter advanced.
+    """
     gen = state.generation + 1
     nid = state.next_id
     out: list[Individual] = []
@@ -172,7 +208,21 @@ def ask(rng: np.random.Generator, state: State, params: Params, encoding: Any,
 
 def objective_matrix(pop: Sequence[Individual], objectives: Sequence[Objective]) -> np.ndarray:
     """(N, M) objective values; an invalid or unstable individual gets the
-    worst possible value in every objective, so any valid one dominates it."""
+    worst possible value in every objective, so any valid one dominates it.
+
+    Parameters
+    ----------
+    pop : sequence of Individual
+        The pool to rank.
+    objectives : sequence of Objective
+        Names (keys of :data:`OBJECTIVE_FUNCS`: ``displacement``, ``age``,
+        ``contractile``, ``build_failures``, ...) and senses.
+
+    Returns
+    -------
+    ndarray, shape (len(pop), len(objectives))
+        Raw values in the objectives' own senses.
+    """
     M = np.empty((len(pop), len(objectives)))
     for i, ind in enumerate(pop):
         ok = ind.valid and ind.stable
@@ -186,7 +236,36 @@ def objective_matrix(pop: Sequence[Individual], objectives: Sequence[Objective])
 
 def tell(rng: np.random.Generator, candidates: Sequence[Individual], scores: Sequence[Score],
          state: State, params: Params) -> tuple[State, dict]:
-    """Score candidates, age parents, select survivors (S5.1)."""
+    """Score candidates, age parents, select survivors (S5.1).
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Randomness of the stochastic fill.
+    candidates : sequence of Individual
+        The candidates :func:`ask` returned.
+    scores : sequence of Score
+        One per candidate, in the same order.
+    state : State
+        The state :func:`ask` returned.
+    params : Params
+        Population size, objectives, ranking and tie-break rules.
+
+    Returns
+    -------
+    state : State
+        The survivors (parents aged by one, children scored), generation
+        + 1, evaluations counted and the champion updated.
+    metrics : dict
+        Best and median performance, champion, evaluations, invalid and
+        unstable counts, front sizes, mean age (a ``history.csv`` row's
+        content).
+
+    Raises
+    ------
+    ValueError
+        When the numbers of candidates and scores differ.
+    """
     if len(candidates) != len(scores):
         raise ValueError(f"{len(candidates)} candidates but {len(scores)} scores")
     scored = [replace(c, performance=float(s.performance), n_voxels=int(s.n_voxels),
@@ -228,7 +307,18 @@ def tell(rng: np.random.Generator, candidates: Sequence[Individual], scores: Seq
 
 def champion_key(ind: Individual) -> tuple[float, float]:
     """Champion order: fewer build constraints failed first (only ever
-    non-zero under build_mode objective), then performance (S5.1)."""
+    non-zero under build_mode objective), then performance (S5.1).
+
+    Parameters
+    ----------
+    ind : Individual
+        A valid, stable individual.
+
+    Returns
+    -------
+    tuple of float
+        Larger is better: (-build_failures, performance).
+    """
     return (-float(ind.build_failures), float(ind.performance))
 
 
@@ -237,7 +327,22 @@ def run_seed(run: int, cycle: int = 1, base_seed: int = 0) -> int:
 
     Cycle 1 uses ``base_seed + run`` (S5.1: seed = run number 1..100 with
     the default base seed 0). A later cycle draws its own seed from
-    (base_seed + run, cycle), so cycle N+1 does not replay cycle N."""
+    (base_seed + run, cycle), so cycle N+1 does not replay cycle N.
+
+    Parameters
+    ----------
+    run : int
+        Run number (1..runs).
+    cycle : int
+        Design-manufacture cycle (1 = the first).
+    base_seed : int
+        The workflow's ``generator.base_seed``.
+
+    Returns
+    -------
+    int
+        The seed.
+    """
     s = int(base_seed) + int(run)
     if int(cycle) <= 1:
         return s
@@ -247,5 +352,17 @@ def run_seed(run: int, cycle: int = 1, base_seed: int = 0) -> int:
 def generation_rng(seed: int, generation: int) -> np.random.Generator:
     """The randomness of one generation, derived only from (seed,
     generation): a run resumed from any checkpoint, or extended to more
-    generations, draws exactly what an uninterrupted run would."""
+    generations, draws exactly what an uninterrupted run would.
+
+    Parameters
+    ----------
+    seed : int
+        The run's seed (:func:`run_seed`).
+    generation : int
+        Generation number (0 = the first).
+
+    Returns
+    -------
+    numpy.random.Generator
+    """
     return np.random.default_rng(np.random.SeedSequence(entropy=int(seed), spawn_key=(int(generation),)))

@@ -39,6 +39,31 @@ def _ind_from_dict(d: dict, genotype_from_dict: Callable[[dict], Any]) -> Indivi
 
 def save(directory: str | Path, state: State, history: list[dict], seed: int, fingerprint: dict,
          genotype_to_dict: Callable[[Any], dict]) -> Path:
+    """Write a run's checkpoint (``xenoloop.checkpoint/1``) atomically.
+
+    The next generation's random state is stored with it, so a resumed run
+    draws exactly what an uninterrupted one would.
+
+    Parameters
+    ----------
+    directory : str or Path
+        The run's checkpoint folder.
+    state : State
+        AFPO state after the last completed generation.
+    history : list of dict
+        ``history.csv`` rows so far.
+    seed : int
+        The run's seed.
+    fingerprint : dict
+        The settings that must match for a resume (checked by :func:`load`).
+    genotype_to_dict : callable
+        Serialises one genotype to JSON-ready data.
+
+    Returns
+    -------
+    Path
+        The checkpoint file written.
+    """
     nxt = generation_rng(seed, state.generation + 1)
     doc = {
         "format": FORMAT,
@@ -60,7 +85,29 @@ def read_checked(path: Path, fmt: str, seed: int, fingerprint: dict) -> dict:
     """A run's checkpoint document, refused (:class:`ConfigError` naming the
     key) when unreadable, of another format, another seed or another
     configuration: resuming it would mix two runs. Shared by the AFPO and
-    PGPE runs."""
+    PGPE runs.
+
+    Parameters
+    ----------
+    path : Path
+        The checkpoint file.
+    fmt : str
+        Expected ``format`` value.
+    seed : int
+        Expected seed.
+    fingerprint : dict
+        Expected configuration fingerprint.
+
+    Returns
+    -------
+    dict
+        The parsed checkpoint document.
+
+    Raises
+    ------
+    ConfigError
+        As described above.
+    """
     try:
         doc = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as exc:
@@ -82,7 +129,29 @@ def load(directory: str | Path, seed: int, fingerprint: dict,
          genotype_from_dict: Callable[[dict], Any]) -> tuple[State, list[dict]] | None:
     """The saved state, or None when there is no checkpoint. A checkpoint of
     another seed or configuration raises :class:`ConfigError` naming the
-    differing key (resuming it would mix two runs)."""
+    differing key (resuming it would mix two runs).
+
+    Parameters
+    ----------
+    directory : str or Path
+        The run's checkpoint folder.
+    seed : int
+        Expected seed.
+    fingerprint : dict
+        Expected configuration fingerprint.
+    genotype_from_dict : callable
+        Rebuilds one genotype from its JSON data.
+
+    Returns
+    -------
+    (State, list of dict) or None
+        The state and the history rows so far, or None.
+
+    Raises
+    ------
+    ConfigError
+        A checkpoint of another format, seed or configuration.
+    """
     path = Path(directory) / FILENAME
     if not path.exists():
         return None

@@ -169,7 +169,29 @@ def _choice(src, key, v, options):
 
 def generator_config(data: dict[str, Any] | None, source: str | os.PathLike | None = None,
                      base: GeneratorConfig | None = None, prefix: str = "generator.") -> GeneratorConfig:
-    """Validate a ``generator:`` mapping on top of ``base`` (paper defaults)."""
+    """Validate a ``generator:`` mapping on top of ``base`` (paper defaults).
+
+    Parameters
+    ----------
+    data : dict or None
+        The ``generator:`` keys (None or empty: ``base`` unchanged).
+    source : str or os.PathLike, optional
+        File the mapping came from, named in errors.
+    base : GeneratorConfig, optional
+        Values the mapping overrides (default: the built-in defaults).
+    prefix : str
+        Prefix of the key names in error messages.
+
+    Returns
+    -------
+    GeneratorConfig
+
+    Raises
+    ------
+    ConfigError
+        An unknown key (with the closest known key) or a bad value, naming
+        the source and the key.
+    """
     cfg = base or GeneratorConfig()
     if data is None:
         return cfg
@@ -259,7 +281,28 @@ def build_rules(data: Any, source: str | os.PathLike | None = None, key: str = "
                 base: BuildFilterConfig | None = None) -> BuildFilterConfig:
     """The build filter's rule thresholds (S7.2) from its config section, as
     the generator's build constraints use them; the stage's own options
-    (``select``, ``fallback``) are ignored, unknown keys are errors."""
+    (``select``, ``fallback``) are ignored, unknown keys are errors.
+
+    Parameters
+    ----------
+    data : mapping or None
+        The ``build_filter:`` section.
+    source : str or os.PathLike, optional
+        File it came from, named in errors.
+    key : str
+        Section name used in error messages.
+    base : BuildFilterConfig, optional
+        Values the section overrides (default: the build filter's defaults).
+
+    Returns
+    -------
+    BuildFilterConfig
+
+    Raises
+    ------
+    ConfigError
+        An unknown key or a bad value, naming the source and the key.
+    """
     base = base or BuildFilterConfig()
     if data is None:
         return base
@@ -303,6 +346,24 @@ def _objectives(src, key, v) -> tuple[tuple[str, str], ...]:
 
 
 def read_yaml(path: str | os.PathLike) -> Any:
+    """A YAML file's content, with errors naming the file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+
+    Returns
+    -------
+    object
+        The parsed document (None for an empty file).
+
+    Raises
+    ------
+    ConfigError
+        Missing, unreadable or not UTF-8 (key ``<file>``), or invalid YAML
+        (key ``<yaml>``).
+    """
     p = Path(path)
     from pipeline.io import InputFileError, read_text
 
@@ -320,7 +381,27 @@ def load_config(path: str | os.PathLike | None = None, data: dict | None = None,
                 source: str | None = None) -> GeneratorConfig:
     """Generator config from a workflow config file (its ``generator:``
     section and top-level ``environment``), or from an already parsed
-    mapping. A file holding only generator keys is accepted too."""
+    mapping. A file holding only generator keys is accepted too.
+
+    Parameters
+    ----------
+    path : str or os.PathLike, optional
+        A workflow config file (``config/config.yaml`` or a profile).
+    data : dict, optional
+        An already parsed config, used instead of ``path``.
+    source : str, optional
+        Name used in errors when ``data`` is given.
+
+    Returns
+    -------
+    GeneratorConfig
+        Defaults when neither ``path`` nor ``data`` is given.
+
+    Raises
+    ------
+    ConfigError
+        As :func:`generator_config`.
+    """
     if path is not None:
         data = read_yaml(path)
         source = str(path)
@@ -336,7 +417,18 @@ def generator_section(data: dict[str, Any]) -> dict[str, Any]:
     section plus the top-level ``environment`` and ``build_filter:`` (the
     thresholds build constraints are judged with) unless the section sets
     them itself. A mapping without a ``generator:`` key is taken as the
-    section already."""
+    section already.
+
+    Parameters
+    ----------
+    data : dict
+        A whole workflow config, or a ``generator:`` section.
+
+    Returns
+    -------
+    dict
+        The keys :func:`generator_config` reads.
+    """
     if "generator" not in data:
         return dict(data)
     gen = dict(data.get("generator") or {})
@@ -380,7 +472,28 @@ def apply_constraints(cfg: GeneratorConfig, path: str | os.PathLike) -> tuple[Ge
 
     Each is reported ``applied`` or ``no change`` (the value was already in
     force); constraints for other stages are reported as not applied. A bad
-    value raises :class:`ConfigError` naming the file and the constraint."""
+    value raises :class:`ConfigError` naming the file and the constraint.
+
+    Parameters
+    ----------
+    cfg : GeneratorConfig
+        The configuration before the constraints.
+    path : str or os.PathLike
+        The previous cycle's ``constraints.yaml``.
+
+    Returns
+    -------
+    cfg : GeneratorConfig
+        With the applicable constraints in force.
+    applied : list of AppliedConstraint
+        One record per constraint in the file: id, key, whether it applied,
+        old and new value.
+
+    Raises
+    ------
+    ConfigError
+        An unreadable file or a bad constraint value.
+    """
     data = read_yaml(path)
     src = str(path)
     if not isinstance(data, dict) or not isinstance(data.get("constraints"), list):

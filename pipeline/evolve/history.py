@@ -17,6 +17,22 @@ TIMING_COLUMNS = ("wall_seconds", "sim_seconds", "evals_per_second")
 
 
 def history_row(metrics: dict, wall: float, sim: float) -> dict:
+    """One ``history.csv`` row from :func:`pipeline.evolve.afpo.tell`'s metrics.
+
+    Parameters
+    ----------
+    metrics : dict
+        The generation's metrics.
+    wall : float
+        Wall-clock seconds of the generation.
+    sim : float
+        Seconds of it spent simulating.
+
+    Returns
+    -------
+    dict
+        Values for every column of :data:`COLUMNS`.
+    """
     n = metrics["evaluations_generation"]
     return {
         "generation": metrics["generation"],
@@ -38,12 +54,41 @@ def history_row(metrics: dict, wall: float, sim: float) -> dict:
 
 
 def write_history(path: str | Path, rows: Sequence[dict]) -> Path:
+    """Write ``history.csv`` atomically, columns :data:`COLUMNS`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    rows : sequence of dict
+        Rows from :func:`history_row`.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     return write_csv_atomic(path, COLUMNS, rows)
 
 
 def plot_fitness(path: str | Path, rows: Sequence[dict], title: str = "") -> Path:
     """Champion (best so far), population best and median performance per
-    generation (thesis Fig. 7.2A-C style)."""
+    generation (thesis Fig. 7.2A-C style).
+
+    Parameters
+    ----------
+    path : str or Path
+        The PNG to write.
+    rows : sequence of dict
+        ``history.csv`` rows.
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

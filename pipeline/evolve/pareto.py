@@ -29,7 +29,20 @@ TIE_BREAKS = ("none", "newer")
 
 
 def as_maximised(values: np.ndarray, senses: Sequence[str]) -> np.ndarray:
-    """Flip "min" columns so every column is maximised."""
+    """Flip "min" columns so every column is maximised.
+
+    Parameters
+    ----------
+    values : ndarray, shape (N, M)
+        Objective values.
+    senses : sequence of {'max', 'min'}
+        One per column.
+
+    Returns
+    -------
+    ndarray, shape (N, M)
+        A copy with the ``min`` columns negated.
+    """
     v = np.asarray(values, float)
     if v.ndim != 2 or v.shape[1] != len(senses):
         raise ValueError(f"values must be (N, {len(senses)}), got {v.shape}")
@@ -43,7 +56,22 @@ def as_maximised(values: np.ndarray, senses: Sequence[str]) -> np.ndarray:
 def dominance_matrix(F: np.ndarray, ids: Sequence[int] | None = None,
                      tie_break: str = "none") -> np.ndarray:
     """D[i, j] is True when i dominates j (F already maximised): i is at
-    least as good in every objective and better in one."""
+    least as good in every objective and better in one.
+
+    Parameters
+    ----------
+    F : ndarray, shape (N, M)
+        Maximised objective values.
+    ids : sequence of int, optional
+        Individual ids (larger = newer), needed by ``tie_break='newer'``.
+    tie_break : {'none', 'newer'}
+        ``none`` (thesis): exact ties dominate neither way; ``newer``
+        (published code): of two exact ties the older is dominated.
+
+    Returns
+    -------
+    ndarray of bool, shape (N, N)
+    """
     if tie_break not in TIE_BREAKS:
         raise ValueError(f"tie_break must be one of {TIE_BREAKS}, got {tie_break!r}")
     ge = (F[:, None, :] >= F[None, :, :]).all(-1)
@@ -60,7 +88,25 @@ def dominance_matrix(F: np.ndarray, ids: Sequence[int] | None = None,
 def pareto_fronts(F: np.ndarray, ids: Sequence[int] | None = None, tie_break: str = "none",
                   ranking: str = "fronts") -> list[np.ndarray]:
     """Indices grouped by front (best first), each front in ascending index
-    order. ``F`` is maximised (see :func:`as_maximised`)."""
+    order. ``F`` is maximised (see :func:`as_maximised`).
+
+    Parameters
+    ----------
+    F : ndarray, shape (N, M)
+        Maximised objective values.
+    ids : sequence of int, optional
+        Individual ids, for ``tie_break``.
+    tie_break : {'none', 'newer'}
+        See :func:`dominance_matrix`.
+    ranking : {'fronts', 'count'}
+        ``fronts`` (thesis): non-dominated sorting; ``count`` (published
+        code): level = number of individuals that dominate one.
+
+    Returns
+    -------
+    list of ndarray of int
+        The fronts, best first.
+    """
     if ranking not in RANKINGS:
         raise ValueError(f"ranking must be one of {RANKINGS}, got {ranking!r}")
     n = len(F)
@@ -84,7 +130,23 @@ def stochastic_fill(candidates: np.ndarray, k: int, weights: np.ndarray,
                     rng: np.random.Generator) -> list[int]:
     """Draw ``k`` of ``candidates`` without replacement with probability
     proportional to ``weights`` (performance, negative values as 0); once no
-    positive weight is left the rest are drawn uniformly."""
+    positive weight is left the rest are drawn uniformly.
+
+    Parameters
+    ----------
+    candidates : ndarray of int
+        Indices to draw from.
+    k : int
+        How many to draw (at most ``len(candidates)``).
+    weights : ndarray
+        One weight per candidate.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    list of int
+        The drawn indices, in draw order.
+    """
     cand = list(int(c) for c in candidates)
     w = [max(float(weights[c]), 0.0) if np.isfinite(weights[c]) else 0.0 for c in cand]
     chosen: list[int] = []
@@ -107,7 +169,31 @@ def select(values: np.ndarray, senses: Sequence[str], k: int, performance: np.nd
     fill the rest of the ``k`` places from the first front that does not fit,
     stochastically in proportion to performance.
 
-    Returns (selected indices, sizes of all fronts)."""
+    Parameters
+    ----------
+    values : ndarray, shape (N, M)
+        Raw objective values.
+    senses : sequence of {'max', 'min'}
+        One per column.
+    k : int
+        Survivors to keep.
+    performance : ndarray, shape (N,)
+        Weights of the stochastic fill.
+    rng : numpy.random.Generator
+    ids : sequence of int, optional
+        Individual ids, for ``tie_break``.
+    tie_break : {'none', 'newer'}
+        See :func:`dominance_matrix`.
+    ranking : {'fronts', 'count'}
+        See :func:`pareto_fronts`.
+
+    Returns
+    -------
+    selected : list of int
+        Indices of the ``k`` survivors.
+    front_sizes : list of int
+        Sizes of all fronts, best first.
+    """
     F = as_maximised(values, senses)
     fronts = pareto_fronts(F, ids, tie_break, ranking)
     chosen: list[int] = []

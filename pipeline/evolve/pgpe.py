@@ -161,7 +161,19 @@ class State:
 
 
 def init(n_params: int, params: Params) -> State:
-    """A fresh search distribution: mean 0, sigma = ``sigma_init``."""
+    """A fresh search distribution: mean 0, sigma = ``sigma_init``.
+
+    Parameters
+    ----------
+    n_params : int
+        Policy length (one value per lattice cell).
+    params : Params
+        PGPE parameters.
+
+    Returns
+    -------
+    State
+    """
     if n_params < 1:
         raise PGPEError("n_params", f"must be >= 1, got {n_params}")
     z = np.zeros(int(n_params))
@@ -171,7 +183,21 @@ def init(n_params: int, params: Params) -> State:
 
 def restart(state: State, params: Params) -> State:
     """SGDre (S5.5): a new search distribution and optimiser; counters and
-    champion kept."""
+    champion kept.
+
+    Parameters
+    ----------
+    state : State
+        The running state.
+    params : Params
+        PGPE parameters.
+
+    Returns
+    -------
+    State
+        Mean, sigma and Adam moments reset; generation, evaluation and
+        restart counters and the best solution kept.
+    """
     fresh = init(state.n_params, params)
     return replace(fresh, generation=state.generation, evaluations=state.evaluations,
                    restarts=state.restarts + 1, evaluations_at_restart=state.evaluations,
@@ -179,14 +205,41 @@ def restart(state: State, params: Params) -> State:
 
 
 def ask(rng: np.random.Generator, state: State, params: Params) -> tuple[Solutions, State]:
-    """``P`` policy samples: ``mu + eps_i`` (i < B), then ``mu - eps_i``."""
+    """``P`` policy samples: ``mu + eps_i`` (i < B), then ``mu - eps_i``.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    state : State
+        The search distribution (mu, sigma).
+    params : Params
+        ``population_size`` P = 2B (antithetic pairs).
+
+    Returns
+    -------
+    x : ndarray, shape (P, n_params)
+        The samples.
+    state : State
+        With the perturbations eps stored for :func:`tell`.
+    """
     eps = rng.standard_normal((params.batch_size, state.n_params)) * state.sigma[None, :]
     x = state.mu[None, :] + np.concatenate([eps, -eps])
     return x, replace(state, epsilon=eps)
 
 
 def centered_ranks(x: np.ndarray) -> np.ndarray:
-    """Ranks mapped linearly onto [-0.5, 0.5] (ties by order, as estool)."""
+    """Ranks mapped linearly onto [-0.5, 0.5] (ties by order, as estool).
+
+    Parameters
+    ----------
+    x : ndarray
+        Values to rank.
+
+    Returns
+    -------
+    ndarray
+        Same shape, in [-0.5, 0.5].
+    """
     x = np.asarray(x, float).ravel()
     r = np.empty(x.size)
     r[np.argsort(x, kind="stable")] = np.arange(x.size)
@@ -200,6 +253,21 @@ def gradient_estimate(epsilon: np.ndarray, r_plus: np.ndarray, r_minus: np.ndarr
 
         grad_mu    ~ mean_i  eps_i (r+_i - r-_i) / (2 sigma^2)
         grad_sigma ~ mean_i ((r+_i + r-_i)/2 - b) (eps_i^2 - sigma^2) / sigma^3
+
+    Parameters
+    ----------
+    epsilon : ndarray, shape (B, n)
+        The perturbations of the antithetic pairs.
+    r_plus, r_minus : ndarray, shape (B,)
+        Rewards of mu + eps and mu - eps.
+    sigma : ndarray, shape (n,)
+        Current standard deviations.
+    baseline : float
+        Reward baseline b.
+
+    Returns
+    -------
+    grad_mu, grad_sigma : ndarray, shape (n,)
     """
     eps = np.asarray(epsilon, float)
     s2 = np.asarray(sigma, float) ** 2
@@ -213,7 +281,26 @@ def gradient_estimate(epsilon: np.ndarray, r_plus: np.ndarray, r_minus: np.ndarr
 def adam_step(g: np.ndarray, m: np.ndarray, v: np.ndarray, t: int, lr: float, beta1: float, beta2: float,
               eps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One Adam ascent step on ``g`` (step t >= 1; estool's bias correction
-    folded into the step size). Returns (step, m, v)."""
+    folded into the step size). Returns (step, m, v).
+
+    Parameters
+    ----------
+    g : ndarray
+        Gradient estimate (ascent direction).
+    m, v : ndarray
+        First and second moment estimates.
+    t : int
+        Step number, >= 1.
+    lr : float
+        Learning rate.
+    beta1, beta2, eps : float
+        Adam constants.
+
+    Returns
+    -------
+    step, m, v : ndarray
+        The step to add to the parameters and the updated moments.
+    """
     a = lr * np.sqrt(1.0 - beta2 ** t) / (1.0 - beta1 ** t)
     m = beta1 * m + (1.0 - beta1) * g
     v = beta2 * v + (1.0 - beta2) * g * g
@@ -221,7 +308,21 @@ def adam_step(g: np.ndarray, m: np.ndarray, v: np.ndarray, t: int, lr: float, be
 
 
 def shaped_rewards(x: Solutions, fitness: Fitness, params: Params) -> np.ndarray:
-    """Centred ranks (or raw fitness) minus the L2 penalty."""
+    """Centred ranks (or raw fitness) minus the L2 penalty.
+
+    Parameters
+    ----------
+    x : ndarray, shape (P, n)
+        The samples.
+    fitness : ndarray, shape (P,)
+        Their fitness.
+    params : Params
+        ``rank_fitness`` and ``weight_decay``.
+
+    Returns
+    -------
+    ndarray, shape (P,)
+    """
     r = centered_ranks(fitness) if params.rank_fitness else np.asarray(fitness, float).copy()
     if params.weight_decay > 0:
         r = r - params.weight_decay * np.mean(np.asarray(x) ** 2, axis=1)
@@ -231,7 +332,34 @@ def shaped_rewards(x: Solutions, fitness: Fitness, params: Params) -> np.ndarray
 def tell(x: Solutions, fitness: Fitness, state: State, params: Params,
          n_evaluations: int | None = None) -> tuple[State, dict]:
     """Update the search distribution from the scored samples of the last
-    :func:`ask` (module docstring), then restart if due."""
+    :func:`ask` (module docstring), then restart if due.
+
+    Parameters
+    ----------
+    x : ndarray, shape (P, n)
+        The samples :func:`ask` returned.
+    fitness : ndarray, shape (P,)
+        Their fitness.
+    state : State
+        The state :func:`ask` returned.
+    params : Params
+        PGPE parameters.
+    n_evaluations : int, optional
+        Simulations this generation cost (default P).
+
+    Returns
+    -------
+    state : State
+        Updated distribution, counters and best solution.
+    metrics : dict
+        Generation, evaluations, best and mean fitness of the generation,
+        champion fitness, mean sigma, whether it restarted, restarts.
+
+    Raises
+    ------
+    PGPEError
+        No preceding :func:`ask`, wrongly shaped or non-finite fitness.
+    """
     x = np.asarray(x, float)
     f = np.asarray(fitness, float)
     B = params.batch_size
@@ -283,7 +411,22 @@ def tell(x: Solutions, fitness: Fitness, state: State, params: Params,
 def ternary(x: np.ndarray, params: Params = Params(), shape: tuple[int, ...] | None = None) -> np.ndarray:
     """Policy values -> cells (S5.5): < ``empty_below`` empty, >
     ``passive_above`` passive, in between contractile. int8, reshaped
-    (C order) to ``shape`` per sample when given."""
+    (C order) to ``shape`` per sample when given.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,) or (P, n)
+        Policy values.
+    params : Params
+        The two thresholds.
+    shape : tuple of int, optional
+        Lattice shape to reshape each sample to.
+
+    Returns
+    -------
+    ndarray of int8
+        Cell values 0 (empty), 1 (passive), 2 (contractile).
+    """
     x = np.asarray(x, float)
     cells = np.where(x < params.empty_below, EMPTY,
                      np.where(x > params.passive_above, PASSIVE, CONTRACTILE)).astype(np.int8)
@@ -297,7 +440,17 @@ _ARRAYS = ("mu", "sigma", "adam_m", "adam_v", "epsilon", "best_x")
 
 
 def state_to_dict(state: State) -> dict[str, Any]:
-    """JSON-ready state; floats round-trip exactly (repr)."""
+    """JSON-ready state; floats round-trip exactly (repr).
+
+    Parameters
+    ----------
+    state : State
+
+    Returns
+    -------
+    dict
+        ``format`` ``xenoloop.pgpe-state/1`` and every field.
+    """
     d: dict[str, Any] = {"format": FORMAT}
     for k in ("adam_t", "learning_rate", "generation", "evaluations", "restarts", "evaluations_at_restart",
               "best_fitness", "meta"):
@@ -310,6 +463,24 @@ def state_to_dict(state: State) -> dict[str, Any]:
 
 
 def state_from_dict(d: dict[str, Any], source: str = "<pgpe state>") -> State:
+    """The inverse of :func:`state_to_dict`.
+
+    Parameters
+    ----------
+    d : dict
+        A ``xenoloop.pgpe-state/1`` document.
+    source : str
+        Name used in errors.
+
+    Returns
+    -------
+    State
+
+    Raises
+    ------
+    PGPEError
+        Another format, a missing field or a malformed value.
+    """
     if not isinstance(d, dict) or d.get("format") != FORMAT:
         raise PGPEError(f"{source}: format", f"expected {FORMAT!r}")
     try:
@@ -326,6 +497,22 @@ def state_from_dict(d: dict[str, Any], source: str = "<pgpe state>") -> State:
 
 
 def save(path: str | Path, state: State, seed: int, params: Params) -> Path:
+    """Write a PGPE checkpoint (seed, parameters, state) atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+        The checkpoint file.
+    state : State
+    seed : int
+        The run's seed.
+    params : Params
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     doc = {"seed": int(seed), "params": {k: getattr(params, k) for k in params.__dataclass_fields__},
            "state": state_to_dict(state)}
     return write_json_atomic(Path(path), doc)
@@ -333,7 +520,26 @@ def save(path: str | Path, state: State, seed: int, params: Params) -> Path:
 
 def load(path: str | Path, seed: int, params: Params) -> State | None:
     """The saved state, or None if there is none; a checkpoint of another
-    seed or other parameters raises :class:`PGPEError` naming the field."""
+    seed or other parameters raises :class:`PGPEError` naming the field.
+
+    Parameters
+    ----------
+    path : str or Path
+        The checkpoint file.
+    seed : int
+        Expected seed.
+    params : Params
+        Expected parameters.
+
+    Returns
+    -------
+    State or None
+
+    Raises
+    ------
+    PGPEError
+        Another seed, other parameters or a malformed file.
+    """
     p = Path(path)
     if not p.exists():
         return None

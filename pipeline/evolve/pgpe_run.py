@@ -60,13 +60,44 @@ class PGPERunResult:
 
 def actuation_pattern(cfg: GeneratorConfig, seed: int) -> np.ndarray:
     """The run's fixed random actuation pattern (S16: "given a random
-    actuation pattern"), one offset per cell from ``phase_range``."""
+    actuation pattern"), one offset per cell from ``phase_range``.
+
+    Parameters
+    ----------
+    cfg : GeneratorConfig
+        Lattice and phase range.
+    seed : int
+        The run's seed.
+
+    Returns
+    -------
+    ndarray
+        Phase offsets (rad), lattice-shaped.
+    """
     rng = np.random.default_rng(np.random.SeedSequence(entropy=int(seed), spawn_key=(PATTERN_KEY,)))
     lo, hi = cfg.phase_range
     return random_phases(cfg.lattice, rng, lo, hi)
 
 
 def make_pgpe_params(cfg: GeneratorConfig, restart_every: int | None = None) -> pgpe.Params:
+    """PGPE parameters for a generator configuration (S5.5).
+
+    Parameters
+    ----------
+    cfg : GeneratorConfig
+        ``population`` becomes the number of samples per generation.
+    restart_every : int, optional
+        Evaluations between restarts (SGDre); None never restarts.
+
+    Returns
+    -------
+    pgpe.Params
+
+    Raises
+    ------
+    ConfigError
+        An odd population (samples come in antithetic pairs).
+    """
     if cfg.population % 2:
         raise ConfigError("generator", "population", f"PGPE samples antithetic pairs: the population must be "
                                                      f"even, got {cfg.population}")
@@ -86,7 +117,33 @@ def run_pgpe(cfg: GeneratorConfig, run: int, out: str | Path, env: Environment |
              stop_after: int | None = None, provenance_extra: dict | None = None) -> PGPERunResult:
     """Run (or resume, or extend) PGPE trial ``run`` to ``cfg.generations``
     generations of ``cfg.population`` samples (module docstring); its seed
-    is AFPO's for the same run (:func:`pipeline.evolve.afpo.run_seed`)."""
+    is AFPO's for the same run (:func:`pipeline.evolve.afpo.run_seed`).
+
+    Parameters
+    ----------
+    cfg : GeneratorConfig
+        Lattice, budget, environment and validity settings.
+    run : int
+        Run number.
+    out : str or Path
+        The run's folder (checkpoint, history, champion).
+    env : Environment, optional
+        Default: ``cfg.environment``.
+    simulate_fn : callable
+        The batch simulator (tests substitute a stub).
+    restart_every : int, optional
+        Evaluations between restarts (``pgpe-restart``).
+    stop_after : int, optional
+        Stop after this generation without final outputs (a simulated kill).
+    provenance_extra : dict, optional
+        Added to the champion's provenance.
+
+    Returns
+    -------
+    PGPERunResult
+        Champion design, history rows, final state, the generation resumed
+        from (or None) and timings.
+    """
     from pipeline.evolve.afpo import run_seed
 
     seed = run_seed(run, cfg.cycle, cfg.base_seed)

@@ -33,7 +33,16 @@ log = logging.getLogger("xenoloop.evolve")
 def make_encoding(cfg: GeneratorConfig) -> CPPNEncoding:
     """The CPPN encoding (S4.1) with the validity rules; under
     ``build_mode: validity`` the build constraints (S7.2) are validity rules
-    too, so an offending child is re-mutated and a random individual redrawn."""
+    too, so an offending child is re-mutated and a random individual redrawn.
+
+    Parameters
+    ----------
+    cfg : GeneratorConfig
+
+    Returns
+    -------
+    CPPNEncoding
+    """
     build = cfg.build_constraints if cfg.build_mode == "validity" else ()
     return CPPNEncoding(lattice=cfg.lattice, phase_mode=cfg.phase_mode, phase_range=cfg.phase_range,
                         style=cfg.cppn_style, max_tries=cfg.max_neutral_tries,
@@ -43,7 +52,16 @@ def make_encoding(cfg: GeneratorConfig) -> CPPNEncoding:
 
 def make_params(cfg: GeneratorConfig) -> afpo.Params:
     """AFPO's parameters; under ``build_mode: objective`` the number of
-    build constraints failed is one more objective (minimised)."""
+    build constraints failed is one more objective (minimised).
+
+    Parameters
+    ----------
+    cfg : GeneratorConfig
+
+    Returns
+    -------
+    afpo.Params
+    """
     objectives = [afpo.Objective(n, s) for n, s in cfg.objectives]
     if cfg.build_constraints and cfg.build_mode == "objective" and "build_failures" not in dict(cfg.objectives):
         objectives.append(afpo.Objective("build_failures", "min"))
@@ -53,7 +71,20 @@ def make_params(cfg: GeneratorConfig) -> afpo.Params:
 
 def build_failures(body: np.ndarray, cfg: GeneratorConfig) -> int:
     """How many of the configured build constraints a body fails, by the
-    build filter's rules (S7.2)."""
+    build filter's rules (S7.2).
+
+    Parameters
+    ----------
+    body : ndarray of int
+        Lattice of cell values (0 empty, 1 passive, 2 contractile).
+    cfg : GeneratorConfig
+        ``build_constraints`` and the build filter's thresholds.
+
+    Returns
+    -------
+    int
+        0 to ``len(cfg.build_constraints)``.
+    """
     return sum(not c.passed for c in check_conditionals(body, cfg.build_constraints, cfg.build_filter))
 
 
@@ -124,6 +155,32 @@ def run_evolution(cfg: GeneratorConfig, run: int, out: str | Path, env: Environm
     valid (:meth:`CPPNEncoding.mutate`). ``stop_after`` ends the
     process-equivalent early after that generation (a simulated kill, for
     tests) without writing the final outputs.
+
+    Parameters
+    ----------
+    cfg : GeneratorConfig
+        Lattice, budget, environment, validity and selection settings.
+    run : int
+        Run number.
+    out : str or Path
+        The run's folder: ``checkpoint/``, ``history.csv``, ``fitness.png``,
+        ``champion.design.json``.
+    env : Environment, optional
+        Default: ``cfg.environment``.
+    simulate_fn : callable
+        The batch simulator (tests substitute a stub).
+    stop_after : int, optional
+        As above.
+    provenance_extra : dict, optional
+        Added to the champion's provenance.
+    warm_start : sequence of Genotype
+        As above.
+
+    Returns
+    -------
+    RunResult
+        Champion design, history rows, final state, the generation resumed
+        from (or None) and timings.
     """
     if cfg.algorithm != "afpo":   # the policy-gradient baseline (S5.5, Fig. S16)
         from pipeline.evolve.pgpe import SGDRE_RESTART_EVERY
@@ -212,7 +269,24 @@ def load_warm_start(paths: Sequence[str | Path], cfg: GeneratorConfig) -> list[G
     """The genotypes of an earlier cycle's champions (design files, or
     folders of them, sorted by name) for ``warm_start``; a design without a
     genome, or one evolved on another lattice or phase mode, is an error
-    naming the file."""
+    naming the file.
+
+    Parameters
+    ----------
+    paths : sequence of str or Path
+        Design files or folders.
+    cfg : GeneratorConfig
+        Lattice and phase mode they must match.
+
+    Returns
+    -------
+    list of Genotype
+
+    Raises
+    ------
+    ConfigError
+        A file without a genome or of another lattice or phase mode.
+    """
     files: list[Path] = []
     for p in map(Path, paths):
         files += sorted(p.glob("*.design.json")) if p.is_dir() else [p]
@@ -230,12 +304,51 @@ def load_warm_start(paths: Sequence[str | Path], cfg: GeneratorConfig) -> list[G
 
 
 def champion_id(cycle: int, run: int) -> str:
+    """The champion design id of a run, ``c{cycle}-r{run:03d}``.
+
+    Parameters
+    ----------
+    cycle : int
+    run : int
+
+    Returns
+    -------
+    str
+    """
     return f"c{cycle}-r{run:03d}"
 
 
 def write_outputs(out: Path, cfg: GeneratorConfig, run: int, enc: CPPNEncoding, state: afpo.State,
                   history: list[dict], env: Environment, provenance_extra: dict | None = None,
                   seed: int | None = None) -> Design:
+    """Write a finished run's champion, history and fitness plot.
+
+    Parameters
+    ----------
+    out : Path
+        The run's folder.
+    cfg : GeneratorConfig
+    run : int
+        Run number.
+    enc : CPPNEncoding
+        Expresses the champion's genotype as a design.
+    state : afpo.State
+        The final state (its ``best`` is the champion).
+    history : list of dict
+        ``history.csv`` rows.
+    env : Environment
+        Named in the provenance.
+    provenance_extra : dict, optional
+        Added to the provenance.
+    seed : int, optional
+        The run's seed (default :func:`pipeline.evolve.afpo.run_seed`).
+
+    Returns
+    -------
+    Design
+        The champion, with lineage and generator scores, as written to
+        ``champion.design.json``.
+    """
     best = state.best
     seed = afpo.run_seed(run, cfg.cycle, cfg.base_seed) if seed is None else seed
     prov = {"cycle": cfg.cycle, "run": run, "seed": seed, "generation": best.born,
