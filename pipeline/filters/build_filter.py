@@ -151,7 +151,19 @@ def _extreme_layers(body: np.ndarray, axis: int) -> tuple[int, int]:
 
 def cap_tissues(body: np.ndarray) -> tuple[dict[int, int], dict[int, int]]:
     """Tissue counts {type: voxels} of the dorsal-most (top z) and the
-    ventral-most (bottom z) occupied layers."""
+    ventral-most (bottom z) occupied layers.
+
+    Parameters
+    ----------
+    body : ndarray of int, shape (X, Y, Z)
+        Cell values 0 empty, 1 passive, 2 contractile; z is up.
+
+    Returns
+    -------
+    top, bottom : dict of int to int
+        Voxels per tissue value in the two layers; both empty for an empty
+        body.
+    """
     occ_z = np.flatnonzero((body > EMPTY).any(axis=(0, 1)))
     if occ_z.size == 0:
         return {}, {}
@@ -160,7 +172,17 @@ def cap_tissues(body: np.ndarray) -> tuple[dict[int, int], dict[int, int]]:
 
 def single_tissue_caps(body: np.ndarray) -> bool:
     """True when the top and the bottom occupied z layers each hold one
-    tissue type (the layering of S8 in the given orientation)."""
+    tissue type (the layering of S8 in the given orientation).
+
+    Parameters
+    ----------
+    body : ndarray of int, shape (X, Y, Z)
+        Cell values 0 empty, 1 passive, 2 contractile; z is up.
+
+    Returns
+    -------
+    bool
+    """
     top, bottom = cap_tissues(body)
     return len(top) == 1 and len(bottom) == 1
 
@@ -177,7 +199,18 @@ def build_rotation(body: np.ndarray) -> np.ndarray | None:
     A rotation's caps are the two extreme occupied layers along the original
     axis it turns up (row 2 of the matrix), so the six extreme layers are
     read once and the 24 rotations only look them up (the generator calls
-    this for every candidate when B1 is a build constraint)."""
+    this for every candidate when B1 is a build constraint).
+
+    Parameters
+    ----------
+    body : ndarray of int, shape (X, Y, Z)
+        Cell values 0 empty, 1 passive, 2 contractile; z is up.
+
+    Returns
+    -------
+    ndarray of int, shape (3, 3), or None
+        Cells move by x' = R x (:func:`pipeline.lattice.rotate_grid`).
+    """
     body = np.asarray(body)
     if not (body > EMPTY).any():
         return None
@@ -202,7 +235,19 @@ def build_rotation(body: np.ndarray) -> np.ndarray | None:
 
 def b1_contiguous_tissue(body: np.ndarray) -> Conditional:
     """B1 (S7.2): each tissue type is one face-connected region, and some
-    axis-aligned rotation gives single-tissue dorsal and ventral layers."""
+    axis-aligned rotation gives single-tissue dorsal and ventral layers.
+
+    Parameters
+    ----------
+    body : ndarray of int, shape (X, Y, Z)
+        Cell values 0 empty, 1 passive, 2 contractile; z is up.
+
+    Returns
+    -------
+    Conditional
+        ``name``, ``passed``, a human-readable ``reason`` ('' when passed)
+        and ``details``.
+    """
     body = np.asarray(body)
     problems: list[str] = []
     regions: dict[str, int] = {}
@@ -246,7 +291,25 @@ def b1_contiguous_tissue(body: np.ndarray) -> Conditional:
 
 def min_gap_width_voxels(body: np.ndarray, cfg: BuildFilterConfig) -> tuple[int, dict]:
     """Minimal stable gap width in voxels for this body (module docstring,
-    B2) and how it was derived."""
+    B2) and how it was derived.
+
+    Parameters
+    ----------
+    body : ndarray of int, shape (X, Y, Z)
+        Cell values 0 empty, 1 passive, 2 contractile; z is up.
+    cfg : BuildFilterConfig
+        Thresholds of B2 and B3 (``min_gap_um``, ``body_length_um``,
+        ``min_gap_voxels``, ``gap_rule``, ``enclosed_cavities``,
+        ``passive_threshold``).
+
+    Returns
+    -------
+    width : int
+        Gaps narrower than this many voxels fail B2.
+    details : dict
+        ``min_width``, ``body_length_voxels``, ``voxel_um`` and
+        ``min_concavity_voxels``.
+    """
     occ = np.argwhere(np.asarray(body) > EMPTY)
     length = int((occ.max(0) - occ.min(0) + 1).max()) if len(occ) else 0
     voxel_um = cfg.body_length_um / length if length else float("nan")
@@ -261,7 +324,19 @@ def min_gap_width_voxels(body: np.ndarray, cfg: BuildFilterConfig) -> tuple[int,
 
 def box_narrow_cells(occupied: np.ndarray, w: int) -> np.ndarray:
     """Empty cells that fit in no all-empty w x w x w box (outside the
-    lattice is empty): the cells a w-cube closing of the body fills in."""
+    lattice is empty): the cells a w-cube closing of the body fills in.
+
+    Parameters
+    ----------
+    occupied : ndarray of bool, shape (X, Y, Z)
+        Occupied cells.
+    w : int
+        Minimal stable width (voxels); w <= 1 finds nothing.
+
+    Returns
+    -------
+    ndarray of bool, shape (X, Y, Z)
+    """
     occ = np.asarray(occupied, bool)
     if w <= 1:
         return np.zeros(occ.shape, bool)
@@ -280,7 +355,20 @@ def box_narrow_cells(occupied: np.ndarray, w: int) -> np.ndarray:
 
 def axis_gaps(occupied: np.ndarray, w: int) -> list[tuple[int, int, np.ndarray]]:
     """Runs of fewer than ``w`` empty cells with body on both sides along an
-    axis: (axis, width, cells (k, 3)) per run."""
+    axis: (axis, width, cells (k, 3)) per run.
+
+    Parameters
+    ----------
+    occupied : ndarray of bool, shape (X, Y, Z)
+        Occupied cells.
+    w : int
+        Minimal stable width (voxels).
+
+    Returns
+    -------
+    list of (int, int, ndarray)
+        Axis (0, 1, 2), gap width and the gap's cells, shape (k, 3).
+    """
     occ = np.asarray(occupied, bool)
     out = []
     for a in range(3):
@@ -300,7 +388,17 @@ def axis_gaps(occupied: np.ndarray, w: int) -> list[tuple[int, int, np.ndarray]]
 
 
 def enclosed_cavity_cells(occupied: np.ndarray) -> np.ndarray:
-    """Empty cells not face-connected to the space outside the lattice."""
+    """Empty cells not face-connected to the space outside the lattice.
+
+    Parameters
+    ----------
+    occupied : ndarray of bool, shape (X, Y, Z)
+        Occupied cells.
+
+    Returns
+    -------
+    ndarray of bool, shape (X, Y, Z)
+    """
     free = np.pad(~np.asarray(occupied, bool), 1, constant_values=True)
     labels, _ = label_components(free)
     inside = (labels > 0) & (labels != labels[0, 0, 0])
@@ -309,7 +407,23 @@ def enclosed_cavity_cells(occupied: np.ndarray) -> np.ndarray:
 
 def b2_stable_geometry(body: np.ndarray, cfg: BuildFilterConfig = BuildFilterConfig()) -> Conditional:
     """B2 (S7.2): no gap or concavity narrower than the minimal stable width
-    (and, by default, no enclosed cavity). See the module docstring."""
+    (and, by default, no enclosed cavity). See the module docstring.
+
+    Parameters
+    ----------
+    body : ndarray of int, shape (X, Y, Z)
+        Cell values 0 empty, 1 passive, 2 contractile; z is up.
+    cfg : BuildFilterConfig
+        Thresholds of B2 and B3 (``min_gap_um``, ``body_length_um``,
+        ``min_gap_voxels``, ``gap_rule``, ``enclosed_cavities``,
+        ``passive_threshold``).
+
+    Returns
+    -------
+    Conditional
+        ``name``, ``passed``, a human-readable ``reason`` ('' when passed)
+        and ``details``.
+    """
     body = np.asarray(body)
     occ = body > EMPTY
     w, details = min_gap_width_voxels(body, cfg)
@@ -362,7 +476,21 @@ def b2_stable_geometry(body: np.ndarray, cfg: BuildFilterConfig = BuildFilterCon
 # --------------------------------------------------------------------------
 
 def b3_mostly_passive(body: np.ndarray, threshold: float = 0.5) -> Conditional:
-    """B3 (S7.2): strictly more than ``threshold`` of the voxels passive."""
+    """B3 (S7.2): strictly more than ``threshold`` of the voxels passive.
+
+    Parameters
+    ----------
+    body : ndarray of int, shape (X, Y, Z)
+        Cell values 0 empty, 1 passive, 2 contractile; z is up.
+    threshold : float
+        Passive share the body must exceed (compared exactly, as a fraction).
+
+    Returns
+    -------
+    Conditional
+        ``name``, ``passed``, a human-readable ``reason`` ('' when passed)
+        and ``details``.
+    """
     body = np.asarray(body)
     n = int(np.count_nonzero(body > EMPTY))
     p = int(np.count_nonzero(body == PASSIVE))
@@ -411,7 +539,27 @@ class BuildVerdict:
 
 
 def judge(design: Design, cfg: BuildFilterConfig = BuildFilterConfig()) -> BuildVerdict:
-    """Evaluate B1, B2 and B3 for one design (S7.2)."""
+    """Evaluate B1, B2 and B3 for one design (S7.2).
+
+    Parameters
+    ----------
+    design : Design
+        The design as given (no rotation applied).
+    cfg : BuildFilterConfig
+        Thresholds of B2 and B3 (``min_gap_um``, ``body_length_um``,
+        ``min_gap_voxels``, ``gap_rule``, ``enclosed_cavities``,
+        ``passive_threshold``).
+
+    Returns
+    -------
+    BuildVerdict
+        ``b1``, ``b2``, ``b3`` and whether all passed.
+
+    Raises
+    ------
+    ValueError
+        A design without voxels.
+    """
     if design.n_voxels == 0:
         raise ValueError(f"{design.source or design.id}: field 'body': design has no voxels")
     b1, b2, b3 = check_conditionals(design.body, CONDITIONALS, cfg)
@@ -435,7 +583,29 @@ def check_conditional(name: str, body: np.ndarray, cfg: BuildFilterConfig = Buil
     """One conditional of S7.2 by name (``"B1"``, ``"B2"`` or ``"B3"``): the
     single entry the build filter, the generator's build constraints
     (``pipeline.evolve``) and the protocol stage's own check
-    (``pipeline.protocol.buildability``) all go through."""
+    (``pipeline.protocol.buildability``) all go through.
+
+    Parameters
+    ----------
+    name : {'B1', 'B2', 'B3'}
+    body : ndarray of int, shape (X, Y, Z)
+        Cell values 0 empty, 1 passive, 2 contractile; z is up.
+    cfg : BuildFilterConfig
+        Thresholds of B2 and B3 (``min_gap_um``, ``body_length_um``,
+        ``min_gap_voxels``, ``gap_rule``, ``enclosed_cavities``,
+        ``passive_threshold``).
+
+    Returns
+    -------
+    Conditional
+        ``name``, ``passed``, a human-readable ``reason`` ('' when passed)
+        and ``details``.
+
+    Raises
+    ------
+    ValueError
+        An unknown name.
+    """
     if name == "B1":
         return b1_contiguous_tissue(body)
     if name == "B2":
@@ -447,7 +617,23 @@ def check_conditional(name: str, body: np.ndarray, cfg: BuildFilterConfig = Buil
 
 def check_conditionals(body: np.ndarray, names: Sequence[str] = CONDITIONALS,
                        cfg: BuildFilterConfig = BuildFilterConfig()) -> list[Conditional]:
-    """The named conditionals (S7.2) of one body, in Fig. S4's order."""
+    """The named conditionals (S7.2) of one body, in Fig. S4's order.
+
+    Parameters
+    ----------
+    body : ndarray of int, shape (X, Y, Z)
+        Cell values 0 empty, 1 passive, 2 contractile; z is up.
+    names : sequence of {'B1', 'B2', 'B3'}
+        The conditionals to check.
+    cfg : BuildFilterConfig
+        Thresholds of B2 and B3 (``min_gap_um``, ``body_length_um``,
+        ``min_gap_voxels``, ``gap_rule``, ``enclosed_cavities``,
+        ``passive_threshold``).
+
+    Returns
+    -------
+    list of Conditional
+    """
     wanted = _known(names)
     return [check_conditional(n, body, cfg) for n in CONDITIONALS if n in wanted]
 
@@ -456,7 +642,23 @@ def first_failed(body: np.ndarray, names: Sequence[str] = CONDITIONALS,
                  cfg: BuildFilterConfig = BuildFilterConfig()) -> Conditional | None:
     """The first of the named conditionals this body fails (cheapest tried
     first, B3 then B1 then B2), or None when it passes them all. The
-    generator's validity test for build constraints (S7.2 during S5.1)."""
+    generator's validity test for build constraints (S7.2 during S5.1).
+
+    Parameters
+    ----------
+    body : ndarray of int, shape (X, Y, Z)
+        Cell values 0 empty, 1 passive, 2 contractile; z is up.
+    names : sequence of {'B1', 'B2', 'B3'}
+        The conditionals to check.
+    cfg : BuildFilterConfig
+        Thresholds of B2 and B3 (``min_gap_um``, ``body_length_um``,
+        ``min_gap_voxels``, ``gap_rule``, ``enclosed_cavities``,
+        ``passive_threshold``).
+
+    Returns
+    -------
+    Conditional or None
+    """
     wanted = _known(names)
     for n in _COST_ORDER:
         if n in wanted:
@@ -468,7 +670,19 @@ def first_failed(body: np.ndarray, names: Sequence[str] = CONDITIONALS,
 
 def select(verdicts: Sequence[BuildVerdict | None], k: int = 1) -> list[int]:
     """Indices of the first ``k`` designs, in the given (robustness) order,
-    that pass all three conditionals (S7.2; run 52 in Fig. S4)."""
+    that pass all three conditionals (S7.2; run 52 in Fig. S4).
+
+    Parameters
+    ----------
+    verdicts : sequence of BuildVerdict or None
+        In robustness order; None for a design that could not be judged.
+    k : int
+        How many to select.
+
+    Returns
+    -------
+    list of int
+    """
     out = [i for i, v in enumerate(verdicts) if v is not None and v.passed]
     return out[:max(0, int(k))]
 
@@ -477,7 +691,19 @@ def orient_for_build(design: Design, rotation: np.ndarray) -> Design:
     """The design turned into its build orientation: body, phase and fixed
     cells rotated together (:func:`pipeline.lattice.rotate_grid`); the
     rotation is recorded in ``extra['build']`` so later stages can undo it
-    (the inverse is the transpose)."""
+    (the inverse is the transpose).
+
+    Parameters
+    ----------
+    design : Design
+    rotation : ndarray of int, shape (3, 3)
+        From :func:`build_rotation`.
+
+    Returns
+    -------
+    Design
+        A new design; ``design`` is unchanged.
+    """
     rot = np.asarray(rotation, int)
     body = rotate_grid(design.body, rot)
     phase = rotate_grid(design.phase, rot)

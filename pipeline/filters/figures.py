@@ -43,6 +43,19 @@ def plot_robustness(items: Sequence[tuple], path: str | os.PathLike, *, sigma: f
     noise-free score is a black cross, the top-ranked design is red.
 
     ``items``: (design, RobustnessScore) pairs already in rank order.
+
+    Parameters
+    ----------
+    items : sequence of (Design, RobustnessScore)
+        In rank order.
+    path : str or os.PathLike
+        The PNG to write.
+    sigma : float
+        Phase noise s.d. (rad), for the title.
+    copies : int
+        Noisy copies per design, for the title.
+    seconds : float
+        Evaluation time (s), for the title.
     """
     from pipeline.filters.inputs import design_run
 
@@ -96,7 +109,19 @@ def _failed_text(row: dict) -> str:
 
 
 def fig_s4_markdown(rows: Sequence[dict], title: str = "Build filter (Fig. S4)") -> str:
-    """Markdown version of the Fig. S4 table (with the reasons)."""
+    """Markdown version of the Fig. S4 table (with the reasons).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        ``build_filter.csv`` rows in robustness order.
+    title : str
+
+    Returns
+    -------
+    str
+        The Markdown page.
+    """
     lines = [f"# {title}", "",
              "Designs in robustness order (S7.1), each judged by the three conditionals of the "
              "build filter (S7.2). The first design that fails none is selected for build.", "",
@@ -122,7 +147,18 @@ def fig_s4_markdown(rows: Sequence[dict], title: str = "Build filter (Fig. S4)")
 
 def render_fig_s4(rows: Sequence[dict], png_path: str | os.PathLike | None,
                   md_path: str | os.PathLike | None, title: str = "Build filter (Fig. S4)") -> None:
-    """The Fig. S4 table: rank, run, failed conditional(s), selected."""
+    """The Fig. S4 table: rank, run, failed conditional(s), selected.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        ``build_filter.csv`` rows in robustness order.
+    png_path : str or os.PathLike or None
+        The figure to write; None writes none.
+    md_path : str or os.PathLike or None
+        The Markdown table to write (:func:`fig_s4_markdown`); None writes none.
+    title : str
+    """
     if md_path is not None:
         write_text_atomic(md_path, fig_s4_markdown(rows, title))
     if png_path is None:

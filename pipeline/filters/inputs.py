@@ -43,7 +43,17 @@ class DesignSlot:
 
 def expand_design_paths(paths: Iterable[str | os.PathLike]) -> list[Path]:
     """Files stay as given (order kept); a directory contributes its
-    ``*.design.json`` files sorted by name."""
+    ``*.design.json`` files sorted by name.
+
+    Parameters
+    ----------
+    paths : iterable of str or os.PathLike
+        Design files and folders.
+
+    Returns
+    -------
+    list of Path
+    """
     out: list[Path] = []
     for p in map(Path, paths):
         if p.is_dir():
@@ -56,7 +66,20 @@ def expand_design_paths(paths: Iterable[str | os.PathLike]) -> list[Path]:
 def load_slots(paths: Iterable[str | os.PathLike], keep_largest: bool = True) -> list[DesignSlot]:
     """Load every design; a file that fails gets ``error`` (file + field).
     ``keep_largest=False`` keeps voxels outside the largest face-connected
-    component (the build filter judges the file as written)."""
+    component (the build filter judges the file as written).
+
+    Parameters
+    ----------
+    paths : iterable of str or os.PathLike
+        Design files and folders (:func:`expand_design_paths`).
+    keep_largest : bool
+        Reduce each design to its largest face-connected component (S2).
+
+    Returns
+    -------
+    list of DesignSlot
+        One per file, in order: ``path`` and either ``design`` or ``error``.
+    """
     slots: list[DesignSlot] = []
     for p in expand_design_paths(paths):
         try:
@@ -72,7 +95,18 @@ def design_run(design: Design | None, fallback_id: str | None = None) -> str:
     """The evolutionary run a champion came from (Fig. S4 'Run' column):
     ``provenance['run']``, else ``provenance['seed']`` (runs are seeded with
     their number, S5.1), else a trailing ``r052`` / ``run52`` in the id;
-    '' when unknown."""
+    '' when unknown.
+
+    Parameters
+    ----------
+    design : Design or None
+    fallback_id : str, optional
+        Id to search when ``design`` is None (a file that failed to load).
+
+    Returns
+    -------
+    str
+    """
     if design is not None:
         for key in ("run", "seed"):
             v = design.provenance.get(key)
@@ -85,7 +119,24 @@ def design_run(design: Design | None, fallback_id: str | None = None) -> str:
 
 def read_robustness_order(path: str | os.PathLike) -> dict[str, dict[str, str]]:
     """Rows of a robustness CSV keyed by design id (and by resolved file
-    path, for designs whose id could not be read)."""
+    path, for designs whose id could not be read).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A ``robustness.csv``.
+
+    Returns
+    -------
+    dict of str to dict
+        Keys ``id:<design id>`` and ``file:<resolved path>``; values are the
+        CSV rows.
+
+    Raises
+    ------
+    DesignError
+        An unreadable table or one without an ``id`` column, naming the file.
+    """
     from pipeline.io import InputFileError, load_csv_rows
 
     p = Path(path)
@@ -109,7 +160,18 @@ def order_by_robustness(slots: Sequence[DesignSlot], table: dict[str, dict[str, 
     """Sort slots into robustness rank order (S7.1: designs are passed to the
     build filter one by one in rank order). Returns (slot, rank) pairs; slots
     without a rank in the table keep their given order after the ranked ones
-    and get rank ''."""
+    and get rank ''.
+
+    Parameters
+    ----------
+    slots : sequence of DesignSlot
+    table : dict
+        From :func:`read_robustness_order`.
+
+    Returns
+    -------
+    list of (DesignSlot, str)
+    """
     keyed: list[tuple[tuple, DesignSlot, str]] = []
     for i, s in enumerate(slots):
         row = table.get(f"id:{s.id}") if s.ok else None

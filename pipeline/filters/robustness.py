@@ -77,7 +77,30 @@ _PI_EXPR = re.compile(
 
 def parse_angle(value: str | float | int) -> float:
     """Radians from a number or an expression in pi: ``1.2566``, ``0.4pi``,
-    ``0.4*pi``, ``0.4π``, ``pi/4``, ``pi``. Raises ValueError otherwise."""
+    ``0.4*pi``, ``0.4π``, ``pi/4``, ``pi``. Raises ValueError otherwise.
+
+    Parameters
+    ----------
+    value : str, float or int
+
+    Returns
+    -------
+    float
+        Radians.
+
+    Raises
+    ------
+    ValueError
+        Not a number or a recognised expression (booleans included).
+
+    Examples
+    --------
+    >>> from pipeline.filters.robustness import parse_angle
+    >>> round(parse_angle("0.4pi"), 6)
+    1.256637
+    >>> parse_angle("-pi/2") == -parse_angle("pi/2")
+    True
+    """
     if isinstance(value, bool):
         raise ValueError(f"not an angle: {value!r}")
     if isinstance(value, (int, float)):
@@ -101,7 +124,22 @@ def parse_angle(value: str | float | int) -> float:
 
 
 def parse_sigma(value: str | float | int) -> float:
-    """Noise standard deviation in radians (>= 0); see :func:`parse_angle`."""
+    """Noise standard deviation in radians (>= 0); see :func:`parse_angle`.
+
+    Parameters
+    ----------
+    value : str, float or int
+
+    Returns
+    -------
+    float
+        Radians, >= 0.
+
+    Raises
+    ------
+    ValueError
+        Not an angle, or negative.
+    """
     v = parse_angle(value)
     if v < 0:
         raise ValueError(f"sigma must be >= 0, got {value!r}")
@@ -141,7 +179,26 @@ def _design_hash(design_id: str) -> int:
 
 def noise_rng(seed: int, design_id: str, seed_mode: str = "common") -> np.random.Generator:
     """The generator for copy ``seed`` of design ``design_id`` (module
-    docstring, "Noise seeds")."""
+    docstring, "Noise seeds").
+
+    Parameters
+    ----------
+    seed : int
+        The copy's seed (1..copies by default).
+    design_id : str
+        Mixed into the seed when ``seed_mode`` is ``design``.
+    seed_mode : {'common', 'design'}
+        ``common`` (paper): copy k of every design uses seed k.
+
+    Returns
+    -------
+    numpy.random.Generator
+
+    Raises
+    ------
+    ValueError
+        An unknown ``seed_mode``.
+    """
     if seed_mode == "common":
         return np.random.default_rng(int(seed))
     if seed_mode == "design":
@@ -151,7 +208,21 @@ def noise_rng(seed: int, design_id: str, seed_mode: str = "common") -> np.random
 
 def noisy_phase(design: Design, seed: int, cfg: RobustnessConfig) -> np.ndarray:
     """Phase field of noisy copy ``seed`` (S7.1): N(0, sigma^2) added to the
-    contractile cells only, then clipped to the valid range."""
+    contractile cells only, then clipped to the valid range.
+
+    Parameters
+    ----------
+    design : Design
+    seed : int
+        The copy's seed.
+    cfg : RobustnessConfig
+        ``sigma``, ``seed_mode``, ``clip`` and ``phase_range``.
+
+    Returns
+    -------
+    ndarray, lattice-shaped
+        Phase offsets (rad); non-contractile cells unchanged.
+    """
     rng = noise_rng(seed, design.id, cfg.seed_mode)
     # one draw per lattice cell in C order, whatever the cell holds, so the
     # noise of a cell does not depend on the rest of the body
@@ -167,7 +238,19 @@ def noisy_phase(design: Design, seed: int, cfg: RobustnessConfig) -> np.ndarray:
 
 
 def noisy_copies(design: Design, cfg: RobustnessConfig) -> list[Design]:
-    """The ``cfg.copies`` noisy copies of a design, ids ``<id>#noise<k>``."""
+    """The ``cfg.copies`` noisy copies of a design, ids ``<id>#noise<k>``.
+
+    Parameters
+    ----------
+    design : Design
+    cfg : RobustnessConfig
+        Copies, seeds and noise settings.
+
+    Returns
+    -------
+    list of Design
+        In seed order.
+    """
     if cfg.clip:
         ph = design.phase[design.body == CONTRACTILE]
         lo, hi = cfg.phase_range
@@ -231,7 +314,25 @@ def evaluate_robustness(designs: Sequence[Design], cfg: RobustnessConfig, env=No
     """Score designs under phase noise (S7.1): all noisy copies and all
     noise-free originals go to the simulator as one batch. Returns one
     :class:`RobustnessScore` per design, in input order, ranked (1 = most
-    robust) by :func:`rank_scores`."""
+    robust) by :func:`rank_scores`.
+
+    Parameters
+    ----------
+    designs : sequence of Design
+    cfg : RobustnessConfig
+        Copies, seeds and noise settings.
+    env : Environment or str, optional
+        Simulation environment (default ``water``).
+    seconds, settle : float, optional
+        Evaluation and settle time (s); None keeps the environment's.
+    simulate_fn : callable, optional
+        The batch simulator (default :func:`pipeline.sim.simulate`; tests
+        substitute a stub).
+
+    Returns
+    -------
+    list of RobustnessScore
+    """
     if simulate_fn is None:
         from pipeline.sim import simulate as simulate_fn
     batch: list[Design] = []
@@ -258,7 +359,13 @@ def evaluate_robustness(designs: Sequence[Design], cfg: RobustnessConfig, env=No
 
 def rank_scores(scores: Sequence[RobustnessScore]) -> None:
     """Rank in place: median noisy performance descending (Fig. S4A), ties
-    by mean, then noise-free score, then input order."""
+    by mean, then noise-free score, then input order.
+
+    Parameters
+    ----------
+    scores : sequence of RobustnessScore
+        Their ``rank`` fields are set (1 = most robust).
+    """
     order = sorted(range(len(scores)),
                    key=lambda i: (-scores[i].median, -scores[i].mean, -scores[i].noise_free, i))
     for r, i in enumerate(order, start=1):
