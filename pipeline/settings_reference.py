@@ -23,18 +23,25 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA_DIR = ROOT / "workflow" / "schemas"
 COMMAND = "python -m pipeline.settings_reference > docs/settings-reference.md"
+_DIR = "__schema_dir__"      # where a loaded schema's sibling files are
 
 
 def _resolve(schema: dict[str, Any], node: dict[str, Any]) -> dict[str, Any]:
-    """Follow a local ``$ref`` (``#/definitions/...`` or ``#/$defs/...``);
-    keys next to the ``$ref`` (default, description) win over the target's."""
+    """Follow a ``$ref``: local (``#/definitions/...``, ``#/$defs/...``) or
+    into a sibling schema file (``other.yaml#/...``); keys next to the
+    ``$ref`` (default, description) win over the target's."""
     ref = node.get("$ref")
-    if not isinstance(ref, str) or not ref.startswith("#/"):
+    if not isinstance(ref, str) or "#" not in ref:
         return node
-    target: Any = schema
-    for part in ref[2:].split("/"):
+    file, _, pointer = ref.partition("#")
+    root: Any = schema
+    if file:
+        root = yaml.safe_load((Path(schema.get(_DIR, SCHEMA_DIR)) / file).read_text())
+        root[_DIR] = schema.get(_DIR, SCHEMA_DIR)
+    target: Any = root
+    for part in pointer.strip("/").split("/") if pointer.strip("/") else []:
         target = target[part]
-    merged = dict(_resolve(schema, target))
+    merged = dict(_resolve(root, target))
     merged.update({k: v for k, v in node.items() if k != "$ref"})
     return merged
 
@@ -161,6 +168,9 @@ def render(schema_dir: Path = SCHEMA_DIR) -> str:
            "to chapter 7's supplement.", ""]
     for path in sorted(schema_dir.glob("*.yaml")):
         schema = yaml.safe_load(path.read_text())
+        schema[_DIR] = path.parent
+        if not schema.get("properties"):
+            continue        # a file of shared definitions only
         rel = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path
         out += [f"## `{rel.as_posix()}`", ""]
         if schema.get("description"):

@@ -41,3 +41,13 @@ def test_a_tiny_schema_renders_type_default_range_and_description(tmp_path):
     assert "| `n` | integer | `2` | >= 1, < 9 | how many \\| a pipe |" in page
     assert "| `grp.mode` | one of `a`, `b` | `a` |  |  |" in page
     assert "| `grp.phi` | angle (radians) | `0.4pi` |  |  |" in page
+
+
+def test_a_reference_into_a_sibling_schema_file_is_followed(tmp_path):
+    (tmp_path / "defs.yaml").write_text(yaml.safe_dump({
+        "definitions": {"seconds": {"type": "number", "minimum": 0, "description": "seconds"}}}))
+    (tmp_path / "main.yaml").write_text(yaml.safe_dump({
+        "properties": {"t": {"$ref": "defs.yaml#/definitions/seconds", "default": 2.0,
+                             "description": "evaluation time"}}}))
+    page = ref.render(tmp_path)
+    assert "| `t` | seconds (seconds) | `2.0` | >= 0 | evaluation time |" in page
