@@ -18,14 +18,23 @@ def test_committed_page_matches_the_schemas():
         f"regenerate it from the repository root with:\n    {ref.COMMAND}")
 
 
+def _keys(node: dict, prefix: str = ""):
+    for name, sub in (node.get("properties") or {}).items():
+        key = f"{prefix}.{name}" if prefix else name
+        yield key, sub
+        yield from _keys(sub, key)
+
+
 def test_every_schema_key_is_listed_with_its_default():
-    page = ref.render()
-    schema = yaml.safe_load((ref.SCHEMA_DIR / "config.schema.yaml").read_text())
-    for section, node in schema["properties"].items():
-        for key, sub in node.get("properties", {}).items():
-            row = next(line for line in page.splitlines() if line.startswith(f"| `{section}.{key}` |"))
+    page = ref.render().splitlines()
+    files = sorted(ref.SCHEMA_DIR.glob("*.yaml"))
+    assert files
+    for f in files:
+        for key, sub in _keys(yaml.safe_load(f.read_text())):
+            rows = [line for line in page if line.startswith(f"| `{key}` |")]
+            assert rows, f"{f.name}: {key} missing from the page"
             if "default" in sub:
-                assert f"`{ref._literal(sub['default'])}`" in row
+                assert f"`{ref._literal(sub['default'])}`" in rows[0], (key, rows[0])
 
 
 def test_a_tiny_schema_renders_type_default_range_and_description(tmp_path):
