@@ -31,6 +31,9 @@ def test_every_schema_key_is_listed_with_its_default():
     assert files
     for f in files:
         for key, sub in _keys(yaml.safe_load(f.read_text())):
+            if "." not in key and sub.get("properties"):       # a section: its own table
+                assert f"### `{key}`" in page, f"{f.name}: section {key} missing from the page"
+                continue
             rows = [line for line in page if line.startswith(f"| `{key}` |")]
             assert rows, f"{f.name}: {key} missing from the page"
             if "default" in sub:
