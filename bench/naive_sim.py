@@ -2,7 +2,7 @@
 bench/bench_sim.py.
 
 The same physics as :mod:`pipeline.sim.engine` - Voxelyze 0.9.92 with
-nu = 0 (PHYSICS.md 2.1-2.8) plus the per-face quadratic drag of 2.11, no
+nu = 0 (docs/physics.md 2.1-2.8) plus the per-face quadratic drag of 2.11, no
 self-collisions, no Poisson effects - written the way a first port usually
 is:
 
@@ -33,7 +33,7 @@ import numpy as np
 
 from pipeline.sim.topology import build_topology
 
-# Voxelyze 0.9.92, VX_Link.h: small-angle hysteresis of a link (PHYSICS.md 2.2 step 4)
+# Voxelyze 0.9.92, VX_Link.h: small-angle hysteresis of a link (docs/physics.md 2.2 step 4)
 SA_BOND_BEND_RAD = 0.05
 SA_BOND_EXT_PERC = 0.50
 HYSTERESIS_FACTOR = 1.2
@@ -135,7 +135,7 @@ def from_angle_to_pos_x(v: np.ndarray) -> np.ndarray:
 # the model
 
 class Constants:
-    """PHYSICS.md 1 and 2.1 for one material, nu = 0."""
+    """docs/physics.md 1 and 2.1 for one material, nu = 0."""
 
     def __init__(self, env):
         L, E, rho = env.voxel_size, env.E, env.density
@@ -156,7 +156,7 @@ class Constants:
         self.k_floor = 2.0 * E * L
 
 
-# relabelling of each link axis onto +X (PHYSICS.md 2.2 step 1):
+# relabelling of each link axis onto +X (docs/physics.md 2.2 step 1):
 # X: identity; Y: (x, y, z) -> (y, -x, z); Z: (x, y, z) -> (z, y, -x)
 _RELABEL = np.array([[[1, 0, 0], [0, 1, 0], [0, 0, 1]],
                      [[0, 1, 0], [-1, 0, 0], [0, 0, 1]],
@@ -207,7 +207,7 @@ class NaiveState:
 
     # ------------------------------------------------------------------
     def link_loads(self, dt_prev: float):
-        """PHYSICS.md 2.2-2.3: every link end's force and moment in its
+        """docs/physics.md 2.2-2.3: every link end's force and moment in its
         voxel's body frame, summed per voxel; returns (F, M), each (N, 3)."""
         c = self.c
         neg, pos = self.neg, self.pos
@@ -290,7 +290,7 @@ class NaiveState:
         return F, M
 
     def drag(self) -> np.ndarray:
-        """PHYSICS.md 2.11, per exposed face: F -= C s^2 (v.n)^2 n where
+        """docs/physics.md 2.11, per exposed face: F -= C s^2 (v.n)^2 n where
         v.n > 0, n = q (+-e_axis) q*, v = p/m at the start of the step."""
         C = self.env.drag.coefficient
         v = self.p * (1.0 / self.c.m)
@@ -307,7 +307,7 @@ class NaiveState:
         return out
 
     def voxel_update(self, F_body: np.ndarray, M_body: np.ndarray, dt: float) -> None:
-        """PHYSICS.md 2.4-2.6: loads to world, global damping, gravity, drag,
+        """docs/physics.md 2.4-2.6: loads to world, global damping, gravity, drag,
         floor contact and Coulomb friction, semi-implicit Euler."""
         c, env = self.c, self.env
         minv = 1.0 / c.m

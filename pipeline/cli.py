@@ -1,4 +1,4 @@
-"""The ``xenoloop`` command: one sub-command per stage (DESIGN.md).
+"""The ``xenoloop`` command: one sub-command per stage (docs/architecture.md).
 
 Each stage module in ``stages/`` exposes ``register(subparsers)``, which adds
 its sub-command and sets ``func`` to a callable ``(args) -> int``.

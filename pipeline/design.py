@@ -336,5 +336,5 @@ def make_design(body: Iterable, phase: Iterable | None = None, id: str = "design
 
 
 def phase_to_cycles(phase_rad: np.ndarray) -> np.ndarray:
-    """Phase offsets in cycles, as the engine uses them (PHYSICS.md)."""
+    """Phase offsets in cycles, as the engine uses them (docs/physics.md)."""
     return np.asarray(phase_rad, float) / (2.0 * math.pi)

@@ -1,5 +1,5 @@
 """A stage's options in layers, each validated by one check, each value
-remembering where it came from (DESIGN.md: a bad value names the file and
+remembering where it came from (docs/architecture.md: a bad value names the file and
 the key).
 
 Precedence, lowest first, as the generator has it (``stages/evolve.py``)::

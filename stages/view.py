@@ -1,5 +1,5 @@
 """``xenoloop view``: look at a cycle's candidate designs in the browser
-(DESIGN.md "Look and feel"; thesis Fig. 7.1-7.2, S7.1-S7.2, S9).
+(docs/architecture.md "Look and feel"; thesis Fig. 7.1-7.2, S7.1-S7.2, S9).
 
     xenoloop view results/                       # every cycle under results/
     xenoloop view results/cycle1 --port 8090

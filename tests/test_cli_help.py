@@ -1,5 +1,5 @@
 """The ``xenoloop`` command as a new user first meets it: ``--version`` and
-each sub-command's own ``--help`` (one stage per command, DESIGN.md)."""
+each sub-command's own ``--help`` (one stage per command, docs/architecture.md)."""
 from __future__ import annotations
 
 import re

@@ -1,4 +1,4 @@
-"""`xenoloop simulate` (issue 2 section 4): JSON per design, batching,
+"""`xenoloop simulate`: JSON per design, batching,
 trajectories, clear errors for bad files."""
 
 import json

@@ -1,4 +1,4 @@
-"""Design file format xenoloop.design/1: validating loader (DESIGN.md)."""
+"""Design file format xenoloop.design/1: validating loader (docs/architecture.md)."""
 
 import json
 

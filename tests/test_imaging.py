@@ -82,7 +82,7 @@ def test_kmeans_labels_map_to_the_right_tissues(tints):
 
 
 def test_matching_uses_largest_not_least_overlap():
-    # the published script matched clusters by LEAST overlap (SPEC.md); here
+    # the published script matched clusters by LEAST overlap (docs/architecture.md "Where the published code and the thesis text differ"); here
     # cluster ids are an arbitrary permutation and must be undone exactly
     truth = np.zeros((10, 10), np.int8)
     truth[:, 4:7] = 1

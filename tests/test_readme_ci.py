@@ -1,4 +1,4 @@
-"""README and CI agree (DESIGN.md: README opens with the two set-up
+"""README and CI agree (docs/architecture.md: README opens with the two set-up
 commands; CI runs exactly the README's test command, then the SLURM test
 that the quick tier leaves out)."""
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""`snakemake --report` (DESIGN.md "Look and feel"): the Configuration
+"""`snakemake --report` (docs/architecture.md "Look and feel"): the Configuration
 section shows the whole configuration, and the Transfer section (thesis S9,
 Fig. 7.4, Fig. S8) carries every table, text and picture the stage writes."""
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """Whole-body behaviour of the simulator: symmetry, water, batching,
-determinism (issue 2 section 5)."""
+determinism."""
 
 import math
 

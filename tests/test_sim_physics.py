@@ -1,5 +1,5 @@
 """The simulator against analytic results and Voxelyze's own unit checks
-(PHYSICS.md section 5, items 1-6; data in tests/data/voxelyze)."""
+(docs/physics.md section 5, items 1-6; data in tests/data/voxelyze)."""
 
 import json
 import math
@@ -37,12 +37,12 @@ def test_constants_and_recommended_dt():
                 "c_collision": 0.8 * 2 * math.sqrt(m * E * L)}
     for k, v in expected.items():
         assert rel(getattr(c, k), v) < 1e-12, k
-    # PHYSICS.md 2.7: 0.9 x recommended
+    # docs/physics.md 2.7: 0.9 x recommended
     assert rel(0.9 * water.recommended_dt, 3.2029e-3) < 1e-4
     assert rel(land.time_step, 4.5296e-4) < 1e-4
     ref = json.loads((DATA / "rand443_water.voxelyze.json").read_text())
     assert rel(water.recommended_dt, ref["recommended_dt"]) < 1e-6
-    # published step counts (SPEC.md: 312 + 3125 water, 883 + 6623 land)
+    # published step counts (thesis S3: 312 + 3125 water; docs/physics.md: 883 + 6623 land)
     assert (water.time_step, water.settle_steps, water.eval_steps) == (0.0032, 312, 3125)
     assert (land.settle_steps, land.eval_steps) == (883, 6623)
 

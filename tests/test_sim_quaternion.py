@@ -1,4 +1,4 @@
-"""Quaternion kernels of the simulator (PHYSICS.md 2.2, 2.6): Voxelyze's
+"""Quaternion kernels of the simulator (docs/physics.md 2.2, 2.6): Voxelyze's
 Quat3D semantics, and the fast forms the engine uses checked against the
 plain formulas they replace."""
 

@@ -1,7 +1,7 @@
-"""The six Voxelyze 0.9.92 reference cases (PHYSICS.md 5.7; data in
+"""The six Voxelyze 0.9.92 reference cases (docs/physics.md 5.7; data in
 tests/data/voxelyze): the centre-of-mass trajectory every 50 steps, the
 planar displacement, and the collisions-on variants. A plain float64
-implementation of PHYSICS.md reproduces them to ~1e-6, so the tolerances
+implementation of docs/physics.md reproduces them to ~1e-6, so the tolerances
 are tight: a 1 % disagreement is a real difference in the model."""
 
 import numpy as np
@@ -49,7 +49,7 @@ def test_land_cases_match_voxelyze(land_batch, i, name):
     np.testing.assert_allclose(r.com_start, ref["com_after_settle"], atol=1e-6 * L)
     np.testing.assert_allclose(r.com_end, ref["com_final"], atol=1e-6 * L)
     assert abs(r.displacement - ref["planar_displacement"]) <= 1e-4 * ref["planar_displacement"] + 1e-7 * L
-    if name == "cube2_breathe":       # PHYSICS.md 5.5: in-phase cube drifts < 1 % L
+    if name == "cube2_breathe":       # docs/physics.md 5.5: in-phase cube drifts < 1 % L
         assert r.displacement < 0.01 * L
 
 

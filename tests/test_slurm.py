@@ -1,4 +1,4 @@
-"""Scale-out on a real engine (issue 8): the generator's evolutionary runs
+"""Scale-out on a real engine: the generator's evolutionary runs
 (thesis S5.1: independent AFPO trials, one per seed) go through
 snakemake-executor-plugin-slurm to a real single-node SLURM cluster started on
 this machine (tests/slurm_cluster.sh), each run one SLURM job with the

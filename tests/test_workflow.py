@@ -1,4 +1,4 @@
-"""The workflow as a whole (issue 8): config validation at start-up, and
+"""The workflow as a whole: config validation at start-up, and
 resume after killing snakemake mid-cycle without redoing finished runs, and
 cycle N's build filter and protocol jobs reading cycle N-1's constraints."""
 

@@ -1,4 +1,4 @@
-"""Checkpoints of an evolutionary run (DESIGN.md: long runs checkpoint and
+"""Checkpoints of an evolutionary run (docs/architecture.md: long runs checkpoint and
 resume).
 
 One JSON file, ``checkpoint/checkpoint.json``, replaced atomically every k

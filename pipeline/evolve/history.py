@@ -1,4 +1,4 @@
-"""Per-generation history of a run and its fitness curve (DESIGN.md: run
+"""Per-generation history of a run and its fitness curve (docs/architecture.md: run
 results). Columns ``wall_seconds``, ``sim_seconds`` and ``evals_per_second``
 are timings; every other column is a deterministic function of the seed and
 the configuration."""

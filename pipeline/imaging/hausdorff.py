@@ -2,7 +2,7 @@
 
 H = max{ sup_s inf_v d(s, v), sup_v inf_s d(s, v) } with d Euclidean, here
 computed with ``scipy.spatial.distance.directed_hausdorff`` in both
-directions (OpenCV wheels have no Hausdorff extractor, ECOSYSTEM.md 6).
+directions (OpenCV wheels have no Hausdorff extractor).
 """
 
 from __future__ import annotations

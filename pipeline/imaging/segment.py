@@ -4,7 +4,7 @@ K-means with k = 3 classifies every pixel of the autocropped picture as one
 of three tissue types; the cluster labels are arbitrary, so they are matched
 to the rendered design's none/passive/contractile by the assignment with the
 LARGEST total overlap. (The published script matched by least overlap, a
-bug; SPEC.md "Where the published code and the thesis text differ".)
+bug; docs/architecture.md "Where the published code and the thesis text differ".)
 
 The overlap rule alone cannot tell a design from the same shape with its
 tissues swapped (S9.1 admits "similarly shaped but different tissue types

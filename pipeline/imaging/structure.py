@@ -384,7 +384,7 @@ def score_picture(image: np.ndarray, designs: Sequence[Design], *, um_per_px: fl
     return pic, scores
 
 
-# -- overlay picture (DESIGN.md: "image overlays with the Hausdorff worst points")
+# -- overlay picture (docs/architecture.md: "image overlays with the Hausdorff worst points")
 _TISSUE_RGB = np.array([[0, 0, 0], [0.15, 0.85, 0.3], [0.9, 0.15, 0.15]])
 
 

@@ -11,7 +11,7 @@ Layout::
 Every problem becomes a :class:`LabFileError` naming the file and the field.
 A bad picture or track is dropped and listed (an entry the realizability
 stage's template planned but whose file was never saved is reported as
-"does not exist"); a bad ``metadata.yaml`` drops that organism; nothing stops the other organisms (DESIGN.md: "one bad item
+"does not exist"); a bad ``metadata.yaml`` drops that organism; nothing stops the other organisms (docs/architecture.md: "one bad item
 never stops the others").
 
 Nothing is lost silently: a key ``metadata.yaml`` does not know (a typo

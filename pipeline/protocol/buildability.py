@@ -104,7 +104,7 @@ _FAIL = {"fail", "failed", "false", "no", "0", "x", "error"}
 def read_build_filter(path: str | os.PathLike, design_id: str) -> Verdict | None:
     """The build filter's verdict for ``design_id`` (None if it has no row).
 
-    Accepts the columns of issue 4's CSV (``id``, ``B1``/``B2``/``B3`` as
+    Accepts the columns of the build filter's CSV (``id``, ``B1``/``B2``/``B3`` as
     pass/fail, ``reason``) and also a Fig. S4-style ``failed`` column
     ("B1, B3" / "None"). Raises ValueError naming the file when unreadable."""
     p = Path(path)

@@ -1,6 +1,6 @@
 """Render a realizability plan as a lab protocol PDF (thesis 7.4, S8, Fig. S6).
 
-Library choice: **fpdf2** (ECOSYSTEM.md §5 compared fpdf2, reportlab and
+Library choice: **fpdf2** (compared with reportlab and
 matplotlib's PdfPages on a 3-page table + images + checklist document).
 fpdf2 is pure Python and small, builds such a document in ~15 ms, has a
 simple table API, places PNGs directly, and is byte-reproducible with a

@@ -1,5 +1,5 @@
 """Batched NumPy re-implementation of the Voxelyze soft-voxel model
-(thesis S3, chapter 2; Hiller & Lipson 2014; PHYSICS.md).
+(thesis S3, chapter 2; Hiller & Lipson 2014; docs/physics.md).
 
 Public API::
 

@@ -1,5 +1,5 @@
 """Run many designs through the simulator and measure what the stages need
-(thesis S5.2 performance, S6 floor contact; PHYSICS.md).
+(thesis S5.2 performance, S6 floor contact; docs/physics.md).
 
 Observables per design:
 
@@ -59,7 +59,7 @@ def simulate(designs: Sequence[Design] | Design, env: Environment | str | None =
              record: float | None = None, chunk_voxels: int | None = None,
              backend: str | None = None, threads: int | None = None,
              progress: bool = False) -> list[SimResult]:
-    """Simulate designs as one batch (thesis S3, S5.2; PHYSICS.md).
+    """Simulate designs as one batch (thesis S3, S5.2; docs/physics.md).
 
     Parameters
     ----------

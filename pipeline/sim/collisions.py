@@ -1,4 +1,4 @@
-"""Self-collision between surface voxels (thesis S3; PHYSICS.md 2.9 and 4).
+"""Self-collision between surface voxels (thesis S3; docs/physics.md 2.9 and 4).
 
 Candidates are pairs of surface voxels (fewer than 6 links) of the same
 design that are more than 5 links apart along the link graph (or not
@@ -141,7 +141,7 @@ class Collider:
         i, j = self.pi, self.pj
         xi, xj = st.x[:, i], st.x[:, j]
         r0 = 0.625 * (st.s[i] + st.s[j])
-        # contact test in float32, as Voxelyze evaluates it (PHYSICS.md 2.9)
+        # contact test in float32, as Voxelyze evaluates it (docs/physics.md 2.9)
         off32 = (xj - xi).astype(np.float32)
         d32 = np.sqrt(off32[0] * off32[0] + off32[1] * off32[1] + off32[2] * off32[2])
         touch = (r0.astype(np.float32) - d32) > np.float32(0.0)

@@ -5,7 +5,7 @@ docs/simulator.md). The reference implementation: the compiled backend
 
 Every voxel is a point mass with rotational inertia and an orientation
 quaternion; every face-adjacent pair is joined by an Euler-Bernoulli beam.
-One step (PHYSICS.md 2.6) is:
+One step (docs/physics.md 2.6) is:
 
 1. link forces for all links from the current state (Jacobi order),
 2. self-collision forces from start-of-step positions (2.9),
@@ -47,7 +47,7 @@ from pipeline.sim.quaternion import (align_to_x, from_rotation_vector, mat_t_vec
                                      rotation_matrix_x0, to_rotation_vector)
 from pipeline.sim.topology import Topology
 
-#: small-angle hysteresis of a link (PHYSICS.md 2.2 step 4)
+#: small-angle hysteresis of a link (docs/physics.md 2.2 step 4)
 SA_BOND_BEND_RAD = 0.05
 SA_BOND_EXT_PERC = 0.50
 HYSTERESIS_FACTOR = 1.2
@@ -58,7 +58,7 @@ CHECK_EVERY = 16
 
 
 class Constants:
-    """Per-material constants (PHYSICS.md 1, 2.1), all from E, rho, nu, L."""
+    """Per-material constants (docs/physics.md 1, 2.1), all from E, rho, nu, L."""
 
     def __init__(self, env: Environment):
         L, E, rho, nu = env.voxel_size, env.E, env.density, env.poisson
@@ -86,7 +86,7 @@ class Constants:
 
 
 class PoissonEffects:
-    """Volume effects for nu != 0 (Voxelyze 0.9.92; PHYSICS.md 2.10; not used
+    """Volume effects for nu != 0 (Voxelyze 0.9.92; docs/physics.md 2.10; not used
     by the published runs, which had nu = 0)."""
 
     def __init__(self, topo: Topology, c: "Constants"):
@@ -166,7 +166,7 @@ class BatchState:
         self.static = np.ones(N, bool)      # the flag starts true at reset
         self.s = np.full(N, L)              # current rest edge per voxel
         self.hs = np.full(N, 0.5 * L)       # half of it (link rest length = sum of two halves)
-        # link state (PHYSICS.md 2.2-2.3)
+        # link state (docs/physics.md 2.2-2.3)
         self.large_mask = np.zeros(Lk, bool)      # links in large-angle mode (start small)
         self.large = np.zeros(0, np.int64)        # ... as indices
         self.t1_prev = np.zeros((2, Lk))          # theta1 (y, z) of last step; its x is always 0
@@ -207,7 +207,7 @@ class BatchState:
 
     # ------------------------------------------------------------------
     def link_forces(self, dt_prev: float) -> np.ndarray:
-        """PHYSICS.md 2.2-2.3: loads of every link end in its voxel's body
+        """docs/physics.md 2.2-2.3: loads of every link end in its voxel's body
         frame, summed per voxel; returns [Fx, Fy, Fz, Mx, My, Mz] (6, N)."""
         c = self.c
         topo = self.topo
@@ -299,7 +299,7 @@ class BatchState:
         f1x, f1y, f1z = ld[0], ld[1], ld[2]
         m1x, m1y, m1z = ld[6], ld[7], ld[8]
         if self.poisson is not None:
-            # volume effects (PHYSICS.md 2.10), from last step's strains
+            # volume effects (docs/physics.md 2.10), from last step's strains
             f1x[:] = self.poisson.axial_force(strain_prev, strain)
         else:
             np.multiply(strain, c.E * c.L * c.L, out=f1x)   # nu = 0: sigma = E eps, A = L^2
@@ -366,7 +366,7 @@ class BatchState:
         self.Z, self.Zp = Zp, Z          # this step's terms are next step's P(u_prev)
         self.D_prev = hD
         self.first = False
-        # back to each voxel's body frame (PHYSICS.md 2.3 "Back-transform"):
+        # back to each voxel's body frame (docs/physics.md 2.3 "Back-transform"):
         # F2 = -F1 and M2 rotate by q~2^-1 (rows 3-5 hold -F2; the scatter
         # carries the sign), F1 and M1 of large links by qa^-1
         R2 = rotation_matrix(a2)
@@ -396,7 +396,7 @@ def _relabel_scatter(topo: Topology):
     [Fx, Fy, Fz, Mx, My, Mz][voxel]. The loads are laid out as 12 rows of L
     links in each link's canonical frame: F1 (rows 0-2), -F2 (3-5), M1 (6-8),
     M2 (9-11), i.e. row = 3 (2 type + end) + component. The map folds in the
-    inverse axis relabelling (PHYSICS.md 2.3: Y: (x,y,z) -> (-y,x,z);
+    inverse axis relabelling (docs/physics.md 2.3: Y: (x,y,z) -> (-y,x,z);
     Z: (x,y,z) -> (-z,y,x)) and the sign of -F2. CSR with sorted columns:
     each voxel's (at most 36) terms are summed in (row, link) order, which
     does not depend on what else is in the batch."""
@@ -425,7 +425,7 @@ def _relabel_scatter(topo: Topology):
 
 def _voxel_update(st: BatchState, loads: np.ndarray, dt: float,
                   extra_force: np.ndarray | None, R: tuple[np.ndarray, ...], v: np.ndarray) -> None:
-    """PHYSICS.md 2.4-2.6 for every voxel, in Voxelyze's order (timeStep of
+    """docs/physics.md 2.4-2.6 for every voxel, in Voxelyze's order (timeStep of
     0.9.92): loads -> floor contact and Coulomb friction -> momentum ->
     static-friction stop -> position, angular momentum, orientation."""
     c, env = st.c, st.env
@@ -449,7 +449,7 @@ def _voxel_update(st: BatchState, loads: np.ndarray, dt: float,
         Fx += extra_force[0]
         Fy += extra_force[1]
         Fz += extra_force[2]
-    # floor contact and Coulomb friction (PHYSICS.md 2.5), on the contact set
+    # floor contact and Coulomb friction (docs/physics.md 2.5), on the contact set
     ci = None
     static = np.zeros(st.topo.n_voxels, bool)
     if env.floor:
@@ -506,7 +506,7 @@ def _voxel_update(st: BatchState, loads: np.ndarray, dt: float,
 
 
 def _drag_force(st: BatchState, out: np.ndarray, R: tuple[np.ndarray, ...], v: np.ndarray) -> None:
-    """Quadratic drag on every exposed face (PHYSICS.md 2.11, per-face form):
+    """Quadratic drag on every exposed face (docs/physics.md 2.11, per-face form):
     F -= C A (v.n)^2 n where v.n > 0, A = s^2, n = q (+-e_axis) q*. The
     face normals are the columns of the voxel's rotation matrix, which is
     shared with the voxel update of the same step."""
@@ -537,7 +537,7 @@ def _per_design_any(flags: np.ndarray, offsets: np.ndarray, n: int) -> np.ndarra
 
 def _check_stability(st: BatchState, dt: float) -> None:
     """Mark designs that diverged (NaN, runaway speed, through the floor,
-    strain > 100) and freeze them so they never score (PHYSICS.md 2.2, 5)."""
+    strain > 100) and freeze them so they never score (docs/physics.md 2.2, 5)."""
     topo = st.topo
     L = st.c.L
     speed_lim = 0.5 * L / dt                    # half a voxel per step
@@ -578,7 +578,7 @@ def _check_stability(st: BatchState, dt: float) -> None:
 
 class NumpyStepper:
     """The NumPy backend behind :func:`pipeline.sim.run.run_batch`: one
-    :class:`BatchState` and its per-step loop (PHYSICS 2.6 order)."""
+    :class:`BatchState` and its per-step loop (docs/physics.md 2.6 order)."""
 
     backend = "numpy"
 

@@ -1,5 +1,5 @@
 """Simulation environments: the physical constants of a run (thesis S3, S6;
-PHYSICS.md "Parameters the published runs actually used").
+docs/physics.md "Parameters the published runs actually used").
 
 Two presets reproduce the two design passes of chapter 7:
 
@@ -13,7 +13,7 @@ Two presets reproduce the two design passes of chapter 7:
 
 Environment files (YAML or JSON) name any subset of the keys below; the
 rest come from ``base`` (a preset name, default ``water``). The key names are
-those of the Voxelyze reference cases (``shared/reference/voxelyze``), so
+those of the Voxelyze reference cases (``tests/data/voxelyze``), so
 their ``*.env.json`` files load as they are.
 
 =====================  =====================================================
@@ -91,13 +91,13 @@ class Drag:
 
     @property
     def coefficient(self) -> float:
-        """C = 1/2 rho_fluid Cd (750 for water, PHYSICS.md 2.11)."""
+        """C = 1/2 rho_fluid Cd (750 for water, docs/physics.md 2.11)."""
         return 0.5 * self.rho_fluid * self.cd
 
 
 @dataclass(frozen=True)
 class Environment:
-    """Every physical constant of a simulation (PHYSICS.md, SPEC.md S3/S6)."""
+    """Every physical constant of a simulation (docs/physics.md; thesis S3, S6)."""
 
     name: str = "water"
     voxel_size: float = 0.05
@@ -123,7 +123,7 @@ class Environment:
     contact_sample_rate: float = 100.0
     allow_unstable_dt: bool = False
 
-    # -- derived constants (PHYSICS.md 1, 2.1, 2.7) -----------------------
+    # -- derived constants (docs/physics.md 1, 2.1, 2.7) -----------------------
     @property
     def mass(self) -> float:
         return self.density * self.voxel_size ** 3

@@ -1,4 +1,4 @@
-"""Quaternion algebra on structure-of-arrays (PHYSICS.md 2.2, 2.6).
+"""Quaternion algebra on structure-of-arrays (docs/physics.md 2.2, 2.6).
 
 A quaternion batch is a tuple ``(w, x, y, z)`` of equal-length float64 arrays,
 a vector batch a tuple ``(x, y, z)``. The formulas are Voxelyze's own (Quat3D
@@ -156,7 +156,7 @@ def rotate_inv(q: Quat, v: Vec) -> Vec:
 
 
 def to_rotation_vector(q: Quat) -> Vec:
-    """Quat3D::ToRotationVector (PHYSICS.md 2.2 step 5). The acos branch is
+    """Quat3D::ToRotationVector (docs/physics.md 2.2 step 5). The acos branch is
     evaluated only where it is used (near-identity rotations dominate).
     2 sqrt((2 - 2w)/S) is computed as sqrt(8 (1 - w)/S), the same double
     (scaling by powers of two commutes with rounding), and |w| >= 1 as
@@ -370,7 +370,7 @@ def angle_to_pos_x(v: Vec) -> Quat:
 
 
 def align_to_x(v: Vec) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray], Vec]:
-    """Large-angle link kinematics in one pass (PHYSICS.md 2.2 step 5):
+    """Large-angle link kinematics in one pass (docs/physics.md 2.2 step 5):
     |v|, qa = FromAngleToPosX(v) as (w, y, z) (its x part is 0) and
     theta1 = rotvec(qa) as (0, y, z).
 

@@ -1,10 +1,10 @@
 """Batch topology: voxels and links of many designs as flat arrays
-(PHYSICS.md 1; DESIGN.md "one simulator, batched").
+(docs/physics.md 1; docs/architecture.md "one simulator, batched").
 
 Voxels of design b occupy a contiguous block of the flat voxel arrays, in
 body order. Links are sorted by axis (all X links, then Y, then Z; within an
 axis by design, then by the Neg voxel), so the fixed 90-degree relabelling
-of each axis (PHYSICS.md 2.2 step 1) is a slice, and the link-to-voxel
+of each axis (docs/physics.md 2.2 step 1) is a slice, and the link-to-voxel
 scatter is one sparse incidence product (built by the engine) whose per-voxel
 summation order does not depend on what else is in the batch.
 """

@@ -1,5 +1,5 @@
 """The design viewer (``xenoloop view``): a viser web app over the results of
-a design cycle (DESIGN.md "Look and feel"; thesis Fig. 7.1-7.2, S7, S9).
+a design cycle (docs/architecture.md "Look and feel"; thesis Fig. 7.1-7.2, S7, S9).
 
 - :mod:`pipeline.viewer.scene`   pure geometry: surface meshes per tissue,
   colours, phase colour map, layer bands, floor, trajectory frames, export

@@ -1,4 +1,4 @@
-"""The viser web viewer for candidate designs (DESIGN.md "Look and feel";
+"""The viser web viewer for candidate designs (docs/architecture.md "Look and feel";
 thesis Fig. 7.1-7.2: researchers choose what to build by looking).
 
 :class:`ViewerApp` wires a :class:`~pipeline.viewer.catalog.Catalog` to a

@@ -12,7 +12,7 @@ candidate with ``error`` set (shown in the list) and the others are kept; a
 table with missing or unexpected columns contributes what it can and its
 problems are listed in :attr:`Catalog.problems`.
 
-Results layout searched (DESIGN.md)::
+Results layout searched (docs/architecture.md)::
 
     results/cycle{N}/generator/run{seed}/champion.design.json
     results/cycle{N}/champions/designs/*.design.json

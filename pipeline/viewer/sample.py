@@ -1,6 +1,6 @@
 """A small, hand-made results directory for trying and testing the viewer.
 
-:func:`write_sample_results` writes one design cycle in the DESIGN.md layout
+:func:`write_sample_results` writes one design cycle in the results layout of docs/architecture.md
 with three hand-made designs, a robustness table, a Fig. S4-style build
 filter table (S7.2), synthetic trajectories (a rigid glide plus a breathing
 wobble: NOT simulator output; it only exercises the replay), a broken design

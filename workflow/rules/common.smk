@@ -506,7 +506,7 @@ def transfer_targets(cycle=1):
 
 
 # ---- helpers of workflow/rules/viewer.smk ----
-# Viewer data (DESIGN.md "Look and feel"): replays of a cycle's candidates
+# Viewer data (docs/architecture.md "Look and feel"): replays of a cycle's candidates
 # for `xenoloop view` (upright + inverted, S9.1; optional noisy runs).
 #
 # Prepare and open:
