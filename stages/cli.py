@@ -1,5 +1,9 @@
+<<<<<<< HEAD:stages/cli.py
 """The ``xenoloop`` command: one sub-command per stage of the loop (thesis
 Fig. 7.1); also ``python -m stages``.
+=======
+"""The ``xenoloop`` command: one sub-command per stage (docs/architecture.md).
+>>>>>>> h-docs:pipeline/cli.py
 
 Each stage module in ``stages/`` exposes ``register(subparsers)``, which adds
 its sub-command and sets ``func`` to a callable ``(args) -> int``. The

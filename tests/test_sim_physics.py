@@ -1,5 +1,5 @@
 """The simulator against analytic results and Voxelyze's own unit checks
-(PHYSICS.md section 5, items 1-6; data in tests/data/voxelyze)."""
+(docs/physics.md section 5, items 1-6; data in tests/data/voxelyze)."""
 
 import json
 import math
@@ -37,12 +37,12 @@ def test_constants_and_recommended_dt():
                 "c_collision": 0.8 * 2 * math.sqrt(m * E * L)}
     for k, v in expected.items():
         assert rel(getattr(c, k), v) < 1e-12, k
-    # PHYSICS.md 2.7: 0.9 x recommended
+    # docs/physics.md 2.7: 0.9 x recommended
     assert rel(0.9 * water.recommended_dt, 3.2029e-3) < 1e-4
     assert rel(land.time_step, 4.5296e-4) < 1e-4
     ref = json.loads((DATA / "rand443_water.voxelyze.json").read_text())
     assert rel(water.recommended_dt, ref["recommended_dt"]) < 1e-6
-    # published step counts (SPEC.md: 312 + 3125 water, 883 + 6623 land)
+    # published step counts (thesis S3: 312 + 3125 water; docs/physics.md: 883 + 6623 land)
     assert (water.time_step, water.settle_steps, water.eval_steps) == (0.0032, 312, 3125)
     assert (land.settle_steps, land.eval_steps) == (883, 6623)
 
@@ -193,9 +193,8 @@ def test_kinetic_friction_decelerates_at_mu_k_g():
 # --- 5. breathing cube: see test_sim_reference.py (cube2_breathe drifts < 1 % L)
 
 # --- 6. stability at 0.9 x recommended -------------------------------------------
-def test_stable_at_recommended_step_with_full_actuation():
-    from pipeline.design import load_design
-    d = load_design(Path(__file__).parents[1] / "examples/designs/blob-example.design.json")
+def test_stable_at_recommended_step_with_full_actuation(example_design):
+    d = example_design("blob-example")
     env = load_environment("water").with_(dt=None, dt_frac=0.9, settle_time=0.0,
                                           eval_time=3437 * 0.9 * load_environment("water").recommended_dt,
                                           actuation_from_t0=True)
@@ -204,10 +203,8 @@ def test_stable_at_recommended_step_with_full_actuation():
     assert 0 < r.displacement < 2.0     # it moves, and no explosion
 
 
-def test_divergence_is_detected_and_isolated():
-    from pipeline.design import load_design
-    root = Path(__file__).parents[1]
-    good = load_design(root / "examples/designs/bar422-wave.design.json")
+def test_divergence_is_detected_and_isolated(example_design):
+    good = example_design("bar422-wave")
     env = load_environment("land").with_(eval_time=0.3)
     bad_env = env.with_(dt=8 * env.time_step, allow_unstable_dt=True)   # deliberately oversized
     # a step 8x too large explodes: reported, scored 0, never NaN

@@ -66,7 +66,27 @@ class BuildVerdict:
 
 
 def judge(design: Design, cfg: BuildFilterConfig = BuildFilterConfig()) -> BuildVerdict:
-    """Evaluate B1, B2 and B3 for one design (S7.2)."""
+    """Evaluate B1, B2 and B3 for one design (S7.2).
+
+    Parameters
+    ----------
+    design : Design
+        The design as given (no rotation applied).
+    cfg : BuildFilterConfig
+        Thresholds of B2 and B3 (``min_gap_um``, ``body_length_um``,
+        ``min_gap_voxels``, ``gap_rule``, ``enclosed_cavities``,
+        ``passive_threshold``).
+
+    Returns
+    -------
+    BuildVerdict
+        ``b1``, ``b2``, ``b3`` and whether all passed.
+
+    Raises
+    ------
+    ValueError
+        A design without voxels.
+    """
     if design.n_voxels == 0:
         raise DesignError(design.source or design.id, "body", "design has no voxels")
     b1, b2, b3 = check_conditionals(design.body, CONDITIONALS, cfg)
@@ -75,7 +95,19 @@ def judge(design: Design, cfg: BuildFilterConfig = BuildFilterConfig()) -> Build
 
 def select(verdicts: Sequence[BuildVerdict | None], k: int = 1) -> list[int]:
     """Indices of the first ``k`` designs, in the given (robustness) order,
-    that pass all three conditionals (S7.2; run 52 in Fig. S4)."""
+    that pass all three conditionals (S7.2; run 52 in Fig. S4).
+
+    Parameters
+    ----------
+    verdicts : sequence of BuildVerdict or None
+        In robustness order; None for a design that could not be judged.
+    k : int
+        How many to select.
+
+    Returns
+    -------
+    list of int
+    """
     out = [i for i, v in enumerate(verdicts) if v is not None and v.passed]
     return out[:max(0, int(k))]
 

@@ -113,7 +113,26 @@ def _design_hash(design_id: str) -> int:
 
 def noise_rng(seed: int, design_id: str, seed_mode: str = "common") -> np.random.Generator:
     """The generator for copy ``seed`` of design ``design_id`` (module
-    docstring, "Noise seeds")."""
+    docstring, "Noise seeds").
+
+    Parameters
+    ----------
+    seed : int
+        The copy's seed (1..copies by default).
+    design_id : str
+        Mixed into the seed when ``seed_mode`` is ``design``.
+    seed_mode : {'common', 'design'}
+        ``common`` (paper): copy k of every design uses seed k.
+
+    Returns
+    -------
+    numpy.random.Generator
+
+    Raises
+    ------
+    ValueError
+        An unknown ``seed_mode``.
+    """
     if seed_mode == "common":
         return np.random.default_rng(int(seed))
     if seed_mode == "design":
@@ -123,7 +142,21 @@ def noise_rng(seed: int, design_id: str, seed_mode: str = "common") -> np.random
 
 def noisy_phase(design: Design, seed: int, cfg: RobustnessConfig) -> np.ndarray:
     """Phase field of noisy copy ``seed`` (S7.1): N(0, sigma^2) added to the
-    contractile cells only, then clipped to the valid range."""
+    contractile cells only, then clipped to the valid range.
+
+    Parameters
+    ----------
+    design : Design
+    seed : int
+        The copy's seed.
+    cfg : RobustnessConfig
+        ``sigma``, ``seed_mode``, ``clip`` and ``phase_range``.
+
+    Returns
+    -------
+    ndarray, lattice-shaped
+        Phase offsets (rad); non-contractile cells unchanged.
+    """
     rng = noise_rng(seed, design.id, cfg.seed_mode)
     # one draw per lattice cell in C order, whatever the cell holds, so the
     # noise of a cell does not depend on the rest of the body
@@ -139,7 +172,19 @@ def noisy_phase(design: Design, seed: int, cfg: RobustnessConfig) -> np.ndarray:
 
 
 def noisy_copies(design: Design, cfg: RobustnessConfig) -> list[Design]:
-    """The ``cfg.copies`` noisy copies of a design, ids ``<id>#noise<k>``."""
+    """The ``cfg.copies`` noisy copies of a design, ids ``<id>#noise<k>``.
+
+    Parameters
+    ----------
+    design : Design
+    cfg : RobustnessConfig
+        Copies, seeds and noise settings.
+
+    Returns
+    -------
+    list of Design
+        In seed order.
+    """
     if cfg.clip:
         ph = design.phase[design.body == CONTRACTILE]
         lo, hi = cfg.phase_range
@@ -203,7 +248,25 @@ def evaluate_robustness(designs: Sequence[Design], cfg: RobustnessConfig, env=No
     """Score designs under phase noise (S7.1): all noisy copies and all
     noise-free originals go to the simulator as one batch. Returns one
     :class:`RobustnessScore` per design, in input order, ranked (1 = most
-    robust) by :func:`rank_scores`."""
+    robust) by :func:`rank_scores`.
+
+    Parameters
+    ----------
+    designs : sequence of Design
+    cfg : RobustnessConfig
+        Copies, seeds and noise settings.
+    env : Environment or str, optional
+        Simulation environment (default ``water``).
+    seconds, settle : float, optional
+        Evaluation and settle time (s); None keeps the environment's.
+    simulate_fn : callable, optional
+        The batch simulator (default :func:`pipeline.sim.simulate`; tests
+        substitute a stub).
+
+    Returns
+    -------
+    list of RobustnessScore
+    """
     if simulate_fn is None:
         from pipeline.sim import simulate as simulate_fn
     batch: list[Design] = []
@@ -230,7 +293,13 @@ def evaluate_robustness(designs: Sequence[Design], cfg: RobustnessConfig, env=No
 
 def rank_scores(scores: Sequence[RobustnessScore]) -> None:
     """Rank in place: median noisy performance descending (Fig. S4A), ties
-    by mean, then noise-free score, then input order."""
+    by mean, then noise-free score, then input order.
+
+    Parameters
+    ----------
+    scores : sequence of RobustnessScore
+        Their ``rank`` fields are set (1 = most robust).
+    """
     order = sorted(range(len(scores)),
                    key=lambda i: (-scores[i].median, -scores[i].mean, -scores[i].noise_free, i))
     for r, i in enumerate(order, start=1):

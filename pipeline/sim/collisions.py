@@ -1,4 +1,4 @@
-"""Self-collision between surface voxels (thesis S3; PHYSICS.md 2.9 and 4).
+"""Self-collision between surface voxels (thesis S3; docs/physics.md 2.9 and 4).
 
 Candidates are pairs of surface voxels (fewer than 6 links) of the same
 design that are more than 5 links apart along the link graph (or not
@@ -41,7 +41,22 @@ def _within_hops(a: np.ndarray, c: np.ndarray, n: int, hops: int):
 
 
 def candidate_pairs(topo) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(i, j, design) of all candidate pairs, i < j, grouped by design."""
+    """(i, j, design) of all candidate pairs, i < j, grouped by design.
+
+    Candidates are surface voxels (fewer than six links) of the same design
+    more than ``EXCLUDE_HOPS`` links apart (docs/physics.md 2.9).
+
+    Parameters
+    ----------
+    topo : Topology
+        The batch's voxels and links (:func:`pipeline.sim.topology.build_topology`).
+
+    Returns
+    -------
+    i, j, design : ndarray of int64
+        Global voxel indices with i < j, and the design index of each pair,
+        grouped by design.
+    """
     ci, cj, cd = [], [], []
     surface = topo.n_links_of < 6
     for b in range(topo.n_designs):
@@ -143,7 +158,7 @@ class Collider:
         c = st.c
         xi, xj = st.x[:, i], st.x[:, j]
         r0 = 0.625 * (st.s[i] + st.s[j])
-        # contact test in float32, as Voxelyze evaluates it (PHYSICS.md 2.9)
+        # contact test in float32, as Voxelyze evaluates it (docs/physics.md 2.9)
         off32 = (xj - xi).astype(np.float32)
         d32 = np.sqrt(off32[0] * off32[0] + off32[1] * off32[1] + off32[2] * off32[2])
         touch = (r0.astype(np.float32) - d32) > np.float32(0.0)

@@ -1,5 +1,5 @@
 """Simulation environments: the physical constants of a run (thesis S3, S6;
-PHYSICS.md "Parameters the published runs actually used").
+docs/physics.md "Parameters the published runs actually used").
 
 Two presets reproduce the two design passes of chapter 7:
 
@@ -13,7 +13,7 @@ Two presets reproduce the two design passes of chapter 7:
 
 Environment files (YAML or JSON) name any subset of the keys below; the
 rest come from ``base`` (a preset name, default ``water``). The key names are
-those of the Voxelyze reference cases (``shared/reference/voxelyze``), so
+those of the Voxelyze reference cases (``tests/data/voxelyze``), so
 their ``*.env.json`` files load as they are.
 
 =====================  =====================================================
@@ -89,13 +89,13 @@ class Drag:
 
     @property
     def coefficient(self) -> float:
-        """C = 1/2 rho_fluid Cd (750 for water, PHYSICS.md 2.11)."""
+        """C = 1/2 rho_fluid Cd (750 for water, docs/physics.md 2.11)."""
         return 0.5 * self.rho_fluid * self.cd
 
 
 @dataclass(frozen=True)
 class Environment:
-    """Every physical constant of a simulation (PHYSICS.md, SPEC.md S3/S6)."""
+    """Every physical constant of a simulation (docs/physics.md; thesis S3, S6)."""
 
     name: str = "water"
     voxel_size: float = 0.05
@@ -121,7 +121,7 @@ class Environment:
     contact_sample_rate: float = 100.0
     allow_unstable_dt: bool = False
 
-    # -- derived constants (PHYSICS.md 1, 2.1, 2.7) -----------------------
+    # -- derived constants (docs/physics.md 1, 2.1, 2.7) -----------------------
     @property
     def mass(self) -> float:
         return self.density * self.voxel_size ** 3
@@ -227,7 +227,34 @@ def _coerce(key: str, value: Any, default: Any, src: str | None) -> Any:
 def environment_from_dict(data: dict[str, Any], source: str | None = None,
                           base: str | Environment | None = None) -> Environment:
     """Build an environment from a mapping of documented keys (see module
-    docstring); unknown keys are an error naming the key."""
+    docstring); unknown keys are an error naming the key.
+
+    Parameters
+    ----------
+    data : dict
+        Environment keys (a ``base`` key picks the preset to start from);
+        keys starting with ``_`` and ``note``/``notes``/``description`` are
+        ignored.
+    source : str or None
+        File the mapping came from, named in errors; its stem becomes the
+        environment's ``name``.
+    base : str or Environment or None
+        Start from this preset or environment instead of ``data["base"]``
+        (default ``water``).
+
+    Returns
+    -------
+    Environment
+        Validated; a file that changes the stable step (``dt_frac``,
+        ``voxel_size``, ``E``, ``density``, ``poisson``) without giving
+        ``dt`` gets ``dt = None`` (``dt_frac`` x recommended).
+
+    Raises
+    ------
+    EnvironmentError_
+        Unknown key, wrong type, out-of-range value or a dt above the
+        stable step, naming the source and the key.
+    """
     if not isinstance(data, dict):
         raise EnvironmentError_(source, "<root>", "must be a mapping")
     data = dict(data)
@@ -275,7 +302,34 @@ def environment_from_dict(data: dict[str, Any], source: str | None = None,
 
 def load_environment(spec: str | os.PathLike | Environment | None = None, **overrides: Any) -> Environment:
     """``land``, ``water``, a YAML/JSON file path, or an Environment; keyword
-    overrides are applied last (and validated)."""
+    overrides are applied last (and validated).
+
+    Parameters
+    ----------
+    spec : str, os.PathLike, Environment or None
+        A preset name (``land``, ``water``), a ``.yaml``/``.yml``/``.json``
+        environment file, or an Environment; None is ``water``.
+    **overrides
+        Environment fields to replace (``drag`` may be a partial mapping).
+
+    Returns
+    -------
+    Environment
+
+    Raises
+    ------
+    EnvironmentError_
+        A missing or unreadable file, bad syntax or a bad value, naming the
+        file and the key.
+
+    Examples
+    --------
+    >>> from pipeline.sim import load_environment
+    >>> load_environment("water").time_step
+    0.0032
+    >>> load_environment("land", eval_time=1.0).eval_steps
+    2208
+    """
     if spec is None:
         env = WATER
     elif isinstance(spec, Environment):
