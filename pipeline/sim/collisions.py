@@ -83,7 +83,7 @@ def candidate_pairs(topo) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def pair_constants(c, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Contact stiffness and damping of pairs (i, j) with per-voxel constants
     c: k_c the harmonic mean of the two 2EL values (exactly 2EL for equal
-    ones), c_c the mean of the two zeta_c cM (PHYSICS.md 2.9)."""
+    ones), c_c the mean of the two zeta_c cM (docs/physics.md 2.9)."""
     ki, kj = c.k_collision[i], c.k_collision[j]
     with np.errstate(divide="ignore", invalid="ignore"):
         kc = np.where(ki == kj, ki, 2.0 * ki * kj / (ki + kj))

@@ -3,7 +3,7 @@ are not bonded to each other (thesis S10, S11; docs/scenes.md).
 
 Every pair of surface voxels (fewer than 6 links) of two *different*
 components is a candidate - there is no hop exclusion between components,
-as no links join them. The force is self-collision's (PHYSICS.md 2.9,
+as no links join them. The force is self-collision's (docs/physics.md 2.9,
 :mod:`pipeline.sim.collisions`); what differs is the broad phase. The thesis
 (S11) notes that the all-pairs surface test costs O(s^2); here a uniform
 grid of cells of edge ``LIST_RADIUS`` L bins the surface voxels, and each

@@ -58,7 +58,7 @@ CHECK_EVERY = 16
 
 
 class Constants:
-    """Per-material constants (PHYSICS.md 1, 2.1), all from E, rho, nu, L.
+    """Per-material constants (docs/physics.md 1, 2.1), all from E, rho, nu, L.
 
     ``E`` and ``density`` default to the environment's (one material, all
     scalars); a scene passes arrays of them, one entry per voxel or per link

@@ -348,7 +348,7 @@ def component_designs(scene: Scene) -> list[Design]:
 def scene_environment(scene: Scene, env):
     """The environment a scene runs in: ``env`` with its time step lowered to
     dt_frac x the stable step of the softest-to-heaviest ratio among the
-    scene's materials (PHYSICS.md 2.7: 1/(2 pi sqrt(E L / m))) where that
+    scene's materials (docs/physics.md 2.7: 1/(2 pi sqrt(E L / m))) where that
     is smaller; a scene of tissue-like materials keeps ``env``'s step."""
     dt = env.time_step
     for m in {c.material for c in scene.components}:
