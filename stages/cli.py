@@ -1,9 +1,5 @@
-<<<<<<< HEAD:stages/cli.py
 """The ``xenoloop`` command: one sub-command per stage of the loop (thesis
-Fig. 7.1); also ``python -m stages``.
-=======
-"""The ``xenoloop`` command: one sub-command per stage (docs/architecture.md).
->>>>>>> h-docs:pipeline/cli.py
+Fig. 7.1; docs/architecture.md); also ``python -m stages``.
 
 Each stage module in ``stages/`` exposes ``register(subparsers)``, which adds
 its sub-command and sets ``func`` to a callable ``(args) -> int``. The
