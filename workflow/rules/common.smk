@@ -477,4 +477,16 @@ def transfer_targets(cycle=1):
 # Serving is interactive, so it is not a rule.
 
 
+# ---- helpers of workflow/rules/tasks.smk ----
+# The S10 applications (docs/tasks.md): the task replay of each cycle's champions.
 
+TASK = setting("generator", "task")
+
+
+def task_targets(cycle):
+    """The task replay's table, when generator.task is an S10 application."""
+    return [] if TASK == "locomotion" else [f"{WS}/cycle{cycle}/task/{TASK}.csv"]
+
+
+def _task_histories(wildcards):
+    return expand(f"{WS}/cycle{wildcards.cycle}/generator/run{{seed}}/history.csv", seed=_generator_runs())

@@ -4,18 +4,7 @@
 # scenes/, trajectories/}. For aggregation the champions were evolved for
 # locomotion and are scored together amid the debris here (S10.4: "evaluated
 # together at a later stage in the pipeline").
-
-TASK = setting("generator", "task")
-
-
-def task_targets(cycle):
-    """The task replay's table, when generator.task is an S10 application."""
-    return [] if TASK == "locomotion" else [f"{WS}/cycle{cycle}/task/{TASK}.csv"]
-
-
-def _task_histories(wildcards):
-    return expand(f"{WS}/cycle{wildcards.cycle}/generator/run{{seed}}/history.csv", seed=_generator_runs())
-
+# TASK, task_targets and _task_histories live in workflow/rules/common.smk.
 
 rule task_replay:
     """S10: the champions in their task's scene (the collective scene for
