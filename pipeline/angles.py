@@ -32,7 +32,40 @@ def parse_angle(value: str | float | int, source: str | os.PathLike | None = Non
 
     Anything else (``pi*2``, ``two``, ``nan``, ``__import__('os')``, a bool)
     is an :class:`~pipeline.errors.InputError` naming ``source`` and ``key``
-    (the file or ``<command line>``, and the setting) when given."""
+    (the file or ``<command line>``, and the setting) when given.
+
+    Parameters
+    ----------
+    value : str, float or int
+        The angle as written: a number of radians or an expression in pi.
+    source : str or path-like, optional
+        Where the value was read (a file, ``<command line>``), for the error.
+    key : str, optional
+        The setting the value belongs to, for the error.
+
+    Returns
+    -------
+    float
+        Radians (finite).
+
+    Raises
+    ------
+    pipeline.errors.InputError
+        Not a number or an expression of the shape above (booleans, ``nan``
+        and division by zero included).
+
+    Examples
+    --------
+    >>> from pipeline.angles import parse_angle
+    >>> round(parse_angle("0.4pi"), 6)
+    1.256637
+    >>> parse_angle("-pi/2") == -parse_angle("pi/2")
+    True
+    >>> parse_angle("pi*2", "config/config.yaml", "robustness.sigma")
+    Traceback (most recent call last):
+    ...
+    pipeline.errors.InputError: config/config.yaml: key 'robustness.sigma': 'pi*2' is not a number (...)
+    """
     if isinstance(value, bool) or not isinstance(value, (str, int, float)):
         raise InputError(source, key, f"{value!r} is not a number ({HINT})")
     if isinstance(value, (int, float)):

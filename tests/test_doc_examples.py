@@ -8,7 +8,7 @@ import importlib
 
 import pytest
 
-MODULES = ["pipeline.sim.environment", "pipeline.filters.robustness"]
+MODULES = ["pipeline.sim.environment", "pipeline.angles"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -73,7 +73,21 @@ SEED_MODES = ("common", "design")
 
 def parse_sigma(value: str | float | int, source: str | None = None, key: str | None = "sigma") -> float:
     """Noise standard deviation in radians (>= 0); see
-    :func:`pipeline.angles.parse_angle`."""
+    :func:`pipeline.angles.parse_angle`.
+
+    Parameters
+    ----------
+    value : str, float or int
+        Radians, or an expression in pi such as ``0.4pi``.
+    source, key : str, optional
+        The file (or ``<command line>``) and setting named by an error.
+
+    Returns
+    -------
+    float
+        Sigma in radians; an :class:`~pipeline.errors.InputError` when the
+        value is not an angle or is negative.
+    """
     v = parse_angle(value, source, key)
     if v < 0:
         raise InputError(source, key, f"must be >= 0, got {value!r}")
