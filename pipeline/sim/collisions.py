@@ -83,7 +83,23 @@ def candidate_pairs(topo) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def pair_constants(c, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Contact stiffness and damping of pairs (i, j) with per-voxel constants
     c: k_c the harmonic mean of the two 2EL values (exactly 2EL for equal
-    ones), c_c the mean of the two zeta_c cM (docs/physics.md 2.9)."""
+    ones), c_c the mean of the two zeta_c cM (docs/physics.md 2.9).
+
+    Parameters
+    ----------
+    c : constants
+        Per-voxel constants with arrays ``k_collision`` (2EL) and
+        ``c_collision`` (zeta_c cM), indexed by voxel.
+    i, j : ndarray of int
+        Voxel indices of the pairs, one entry per pair.
+
+    Returns
+    -------
+    k_c : ndarray
+        Contact stiffness per pair.
+    c_c : ndarray
+        Contact damping per pair.
+    """
     ki, kj = c.k_collision[i], c.k_collision[j]
     with np.errstate(divide="ignore", invalid="ignore"):
         kc = np.where(ki == kj, ki, 2.0 * ki * kj / (ki + kj))

@@ -34,7 +34,24 @@ def grid_pairs(x: np.ndarray, cand: np.ndarray, comp: np.ndarray, radius: float
     """Pairs (i, j), i < j, of the voxels ``cand`` (ascending indices into
     x (3, N)) that belong to different components (``comp`` per voxel) and
     whose centres are closer than ``radius``; sorted by (i, j). A uniform
-    grid of cells of edge ``radius``: O(len(cand) + pairs)."""
+    grid of cells of edge ``radius``: O(len(cand) + pairs).
+
+    Parameters
+    ----------
+    x : ndarray, shape (3, N)
+        Voxel positions.
+    cand : ndarray of int
+        The candidate voxels, ascending indices into ``x``.
+    comp : ndarray of int, shape (N,)
+        Component of every voxel; pairs within one component are left out.
+    radius : float
+        Centre distance below which a pair is listed (also the cell edge).
+
+    Returns
+    -------
+    i, j : ndarray of int
+        The pairs, ``i < j``, sorted by (i, j); empty when there are none.
+    """
     z = np.zeros(0, np.int64)
     n = len(cand)
     if n < 2:

@@ -33,7 +33,22 @@ TISSUE = Material()
 def design_materials(topo, env) -> tuple[np.ndarray, ...] | None:
     """(E, density, mu_static, mu_kinetic) per topology design, or None when
     every design has the environment's material (the engine then keeps its
-    one-material scalars, so a design alone gives exactly its old numbers)."""
+    one-material scalars, so a design alone gives exactly its old numbers).
+
+    Parameters
+    ----------
+    topo : Topology
+        The batch topology; its ``materials`` (one per distinct material, or
+        None) and ``material_of_design`` say which design has which.
+    env : Environment
+        Supplies the values a :class:`Material` leaves unset.
+
+    Returns
+    -------
+    tuple of four ndarray, shape (n_designs,), or None
+        E, density, mu_static and mu_kinetic per design; None when every
+        design has the environment's (tissue) material.
+    """
     if topo.materials is None:
         return None
     vals = np.array([m.resolve(env) for m in topo.materials], float)

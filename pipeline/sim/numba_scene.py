@@ -34,7 +34,45 @@ def inter_contacts(k, flg, prm, act, cos_ph, sin_ph, s, x, p, surf, ref, mr2,
                    pi, pj, mvox, kvox, cvox, ext0, use_ext0, ext):
     """Step k's actuation (as advance applies it) and the contact forces of
     the listed pairs into ext (3, N) (on top of ext0 when use_ext0).
-    Returns False, changing nothing but s, when the list must be rebuilt."""
+    Returns False, changing nothing but s, when the list must be rebuilt.
+
+    Parameters
+    ----------
+    k : int
+        The step about to be taken.
+    flg, prm : ndarray
+        The backend's flag and parameter vectors (:mod:`pipeline.sim.numba_kernels`).
+    act : ndarray of bool, shape (N,)
+        Which voxels are actuated.
+    cos_ph, sin_ph : ndarray, shape (N,)
+        Cosine and sine of each voxel's phase offset.
+    s : ndarray, shape (N,)
+        Voxel sizes; set to this step's actuated sizes (in place).
+    x, p : ndarray, shape (3, N)
+        Positions and momenta at the start of the step.
+    surf : ndarray of int
+        Surface voxels watched for the rebuild rule.
+    ref : ndarray, shape (3, len(surf))
+        Their positions at the last rebuild.
+    mr2 : float
+        Squared move (REBUILD_MOVE L)^2 that calls for a rebuild.
+    pi, pj : ndarray of int
+        The listed pairs between different components.
+    mvox, kvox, cvox : ndarray, shape (N,)
+        Mass, contact stiffness (2EL) and contact damping per voxel.
+    ext0 : ndarray, shape (3, N) or (3, 1)
+        Constant external force, added when ``use_ext0``.
+    use_ext0 : bool
+        Whether ``ext0`` is a real (3, N) force.
+    ext : ndarray, shape (3, N)
+        Output: the external force of this step (overwritten).
+
+    Returns
+    -------
+    bool
+        True when ``ext`` holds this step's forces; False when a surface voxel
+        moved past the rebuild distance and the pair list must be rebuilt.
+    """
     L, amp = prm[K.P_L], prm[K.P_AMP]
     if flg[K.F_ACT_T0] != 0 or k >= flg[K.F_NSETTLE]:
         wt = 2.0 * np.pi * prm[K.P_FREQ] * (k * prm[K.P_DT])

@@ -82,7 +82,35 @@ def run_batch(designs: list[Design], env: Environment, record: float | None = No
     ``h``, ``s``, ``static``; tests use it to set initial velocities).
     ``external_force`` (3, N) is a constant world-frame force per voxel
     (F_ext of the voxel update; the friction checks use it). ``topo``: a
-    prebuilt topology of the designs (a scene, :mod:`pipeline.sim.scene`)."""
+    prebuilt topology of the designs (a scene, :mod:`pipeline.sim.scene`).
+
+    Parameters
+    ----------
+    designs : list of Design
+        The designs, one result each, in this order.
+    env : Environment
+        Physics, time step, settle and evaluation times.
+    record : float, optional
+        Frames per simulated second of a recorded trajectory (the final state
+        always included); None records none.
+    observer : callable, optional
+        ``observer(k, state)``, as above; with one the driver stops every step.
+    external_force : ndarray, shape (3, N), optional
+        Constant world-frame force per voxel.
+    backend : {'auto', 'numba', 'numpy'}, optional
+        Simulator backend (:func:`pipeline.sim.backend.resolve`).
+    threads : int, optional
+        Threads of the numba backend.
+    topo : Topology, optional
+        Prebuilt topology of ``designs``; built from them when None.
+
+    Returns
+    -------
+    list of SimResult
+        One per design: planar displacement from the end of settling, centre
+        of mass, floor-contact fraction, stability and (with ``record``) the
+        trajectory.
+    """
     choice = resolve(backend, threads)
     topo = build_topology(designs) if topo is None else topo
     stepper, st = make_stepper(topo, env, external_force, choice.backend, choice.threads)

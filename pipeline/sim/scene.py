@@ -226,7 +226,22 @@ def scene_from_dict(data: Any, source: str | os.PathLike | None = None,
                     base: str | os.PathLike | None = None) -> Scene:
     """Validate a parsed scene document (design paths relative to ``base``,
     default the source's folder); raises :class:`SceneError` naming the
-    source and key. Components may not share a lattice cell."""
+    source and key. Components may not share a lattice cell.
+
+    Parameters
+    ----------
+    data : object
+        The parsed JSON document (``format: xenoloop.scene/1``).
+    source : str or path-like, optional
+        Where it was read, named by errors and kept as the scene's source.
+    base : str or path-like, optional
+        Folder that design paths are relative to.
+
+    Returns
+    -------
+    Scene
+        Its components: bodies, boxes, then the debris particles that fit.
+    """
     src = str(source) if source is not None else None
     basep = Path(base) if base is not None else (Path(src).parent if src else Path("."))
     if not isinstance(data, dict):
@@ -286,7 +301,19 @@ def _check_overlap(comps: list[Component], src) -> None:
 
 
 def load_scene(path: str | os.PathLike) -> Scene:
-    """Read and validate a ``*.scene.json`` file (see module docstring)."""
+    """Read and validate a ``*.scene.json`` file (see module docstring).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The ``*.scene.json`` file; design paths in it are relative to its folder.
+
+    Returns
+    -------
+    Scene
+        The validated scene; :class:`SceneError` naming the file and key when
+        it cannot be read or is invalid.
+    """
     p = Path(path)
     try:
         text = read_text(p)
@@ -301,11 +328,32 @@ def load_scene(path: str | os.PathLike) -> Scene:
 
 
 def is_scene_file(path: str | os.PathLike) -> bool:
+    """Whether ``path`` names a scene file (``*.scene.json``) rather than a design.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    bool
+        Whether the name ends in ``.scene.json``.
+    """
     return str(path).endswith(SCENE_SUFFIX)
 
 
 def scene_of_design(design: Design) -> Scene:
-    """A design file as a one-body scene."""
+    """A design file as a one-body scene.
+
+    Parameters
+    ----------
+    design : Design
+
+    Returns
+    -------
+    Scene
+        One body, the design at offset (0, 0, 0), with the design's id and source.
+    """
     return Scene(id=design.id, components=[Component(design.id, "body", design, (0, 0, 0))],
                  source=design.source)
 
@@ -315,7 +363,18 @@ def scene_topology(scene: Scene):
     """The scene as one batch topology: one topology 'design' per component
     (bonded within itself only), lattice shifted by its offset, the
     component's material and ``interacting`` set, so that different
-    components collide (:mod:`pipeline.sim.contacts`)."""
+    components collide (:mod:`pipeline.sim.contacts`).
+
+    Parameters
+    ----------
+    scene : Scene
+
+    Returns
+    -------
+    Topology
+        The batch topology with ``materials``, ``material_of_design`` and
+        ``interacting`` (more than one component) set.
+    """
     from pipeline.sim.topology import build_topology
     comps = scene.components
     topo = build_topology([c.design for c in comps])
@@ -335,7 +394,18 @@ def scene_topology(scene: Scene):
 
 
 def component_designs(scene: Scene) -> list[Design]:
-    """Each component as a design carrying the component's id (for the driver)."""
+    """Each component as a design carrying the component's id (for the driver).
+
+    Parameters
+    ----------
+    scene : Scene
+
+    Returns
+    -------
+    list of Design
+        Shallow copies of the components' designs in scene order, ids replaced
+        by the component ids.
+    """
     out = []
     for c in scene.components:
         d = copy.copy(c.design)
@@ -349,7 +419,18 @@ def scene_environment(scene: Scene, env):
     """The environment a scene runs in: ``env`` with its time step lowered to
     dt_frac x the stable step of the softest-to-heaviest ratio among the
     scene's materials (docs/physics.md 2.7: 1/(2 pi sqrt(E L / m))) where that
-    is smaller; a scene of tissue-like materials keeps ``env``'s step."""
+    is smaller; a scene of tissue-like materials keeps ``env``'s step.
+
+    Parameters
+    ----------
+    scene : Scene
+    env : Environment
+
+    Returns
+    -------
+    Environment
+        ``env`` itself, or a copy with the smaller time step.
+    """
     dt = env.time_step
     for m in {c.material for c in scene.components}:
         E, rho, _, _ = m.resolve(env)
@@ -384,7 +465,27 @@ def simulate_scene(scene: Scene, env=None, *, seconds: float | None = None, sett
                    threads: int | None = None, observer=None) -> list[ComponentResult]:
     """Simulate all components of a scene together (thesis S10), one result
     per component in scene order (bodies, boxes, then debris particles).
-    Displacement is planar, from the end of settling, as for designs (S5.2)."""
+    Displacement is planar, from the end of settling, as for designs (S5.2).
+
+    Parameters
+    ----------
+    scene : Scene
+    env : Environment, str, path-like or None
+        The environment (:func:`pipeline.sim.environment.load_environment`).
+    seconds, settle : float, optional
+        Evaluation and settle times overriding the environment's.
+    record : float, optional
+        Trajectory frames per simulated second; None records none.
+    backend : {'auto', 'numba', 'numpy'}, optional
+    threads : int, optional
+    observer : callable, optional
+        ``observer(k, state)`` as in :func:`pipeline.sim.run.run_batch`.
+
+    Returns
+    -------
+    list of ComponentResult
+        One per component: id, kind, mass (kg) and its :class:`SimResult`.
+    """
     from pipeline.sim.backend import resolve
     from pipeline.sim.environment import load_environment
     from pipeline.sim.run import run_batch
@@ -407,7 +508,16 @@ def save_scene_trajectory(path, results: list[ComponentResult]) -> None:
     """One ``.npz`` for the whole scene: ``t`` (T,), ``pos`` (T, N, 3) of
     every voxel (components in scene order, each in body order), ``com``
     (T, C, 3) per component, ``ids`` and ``kinds`` (C,), ``voxel_offsets``
-    (C+1,): component c's voxels are ``pos[:, voxel_offsets[c]:voxel_offsets[c+1]]``."""
+    (C+1,): component c's voxels are ``pos[:, voxel_offsets[c]:voxel_offsets[c+1]]``.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The ``.npz`` file, written atomically.
+    results : list of ComponentResult
+        :func:`simulate_scene`'s results, simulated with ``record``; a
+        ValueError otherwise.
+    """
     from pipeline.io import atomic_path
     trs = [r.result.trajectory for r in results]
     if any(t is None for t in trs):
