@@ -86,7 +86,24 @@ def read_checked(path: Path, fmt: str, seed: int, fingerprint: dict) -> dict:
     """A run's checkpoint document, refused (:class:`ConfigError` naming the
     key) when unreadable, of another format, another seed or another
     configuration: resuming it would mix two runs. Shared by the AFPO and
-    PGPE runs."""
+    PGPE runs.
+
+    Parameters
+    ----------
+    path : Path
+        The checkpoint file.
+    fmt : str
+        The expected ``format`` (AFPO's or PGPE's).
+    seed : int
+        This run's seed.
+    fingerprint : dict
+        This run's configuration as the checkpoint records it (``config``).
+
+    Returns
+    -------
+    dict
+        The checkpoint document.
+    """
     with reraised_as(ConfigError):
         doc = load_json(path)
     if not isinstance(doc, dict):

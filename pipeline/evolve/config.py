@@ -258,7 +258,21 @@ IGNORE = tuple(f"build_filter.{k}" for k in STAGE_KEYS)
 
 
 def settings_of(cfg: GeneratorConfig | None = None, source: str = "config") -> Settings:
-    """A :class:`Settings` of the generator's options, holding ``cfg``'s values."""
+    """A :class:`Settings` of the generator's options, holding ``cfg``'s values.
+
+    Parameters
+    ----------
+    cfg : GeneratorConfig, optional
+        Values to hold; None leaves the options' defaults.
+    source : str
+        The source recorded for those values.
+
+    Returns
+    -------
+    Settings
+        The generator's options (``generator.*``, ``environment``, ``cycle``
+        and the build filter's rule thresholds).
+    """
     s = Settings("generator", OPTIONS, SHARED, IGNORE)
     if cfg is not None:
         for name in OPTIONS:
@@ -271,7 +285,19 @@ def settings_of(cfg: GeneratorConfig | None = None, source: str = "config") -> S
 
 
 def config_of(s: Settings, constraints: str | None = None) -> GeneratorConfig:
-    """The :class:`GeneratorConfig` of resolved settings."""
+    """The :class:`GeneratorConfig` of resolved settings.
+
+    Parameters
+    ----------
+    s : Settings
+        Resolved settings (:func:`settings_of`).
+    constraints : str, optional
+        The constraints file the config names.
+
+    Returns
+    -------
+    GeneratorConfig
+    """
     bf = s.section_values("build_filter")
     return GeneratorConfig(**s.section_values("generator"), environment=s.values["environment"],
                            cycle=s.values["cycle"], constraints=constraints,
@@ -282,7 +308,23 @@ def generator_config(data: dict[str, Any] | None, source: str | os.PathLike | No
                      base: GeneratorConfig | None = None, prefix: str = "generator.") -> GeneratorConfig:
     """A ``generator:`` mapping on top of ``base`` (paper defaults), each key
     checked by :data:`OPTIONS`; ``environment``, ``cycle`` and a nested
-    ``build_filter`` mapping (its rule thresholds) are accepted too."""
+    ``build_filter`` mapping (its rule thresholds) are accepted too.
+
+    Parameters
+    ----------
+    data : dict or None
+        The ``generator:`` mapping; None returns ``base`` unchanged.
+    source : str or path-like, optional
+        Where it was read, named by a :class:`ConfigError`.
+    base : GeneratorConfig, optional
+        The values the mapping overrides (paper defaults when None).
+    prefix : str
+        Prefix of the keys named in errors.
+
+    Returns
+    -------
+    GeneratorConfig
+    """
     cfg = base or GeneratorConfig()
     if data is None:
         return cfg
@@ -323,7 +365,22 @@ def load_config(path: str | os.PathLike | None = None, data: dict | None = None,
     """Generator config from a workflow config file (its ``generator:``
     section, the top-level ``environment`` and the ``build_filter:``
     thresholds), or from an already parsed mapping; a mapping of generator
-    keys alone is accepted too."""
+    keys alone is accepted too.
+
+    Parameters
+    ----------
+    path : str or path-like, optional
+        A workflow config file.
+    data : dict, optional
+        An already parsed mapping, used when ``path`` is None.
+    source : str, optional
+        What errors name for ``data`` (default ``<config>``).
+
+    Returns
+    -------
+    GeneratorConfig
+        Paper defaults where neither gives a value.
+    """
     s = settings_of()
     if path is not None:
         s.update_file(path)
@@ -356,7 +413,19 @@ class AppliedConstraint:
 
 
 def applied_records(s: Settings) -> list[AppliedConstraint]:
-    """The generator's view of the constraints :class:`Settings` applied."""
+    """The generator's view of the constraints :class:`Settings` applied.
+
+    Parameters
+    ----------
+    s : Settings
+        Settings after :meth:`Settings.apply_constraints`.
+
+    Returns
+    -------
+    list of AppliedConstraint
+        One per constraint, in file order; a key the generator does not read
+        is ``not applied: not a generator key``.
+    """
     out = []
     for r in s.constraints:
         status = r["status"]
@@ -373,7 +442,22 @@ def apply_constraints(cfg: GeneratorConfig, path: str | os.PathLike) -> tuple[Ge
     ``constraints.yaml``: ``environment``, ``generator.<key>`` and the build
     filter's rule thresholds ``build_filter.<rule key>``; each reported
     ``applied`` or ``no change``, the others as not applied. A bad value
-    raises :class:`SettingError` naming the file and the constraint."""
+    raises :class:`SettingError` naming the file and the constraint.
+
+    Parameters
+    ----------
+    cfg : GeneratorConfig
+        The config the constraints apply to.
+    path : str or path-like
+        The ``constraints.yaml`` of the transfer stage.
+
+    Returns
+    -------
+    config : GeneratorConfig
+        ``cfg`` with the applied constraints.
+    records : list of AppliedConstraint
+        What each constraint did.
+    """
     s = settings_of(cfg)
     s.apply_constraints(path)
     return config_of(s, cfg.constraints), applied_records(s)

@@ -14,7 +14,20 @@ from pipeline.io import atomic_path, write_csv_atomic
 def champion_id(cycle: int, run: int) -> str:
     """The id of run ``run``'s champion in cycle ``cycle`` (thesis S5.1: one
     champion per independent run), e.g. ``c1-r007``; shared by the AFPO and
-    the PGPE runs, so it lives with their common outputs."""
+    the PGPE runs, so it lives with their common outputs.
+
+    Parameters
+    ----------
+    cycle : int
+        Design-manufacture cycle (Fig. 7.1).
+    run : int
+        Independent run (seed).
+
+    Returns
+    -------
+    str
+        ``c{cycle}-r{run:03d}``.
+    """
     return f"c{cycle}-r{run:03d}"
 
 

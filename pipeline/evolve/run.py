@@ -53,7 +53,19 @@ def make_encoding(cfg: GeneratorConfig) -> CPPNEncoding:
 
 
 def task_empty_cells(cfg: GeneratorConfig) -> tuple[tuple[int, int, int], ...]:
-    """Cells the task masks out of every design: the transport pouch (S10.2), else none."""
+    """Cells the task masks out of every design: the transport pouch (S10.2), else none.
+
+    Parameters
+    ----------
+    cfg : GeneratorConfig
+        Its ``task`` and ``lattice``; a transport lattice that cannot hold the
+        pouch is a :class:`ConfigError`.
+
+    Returns
+    -------
+    tuple of (int, int, int)
+        Lattice cells kept empty (the pouch), or ``()``.
+    """
     if cfg.task != "transport":
         return ()
     from pipeline.tasks.scores import pouch_mask
@@ -68,7 +80,20 @@ def task_simulate_fn(cfg: GeneratorConfig, simulate_fn: Callable[..., list]) -> 
     """The generator's simulation for its task: designs alone (locomotion,
     and aggregation, which is scored together only after evolution, S10.4),
     else each design in its task's scene (:class:`pipeline.tasks.evaluate.TaskSimulator`).
-    A ``simulate_fn`` other than :func:`pipeline.sim.simulate` (a test's) is kept."""
+    A ``simulate_fn`` other than :func:`pipeline.sim.simulate` (a test's) is kept.
+
+    Parameters
+    ----------
+    cfg : GeneratorConfig
+        Its ``task`` (and ``lattice``, warned about when not the thesis's).
+    simulate_fn : callable
+        The generator's simulation of a list of designs.
+
+    Returns
+    -------
+    callable
+        ``simulate_fn``, or a :class:`pipeline.tasks.evaluate.TaskSimulator`.
+    """
     from pipeline.tasks import SCENE_TASKS
     if cfg.task not in SCENE_TASKS or simulate_fn is not simulate:
         return simulate_fn

@@ -116,7 +116,19 @@ def orient_for_build(design: Design, rotation: np.ndarray) -> Design:
     """The design turned into its build orientation: body, phase and fixed
     cells rotated together (:func:`pipeline.lattice.rotate_grid`); the
     rotation is recorded as its :class:`BuildRecord` (the file's ``build``
-    key) so later stages can undo it (the inverse is the transpose)."""
+    key) so later stages can undo it (the inverse is the transpose).
+
+    Parameters
+    ----------
+    design : Design
+    rotation : ndarray of int, shape (3, 3)
+        The B1 build rotation.
+
+    Returns
+    -------
+    Design
+        A new design in build orientation carrying its :class:`BuildRecord`.
+    """
     rot = np.asarray(rotation, int)
     body = rotate_grid(design.body, rot)
     phase = rotate_grid(design.phase, rot)
@@ -139,7 +151,20 @@ def forced_copy(design: Design, verdict: BuildVerdict) -> Design:
     """A failing design passed on by ``--fallback top`` (S7.2: the lab gets
     the best-ranked design when none passes): in its B1 rotation when it has
     one, else as evolved; its :class:`BuildRecord` lists the failed
-    conditionals (``forced``) and why."""
+    conditionals (``forced``) and why.
+
+    Parameters
+    ----------
+    design : Design
+        The failing design.
+    verdict : BuildVerdict
+        Its B1-B3 verdict.
+
+    Returns
+    -------
+    Design
+        A copy whose build record is marked forced.
+    """
     rot = verdict.rotation if verdict.rotation is not None else np.eye(3, dtype=int)
     try:
         out = orient_for_build(design, rot)

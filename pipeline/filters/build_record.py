@@ -125,7 +125,17 @@ class BuildRecord:
 
 def build_record(design: Design) -> BuildRecord | None:
     """The build filter's record carried by ``design`` (None when the design
-    did not come through the build filter, or the record is empty)."""
+    did not come through the build filter, or the record is empty).
+
+    Parameters
+    ----------
+    design : Design
+
+    Returns
+    -------
+    BuildRecord or None
+        The record; a malformed one is a :class:`DesignError` naming the file.
+    """
     data = (design.extra or {}).get(KEY)
     if data is None or data == {}:
         return None
@@ -135,7 +145,18 @@ def build_record(design: Design) -> BuildRecord | None:
 def set_build_record(design: Design, record: BuildRecord) -> Design:
     """``design`` carrying ``record`` (written as the file's ``build`` key);
     the design's other extra keys are kept. Changes ``design`` in place and
-    returns it."""
+    returns it.
+
+    Parameters
+    ----------
+    design : Design
+    record : BuildRecord
+
+    Returns
+    -------
+    Design
+        ``design`` itself.
+    """
     design.extra = dict(design.extra or {})
     design.extra[KEY] = record.to_dict()
     return design

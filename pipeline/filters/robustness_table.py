@@ -27,7 +27,32 @@ def robustness_rows(slots: Sequence[DesignSlot], good: Sequence[DesignSlot], sco
     """The rows of both tables from every slot read and the scores of the
     readable ones (``good``, in the same order as ``scores``). Returns the
     readable slots in rank order, their scores by ``id(slot)``, the design
-    rows and the per-copy rows."""
+    rows and the per-copy rows.
+
+    Parameters
+    ----------
+    slots : sequence of DesignSlot
+        Every design file read, readable or not.
+    good : sequence of DesignSlot
+        The readable ones, in the order of ``scores``.
+    scores : sequence of RobustnessScore
+        Their robustness scores.
+    cfg : RobustnessConfig
+        Copies, sigma and seed mode written in every row.
+    seconds : float
+        Evaluation time written in every row.
+
+    Returns
+    -------
+    ranked : list of DesignSlot
+        The readable slots in rank order.
+    by_slot : dict of int to RobustnessScore
+        Their scores, keyed by ``id(slot)``.
+    rows : list of dict
+        robustness.csv's rows (:data:`COLUMNS`), unreadable designs last.
+    copy_rows : list of dict
+        The per-copy rows (:data:`COPY_COLUMNS`).
+    """
     by_slot = {id(s): sc for s, sc in zip(good, scores)}
     rows, copy_rows = [], []
     ranked = sorted(good, key=lambda s: by_slot[id(s)].rank)

@@ -31,7 +31,23 @@ def judge_slots(ordered: list[tuple[DesignSlot, str]], cfg: BuildFilterConfig
                 ) -> tuple[list[BuildVerdict | None], list[dict], list[dict]]:
     """B1-B3 for every (design slot, rank), in order: the verdicts (None for a
     design that could not be read or judged), the table rows and the details
-    records. One bad design never stops the others."""
+    records. One bad design never stops the others.
+
+    Parameters
+    ----------
+    ordered : list of (DesignSlot, str)
+        Design slots with their rank, in rank order.
+    cfg : BuildFilterConfig
+        The rules' thresholds.
+
+    Returns
+    -------
+    verdicts : list of BuildVerdict or None
+    rows : list of dict
+        The table rows (:func:`table_row`).
+    details : list of dict
+        The details records (:func:`details_record`).
+    """
     verdicts, rows, details = [], [], []
     for slot, rank in ordered:
         v, err = None, slot.error
@@ -52,7 +68,28 @@ def select_for_build(ordered: list[tuple[DesignSlot, str]], verdicts: list[Build
     """The first ``n_select`` passing designs (S7.2), in build orientation;
     with ``fallback == "top"`` too few are topped up with the best-ranked
     failing ones (:func:`pipeline.filters.build_filter.forced_copy`). Marks ``selected`` in ``rows`` and
-    ``details``; returns the chosen indices and the designs to write."""
+    ``details``; returns the chosen indices and the designs to write.
+
+    Parameters
+    ----------
+    ordered : list of (DesignSlot, str)
+        Design slots with their rank, in rank order.
+    verdicts : list of BuildVerdict or None
+        :func:`judge_slots`'s verdicts, in the same order.
+    rows, details : list of dict
+        :func:`judge_slots`'s rows and records, updated in place.
+    n_select : int
+        How many designs to pass on (K).
+    fallback : str
+        ``top`` to top up with failing designs, else none.
+
+    Returns
+    -------
+    chosen : list of int
+        Indices of the passing designs selected.
+    designs : list of Design
+        The designs to write, in build orientation (forced copies last).
+    """
     chosen = select(verdicts, n_select)
     selected_designs = []
     for i in chosen:
@@ -81,7 +118,20 @@ def write_selected(directory: Path, designs: list[Design]) -> list[Path]:
     """Write the selected designs into ``directory`` so that it ends up
     holding exactly them: built in a temp directory, then swapped in. If the
     directory holds anything but ``*.design.json`` files it is not swapped;
-    the files are moved in one by one and nothing else is touched."""
+    the files are moved in one by one and nothing else is touched.
+
+    Parameters
+    ----------
+    directory : Path
+        The ``selected/`` folder.
+    designs : list of Design
+        The designs to write (file names from their ids, made unique).
+
+    Returns
+    -------
+    list of Path
+        The files written, in the order of ``designs``.
+    """
     directory = Path(directory)
     directory.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
@@ -113,7 +163,23 @@ def write_selected(directory: Path, designs: list[Design]) -> list[Path]:
 
 
 def table_row(slot: DesignSlot, rank: str, v: BuildVerdict | None, err: str | None) -> dict:
-    """One design's row of the build filter table (:data:`COLUMNS`)."""
+    """One design's row of the build filter table (:data:`COLUMNS`).
+
+    Parameters
+    ----------
+    slot : DesignSlot
+    rank : str
+        The design's robustness rank (empty when unknown).
+    v : BuildVerdict or None
+        The verdict; None for a design that could not be read or judged.
+    err : str or None
+        Why not, written in ``reason`` and ``error``.
+
+    Returns
+    -------
+    dict
+        The row; ``selected`` is ``no`` until :func:`select_for_build`.
+    """
     run = design_run(slot.design, slot.id)
     base = {"id": slot.id, "run": run, "rank": rank, "file": str(slot.path), "selected": "no"}
     if v is None:
@@ -133,7 +199,21 @@ def table_row(slot: DesignSlot, rank: str, v: BuildVerdict | None, err: str | No
 
 def details_record(slot: DesignSlot, rank: str, v: BuildVerdict | None, err: str | None) -> dict:
     """One design's record in the details JSON: every conditional with its
-    reason and cells."""
+    reason and cells.
+
+    Parameters
+    ----------
+    slot : DesignSlot
+    rank : str
+    v : BuildVerdict or None
+    err : str or None
+
+    Returns
+    -------
+    dict
+        Id, file, rank, selected, error and one entry per conditional
+        (``passed``, ``reason`` and its details).
+    """
     out = {"id": slot.id, "file": str(slot.path), "rank": rank, "selected": "no", "error": err}
     if v is not None:
         for c in v.conditionals:
