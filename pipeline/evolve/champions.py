@@ -31,7 +31,26 @@ def gather_champions(runs: Sequence[Path], out: Path, cycle: int | None = None, 
     generator's evaluation time beside its displacement re-simulated, all
     champions in one batch, for ``paper_seconds`` (None: the environment's
     evaluation time, S5.2; 0: skipped). A missing or malformed champion is
-    logged and skipped. Returns 1 if any was, else 0."""
+    logged and skipped. Returns 1 if any was, else 0.
+
+    Parameters
+    ----------
+    runs : sequence of Path
+        Run folders (holding ``champion.design.json``) or champion files.
+    out : Path
+        The ``champions/`` folder.
+    cycle : int, optional
+        The cycle written in every row; None takes each design's provenance.
+    env : str, optional
+        The re-simulation's environment (preset or file; default ``water``).
+    paper_seconds : float, optional
+        The re-simulation's evaluation time (None: the environment's; 0: none).
+
+    Returns
+    -------
+    int
+        Exit status: 1 if a champion was missing or malformed, else 0.
+    """
     rows, designs, failed = [], [], 0
     out = Path(out)
     for r in runs:
