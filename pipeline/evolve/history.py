@@ -1,4 +1,4 @@
-"""Per-generation history of a run and its fitness curve (DESIGN.md: run
+"""Per-generation history of a run and its fitness curve (docs/architecture.md: run
 results). Columns ``wall_seconds``, ``sim_seconds`` and ``evals_per_second``
 are timings; every other column is a deterministic function of the seed and
 the configuration."""
@@ -14,7 +14,20 @@ from pipeline.io import atomic_path, write_csv_atomic
 def champion_id(cycle: int, run: int) -> str:
     """The id of run ``run``'s champion in cycle ``cycle`` (thesis S5.1: one
     champion per independent run), e.g. ``c1-r007``; shared by the AFPO and
-    the PGPE runs, so it lives with their common outputs."""
+    the PGPE runs, so it lives with their common outputs.
+
+    Parameters
+    ----------
+    cycle : int
+        Design-manufacture cycle (Fig. 7.1).
+    run : int
+        Independent run (seed).
+
+    Returns
+    -------
+    str
+        ``c{cycle}-r{run:03d}``.
+    """
     return f"c{cycle}-r{run:03d}"
 
 
@@ -25,6 +38,22 @@ TIMING_COLUMNS = ("wall_seconds", "sim_seconds", "evals_per_second")
 
 
 def history_row(metrics: dict, wall: float, sim: float) -> dict:
+    """One ``history.csv`` row from :func:`pipeline.evolve.afpo.tell`'s metrics.
+
+    Parameters
+    ----------
+    metrics : dict
+        The generation's metrics.
+    wall : float
+        Wall-clock seconds of the generation.
+    sim : float
+        Seconds of it spent simulating.
+
+    Returns
+    -------
+    dict
+        Values for every column of :data:`COLUMNS`.
+    """
     n = metrics["evaluations_generation"]
     return {
         "generation": metrics["generation"],
@@ -46,12 +75,41 @@ def history_row(metrics: dict, wall: float, sim: float) -> dict:
 
 
 def write_history(path: str | Path, rows: Sequence[dict]) -> Path:
+    """Write ``history.csv`` atomically, columns :data:`COLUMNS`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    rows : sequence of dict
+        Rows from :func:`history_row`.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     return write_csv_atomic(path, COLUMNS, rows)
 
 
 def plot_fitness(path: str | Path, rows: Sequence[dict], title: str = "") -> Path:
     """Champion (best so far), population best and median performance per
-    generation (thesis Fig. 7.2A-C style)."""
+    generation (thesis Fig. 7.2A-C style).
+
+    Parameters
+    ----------
+    path : str or Path
+        The PNG to write.
+    rows : sequence of dict
+        ``history.csv`` rows.
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -66,7 +66,27 @@ class BuildVerdict:
 
 
 def judge(design: Design, cfg: BuildFilterConfig = BuildFilterConfig()) -> BuildVerdict:
-    """Evaluate B1, B2 and B3 for one design (S7.2)."""
+    """Evaluate B1, B2 and B3 for one design (S7.2).
+
+    Parameters
+    ----------
+    design : Design
+        The design as given (no rotation applied).
+    cfg : BuildFilterConfig
+        Thresholds of B2 and B3 (``min_gap_um``, ``body_length_um``,
+        ``min_gap_voxels``, ``gap_rule``, ``enclosed_cavities``,
+        ``passive_threshold``).
+
+    Returns
+    -------
+    BuildVerdict
+        ``b1``, ``b2``, ``b3`` and whether all passed.
+
+    Raises
+    ------
+    ValueError
+        A design without voxels.
+    """
     if design.n_voxels == 0:
         raise DesignError(design.source or design.id, "body", "design has no voxels")
     b1, b2, b3 = check_conditionals(design.body, CONDITIONALS, cfg)
@@ -75,7 +95,19 @@ def judge(design: Design, cfg: BuildFilterConfig = BuildFilterConfig()) -> Build
 
 def select(verdicts: Sequence[BuildVerdict | None], k: int = 1) -> list[int]:
     """Indices of the first ``k`` designs, in the given (robustness) order,
-    that pass all three conditionals (S7.2; run 52 in Fig. S4)."""
+    that pass all three conditionals (S7.2; run 52 in Fig. S4).
+
+    Parameters
+    ----------
+    verdicts : sequence of BuildVerdict or None
+        In robustness order; None for a design that could not be judged.
+    k : int
+        How many to select.
+
+    Returns
+    -------
+    list of int
+    """
     out = [i for i, v in enumerate(verdicts) if v is not None and v.passed]
     return out[:max(0, int(k))]
 
@@ -84,7 +116,19 @@ def orient_for_build(design: Design, rotation: np.ndarray) -> Design:
     """The design turned into its build orientation: body, phase and fixed
     cells rotated together (:func:`pipeline.lattice.rotate_grid`); the
     rotation is recorded as its :class:`BuildRecord` (the file's ``build``
-    key) so later stages can undo it (the inverse is the transpose)."""
+    key) so later stages can undo it (the inverse is the transpose).
+
+    Parameters
+    ----------
+    design : Design
+    rotation : ndarray of int, shape (3, 3)
+        The B1 build rotation.
+
+    Returns
+    -------
+    Design
+        A new design in build orientation carrying its :class:`BuildRecord`.
+    """
     rot = np.asarray(rotation, int)
     body = rotate_grid(design.body, rot)
     phase = rotate_grid(design.phase, rot)
@@ -107,7 +151,20 @@ def forced_copy(design: Design, verdict: BuildVerdict) -> Design:
     """A failing design passed on by ``--fallback top`` (S7.2: the lab gets
     the best-ranked design when none passes): in its B1 rotation when it has
     one, else as evolved; its :class:`BuildRecord` lists the failed
-    conditionals (``forced``) and why."""
+    conditionals (``forced``) and why.
+
+    Parameters
+    ----------
+    design : Design
+        The failing design.
+    verdict : BuildVerdict
+        Its B1-B3 verdict.
+
+    Returns
+    -------
+    Design
+        A copy whose build record is marked forced.
+    """
     rot = verdict.rotation if verdict.rotation is not None else np.eye(3, dtype=int)
     try:
         out = orient_for_build(design, rot)

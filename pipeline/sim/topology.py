@@ -1,10 +1,10 @@
 """Batch topology: voxels and links of many designs as flat arrays
-(PHYSICS.md 1; DESIGN.md "one simulator, batched").
+(docs/physics.md 1; docs/architecture.md "one simulator, batched").
 
 Voxels of design b occupy a contiguous block of the flat voxel arrays, in
 body order. Links are sorted by axis (all X links, then Y, then Z; within an
 axis by design, then by the Neg voxel), so the fixed 90-degree relabelling
-of each axis (PHYSICS.md 2.2 step 1) is a slice, and the link-to-voxel
+of each axis (docs/physics.md 2.2 step 1) is a slice, and the link-to-voxel
 scatter is one sparse incidence product (built by the engine) whose per-voxel
 summation order does not depend on what else is in the batch.
 """
@@ -43,6 +43,22 @@ class Topology:
 
 
 def build_topology(designs: list[Design]) -> Topology:
+    """Flatten a batch of designs into one voxel list and one link list.
+
+    Voxels are numbered design by design in C order of their lattice cells;
+    links join face-adjacent voxels, grouped by axis (docs/physics.md 1).
+
+    Parameters
+    ----------
+    designs : list of Design
+        The batch.
+
+    Returns
+    -------
+    Topology
+        Offsets, lattice cells, tissue, phases (cycles), clamped voxels,
+        exposed faces and the link end points of the whole batch.
+    """
     offsets = [0]
     lat, act, ph, fixed, exposed, dof = [], [], [], [], [], []
     links = {0: [], 1: [], 2: []}

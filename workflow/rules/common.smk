@@ -452,7 +452,8 @@ def transfer_gather_inputs(wildcards):
         "lab": transfer_all_lab_files(wildcards),
         "designs": transfer_design_paths(wildcards),
         # the cycle's build filter verdicts: evidence for the next cycle's generator constraints
-        # (rule F1); a transfer stage run on its own (from_build_filter: false) goes without
+        # (feedback rule F1); a transfer stage run on its own, with from_build_filter
+        # false, goes without
         "build_filter": [f"{WS}/cycle{c}/build_filter/build_filter.csv"] if TRANSFER_FROM_BUILD_FILTER else [],
     }
 
@@ -468,7 +469,7 @@ def transfer_targets(cycle=1):
 
 
 # ---- helpers of workflow/rules/viewer.smk ----
-# Viewer data (DESIGN.md "Look and feel"): replays of a cycle's candidates
+# Viewer data (docs/architecture.md "Look and feel"): replays of a cycle's candidates
 # for `xenoloop view` (upright + inverted, S9.1; optional noisy runs).
 #
 # Prepare and open:
@@ -479,4 +480,16 @@ def transfer_targets(cycle=1):
 # Serving is interactive, so it is not a rule.
 
 
+# ---- helpers of workflow/rules/tasks.smk ----
+# The S10 applications (docs/tasks.md): the task replay of each cycle's champions.
 
+TASK = setting("generator", "task")
+
+
+def task_targets(cycle):
+    """The task replay's table, when generator.task is an S10 application."""
+    return [] if TASK == "locomotion" else [f"{WS}/cycle{cycle}/task/{TASK}.csv"]
+
+
+def _task_histories(wildcards):
+    return expand(f"{WS}/cycle{wildcards.cycle}/generator/run{{seed}}/history.csv", seed=_generator_runs())
