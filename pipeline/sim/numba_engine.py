@@ -75,7 +75,22 @@ def candidate_pairs(topo: Topology, hops: int = EXCLUDE_HOPS) -> tuple[np.ndarra
     """collisions.candidate_pairs (the same pairs in the same order), by a
     compiled breadth-first search per surface voxel instead of sparse matrix
     products: a paper-scale batch's pairs in tens of milliseconds instead of
-    ~0.35 s."""
+    ~0.35 s.
+
+    Parameters
+    ----------
+    topo : Topology
+        The batch.
+    hops : int
+        Pairs joined by a path of at most this many links never collide
+        (thesis S3: 5).
+
+    Returns
+    -------
+    ci, cj, cd : ndarray of int64
+        Both voxels (``ci < cj``) and the design of every candidate pair,
+        grouped by design.
+    """
     N = topo.n_voxels
     ends = np.concatenate([topo.neg, topo.pos]).astype(np.int64)
     other = np.concatenate([topo.pos, topo.neg]).astype(np.int64)
