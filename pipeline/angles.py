@@ -24,6 +24,13 @@ _PI_EXPR = re.compile(
 #: what the error message suggests (also read by callers parsing plain numbers with it)
 HINT = "radians may also be written in pi, e.g. 0.4pi, -pi/2"
 
+#: the range of a cell's phase offset, U(-pi/2, pi/2) (thesis S4.1, S6): the
+#: one home of these numbers for the generator, the robustness filter and the viewer
+PHASE_RANGE: tuple[float, float] = (-math.pi / 2, math.pi / 2)
+#: the s.d. of the phase noise of the robustness filter and the transfer
+#: check's noisy runs, N(0, (0.4 pi)^2) (thesis S7.1, S9.1)
+PHASE_NOISE_SIGMA: float = 0.4 * math.pi
+
 
 def parse_angle(value: str | float | int, source: str | os.PathLike | None = None,
                 key: str | None = None) -> float:

@@ -6,7 +6,6 @@ cached on disk, fingerprinted by everything they depend on."""
 from __future__ import annotations
 
 import logging
-import math
 from pathlib import Path
 
 import numpy as np
@@ -16,13 +15,14 @@ from pipeline.design import EMPTY, Design
 from pipeline.io import atomic_path
 from pipeline.lattice import largest_component
 from pipeline.sim import simulate
+from pipeline.angles import PHASE_RANGE
 
 log = logging.getLogger("xenoloop.algorithm_check")
 
 
 def pattern_phases(shape: tuple[int, int, int], pattern: int) -> np.ndarray:
     """The fixed random actuation pattern: U(-pi/2, pi/2) per cell, seed = pattern."""
-    return np.random.default_rng(int(pattern)).uniform(-math.pi / 2, math.pi / 2, size=shape)
+    return np.random.default_rng(int(pattern)).uniform(*PHASE_RANGE, size=shape)
 
 
 def enumerate_designs(shape: tuple[int, int, int], min_contractile: int = 1) -> np.ndarray:

@@ -29,6 +29,7 @@ import numpy as np
 
 from pipeline.design import CONTRACTILE, Design
 from pipeline.lattice import VOXEL_UM, rotate_grid
+from pipeline.angles import PHASE_NOISE_SIGMA
 
 INVERT_AXES = {"x": np.diag([1, -1, -1]), "y": np.diag([-1, 1, -1])}
 
@@ -105,7 +106,7 @@ class SilicoBehaviour:
 
 
 def simulate_behaviour(design: Design, *, env="water", runs: int = 25, seconds: float = 60.0,
-                       settle: float | None = None, sigma: float = 0.4 * math.pi, seed: int = 0,
+                       settle: float | None = None, sigma: float = PHASE_NOISE_SIGMA, seed: int = 0,
                        voxel_um: float = VOXEL_UM, invert_axis: str = "x",
                        record_hz: float = 2.0) -> SilicoBehaviour:
     """25 noisy runs upright and 25 inverted, batched in one simulator call."""

@@ -14,14 +14,14 @@ Two modes, selected by ``generator.phase_mode``:
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
 from pipeline.encoding.cppn import Genome, express
+from pipeline.angles import PHASE_RANGE
 
 PHASE_MODES = ("random", "cppn")
-PHASE_LOW, PHASE_HIGH = -math.pi / 2, math.pi / 2
+PHASE_LOW, PHASE_HIGH = PHASE_RANGE
 PHASE_OUTPUTS = ("phase",)
 
 

@@ -68,7 +68,6 @@ the layering (config < ``--settings`` < constraints < flags) is
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -78,6 +77,7 @@ from pipeline.evolve import pareto
 from pipeline.evolve.afpo import OBJECTIVE_FUNCS, PERFORMANCE_NAMES
 from pipeline.filters.settings import RULE_KEYS, STAGE_KEYS
 from pipeline.filters.settings import SHARED as BUILD_FILTER_OPTIONS
+from pipeline.angles import PHASE_RANGE
 from pipeline.settings import (ENVIRONMENT, Option, Problem, SettingError, Settings, angle, boolean, choice,
                                field_default, integer, number, options_from)
 from pipeline.tasks import TASKS
@@ -101,7 +101,7 @@ class GeneratorConfig:
     checkpoint_every: int = 10
     lattice: tuple[int, int, int] = (8, 8, 7)
     phase_mode: str = "random"
-    phase_range: tuple[float, float] = (-math.pi / 2, math.pi / 2)
+    phase_range: tuple[float, float] = PHASE_RANGE
     objectives: tuple[tuple[str, str], ...] = (("displacement", "max"), ("age", "min"),
                                                ("contractile", "min"))
     min_fill: float = MIN_FILL

@@ -62,13 +62,14 @@ import numpy as np
 from pipeline.angles import parse_angle  # noqa: F401 - the robustness stage's --phase-min/max
 from pipeline.design import CONTRACTILE, Design
 from pipeline.errors import InputError
+from pipeline.angles import PHASE_NOISE_SIGMA, PHASE_RANGE
 
 log = logging.getLogger("xenoloop.robustness")
 
 #: paper's noise level (S7.1): 0.4 pi rad
-DEFAULT_SIGMA = 0.4 * math.pi
+DEFAULT_SIGMA = PHASE_NOISE_SIGMA
 DEFAULT_COPIES = 20
-DEFAULT_PHASE_RANGE = (-math.pi / 2, math.pi / 2)
+DEFAULT_PHASE_RANGE = PHASE_RANGE
 SEED_MODES = ("common", "design")
 
 def parse_sigma(value: str | float | int, source: str | None = None, key: str | None = "sigma") -> float:

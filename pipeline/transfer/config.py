@@ -5,10 +5,10 @@ the settings the stage reads besides its section (docs/settings.md)."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from pipeline.angles import PHASE_NOISE_SIGMA
 from pipeline.imaging.structure import PoseGrid
 from pipeline.lattice import voxel_um
 from pipeline.settings import (ENVIRONMENT, Problem, Settings, angle, boolean, choice, integer, number,
@@ -22,7 +22,7 @@ class TransferConfig:
     runs: int = 25                    # S9.1: 25 noisy evaluations per orientation
     seconds: float = 60.0             # S9.1: 18750 steps = 60 s
     settle: float | None = None       # null: the environment's (1 s = 312 steps)
-    sigma: float = 0.4 * math.pi      # S9.1 phase noise s.d. (rad)
+    sigma: float = PHASE_NOISE_SIGMA  # S9.1 phase noise s.d. (rad)
     seed: int = 0                     # noise seed of the silico runs
     smooth_sigma_s: float = 30.0      # S9.1 Gaussian smoothing of lab tracks (s)
     invert_axis: str = "x"            # 180 deg about the transverse plane

@@ -32,6 +32,7 @@ from pipeline.io import output_path
 from pipeline.lattice import BODY_LENGTH_UM
 from pipeline.viewer import scene as S
 from pipeline.viewer.catalog import VERDICTS, Candidate, Catalog
+from pipeline.angles import PHASE_NOISE_SIGMA
 
 log = logging.getLogger("xenoloop.view")
 
@@ -842,7 +843,7 @@ class ViewerApp:
 
 
 def simulate_trajectories(design: Design, env: str = "water", seconds: float | None = None,
-                          record_hz: float = 30.0, noisy: int = 0, sigma: float = 0.4 * math.pi,
+                          record_hz: float = 30.0, noisy: int = 0, sigma: float = PHASE_NOISE_SIGMA,
                           seed: int = 1) -> dict[str, S.TrajectoryData]:
     """Replays of a design from the simulator (one batch): upright and
     inverted (S9.1), labelled ``upright (simulated)``/``inverted (simulated)``;

@@ -14,7 +14,6 @@ stage draws them). All designs of one call are simulated as one batch.
 from __future__ import annotations
 
 import logging
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,6 +23,7 @@ from pipeline.design import CONTRACTILE, Design
 from pipeline.io import atomic_path, output_path
 from pipeline.viewer.catalog import Candidate, Catalog
 from pipeline.viewer.scene import invert_body
+from pipeline.angles import PHASE_NOISE_SIGMA
 
 log = logging.getLogger("xenoloop.view")
 
@@ -38,7 +38,7 @@ class ViewerSection:
     rate_hz: float = 30.0          # trajectory sample rate (Hz)
     seconds: float | None = None   # evaluation time (s) of each replay; null = the environment's (10 s)
     noisy: int = 0                 # extra noisy runs per orientation (S9.1 phase noise)
-    sigma: float = 0.4 * math.pi   # phase noise s.d. (rad) of the noisy runs, N(0, (0.4 pi)^2) (S9.1)
+    sigma: float = PHASE_NOISE_SIGMA   # phase noise s.d. (rad) of the noisy runs, N(0, (0.4 pi)^2) (S9.1)
     seed: int = 1                  # noise seed of the noisy runs
 
 

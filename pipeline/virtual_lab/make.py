@@ -27,6 +27,7 @@ from pipeline.io import atomic_path, write_csv_atomic, write_text_atomic
 from pipeline.lattice import VOXEL_UM
 from pipeline.virtual_lab.images import fluorescence_picture, layer_cardiac_deeper
 from pipeline.virtual_lab.videos import VideoLook, render_video
+from pipeline.angles import PHASE_NOISE_SIGMA
 
 
 @dataclass(frozen=True)
@@ -41,7 +42,7 @@ class VirtualLabConfig:
     track_seconds: float = 20.0
     fps: float = 10.0
     jitter_um: float = 3.0
-    sigma: float = 0.4 * math.pi
+    sigma: float = PHASE_NOISE_SIGMA
     env: str = "water"
     voxel_um: float = VOXEL_UM
     date: str = "synthetic"
