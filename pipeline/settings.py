@@ -135,18 +135,23 @@ def angle(*, optional: bool = False) -> Check:
     return check
 
 
+def each_item(v: Any, each: Check) -> tuple:
+    """``each`` applied to every item of the list ``v``; a bad item's
+    problem names its index (``[2]``) after the key."""
+    out = []
+    for i, x in enumerate(v):
+        try:
+            out.append(each(x))
+        except _Problem as exc:
+            raise _Problem(str(exc), f"[{i}]") from None
+    return tuple(out)
+
+
 def int_list(lo: int | None = None, *, min_items: int = 1) -> Check:
     def check(v):
         if not isinstance(v, (list, tuple)) or len(v) < min_items:
             raise _Problem(f"must be a list of at least {min_items} integer(s), got {v!r}")
-        each = integer(lo)
-        out = []
-        for i, x in enumerate(v):
-            try:
-                out.append(each(x))
-            except _Problem as exc:
-                raise _Problem(str(exc), f"[{i}]") from None
-        return tuple(out)
+        return each_item(v, integer(lo))
     return check
 
 

@@ -79,7 +79,7 @@ from pipeline.filters.settings import RULE_KEYS, STAGE_KEYS
 from pipeline.filters.settings import SHARED as BUILD_FILTER_OPTIONS
 from pipeline.angles import PHASE_RANGE
 from pipeline.settings import (ENVIRONMENT, Option, Problem, SettingError, Settings, angle, boolean, choice,
-                               field_default, integer, number, options_from)
+                               each_item, field_default, integer, number, options_from)
 from pipeline.tasks import TASKS
 
 PHASE_MODES = ("random", "cppn")
@@ -150,29 +150,16 @@ class GeneratorConfig:
 def _lattice(v):
     if not (isinstance(v, (list, tuple)) and len(v) == 3):
         raise Problem(f"must be [X, Y, Z], got {v!r}")
-    each = integer(1)
-    out = []
-    for i, x in enumerate(v):
-        try:
-            out.append(each(x))
-        except Problem as exc:
-            raise Problem(str(exc), f"[{i}]") from None
-    return tuple(out)
+    return each_item(v, integer(1))
 
 
 def _phase_range(v):
     if not (isinstance(v, (list, tuple)) and len(v) == 2):
         raise Problem(f"must be [low, high] radians, got {v!r}")
-    each = angle()
-    vals = []
-    for i, x in enumerate(v):
-        try:
-            vals.append(each(x))
-        except Problem as exc:
-            raise Problem(str(exc), f"[{i}]") from None
+    vals = each_item(v, angle())
     if not vals[0] < vals[1]:
         raise Problem(f"low must be < high, got {v!r}")
-    return tuple(vals)
+    return vals
 
 
 def _build_constraints(v) -> tuple[str, ...]:
