@@ -6,21 +6,28 @@
 Each design gets ``--copies`` noisy copies (seeds 1..copies) whose
 contractile voxels' phase offsets get N(0, sigma^2) noise (clipped to
 [-pi/2, pi/2]); all copies of all designs and each design without noise run
-as one simulator batch. Designs are ranked by the median noisy displacement
-(see :mod:`pipeline.filters.robustness` for the seeding rule).
+as one simulator batch. Designs are ranked by the median noisy score
+(see :mod:`pipeline.filters.robustness` for the seeding rule): the planar
+displacement (S5.2) for locomotion, and for a scene task (``generator.task:
+manipulation | transport | expulsion``, thesis S10.1-S10.3) each copy's
+score in the task's scene, so the design handed to the lab is the most
+robust at its task (aggregation evolves for locomotion, S10.4, and is
+ranked by it). ``--seconds`` null: the environment's evaluation time for
+locomotion, the thesis's time for a scene task (S10.1: 30 s).
 
 Writes
   --out        one row per design, rank order (errors last): id, run, rank,
-               median, mean, std, min, max, noise_free (metres of planar
-               displacement, S5.2), stable_copies, copies, sigma, seed_mode,
-               seconds, file, error
+               median, mean, std, min, max, noise_free (metres: the
+               score of ``task``), stable_copies, copies, sigma, seed_mode,
+               seconds, task (locomotion or the scene task ranked by),
+               file, error
   --plot       score distribution per design (Fig. 7.2I style); default: the
                --out path with .png
   --copies-out every noisy copy's score (id, seed, displacement, stable);
                default: <out stem>_copies.csv
 
-Settings (docs/settings.md): the ``robustness:`` section and the top-level
-``environment``, lowest first: defaults (``pipeline/filters/settings.py``,
+Settings (docs/settings.md): the ``robustness:`` section, the generator's
+``task`` and the top-level ``environment``, lowest first: defaults (``pipeline/filters/settings.py``,
 the paper's) < ``--config FILE`` < ``--settings JSON`` (the workflow's) <
 flags.
 
@@ -40,6 +47,8 @@ from pipeline import settings as _settings
 from pipeline.filters.inputs import load_slots
 from pipeline.filters.robustness import SEED_MODES, evaluate_robustness
 from pipeline.filters.robustness_table import COLUMNS, COPY_COLUMNS, robustness_rows
+from pipeline.evolve.config import generator_keys
+from pipeline.tasks import TASKS
 from pipeline.filters.settings import ROBUSTNESS_OPTIONS, RobustnessSection
 from pipeline.io import write_csv_atomic
 
@@ -70,33 +79,46 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--env", default=None, help="land | water | ENV.yaml/json (default: the settings', else water)")
     p.add_argument("--seconds", type=float, default=None, help="evaluation time (s; env default)")
     p.add_argument("--settle", type=float, default=None, help="settle time (s; env default)")
-    _settings.add_arguments(p, "robustness: section and environment")
+    p.add_argument("--task", default=None, choices=TASKS, help="the generator's task whose score ranks the designs "
+                   "(default: the settings' generator.task, else locomotion)")
+    _settings.add_arguments(p, "robustness: section, generator.task and environment")
     p.set_defaults(func=main)
+
+
+#: the generator key read here (its other keys are the generator's)
+GENERATOR, GENERATOR_IGNORE = generator_keys("task")
 
 
 def resolve_settings(args: argparse.Namespace) -> _settings.Settings:
     """defaults < --config < --settings < flags (pipeline/settings.py)."""
     return _settings.Settings.layered(
-        "robustness", ROBUSTNESS_OPTIONS, shared=_settings.ENVIRONMENT, config=args.config,
-        settings=args.settings,
-        flags={**{n: getattr(args, n) for n in ROBUSTNESS_OPTIONS}, "environment": args.env})
+        "robustness", ROBUSTNESS_OPTIONS, shared={**_settings.ENVIRONMENT, **GENERATOR},
+        ignore=GENERATOR_IGNORE, config=args.config, settings=args.settings,
+        flags={**{n: getattr(args, n) for n in ROBUSTNESS_OPTIONS}, "environment": args.env,
+               "generator.task": getattr(args, "task", None)})
 
 
 def main(args: argparse.Namespace) -> int:
     from pipeline.sim import load_environment
+    from pipeline.tasks.evaluate import scored_task, simulator_for, task_seconds
 
     s = resolve_settings(args)
     sec = RobustnessSection(**s.section_values("robustness"))
     cfg = sec.config()
     env = load_environment(s.values["environment"])
-    seconds = sec.seconds if sec.seconds is not None else env.eval_time
+    task = scored_task(s.values["generator.task"])
+    if task == "locomotion":
+        seconds = sec.seconds if sec.seconds is not None else env.eval_time
+    else:
+        seconds = task_seconds(task, sec.seconds)
+    log.info("ranking by %s (generator.task %s) over %.3g s", task, s.values["generator.task"], seconds)
     slots = load_slots(args.designs)
     for s in slots:
         log.info("read %s%s", s.path, "" if s.ok else f" (error: {s.error})")
     good = [s for s in slots if s.ok]
-    scores = evaluate_robustness([s.design for s in good], cfg, env,
-                                 seconds=sec.seconds, settle=sec.settle)
-    ranked, by_slot, rows, copy_rows = robustness_rows(slots, good, scores, cfg, seconds)
+    scores = evaluate_robustness([s.design for s in good], cfg, env, seconds=seconds, settle=sec.settle,
+                                 simulate_fn=simulator_for(task))
+    ranked, by_slot, rows, copy_rows = robustness_rows(slots, good, scores, cfg, seconds, task)
 
     write_csv_atomic(args.out, COLUMNS, rows)
     copies_out = args.copies_out or args.out.with_name(args.out.stem + "_copies.csv")
@@ -104,7 +126,7 @@ def main(args: argparse.Namespace) -> int:
     plot = args.plot or args.out.with_suffix(".png")
     from pipeline.filters.figures import plot_robustness
     plot_robustness([(s.design, by_slot[id(s)]) for s in ranked], plot,
-                    sigma=cfg.sigma, copies=cfg.copies, seconds=seconds)
+                    sigma=cfg.sigma, copies=cfg.copies, seconds=seconds, task=task)
     log.info("wrote %s, %s, %s (%d ranked, %d errors; sigma = %.4f rad = %.3f pi)",
              args.out, copies_out, plot, len(good), len(slots) - len(good), cfg.sigma,
              cfg.sigma / math.pi)

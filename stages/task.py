@@ -12,9 +12,10 @@ aggregation the five fastest champions (cycled when fewer) are simulated
 together amid the 15x15 debris lattice (S10.4) and scored by the
 aggregation measure. The task, evaluation and settle times and the
 environment come as every stage's settings do (docs/settings.md): the
-generator section's ``task``, ``seconds`` and ``settle`` and the top-level
-``environment``, layered defaults < ``--config`` < ``--settings`` < flags;
-without any, ``--seconds`` is the thesis's evaluation time of the task.
+generator section's ``task``, ``task_seconds`` (``--seconds``) and ``settle``
+and the top-level ``environment``, layered defaults < ``--config`` <
+``--settings`` < flags; ``task_seconds`` null (the default) is the thesis's
+evaluation time of the task, whatever the generator's own ``seconds``.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from pipeline.design import load_design
 from pipeline.evolve.config import IGNORE, OPTIONS, SHARED
 from pipeline.sim import load_environment
 from pipeline.tasks import TASKS
-from pipeline.tasks.evaluate import PAPER_SECONDS
+from pipeline.tasks.evaluate import task_seconds
 from pipeline.tasks.report import replay
 
 log = logging.getLogger("xenoloop.tasks")
@@ -43,10 +44,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--env", default=None, help="land | water | ENV.yaml (default: the settings', else water)")
     p.add_argument("--seconds", type=float, default=None,
-                   help="evaluation time (s); default the settings' generator.seconds, else the thesis's")
+                   help="evaluation time (s); default the settings' generator.task_seconds, else the thesis's")
     p.add_argument("--settle", type=float, default=None,
                    help="settle time (s); default the settings' generator.settle, else the environment's")
-    _settings.add_arguments(p, "generator: section (task, seconds, settle)")
+    _settings.add_arguments(p, "generator: section (task, task_seconds, settle)")
     p.add_argument("--history", type=Path, nargs="*", default=[], help="runs' history.csv for the score plot")
     p.set_defaults(func=main)
 
@@ -60,13 +61,12 @@ def main(args: argparse.Namespace) -> int:
         return 1
     st = _settings.Settings.layered(
         "generator", OPTIONS, shared=SHARED, ignore=IGNORE, config=args.config, settings=args.settings,
-        flags={"task": args.task, "seconds": args.seconds, "settle": args.settle, "environment": args.env})
+        flags={"task": args.task, "task_seconds": args.seconds, "settle": args.settle, "environment": args.env})
     task = st.values["task"]
     if task == "locomotion":
         log.error("xenoloop task: no S10 task given (--task, or generator.task in the settings)")
         return 2
-    given = st.sources["seconds"] != "default"   # the thesis's time unless someone set one
-    seconds = st.values["seconds"] if given else PAPER_SECONDS[task]
+    seconds = task_seconds(task, st.values["task_seconds"])
     designs = [load_design(f) for f in files]
     env = load_environment(st.values["environment"])
     s = replay(task, designs, env, args.out, seconds, st.values["settle"], histories=args.history)

@@ -64,7 +64,7 @@ def test_noise_rule_is_seed_k_over_the_whole_lattice():
     d = mixed_design()
     cfg = RobustnessConfig(copies=3, sigma=0.4 * math.pi)
     for k, copy in zip((1, 2, 3), noisy_copies(d, cfg)):
-        assert copy.id == f"mixed#noise{k:02d}"
+        assert copy.id == f"mixed+noise{k:02d}"
         expect = np.clip(d.phase + 0.4 * math.pi * np.random.default_rng(k).standard_normal(d.body.shape),
                          -HALF_PI, HALF_PI)
         m = d.body == C
@@ -131,7 +131,7 @@ def _fake_sim(table):
         return [SimResult(d.id) for d in designs]
 
     def SimResult(did):  # noqa: N802
-        base, _, tag = did.partition("#")
+        base, _, tag = did.partition("+")
         disp, stable = table[base](tag)
         return SimpleNamespace(id=did, displacement=disp, stable=stable)
 
@@ -142,8 +142,8 @@ def test_all_copies_of_all_designs_go_in_one_batch():
     sim, calls = _fake_sim({"a": lambda t: (1.0, True), "b": lambda t: (2.0, True)})
     evaluate_robustness([mixed_design("a"), mixed_design("b")], RobustnessConfig(copies=3),
                         simulate_fn=sim)
-    assert calls == [["a#nominal", "a#noise01", "a#noise02", "a#noise03",
-                      "b#nominal", "b#noise01", "b#noise02", "b#noise03"]]
+    assert calls == [["a+nominal", "a+noise01", "a+noise02", "a+noise03",
+                      "b+nominal", "b+noise01", "b+noise02", "b+noise03"]]
 
 
 def test_rank_follows_median_not_mean_and_unstable_copies_score_zero():

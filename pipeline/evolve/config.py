@@ -59,6 +59,11 @@ task                   the goal behaviour (docs/tasks.md): locomotion (S5.2,
                        the 4x4x4 pouch is masked out of the design) |
                        expulsion (S10.3) | aggregation (S10.4: evolves for
                        locomotion; champions are scored together after)
+task_seconds           evaluation time (s) of the task's replay (``xenoloop
+                       task``) and of the champions' re-simulation in their
+                       task's scene (``xenoloop champions``); null (default)
+                       = the thesis's time for the task (S10.1: 30, else 10;
+                       ``pipeline.tasks.evaluate.PAPER_SECONDS``)
 =====================  ======================================================
 
 The defaults are :class:`GeneratorConfig`'s, the checks :data:`OPTIONS`'s;
@@ -123,6 +128,7 @@ class GeneratorConfig:
     warm_start: bool = False
     constraints: str | None = None
     task: str = "locomotion"
+    task_seconds: float | None = None   # replay/re-simulation time; None: the thesis's for the task
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -136,9 +142,10 @@ class GeneratorConfig:
         """Everything that changes a run's trajectory; ``generations`` (a run
         may be extended), ``runs``, ``checkpoint_every``, ``constraints``
         (a path; its effect is already in the other keys) and ``algorithm``
-        (each algorithm has its own checkpoint file) are left out."""
+        (each algorithm has its own checkpoint file) and ``task_seconds`` (read
+        after evolution) are left out."""
         d = self.to_dict()
-        for k in ("generations", "runs", "checkpoint_every", "constraints", "algorithm"):
+        for k in ("generations", "runs", "checkpoint_every", "constraints", "algorithm", "task_seconds"):
             d.pop(k)   # algorithm: AFPO and PGPE keep different checkpoint files
         if self.task == "locomotion":
             d.pop("task")   # checkpoints made before tasks existed resume unchanged
@@ -245,6 +252,7 @@ OPTIONS: dict[str, Option] = options_from(GeneratorConfig, {
     "build_constraints": _build_constraints,
     "build_mode": choice(*BUILD_MODES),
     "warm_start": boolean(),
+    "task_seconds": number(0, lo_open=True, optional=True),
 }, exclude=NOT_SECTION_KEYS)
 
 #: what the generator reads besides its section
@@ -255,6 +263,17 @@ SHARED: dict[str, Option] = {
 }
 #: the build filter stage's own keys: in the document, not read here
 IGNORE = tuple(f"build_filter.{k}" for k in STAGE_KEYS)
+
+
+def generator_keys(*names: str) -> tuple[dict[str, Option], tuple[str, ...]]:
+    """For a stage that reads a few generator keys (the filters read
+    ``task``): those options by dotted key (``generator.task``), to pass as
+    ``shared``, and the section's other keys, to pass as ``ignore``."""
+    unknown = set(names) - set(OPTIONS)
+    if unknown:
+        raise KeyError(f"not generator options: {sorted(unknown)}")
+    return ({f"generator.{n}": OPTIONS[n] for n in names},
+            tuple(f"generator.{k}" for k in OPTIONS if k not in names))
 
 
 def settings_of(cfg: GeneratorConfig | None = None, source: str = "config") -> Settings:

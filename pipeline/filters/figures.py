@@ -38,12 +38,15 @@ def _save(fig, path: str | os.PathLike) -> None:
 
 
 def plot_robustness(items: Sequence[tuple], path: str | os.PathLike, *, sigma: float,
-                    copies: int, seconds: float) -> None:
+                    copies: int, seconds: float, task: str = "locomotion") -> None:
     """Box plot of each design's noisy scores in rank order (S7.1); the
     noise-free score is a black cross, the top-ranked design is red.
 
-    ``items``: (design, RobustnessScore) pairs already in rank order.
+    ``items``: (design, RobustnessScore) pairs already in rank order;
+    ``task``: whose score they are (the y axis says which).
     """
+    from pipeline.tasks.scores import SCORE_LABEL
+
     from pipeline.filters.inputs import design_run
 
     plt = _mpl()
@@ -74,7 +77,8 @@ def plot_robustness(items: Sequence[tuple], path: str | os.PathLike, *, sigma: f
         ax.set_xticklabels(labels, fontsize=7 if n <= 30 else 5, rotation=0 if n <= 15 else 90)
         ax.set_xlim(0.3, n + 0.7)
         ax.set_xlabel("robustness rank")
-        ax.set_ylabel(f"displacement in {seconds:g} s (cm)")
+        what = SCORE_LABEL.get(task, f"{task} score")
+        ax.set_ylabel(f"{what} in {seconds:g} s (cm)" if task == "locomotion" else f"{task}: {what} in {seconds:g} s (cm)")
         ax.legend(loc="upper right", fontsize=8, frameon=False)
         ax.grid(axis="y", alpha=0.3)
     ax.set_title(f"Robustness filter (S7.1)\n{copies} noisy copies per design, phase noise "

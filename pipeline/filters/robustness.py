@@ -139,7 +139,7 @@ def noisy_phase(design: Design, seed: int, cfg: RobustnessConfig) -> np.ndarray:
 
 
 def noisy_copies(design: Design, cfg: RobustnessConfig) -> list[Design]:
-    """The ``cfg.copies`` noisy copies of a design, ids ``<id>#noise<k>``."""
+    """The ``cfg.copies`` noisy copies of a design, ids ``<id>+noise<k>`` (safe design ids: a scene task builds a scene of each)."""
     if cfg.clip:
         ph = design.phase[design.body == CONTRACTILE]
         lo, hi = cfg.phase_range
@@ -147,7 +147,7 @@ def noisy_copies(design: Design, cfg: RobustnessConfig) -> list[Design]:
             log.warning("%s: contractile phase offsets span [%.3f, %.3f] rad, outside the valid "
                         "range [%.3f, %.3f]; noise will not push them further out",
                         design.id, ph.min(), ph.max(), lo, hi)
-    return [design.with_phase(noisy_phase(design, k, cfg), id=f"{design.id}#noise{k:02d}")
+    return [design.with_phase(noisy_phase(design, k, cfg), id=f"{design.id}+noise{k:02d}")
             for k in cfg.seeds]
 
 
@@ -208,7 +208,7 @@ def evaluate_robustness(designs: Sequence[Design], cfg: RobustnessConfig, env=No
         from pipeline.sim import simulate as simulate_fn
     batch: list[Design] = []
     for d in designs:
-        batch.append(d.with_phase(d.phase, id=f"{d.id}#nominal"))
+        batch.append(d.with_phase(d.phase, id=f"{d.id}+nominal"))
         batch.extend(noisy_copies(d, cfg))
     if not batch:
         return []

@@ -13,7 +13,7 @@ from pipeline.filters.robustness import RobustnessConfig, RobustnessScore
 
 #: the columns of robustness.csv and of the per-copy table, in order
 COLUMNS = ["id", "run", "rank", "median", "mean", "std", "min", "max", "noise_free",
-           "stable_copies", "copies", "sigma", "seed_mode", "seconds", "file", "error"]
+           "stable_copies", "copies", "sigma", "seed_mode", "seconds", "task", "file", "error"]
 COPY_COLUMNS = ["id", "run", "rank", "seed", "displacement", "stable"]
 
 
@@ -22,10 +22,11 @@ def _fmt(v: float) -> str:
 
 
 def robustness_rows(slots: Sequence[DesignSlot], good: Sequence[DesignSlot], scores: Sequence[RobustnessScore],
-                    cfg: RobustnessConfig, seconds: float
+                    cfg: RobustnessConfig, seconds: float, task: str = "locomotion"
                     ) -> tuple[list[DesignSlot], dict[int, RobustnessScore], list[dict], list[dict]]:
     """The rows of both tables from every slot read and the scores of the
-    readable ones (``good``, in the same order as ``scores``). Returns the
+    readable ones (``good``, in the same order as ``scores``); ``task``: whose
+    score they are (locomotion, or a scene task, thesis S10). Returns the
     readable slots in rank order, their scores by ``id(slot)``, the design
     rows and the per-copy rows."""
     by_slot = {id(s): sc for s, sc in zip(good, scores)}
@@ -39,7 +40,7 @@ def robustness_rows(slots: Sequence[DesignSlot], good: Sequence[DesignSlot], sco
                      "max": _fmt(sc.max), "noise_free": _fmt(sc.noise_free),
                      "stable_copies": sc.stable_copies, "copies": cfg.copies,
                      "sigma": _fmt(cfg.sigma), "seed_mode": cfg.seed_mode,
-                     "seconds": _fmt(seconds), "file": str(s.path), "error": ""})
+                     "seconds": _fmt(seconds), "task": task, "file": str(s.path), "error": ""})
         for seed, v, st in zip(sc.seeds, sc.scores, sc.stable):
             copy_rows.append({"id": sc.id, "run": run, "rank": sc.rank, "seed": seed,
                               "displacement": _fmt(v), "stable": str(st).lower()})
@@ -47,5 +48,5 @@ def robustness_rows(slots: Sequence[DesignSlot], good: Sequence[DesignSlot], sco
         if not s.ok:
             rows.append({"id": s.id, "run": design_run(None, s.id), "rank": "", "copies": cfg.copies,
                          "sigma": _fmt(cfg.sigma), "seed_mode": cfg.seed_mode,
-                         "seconds": _fmt(seconds), "file": str(s.path), "error": s.error})
+                         "seconds": _fmt(seconds), "task": task, "file": str(s.path), "error": s.error})
     return ranked, by_slot, rows, copy_rows

@@ -34,7 +34,7 @@ import numpy as np
 
 from pipeline.design import Design
 from pipeline.sim.scene import scene_from_dict, simulate_scene
-from pipeline.tasks import SCENE_TASKS
+from pipeline.tasks import SCENE_TASKS, TASKS
 from pipeline.tasks.scenes import collective_scene, expulsion_scene, manipulation_scene, transport_scene
 from pipeline.tasks.scores import OBJECT_ID, aggregation_of_results, scene_stable, task_score
 
@@ -49,6 +49,34 @@ PAPER_SECONDS = {"locomotion": 10.0, "manipulation": 30.0, "transport": 10.0, "e
 PAPER_LATTICE = {"transport": (10, 10, 9)}
 #: thesis S10.4: "five of the fastest locomoting designs" in the collective scene
 COLLECTIVE_DESIGNS = 5
+
+
+def scored_task(task: str) -> str:
+    """The task whose score a cycle's filters rank and re-simulate the
+    champions by (thesis S7.1, S10): a scene task's own (S10.1-S10.3), so the
+    design handed to the lab is the most robust at its task; locomotion for
+    locomotion and for aggregation, whose designs evolve for locomotion and
+    are scored together only afterwards (S10.4)."""
+    if task not in TASKS:
+        raise ValueError(f"task must be one of {list(TASKS)}, got {task!r}")
+    return task if task in SCENE_TASKS else "locomotion"
+
+
+def task_seconds(task: str, seconds: float | None = None) -> float:
+    """An evaluation time for ``task``: ``seconds`` when set, else the
+    thesis's (:data:`PAPER_SECONDS`)."""
+    return PAPER_SECONDS[task] if seconds is None else float(seconds)
+
+
+def simulator_for(task: str, record: float | None = None):
+    """The simulation that scores designs by :func:`scored_task`:
+    :func:`pipeline.sim.simulate` for locomotion, else a :class:`TaskSimulator`
+    (the call shape of ``simulate``; results' ``displacement`` is the score)."""
+    t = scored_task(task)
+    if t == "locomotion":
+        from pipeline.sim import simulate
+        return simulate
+    return TaskSimulator(t, record=record)
 
 
 def task_scene(task: str, design: Design) -> dict:

@@ -55,6 +55,9 @@ from pipeline.tasks.scenes import OBJECT_SHAPE, POUCH, pouch_cells
 OBJECT_ID = {"manipulation": "object", "transport": "object", "expulsion": "projectile"}
 #: id of the debris field of the collective scene (its particles are ``debris/n``)
 DEBRIS_ID = "debris"
+#: what each scored task's score measures (metres, planar, S5.2), for tables and figure axes
+SCORE_LABEL = {"locomotion": "displacement", "manipulation": "object displacement",
+               "transport": "pill displacement", "expulsion": "projectile displacement"}
 
 
 def _by_id(results: Sequence, cid: str):

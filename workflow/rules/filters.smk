@@ -1,5 +1,6 @@
 rule robustness_filter:
-    """S7.1: rank the run champions by median displacement under phase noise."""
+    """S7.1: rank the run champions by their median score under phase noise:
+    displacement, or a scene task's score (generator.task, thesis S10)."""
     input:
         designs=f"{WS}/cycle{{cycle}}/champions/designs",
     output:
@@ -21,7 +22,7 @@ rule robustness_filter:
         cycle=r"\d+",
     params:
         sim=simulator_args,
-        settings=stage_settings("robustness"),
+        settings=stage_settings("robustness", "generator"),
     threads: SIM_THREADS
     resources:
         mem_mb=2000,

@@ -92,6 +92,8 @@ properties:
       tie_break: {enum: [none, newer], default: none, description: "exact ties: none (thesis) or the older loses (code)"}
       task: {enum: [locomotion, manipulation, transport, expulsion, aggregation], default: locomotion,
              description: "goal behaviour (docs/tasks.md): locomotion (S5.2) or an S10 application; config/tasks/{task}.yaml"}
+      task_seconds: {oneOf: [{type: "null"}, {type: number, exclusiveMinimum: 0}], default: null,
+                     description: "evaluation time (s) of the task replay and of the champions' re-simulation in their task's scene; null = the thesis's for the task (S10.1: 30, else 10)"}
   robustness:
     type: object
     additionalProperties: false
