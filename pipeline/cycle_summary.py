@@ -87,6 +87,10 @@ def _champion_text(r: dict, with_id: bool = True) -> str:
         text += f" / {1000 * pa:.1f} mm in {_num(r.get('paper_seconds')) or 10:g} s"
     elif r.get("displacement_paper"):
         text += f" / {r.get('displacement_paper')} at {r.get('paper_seconds')} s"
+    task = r.get("task") or "locomotion"
+    if task != "locomotion":   # a scene task's score (thesis S10), not the design's own displacement
+        from pipeline.tasks.scores import SCORE_LABEL
+        text += f" of {task} {SCORE_LABEL.get(task, 'score')}"
     return text
 
 

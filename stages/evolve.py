@@ -14,7 +14,8 @@ from pathlib import Path
 
 from pipeline import settings as _settings
 from pipeline.evolve.champions import gather_champions
-from pipeline.evolve.config import IGNORE, OPTIONS, SHARED, applied_records, config_of
+from pipeline.evolve.config import IGNORE, OPTIONS, SHARED, applied_records, config_of, generator_keys
+from pipeline.tasks import SCENE_TASKS, TASKS
 from pipeline.settings import ENVIRONMENT
 from pipeline.evolve.run import load_warm_start, run_evolution
 from pipeline.sim import load_environment
@@ -57,7 +58,11 @@ run's champion to ``DIR/designs/{id}.design.json`` and writes
 paper's evaluation time (``displacement_paper`` over ``paper_seconds``:
 the environment's default, 10 s, S5.2), all champions in one batch, so a
 short quick evaluation that does not carry over shows. ``--paper-seconds 0``
-skips that. A run whose champion is missing or malformed is reported and
+skips that. In a scene task's cycle (the settings' ``generator.task``:
+manipulation, transport, expulsion; thesis S10.1-S10.3) the re-simulation
+is in the task's scene, scored by the task (``task`` column), over
+``generator.task_seconds`` (null: the thesis's time for the task, S10.1:
+30 s). A run whose champion is missing or malformed is reported and
 skipped; the exit status is then 1.
 """
 
@@ -87,10 +92,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--cycle", type=int, default=None)
     c.add_argument("--env", default=None, help="land | water | ENV.yaml for the re-simulation "
                                               f"(default: the settings' environment, else {ENVIRONMENT['environment'].default})")
-    _settings.add_arguments(c, "top-level environment")
+    _settings.add_arguments(c, "top-level environment, generator.task and generator.task_seconds")
     c.add_argument("--paper-seconds", type=float, default=None,
-                   help="evaluation time (s) of the re-simulation; default the environment's (10 s, S5.2); "
-                        "0 skips it")
+                   help="evaluation time (s) of the re-simulation; default the environment's (10 s, S5.2), in a "
+                        "scene task's cycle generator.task_seconds, else the thesis's for the task; 0 skips it")
+    c.add_argument("--task", default=None, choices=TASKS,
+                   help="the generator's task (default: the settings' generator.task, else locomotion)")
     c.set_defaults(func=main_champions)
 
 
@@ -136,9 +143,21 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
+#: the generator keys ``xenoloop champions`` reads (its other keys are the generator's)
+CHAMPION_KEYS, CHAMPION_IGNORE = generator_keys("task", "task_seconds")
+
+
 def main_champions(args: argparse.Namespace) -> int:
-    return gather_champions(args.runs, args.out, cycle=args.cycle, env=_settings.environment_of(args),
-                            paper_seconds=args.paper_seconds)
+    s = _settings.Settings.layered(
+        "", {}, shared={**ENVIRONMENT, **CHAMPION_KEYS}, ignore=CHAMPION_IGNORE,
+        config=getattr(args, "config", None), settings=getattr(args, "settings", None),
+        flags={"environment": args.env, "generator.task": getattr(args, "task", None)})
+    task = s.values["generator.task"]
+    seconds = args.paper_seconds
+    if seconds is None and task in SCENE_TASKS:
+        seconds = s.values["generator.task_seconds"]
+    return gather_champions(args.runs, args.out, cycle=args.cycle, env=s.values["environment"],
+                            paper_seconds=seconds, task=task)
 
 
 if __name__ == "__main__":  # `python -m stages.evolve evolve ...`: same commands, without the other stages' imports

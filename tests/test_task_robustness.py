@@ -100,3 +100,31 @@ def test_task_seconds_key():
     with pytest.raises(KeyError):
         generator_keys("tsak")
     assert math.isclose(task_seconds("aggregation"), 10.0)
+
+
+def test_champions_of_a_scene_task_are_resimulated_in_its_scene(tmp_path):
+    """``xenoloop champions`` under ``generator.task: manipulation``: the
+    re-simulation is the object's displacement in the manipulation scene
+    (the pusher moves it, the runner does not), over ``task_seconds``; under
+    locomotion both are their own displacement over the environment's 10 s."""
+    from pipeline.cycle_summary import _champion_text
+
+    runs = []
+    for d in _pair():
+        run = tmp_path / d.id
+        run.mkdir()
+        d.save(run / "champion.design.json")
+        runs.append(str(run))
+    doc = {"environment": "water", "generator": {"task": "manipulation", "task_seconds": SECONDS, "seconds": 2.0}}
+    for task, out in (("manipulation", tmp_path / "m"), ("locomotion", tmp_path / "l")):
+        doc["generator"]["task"] = task
+        assert cli_main(["champions", *runs, "--out", str(out), "--settings", json.dumps(doc),
+                         "--backend", "numpy"]) == 0
+    m = {r["id"]: r for r in csv.DictReader((tmp_path / "m/champions.csv").open())}
+    loco = {r["id"]: r for r in csv.DictReader((tmp_path / "l/champions.csv").open())}
+    assert {r["task"] for r in m.values()} == {"manipulation"} and {r["task"] for r in loco.values()} == {"locomotion"}
+    assert float(m["pusher"]["paper_seconds"]) == SECONDS and float(loco["pusher"]["paper_seconds"]) == 10.0
+    assert float(m["pusher"]["displacement_paper"]) > 0.005 > float(m["runner"]["displacement_paper"])
+    assert min(float(loco[k]["displacement_paper"]) for k in loco) > 0.05   # both crawl 20 cm in 10 s
+    assert _champion_text(m["pusher"]).endswith("of manipulation object displacement")
+    assert "manipulation" not in _champion_text(loco["pusher"])

@@ -2,7 +2,11 @@
 the robustness filter (S7.1): each run's champion copied into one folder and
 ``champions.csv``, its generator score beside a re-simulation for the
 paper's evaluation time (S5.2), so a short evaluation that does not carry
-over shows. The command is ``xenoloop champions`` (``stages/evolve.py``)."""
+over shows. For a scene task (thesis S10.1-S10.3) the re-simulation is in
+the task's scene and ``displacement_paper`` is the task's score (the
+object's displacement) over the thesis's time for the task; the ``task``
+column says which (aggregation evolves for locomotion, S10.4). The command
+is ``xenoloop champions`` (``stages/evolve.py``)."""
 
 from __future__ import annotations
 
@@ -14,24 +18,30 @@ import numpy as np
 
 from pipeline.design import DesignError, load_design
 from pipeline.io import output_path, write_csv_atomic
-from pipeline.sim import load_environment, simulate
+from pipeline.sim import load_environment
 
 log = logging.getLogger("xenoloop.evolve")
 
 #: the columns of champions.csv, in order
 CHAMPION_COLUMNS = ["id", "cycle", "run", "seed", "generation", "fitness", "eval_seconds", "displacement_eval",
-                    "paper_seconds", "displacement_paper", "n_voxels", "n_passive", "n_contractile",
+                    "task", "paper_seconds", "displacement_paper", "n_voxels", "n_passive", "n_contractile",
                     "passive_fraction", "build_constraints", "design", "source"]
 
 
 def gather_champions(runs: Sequence[Path], out: Path, cycle: int | None = None, env: str | None = None,
-                     paper_seconds: float | None = None) -> int:
+                     paper_seconds: float | None = None, task: str = "locomotion") -> int:
     """Copy each run's champion to ``out/designs/{id}.design.json`` and write
     ``out/champions.csv`` (:data:`CHAMPION_COLUMNS`): its score over the
     generator's evaluation time beside its displacement re-simulated, all
     champions in one batch, for ``paper_seconds`` (None: the environment's
-    evaluation time, S5.2; 0: skipped). A missing or malformed champion is
-    logged and skipped. Returns 1 if any was, else 0."""
+    evaluation time, S5.2; 0: skipped). For a scene task (``task``, thesis
+    S10.1-S10.3; :func:`pipeline.tasks.evaluate.scored_task`) each champion
+    is re-simulated in its task's scene, scored by the task, for
+    ``paper_seconds`` (None: the thesis's time for the task). A missing or
+    malformed champion is logged and skipped. Returns 1 if any was, else 0."""
+    from pipeline.tasks.evaluate import scored_task, simulator_for, task_seconds
+
+    scored = scored_task(task)
     rows, designs, failed = [], [], 0
     out = Path(out)
     for r in runs:
@@ -51,7 +61,7 @@ def gather_champions(runs: Sequence[Path], out: Path, cycle: int | None = None, 
         rows.append({"id": d.id, "cycle": row_cycle, "run": prov.get("run"), "seed": prov.get("seed"),
                      "generation": prov.get("generation"), "fitness": prov.get("fitness"),
                      "eval_seconds": gen.get("seconds", conf.get("seconds")),
-                     "displacement_eval": gen.get("displacement", prov.get("fitness")),
+                     "displacement_eval": gen.get("displacement", prov.get("fitness")), "task": scored,
                      "n_voxels": d.n_voxels, "n_passive": d.n_passive, "n_contractile": d.n_contractile,
                      "passive_fraction": round(d.passive_fraction, 6),
                      "build_constraints": " ".join(gen.get("build_constraints") or conf.get("build_constraints") or [])
@@ -59,10 +69,13 @@ def gather_champions(runs: Sequence[Path], out: Path, cycle: int | None = None, 
         designs.append(d)
     if designs and (paper_seconds is None or paper_seconds > 0):
         environment = load_environment(env or "water")
-        seconds = environment.eval_time if paper_seconds is None else float(paper_seconds)
-        log.info("re-simulating %d champion(s) for %.3g s (the paper's evaluation, S5.2) in %s",
-                 len(designs), seconds, environment.name)
-        for row, res in zip(rows, simulate(designs, environment, seconds=seconds)):
+        if scored == "locomotion":
+            seconds = environment.eval_time if paper_seconds is None else float(paper_seconds)
+        else:
+            seconds = task_seconds(scored, paper_seconds)
+        log.info("re-simulating %d champion(s) for %.3g s (the paper's evaluation, S5.2%s) in %s",
+                 len(designs), seconds, "" if scored == "locomotion" else f"; {scored} scene, S10", environment.name)
+        for row, res in zip(rows, simulator_for(scored)(designs, environment, seconds=seconds)):
             ok = bool(res.stable) and np.isfinite(res.displacement)
             row["paper_seconds"] = seconds
             row["displacement_paper"] = round(float(res.displacement), 6) if ok else "unstable"

@@ -38,7 +38,8 @@ rule evolve_run:
 
 rule gather_champions:
     """Collect every run's champion for the robustness filter (S7.1), each
-    re-simulated for the paper's 10 s evaluation (S5.2) beside its score."""
+    re-simulated for the paper's 10 s evaluation (S5.2) beside its score
+    (a scene task's cycle: in its task's scene for the thesis's time, S10)."""
     input:
         champions=_generator_champions,
     output:
@@ -55,7 +56,7 @@ rule gather_champions:
     params:
         sim=simulator_args,
         out=f"{WS}/cycle{{cycle}}/champions",
-        settings=stage_settings(),
+        settings=stage_settings("generator"),
     threads: SIM_THREADS
     resources:
         mem_mb=500,
