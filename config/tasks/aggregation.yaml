@@ -10,8 +10,10 @@ generator:
   runs: 2                   # paper: five of the 100 second-pass locomotion champions (Fig. S3)
   generations: 6            # paper 1000
   population: 6             # paper 50
-  seconds: 2.0              # evolution and the collective replay; paper 10 (S5.2)
+  seconds: 2.0              # evolution (locomotion); paper 10 (S5.2)
   settle: 1.0
+  task_seconds: 60.0        # the collective replay: debris piles up over a minute (aggregation 0.04 at
+                            # 10 s, 0.11 at 30 s, 0.14 at 60 s for five wave bars; ~10 s on 2 cores)
 robustness:
   copies: 2                 # paper 20
   seconds: 2.0

@@ -16,8 +16,9 @@ generator:
                {name: surface_to_volume, sense: max}]   # S10.3: "an additional objective"
   seconds: 2.0              # paper: not given (10 s, the locomotion's)
   settle: 1.0
+  task_seconds: null        # the replay and the champions' re-simulation: the thesis's 10 s
 robustness:
   copies: 2                 # paper 20
-  seconds: 2.0
+  seconds: 2.0              # the generator's time: each copy scored in the task's scene (S7.1, S10)
 transfer:
   lab_dir: lab_data/tasks/expulsion   # no lab data for this task yet: the cycle ends at its protocols

@@ -11,8 +11,9 @@ generator:
   phase_mode: random        # S10.1: "passive and randomly-actuating building blocks" (pass 2)
   seconds: 3.0              # paper 30 (S10.1: "instead of 10 sec", so falling onto the object does not win)
   settle: 1.0
+  task_seconds: null        # the replay and the champions' re-simulation: the thesis's 30 s
 robustness:
   copies: 2                 # paper 20
-  seconds: 2.0
+  seconds: 3.0              # the generator's time: each copy scored in the manipulation scene (S7.1, S10.1)
 transfer:
   lab_dir: lab_data/tasks/manipulation   # no lab data for this task yet: the cycle ends at its protocols

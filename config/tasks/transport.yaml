@@ -11,8 +11,9 @@ generator:
   phase_mode: random        # S10.2: all other constraints as the second pass for locomotion
   seconds: 2.0              # paper 10 (S10.2: "reverted back to 10 sec")
   settle: 1.0
+  task_seconds: null        # the replay and the champions' re-simulation: the thesis's 10 s
 robustness:
   copies: 2                 # paper 20
-  seconds: 2.0
+  seconds: 2.0              # the generator's time: each copy scored in the task's scene (S7.1, S10)
 transfer:
   lab_dir: lab_data/tasks/transport   # no lab data for this task yet: the cycle ends at its protocols
