@@ -57,3 +57,23 @@ def test_app_draws_and_moves_the_object(tmp_path):
         assert np.allclose(obj[0].points, want, atol=1e-3)
     finally:
         app.stop()
+
+
+def test_collective_replay_is_the_first_bodys_trajectory(tmp_path):
+    """S10.4: the aggregation replay (five copies of the one champion amid the
+    debris) is attached to the champion as ``collective``; the other four
+    bodies and the debris ride along."""
+    cyc = tmp_path / "results" / "cycle1"
+    (cyc / "champions" / "designs").mkdir(parents=True)
+    shutil.copy(ROOT / "examples/designs/bar422-wave.design.json", cyc / "champions/designs/bar422-wave.design.json")
+    assert cli_main(["task", str(cyc / "champions/designs"), "--task", "aggregation", "--out", str(cyc / "task"),
+                     "--seconds", "0.3", "--settle", "0.1"]) == 0
+    cat = build_catalog([tmp_path / "results"])
+    c = next(c for c in cat.candidates if c.id == "bar422-wave")
+    assert c.trajectories["collective"] == cyc / "task/trajectories/collective.npz"
+    tr = load_trajectory(c.trajectories["collective"])
+    assert tr.pos.shape[1] == c.design.n_voxels
+    bodies = sorted(k for k, v in tr.other_kinds.items() if v == "body")
+    debris = [k for k in tr.others if k.startswith("debris/")]
+    assert bodies == ["bar422-wave.2", "bar422-wave.3", "bar422-wave.4", "bar422-wave.5"]
+    assert len(debris) > 200 and {tr.other_kinds[k] for k in debris} == {"object"}   # drawn as objects (yellow)

@@ -393,6 +393,33 @@ def _attach_trajectories(c: Candidate, dirs: Iterable[Path]) -> None:
             c.trajectories.setdefault(label, p)
 
 
+#: the S10.4 collective replay of a cycle (``xenoloop task``, aggregation)
+COLLECTIVE_NPZ = "collective.npz"
+
+
+def _attach_collective(cands: list[Candidate], path: Path, problems: list[str]) -> None:
+    """The collective replay (S10.4: five champions amid the debris) as the
+    ``collective`` trajectory of the champion that is its first body (the
+    fastest; a scene trajectory is drawn from its first component, the
+    other bodies and the debris ride along). Its ids are the designs', with
+    ``.1``, ``.2``, ... when one design comes in copies."""
+    import numpy as np
+
+    if not path.is_file():
+        return
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            first = str(z["ids"][0])
+    except Exception as exc:  # zip/OS errors, no ids: the replay is reported, the catalog still built
+        problems.append(f"{path}: cannot read the collective replay's ids: {exc}")
+        return
+    for c in cands:
+        if first == c.id or (first.startswith(c.id + ".") and first[len(c.id) + 1:].isdigit()):
+            c.trajectories.setdefault("collective", path)
+            return
+    problems.append(f"{path}: its first body {first!r} is none of this cycle's designs")
+
+
 def glob_escape(s: str) -> str:
     return re.sub(r"([*?\[])", r"[\1]", s)
 
@@ -660,6 +687,7 @@ def _scan_cycle(cd: Path, add, problems: list[str], root: Path,
         if c.path is not None:
             dirs = [c.path.parent, c.path.parent / "trajectories"] + dirs
         _attach_trajectories(c, dirs)
+    _attach_collective(ordered, cd / "task" / "trajectories" / COLLECTIVE_NPZ, problems)
     # robustness order first (S7.1: designs go to the build filter in rank order)
     ordered.sort(key=lambda c: (c.rank is None, c.rank if c.rank is not None else 0,
                                 c.run if c.run is not None else 1 << 30, c.id))
