@@ -13,7 +13,7 @@ generator:
   seconds: 2.0              # evolution (locomotion); paper 10 (S5.2)
   settle: 1.0
   task_seconds: 60.0        # the collective replay: debris piles up over a minute (aggregation 0.04 at
-                            # 10 s, 0.11 at 30 s, 0.14 at 60 s for five wave bars; ~10 s on 2 cores)
+                            # 10 s, 0.11 at 30 s, 0.14 at 60 s for five wave bars; this config's champions: 0.11, 30 s wall)
 robustness:
   copies: 2                 # paper 20
   seconds: 2.0
