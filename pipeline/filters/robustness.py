@@ -42,7 +42,10 @@ works in cycles and lets phases run free.
 Score
 -----
 Performance is the simulator's planar displacement of the centre of mass
-(metres, from the end of settling, S5.2). A copy whose simulation diverged
+(metres, from the end of settling, S5.2), or whatever ``simulate_fn``
+returns as ``displacement``: for a scene task (thesis S10) the task's score
+(:class:`pipeline.tasks.evaluate.TaskSimulator`, chosen by
+:func:`pipeline.tasks.evaluate.simulator_for`). A copy whose simulation diverged
 (``stable=False``) scores 0 (the simulator's rule) and is counted in
 ``unstable_copies``. ``std`` is the sample standard deviation (ddof = 1).
 Ties in the median are broken by the mean, then the noise-free score, then

@@ -65,7 +65,7 @@ class RobustnessSection:
     clip: bool = True                            # clip noisy phases to [phase_min, phase_max]
     phase_min: float = DEFAULT_PHASE_RANGE[0]    # -pi/2
     phase_max: float = DEFAULT_PHASE_RANGE[1]    # pi/2
-    seconds: float | None = None                 # evaluation time (s); null = the environment's (10 s)
+    seconds: float | None = None                 # evaluation time (s); null = the environment's (10 s), a scene task's: the thesis's
     settle: float | None = None                  # settle time (s); null = the environment's (1 s)
 
     def config(self) -> RobustnessConfig:

@@ -106,7 +106,7 @@ properties:
       clip: {type: boolean, default: true, description: "clip noisy phases to [phase_min, phase_max]"}
       phase_min: {$ref: "#/definitions/angle", default: -pi/2}
       phase_max: {$ref: "#/definitions/angle", default: pi/2}
-      seconds: {oneOf: [{type: "null"}, {type: number, exclusiveMinimum: 0}], default: null, description: "evaluation time of every copy (s); null = the environment's (10 s, S5.2)"}
+      seconds: {oneOf: [{type: "null"}, {type: number, exclusiveMinimum: 0}], default: null, description: "evaluation time of every copy (s); null = the environment's (10 s, S5.2), for a scene task (generator.task) the thesis's time for it (S10.1: 30 s)"}
       settle: {$ref: "#/definitions/seconds_or_null", default: null, description: "settle time (s); null = environment default"}
   build_filter:
     type: object
