@@ -42,7 +42,10 @@ works in cycles and lets phases run free.
 Score
 -----
 Performance is the simulator's planar displacement of the centre of mass
-(metres, from the end of settling, S5.2). A copy whose simulation diverged
+(metres, from the end of settling, S5.2), or whatever ``simulate_fn``
+returns as ``displacement``: for a scene task (thesis S10) the task's score
+(:class:`pipeline.tasks.evaluate.TaskSimulator`, chosen by
+:func:`pipeline.tasks.evaluate.simulator_for`). A copy whose simulation diverged
 (``stable=False``) scores 0 (the simulator's rule) and is counted in
 ``unstable_copies``. ``std`` is the sample standard deviation (ddof = 1).
 Ties in the median are broken by the mean, then the noise-free score, then
@@ -187,7 +190,8 @@ def noisy_phase(design: Design, seed: int, cfg: RobustnessConfig) -> np.ndarray:
 
 
 def noisy_copies(design: Design, cfg: RobustnessConfig) -> list[Design]:
-    """The ``cfg.copies`` noisy copies of a design, ids ``<id>#noise<k>``.
+    """The ``cfg.copies`` noisy copies of a design, ids ``<id>+noise<k>``
+    (safe design ids: a scene task builds a scene of each).
 
     Parameters
     ----------
@@ -207,7 +211,7 @@ def noisy_copies(design: Design, cfg: RobustnessConfig) -> list[Design]:
             log.warning("%s: contractile phase offsets span [%.3f, %.3f] rad, outside the valid "
                         "range [%.3f, %.3f]; noise will not push them further out",
                         design.id, ph.min(), ph.max(), lo, hi)
-    return [design.with_phase(noisy_phase(design, k, cfg), id=f"{design.id}#noise{k:02d}")
+    return [design.with_phase(noisy_phase(design, k, cfg), id=f"{design.id}+noise{k:02d}")
             for k in cfg.seeds]
 
 
@@ -286,7 +290,7 @@ def evaluate_robustness(designs: Sequence[Design], cfg: RobustnessConfig, env=No
         from pipeline.sim import simulate as simulate_fn
     batch: list[Design] = []
     for d in designs:
-        batch.append(d.with_phase(d.phase, id=f"{d.id}#nominal"))
+        batch.append(d.with_phase(d.phase, id=f"{d.id}+nominal"))
         batch.extend(noisy_copies(d, cfg))
     if not batch:
         return []
