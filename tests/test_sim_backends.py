@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from pipeline.design import make_design
+from pipeline.design import load_design, make_design
 from pipeline.sim import load_environment, simulate
 from pipeline.sim import backend as sim_backend
 from pipeline.sim.run import run_batch
