@@ -185,10 +185,6 @@ class NumbaState:
         self.Zp = np.zeros((Lk, 8))
         self.strain = np.zeros(Lk + 1)                # [Lk] stays 0 (missing links)
         self.loads = np.zeros((Lk + 1, 12))
-        # link pass scratch (numba_kernels._link_pass_fast): one chunk per design
-        self.GI = np.zeros((B, K.N_LINK_IN * K.LINK_CHUNK))
-        self.GO = np.zeros((B, K.N_LINK_OUT * K.LINK_CHUNK))
-        self.slow = np.zeros(Lk, np.int64)
         # per design
         self.first = np.ones(B, np.bool_)
         self.Dprev = np.zeros(B)
@@ -271,8 +267,7 @@ class NumbaState:
                   self.slot, self.lneg, self.lpos, self.laxis, self.large, self.t1p, self.Zp,
                   self.strain, self.loads, self.first, self.Dprev, self.unstable, self.reason, self.hits,
                   self.ci, self.cj, self.cand_off, self.plist, self.plen, self.built, self.ref_pos,
-                  self.surface, self.accI, self.accJ, self.count, self.tension, self.all_tension, self.ev,
-                  self.GI, self.GO, self.slow)
+                  self.surface, self.accI, self.accJ, self.count, self.tension, self.all_tension, self.ev)
 
     def advance(self, k0: int, k1: int) -> None:
         """Steps k0 .. k1 - 1 of every design."""

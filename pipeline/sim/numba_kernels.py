@@ -139,232 +139,39 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
     """Beam forces (Voxelyze CVX_Link) for links lo..hi of one design: loads of each link end
     in its voxel's body frame, 12 per link (F1, -F2, M1, M2 in the link's
     canonical frame), and the link state for the next step."""
-    c = _link_constants(first, hD, Dprev, prm)
-    for j in range(lo, hi):
-        _link_one(j, c, first, x, q, hs, lneg, lpos, laxis, large, t1p, Zp, strain, loads, prm,
-                  poisson, ev)
-
-
-@njit(**_JIT)
-def _link_constants(first, hD, Dprev, prm):
-    """The link pass's per-step constants: stiffness products and damping
-    coefficients, and the rescale of last step's damping terms."""
     L = prm[P_L]
+    b1, b2, b3, a2c = prm[P_B1], prm[P_B2], prm[P_B3], prm[P_A2]
     kA1, kB1, kB2 = hD * prm[P_SA1], hD * prm[P_SB1], hD * prm[P_SB2]
     kA2, kB2m, kB3 = 0.5 * hD * prm[P_SA2], 0.5 * hD * prm[P_SB2], 0.5 * hD * prm[P_SB3]
+    EL2 = prm[P_E] * L * L
+    nu = prm[P_NU]
     rescale = (not first) and hD != Dprev
     scale = hD / Dprev if rescale else 1.0
-    return (L, prm[P_B1], prm[P_B2], prm[P_B3], prm[P_A2], kA1, kB1, kB2, kA2, kB2m, kB3,
-            prm[P_E] * L * L, prm[P_NU], rescale, scale)
-
-
-@njit(**dict(_JIT, inline="always"))      # the body of two loops (_link_pass, _link_pass_fast)
-def _link_one(j, c, first, x, q, hs, lneg, lpos, laxis, large, t1p, Zp, strain, loads, prm,
-              poisson, ev):
-    """Link j of _link_pass."""
-    L, b1, b2, b3, a2c, kA1, kB1, kB2, kA2, kB2m, kB3, EL2, nu, rescale, scale = c
-    a = lneg[j]
-    b = lpos[j]
-    ax = laxis[j]
-    # relabelled d = x2 - x1 and orientations (Voxelyze's fixed 90-degree relabelling):
-    # Y: (x, y, z) -> (y, -x, z); Z: (x, y, z) -> (z, y, -x)
-    if ax == 0:
-        dx = x[0, b] - x[0, a]
-        dy = x[1, b] - x[1, a]
-        dz = x[2, b] - x[2, a]
-        q1w, q1x, q1y, q1z = q[0, a], q[1, a], q[2, a], q[3, a]
-        q2w, q2x, q2y, q2z = q[0, b], q[1, b], q[2, b], q[3, b]
-    elif ax == 1:
-        dx = x[1, b] - x[1, a]
-        dy = (-x[0, b]) - (-x[0, a])
-        dz = x[2, b] - x[2, a]
-        q1w, q1x, q1y, q1z = q[0, a], q[2, a], -q[1, a], q[3, a]
-        q2w, q2x, q2y, q2z = q[0, b], q[2, b], -q[1, b], q[3, b]
-    else:
-        dx = x[2, b] - x[2, a]
-        dy = x[1, b] - x[1, a]
-        dz = (-x[0, b]) - (-x[0, a])
-        q1w, q1x, q1y, q1z = q[0, a], q[3, a], q[2, a], -q[1, a]
-        q2w, q2x, q2y, q2z = q[0, b], q[3, b], q[2, b], -q[1, b]
-    # conj(q1) d q1 (RotateVec3DInv)
-    tw = q1x * dx + q1y * dy + q1z * dz
-    tx = q1w * dx - q1y * dz + q1z * dy
-    ty = q1w * dy + q1x * dz - q1z * dx
-    tz = q1w * dz - q1x * dy + q1y * dx
-    px = tw * q1x + tx * q1w + ty * q1z - tz * q1y
-    py = tw * q1y - tx * q1z + ty * q1w + tz * q1x
-    pz = tw * q1z + tx * q1y - ty * q1x + tz * q1w
-    # conj(q1) q2
-    aw = q1w * q2w + q1x * q2x + q1y * q2y + q1z * q2z
-    axq = q1w * q2x - q1x * q2w - q1y * q2z + q1z * q2y
-    ayq = q1w * q2y + q1x * q2z - q1y * q2w - q1z * q2x
-    azq = q1w * q2z - q1x * q2y + q1y * q2x - q1z * q2w
-    l0 = hs[a] + hs[b]
-    turn = (abs(pz) + abs(py)) / px
-    stretch = abs(px / l0 - 1.0)
-    was = large[j]
-    if was:
-        lm = not ((turn < SA_BOND_BEND_RAD) and (stretch < SA_BOND_EXT_PERC))
-    else:
-        lm = (turn > _BEND_HI) or (stretch > _EXT_HI)
-    switched = lm != was
-    large[j] = lm
-    ux = px - l0
-    uy = py
-    uz = pz
-    gy = 0.0
-    gz = 0.0
-    qaw = 1.0
-    qay = 0.0
-    qaz = 0.0
-    if lm:
-        # large-angle mode: align d with +X (qa), fold qa into angle2
-        n = math.sqrt(px * px + py * py + pz * pz)
-        inv = 1.0 / n
-        nx, ny, nz = px * inv, py * inv, pz * inv
-        if (not (nx > -0.9)) or (ny * ny + nz * nz < 1e-3):
-            qaw, qay, qaz = _angle_to_pos_x(px, py, pz)
+    for j in range(lo, hi):
+        a = lneg[j]
+        b = lpos[j]
+        ax = laxis[j]
+        # relabelled d = x2 - x1 and orientations (Voxelyze's fixed 90-degree relabelling):
+        # Y: (x, y, z) -> (y, -x, z); Z: (x, y, z) -> (z, y, -x)
+        if ax == 0:
+            dx = x[0, b] - x[0, a]
+            dy = x[1, b] - x[1, a]
+            dz = x[2, b] - x[2, a]
+            q1w, q1x, q1y, q1z = q[0, a], q[1, a], q[2, a], q[3, a]
+            q2w, q2x, q2y, q2z = q[0, b], q[1, b], q[2, b], q[3, b]
+        elif ax == 1:
+            dx = x[1, b] - x[1, a]
+            dy = (-x[0, b]) - (-x[0, a])
+            dz = x[2, b] - x[2, a]
+            q1w, q1x, q1y, q1z = q[0, a], q[2, a], -q[1, a], q[3, a]
+            q2w, q2x, q2y, q2z = q[0, b], q[2, b], -q[1, b], q[3, b]
         else:
-            qaw = math.sqrt(0.5 + 0.5 * nx)
-            hh = 0.5 / qaw
-            qay = nz * hh
-            qaz = -ny * hh
-        fr = _to_rotation_vector_factor(qaw)
-        gy = qay * fr
-        gz = qaz * fr
-        nw = qaw * aw - qay * ayq - qaz * azq
-        nxq = qaw * axq + qay * azq - qaz * ayq
-        nyq = qaw * ayq + qay * aw + qaz * axq
-        nzq = qaw * azq - qay * axq + qaz * aw
-        aw, axq, ayq, azq = nw, nxq, nyq, nzq
-        ux = n - l0
-        uy = 0.0
-        uz = 0.0
-    f = _to_rotation_vector_factor(aw)
-    t2x = axq * f
-    t2y = ayq * f
-    t2z = azq * f
-    s_now = ux / l0
-    strain[j] = s_now      # last step's strains were read by _voxel_strains
-    # bond damping terms P(u, theta2) of this step (Voxelyze CVX_Link)
-    Bz = kB2m * uz
-    By = kB2m * uy
-    z0 = ux * kA1
-    z1 = uy * kB1 - kB2 * t2z
-    z2 = uz * kB1 + kB2 * t2y
-    z3 = t2x * kA2
-    z4 = t2y * (-kB3) - Bz
-    z5 = t2z * (-kB3) + By
-    z6 = t2y * (-2.0 * kB3) - Bz
-    z7 = t2z * (-2.0 * kB3) + By
-    if first or switched:     # no damping on a first or mode-switch step
-        p0, p1, p2, p3, p4, p5, p6, p7 = z0, z1, z2, z3, z4, z5, z6, z7
-    else:
-        p0, p1, p2, p3 = Zp[j, 0], Zp[j, 1], Zp[j, 2], Zp[j, 3]
-        p4, p5, p6, p7 = Zp[j, 4], Zp[j, 5], Zp[j, 6], Zp[j, 7]
-        if rescale:
-            p0 *= scale
-            p1 *= scale
-            p2 *= scale
-            p3 *= scale
-            p4 *= scale
-            p5 *= scale
-            p6 *= scale
-            p7 *= scale
-    Zp[j, 0], Zp[j, 1], Zp[j, 2], Zp[j, 3] = z0, z1, z2, z3
-    Zp[j, 4], Zp[j, 5], Zp[j, 6], Zp[j, 7] = z4, z5, z6, z7
-    if poisson:
-        f1x = _poisson_axial(ev, a, b, ax, s_now, L, nu, prm[P_EHAT])
-    else:
-        f1x = s_now * EL2
-    f1x = f1x + z0 - p0
-    f1y = uy * (b1 + kB1) - (b2 + kB2) * t2z - p1
-    f1z = uz * (b1 + kB1) + (b2 + kB2) * t2y - p2
-    m1x = t2x * (a2c + kA2) - p3
-    Az = (-(b2 + kB2m)) * uz
-    Ay = (b2 + kB2m) * uy
-    m1y = t2y * (-(b3 + kB3)) + Az - p4
-    m1z = t2z * (-(b3 + kB3)) + Ay - p5
-    m2y = (-2.0 * (b3 + kB3)) * t2y + Az - p6
-    m2z = (-2.0 * (b3 + kB3)) * t2z + Ay - p7
-    if lm or was:
-        # theta1 terms of links large now (elastic, damping) or last step (damping)
-        cy = b2 * gz
-        cz = b2 * gy
-        my1, mz1 = (2.0 * b3) * gy, (2.0 * b3) * gz
-        my2, mz2 = b3 * gy, b3 * gz
-        if not first:
-            ey = gy - t1p[j, 0]
-            ez = gz - t1p[j, 1]
-            if switched:
-                ey = ey * 0.0
-                ez = ez * 0.0
-            cy += kB2 * ez
-            cz += kB2 * ey
-            my1 += (2.0 * kB3) * ey
-            mz1 += (2.0 * kB3) * ez
-            my2 += kB3 * ey
-            mz2 += kB3 * ez
-        f1y -= cy
-        f1z += cz
-        m1y -= my1
-        m1z -= mz1
-        m2y -= my2
-        m2z -= mz2
-        t1p[j, 0] = gy          # 0 unless large now
-        t1p[j, 1] = gz
-    # back to each voxel's body frame: -F2 = R2^T F1, M2 = R2^T (-M1x, M2y, M2z)
-    R2 = _rotation_matrix(aw, axq, ayq, azq)
-    r0, r1, r2, r3, r4, r5, r6, r7, r8 = R2
-    loads[j, 3], loads[j, 4], loads[j, 5] = _mat_t_vec(R2, f1x, f1y, f1z)
-    loads[j, 9] = r3 * m2y + r6 * m2z - r0 * m1x
-    loads[j, 10] = r4 * m2y + r7 * m2z - r1 * m1x
-    loads[j, 11] = r5 * m2y + r8 * m2z - r2 * m1x
-    if lm:
-        # F1, M1 of a large link by qa^-1 (rotation_matrix_x0 transposed)
-        ww, yy, zz = qaw * qaw, qay * qay, qaz * qaz
-        y2, z2_ = qay + qay, qaz + qaz
-        yz, wy, wz = qay * z2_, qaw * y2, qaw * z2_
-        r0, r1, r2 = ww - yy - zz, -wz, wy
-        r3, r4, r5 = wz, ww + yy - zz, yz
-        r6, r7, r8 = -wy, yz, ww - yy + zz
-        Ra = (r0, r1, r2, r3, r4, r5, r6, r7, r8)
-        f1x, f1y, f1z = _mat_t_vec(Ra, f1x, f1y, f1z)
-        m1x, m1y, m1z = _mat_t_vec(Ra, m1x, m1y, m1z)
-    loads[j, 0] = f1x
-    loads[j, 1] = f1y
-    loads[j, 2] = f1z
-    loads[j, 6] = m1x
-    loads[j, 7] = m1y
-    loads[j, 8] = m1z
-
-
-# The vector loop of _link_pass_fast: CH links at a time, its inputs and
-# outputs each in one flat scratch array, field f of chunk link i at f * CH + i
-# (CH a compile-time constant). All reads then lie at constant distances from
-# one pointer and all writes from another, so LLVM needs a single run-time
-# overlap check and vectorises the loop under its default limits.
-LINK_CHUNK = 64
-N_LINK_IN = 21      # d (3), q1 (4), q2 (4), l0, was large, last step's damping terms (8)
-N_LINK_OUT = 22     # fast flag, strain, damping terms (8), loads (12)
-
-
-@njit(**_JIT)
-def _small_links(c, first, GI, GO):
-    """Links that were and stay in small-angle mode with a small relative
-    rotation (no sqrt/acos branch of _to_rotation_vector_factor): the same
-    formulas as _link_one's small-angle path without Poisson effects, in one
-    branch-free loop over a whole chunk (lanes past the chunk's links compute
-    unused values). GO row 0 flags the links this covers; _link_one takes the rest."""
-    L, b1, b2, b3, a2c, kA1, kB1, kB2, kA2, kB2m, kB3, EL2, nu, rescale, scale = c
-    C = LINK_CHUNK
-    # unsigned i: no negative-index wrap-around, so LLVM sees unit strides
-    for i in range(np.uint64(C)):
-        dx, dy, dz = GI[i], GI[C + i], GI[2 * C + i]
-        q1w, q1x, q1y, q1z = GI[3 * C + i], GI[4 * C + i], GI[5 * C + i], GI[6 * C + i]
-        q2w, q2x, q2y, q2z = GI[7 * C + i], GI[8 * C + i], GI[9 * C + i], GI[10 * C + i]
-        l0 = GI[11 * C + i]
-        was = GI[12 * C + i] != 0.0
+            dx = x[2, b] - x[2, a]
+            dy = x[1, b] - x[1, a]
+            dz = (-x[0, b]) - (-x[0, a])
+            q1w, q1x, q1y, q1z = q[0, a], q[3, a], q[2, a], -q[1, a]
+            q2w, q2x, q2y, q2z = q[0, b], q[3, b], q[2, b], -q[1, b]
+        # conj(q1) d q1 (RotateVec3DInv)
         tw = q1x * dx + q1y * dy + q1z * dz
         tx = q1w * dx - q1y * dz + q1z * dy
         ty = q1w * dy + q1x * dz - q1z * dx
@@ -372,25 +179,59 @@ def _small_links(c, first, GI, GO):
         px = tw * q1x + tx * q1w + ty * q1z - tz * q1y
         py = tw * q1y - tx * q1z + ty * q1w + tz * q1x
         pz = tw * q1z + tx * q1y - ty * q1x + tz * q1w
+        # conj(q1) q2
         aw = q1w * q2w + q1x * q2x + q1y * q2y + q1z * q2z
         axq = q1w * q2x - q1x * q2w - q1y * q2z + q1z * q2y
         ayq = q1w * q2y + q1x * q2z - q1y * q2w - q1z * q2x
         azq = q1w * q2z - q1x * q2y + q1y * q2x - q1z * q2w
+        l0 = hs[a] + hs[b]
         turn = (abs(pz) + abs(py)) / px
         stretch = abs(px / l0 - 1.0)
-        lm = (turn > _BEND_HI) or (stretch > _EXT_HI)
-        S = 1.0 - aw * aw
-        fast = (not was) and (not lm) and S > 0.0 and S < SLTHRESH_ACOS2SQRT
-        GO[i] = 1.0 if fast else 0.0
+        was = large[j]
+        if was:
+            lm = not ((turn < SA_BOND_BEND_RAD) and (stretch < SA_BOND_EXT_PERC))
+        else:
+            lm = (turn > _BEND_HI) or (stretch > _EXT_HI)
+        switched = lm != was
+        large[j] = lm
         ux = px - l0
         uy = py
         uz = pz
-        f = np.sqrt((1.0 - aw) * 8.0 / S)      # np.sqrt vectorises; the same double
+        gy = 0.0
+        gz = 0.0
+        qaw = 1.0
+        qay = 0.0
+        qaz = 0.0
+        if lm:
+            # large-angle mode: align d with +X (qa), fold qa into angle2
+            n = math.sqrt(px * px + py * py + pz * pz)
+            inv = 1.0 / n
+            nx, ny, nz = px * inv, py * inv, pz * inv
+            if (not (nx > -0.9)) or (ny * ny + nz * nz < 1e-3):
+                qaw, qay, qaz = _angle_to_pos_x(px, py, pz)
+            else:
+                qaw = math.sqrt(0.5 + 0.5 * nx)
+                hh = 0.5 / qaw
+                qay = nz * hh
+                qaz = -ny * hh
+            fr = _to_rotation_vector_factor(qaw)
+            gy = qay * fr
+            gz = qaz * fr
+            nw = qaw * aw - qay * ayq - qaz * azq
+            nxq = qaw * axq + qay * azq - qaz * ayq
+            nyq = qaw * ayq + qay * aw + qaz * axq
+            nzq = qaw * azq - qay * axq + qaz * aw
+            aw, axq, ayq, azq = nw, nxq, nyq, nzq
+            ux = n - l0
+            uy = 0.0
+            uz = 0.0
+        f = _to_rotation_vector_factor(aw)
         t2x = axq * f
         t2y = ayq * f
         t2z = azq * f
         s_now = ux / l0
-        GO[C + i] = s_now
+        strain[j] = s_now      # last step's strains were read by _voxel_strains
+        # bond damping terms P(u, theta2) of this step (Voxelyze CVX_Link)
         Bz = kB2m * uz
         By = kB2m * uy
         z0 = ux * kA1
@@ -401,16 +242,26 @@ def _small_links(c, first, GI, GO):
         z5 = t2z * (-kB3) + By
         z6 = t2y * (-2.0 * kB3) - Bz
         z7 = t2z * (-2.0 * kB3) + By
-        if first:
+        if first or switched:     # no damping on a first or mode-switch step
             p0, p1, p2, p3, p4, p5, p6, p7 = z0, z1, z2, z3, z4, z5, z6, z7
-        else:       # x * 1.0 == x: the same doubles as _link_one's unscaled branch
-            p0, p1 = GI[13 * C + i] * scale, GI[14 * C + i] * scale
-            p2, p3 = GI[15 * C + i] * scale, GI[16 * C + i] * scale
-            p4, p5 = GI[17 * C + i] * scale, GI[18 * C + i] * scale
-            p6, p7 = GI[19 * C + i] * scale, GI[20 * C + i] * scale
-        GO[2 * C + i], GO[3 * C + i], GO[4 * C + i], GO[5 * C + i] = z0, z1, z2, z3
-        GO[6 * C + i], GO[7 * C + i], GO[8 * C + i], GO[9 * C + i] = z4, z5, z6, z7
-        f1x = s_now * EL2
+        else:
+            p0, p1, p2, p3 = Zp[j, 0], Zp[j, 1], Zp[j, 2], Zp[j, 3]
+            p4, p5, p6, p7 = Zp[j, 4], Zp[j, 5], Zp[j, 6], Zp[j, 7]
+            if rescale:
+                p0 *= scale
+                p1 *= scale
+                p2 *= scale
+                p3 *= scale
+                p4 *= scale
+                p5 *= scale
+                p6 *= scale
+                p7 *= scale
+        Zp[j, 0], Zp[j, 1], Zp[j, 2], Zp[j, 3] = z0, z1, z2, z3
+        Zp[j, 4], Zp[j, 5], Zp[j, 6], Zp[j, 7] = z4, z5, z6, z7
+        if poisson:
+            f1x = _poisson_axial(ev, a, b, ax, s_now, L, nu, prm[P_EHAT])
+        else:
+            f1x = s_now * EL2
         f1x = f1x + z0 - p0
         f1y = uy * (b1 + kB1) - (b2 + kB2) * t2z - p1
         f1z = uz * (b1 + kB1) + (b2 + kB2) * t2y - p2
@@ -421,77 +272,56 @@ def _small_links(c, first, GI, GO):
         m1z = t2z * (-(b3 + kB3)) + Ay - p5
         m2y = (-2.0 * (b3 + kB3)) * t2y + Az - p6
         m2z = (-2.0 * (b3 + kB3)) * t2z + Ay - p7
+        if lm or was:
+            # theta1 terms of links large now (elastic, damping) or last step (damping)
+            cy = b2 * gz
+            cz = b2 * gy
+            my1, mz1 = (2.0 * b3) * gy, (2.0 * b3) * gz
+            my2, mz2 = b3 * gy, b3 * gz
+            if not first:
+                ey = gy - t1p[j, 0]
+                ez = gz - t1p[j, 1]
+                if switched:
+                    ey = ey * 0.0
+                    ez = ez * 0.0
+                cy += kB2 * ez
+                cz += kB2 * ey
+                my1 += (2.0 * kB3) * ey
+                mz1 += (2.0 * kB3) * ez
+                my2 += kB3 * ey
+                mz2 += kB3 * ez
+            f1y -= cy
+            f1z += cz
+            m1y -= my1
+            m1z -= mz1
+            m2y -= my2
+            m2z -= mz2
+            t1p[j, 0] = gy          # 0 unless large now
+            t1p[j, 1] = gz
+        # back to each voxel's body frame: -F2 = R2^T F1, M2 = R2^T (-M1x, M2y, M2z)
         R2 = _rotation_matrix(aw, axq, ayq, azq)
         r0, r1, r2, r3, r4, r5, r6, r7, r8 = R2
-        GO[13 * C + i], GO[14 * C + i], GO[15 * C + i] = _mat_t_vec(R2, f1x, f1y, f1z)
-        GO[19 * C + i] = r3 * m2y + r6 * m2z - r0 * m1x
-        GO[20 * C + i] = r4 * m2y + r7 * m2z - r1 * m1x
-        GO[21 * C + i] = r5 * m2y + r8 * m2z - r2 * m1x
-        GO[10 * C + i] = f1x
-        GO[11 * C + i] = f1y
-        GO[12 * C + i] = f1z
-        GO[16 * C + i] = m1x
-        GO[17 * C + i] = m1y
-        GO[18 * C + i] = m1z
-
-
-@njit(**_JIT)
-def _link_pass_fast(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
-                    strain, loads, prm, ev, GI, GO, slow):
-    """_link_pass without Poisson effects: per chunk of LINK_CHUNK links,
-    gather the inputs into GI, run _small_links, scatter the links it covers
-    (most), and list the rest in ``slow`` (positions lo..hi), which then go
-    through _link_one. The same formulas as _link_pass."""
-    c = _link_constants(first, hD, Dprev, prm)
-    C = LINK_CHUNK
-    ns = lo
-    for c0 in range(lo, hi, C):
-        n = min(C, hi - c0)
-        for i in range(n):
-            j = c0 + i
-            a = lneg[j]
-            b = lpos[j]
-            ax = laxis[j]
-            if ax == 0:
-                dx = x[0, b] - x[0, a]
-                dy = x[1, b] - x[1, a]
-                dz = x[2, b] - x[2, a]
-                q1w, q1x, q1y, q1z = q[0, a], q[1, a], q[2, a], q[3, a]
-                q2w, q2x, q2y, q2z = q[0, b], q[1, b], q[2, b], q[3, b]
-            elif ax == 1:
-                dx = x[1, b] - x[1, a]
-                dy = (-x[0, b]) - (-x[0, a])
-                dz = x[2, b] - x[2, a]
-                q1w, q1x, q1y, q1z = q[0, a], q[2, a], -q[1, a], q[3, a]
-                q2w, q2x, q2y, q2z = q[0, b], q[2, b], -q[1, b], q[3, b]
-            else:
-                dx = x[2, b] - x[2, a]
-                dy = x[1, b] - x[1, a]
-                dz = (-x[0, b]) - (-x[0, a])
-                q1w, q1x, q1y, q1z = q[0, a], q[3, a], q[2, a], -q[1, a]
-                q2w, q2x, q2y, q2z = q[0, b], q[3, b], q[2, b], -q[1, b]
-            GI[i], GI[C + i], GI[2 * C + i] = dx, dy, dz
-            GI[3 * C + i], GI[4 * C + i], GI[5 * C + i], GI[6 * C + i] = q1w, q1x, q1y, q1z
-            GI[7 * C + i], GI[8 * C + i], GI[9 * C + i], GI[10 * C + i] = q2w, q2x, q2y, q2z
-            GI[11 * C + i] = hs[a] + hs[b]
-            GI[12 * C + i] = 1.0 if large[j] else 0.0
-            for k in range(8):
-                GI[(13 + k) * C + i] = Zp[j, k]
-        _small_links(c, first, GI, GO)
-        for i in range(n):
-            j = c0 + i
-            strain[j] = GO[C + i]           # a slow link's are overwritten by _link_one below
-            for k in range(12):
-                loads[j, k] = GO[(10 + k) * C + i]
-            if GO[i] != 0.0:
-                for k in range(8):
-                    Zp[j, k] = GO[(2 + k) * C + i]
-            else:
-                slow[ns] = j
-                ns += 1
-    for k in range(lo, ns):
-        _link_one(slow[k], c, first, x, q, hs, lneg, lpos, laxis, large, t1p, Zp, strain, loads, prm,
-                  False, ev)
+        loads[j, 3], loads[j, 4], loads[j, 5] = _mat_t_vec(R2, f1x, f1y, f1z)
+        loads[j, 9] = r3 * m2y + r6 * m2z - r0 * m1x
+        loads[j, 10] = r4 * m2y + r7 * m2z - r1 * m1x
+        loads[j, 11] = r5 * m2y + r8 * m2z - r2 * m1x
+        if lm:
+            # F1, M1 of a large link by qa^-1 (rotation_matrix_x0 transposed)
+            ww, yy, zz = qaw * qaw, qay * qay, qaz * qaz
+            y2, z2_ = qay + qay, qaz + qaz
+            yz, wy, wz = qay * z2_, qaw * y2, qaw * z2_
+            r0, r1, r2 = ww - yy - zz, -wz, wy
+            r3, r4, r5 = wz, ww + yy - zz, yz
+            r6, r7, r8 = -wy, yz, ww - yy + zz
+            Ra = (r0, r1, r2, r3, r4, r5, r6, r7, r8)
+            f1x, f1y, f1z = _mat_t_vec(Ra, f1x, f1y, f1z)
+            m1x, m1y, m1z = _mat_t_vec(Ra, m1x, m1y, m1z)
+        loads[j, 0] = f1x
+        loads[j, 1] = f1y
+        loads[j, 2] = f1z
+        loads[j, 6] = m1x
+        loads[j, 7] = m1y
+        loads[j, 8] = m1z
 
 
 @njit(**_JIT)
@@ -818,7 +648,7 @@ def advance(designs, k0, k1, flg, prm, sample_at, voff, loff,
             slot, lneg, lpos, laxis, large, t1p, Zp, strain, loads,
             first, Dprev, unstable, reason, hits,
             ci, cj, cand_off, plist, plen, built, ref_pos, surface, accI, accJ,
-            count, tension, all_tension, ev, GI, GO, slow):
+            count, tension, all_tension, ev):
     """Advance each design in ``designs`` from step k0 to k1 (exclusive)."""
     floor = flg[F_FLOOR] != 0
     drag = flg[F_DRAG] != 0
@@ -856,12 +686,8 @@ def advance(designs, k0, k1, flg, prm, sample_at, voff, loff,
                 hs[i] = s[i] * 0.5
             if poisson:
                 _voxel_strains(v0, v1, slot, strain, count, tension, all_tension, prm[P_NU], ev)
-            if poisson:
-                _link_pass(lo, hi, first[b], hD, Dprev[b], x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
-                           strain, loads, prm, poisson, ev)
-            else:
-                _link_pass_fast(lo, hi, first[b], hD, Dprev[b], x, q, hs, lneg, lpos, laxis, large, t1p,
-                                Zp, strain, loads, prm, ev, GI[b], GO[b], slow)
+            _link_pass(lo, hi, first[b], hD, Dprev[b], x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
+                       strain, loads, prm, poisson, ev)
             first[b] = False
             Dprev[b] = hD
             hit = False
