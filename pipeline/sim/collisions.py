@@ -6,10 +6,14 @@ connected at all). That exclusion is static, so it is computed once per
 design (neighbourhoods grown hop by hop). The watched pair list is a broad phase
 only: a design's list is rebuilt when any of its surface voxels has moved
 more than 0.5 L since that design's last rebuild, and holds the candidate
-pairs whose centres are closer than 2.5 L. Between rebuilds an unlisted pair
-stays >= 1.5 L apart while contact needs d < r0 <= 1.43 L, so the list never
-misses a contact and the forces do not depend on when lists are rebuilt -
-which is also why a design gives identical results alone or in a batch.
+pairs whose centres are closer than the list radius R =
+:func:`pipeline.sim.contacts.list_radius` (2.5 L at the default amplitude,
+more for amplitudes above 0.2). Between rebuilds an unlisted pair stays
+>= R - 1 L apart, more than the largest contact distance
+r0_max = 1.25 L (1 + A) (the argument is in :mod:`pipeline.sim.contacts`),
+so the list never misses a contact and the forces do not depend on when
+lists are rebuilt - which is also why a design gives identical results
+alone or in a batch.
 
 A listed pair in contact (r0 - d > 0, tested in float32 as Voxelyze does)
 pushes its voxels apart along the centre line with a spring-dashpot:
@@ -24,7 +28,8 @@ from scipy.sparse import csr_matrix, identity
 
 #: pairs at most this many links apart never collide
 EXCLUDE_HOPS = 5
-from pipeline.sim.contacts import LIST_RADIUS, REBUILD_MOVE, InterContacts  # one broad-phase rule for both
+from pipeline.sim import contacts  # one broad-phase rule for both backends and for scenes
+from pipeline.sim.contacts import R0_PER_EDGE, InterContacts
 
 
 def _within_hops(a: np.ndarray, c: np.ndarray, n: int, hops: int):
@@ -87,7 +92,7 @@ class Collider:
             self.ci = self.cj = self.cd = np.zeros(0, np.int64)
         self.inter = None
         if topo.interacting:
-            self.inter = InterContacts(topo, st.c.L)
+            self.inter = InterContacts(topo, st.c.L, st.env.edge_amplitude)
         B = topo.n_designs
         self.cand_off = np.searchsorted(self.cd, np.arange(B + 1))
         self.surface = topo.n_links_of < 6
@@ -99,8 +104,8 @@ class Collider:
         self.pj = np.zeros(0, np.int64)
         self.rebuilds = 0
         L = st.c.L
-        self.list_r2 = (LIST_RADIUS * L) ** 2
-        self.move_r2 = (REBUILD_MOVE * L) ** 2
+        self.list_r2 = (contacts.list_radius(st.env.edge_amplitude) * L) ** 2
+        self.move_r2 = (contacts.REBUILD_MOVE * L) ** 2
 
     def _refresh(self) -> None:
         st, topo = self.st, self.st.topo
@@ -142,7 +147,7 @@ class Collider:
         st = self.st
         c = st.c
         xi, xj = st.x[:, i], st.x[:, j]
-        r0 = 0.625 * (st.s[i] + st.s[j])
+        r0 = R0_PER_EDGE * (st.s[i] + st.s[j])
         # contact test in float32, as Voxelyze evaluates it (PHYSICS.md 2.9)
         off32 = (xj - xi).astype(np.float32)
         d32 = np.sqrt(off32[0] * off32[0] + off32[1] * off32[1] + off32[2] * off32[2])

@@ -1,18 +1,29 @@
 """Contacts between the components of a scene: bodies and free objects that
-are not bonded to each other (thesis S10, S11; docs/scenes.md).
+are not bonded to each other (thesis S10, S11; docs/scenes.md), and the
+broad-phase rule shared with self-collision (:func:`list_radius`).
 
 Every pair of surface voxels (fewer than 6 links) of two *different*
 components is a candidate - there is no hop exclusion between components,
 as no links join them. The force is self-collision's (PHYSICS.md 2.9,
 :mod:`pipeline.sim.collisions`); what differs is the broad phase. The thesis
 (S11) notes that the all-pairs surface test costs O(s^2); here a uniform
-grid of cells of edge ``LIST_RADIUS`` L bins the surface voxels, and each
+grid of cells of edge the list radius bins the surface voxels, and each
 voxel is paired with those of its own and the 26 neighbouring cells, so a
 rebuild costs O(s + pairs). The list holds the candidate pairs closer than
-``LIST_RADIUS`` L and is rebuilt when any surface voxel has moved more
-than ``REBUILD_MOVE`` L since the last rebuild - the same rule as the
-self-collision lists, so between rebuilds an unlisted pair stays >= 1.5 L
-apart while contact needs d < r0 <= 1.43 L, and no contact is missed.
+the list radius and is rebuilt when any surface voxel has moved more than
+``REBUILD_MOVE`` L since the last rebuild - the same rule as the
+self-collision lists.
+
+Why no contact is missed: a pair unlisted at a rebuild was >= R apart, and
+until the next rebuild each of its voxels moves at most ``REBUILD_MOVE`` L,
+so it stays >= R - 2 ``REBUILD_MOVE`` L apart. Contact needs
+d < r0 = ``R0_PER_EDGE`` (s1 + s2), and a voxel's edge s is only changed by
+actuation, s = L (1 + A sin(.)) <= L (1 + A) (Poisson effects change the
+link forces, not s; every material of a scene actuates with the one
+environment's A). So R = r0_max + 2 ``REBUILD_MOVE`` L with
+r0_max = 2 ``R0_PER_EDGE`` L (1 + A), widened by a float32 slack for the
+contact test, suffices; it is never below ``LIST_RADIUS`` L, so batches at
+the default A = 0.144714 (r0_max = 1.43 L, R = 2.43 L) keep the 2.5 L lists.
 """
 
 from __future__ import annotations
@@ -20,10 +31,25 @@ from __future__ import annotations
 import numpy as np
 
 #: broad phase (self-collision and contacts between components): list pairs
-#: closer than this (in L) ...
+#: closer than list_radius(A) L, never less than this (in L) ...
 LIST_RADIUS = 2.5
 #: ... and rebuild once any surface voxel moved this far (in L)
 REBUILD_MOVE = 0.5
+#: contact when d < R0_PER_EDGE (s1 + s2) (docs/physics.md 2.9)
+R0_PER_EDGE = 0.625
+#: relative widening of r0_max: the contact test runs in float32 (a few ulp,
+#: ~1e-7 relative), the list test in float64
+F32_SLACK = 1e-6
+
+
+def list_radius(edge_amplitude: float) -> float:
+    """The broad-phase list radius in L for a batch actuated with linear
+    edge amplitude A (environment ``edge_amplitude``): the largest contact
+    distance r0_max = 2 R0_PER_EDGE (1 + |A|), widened by F32_SLACK, plus
+    2 REBUILD_MOVE for the motion of both voxels between rebuilds; at least
+    LIST_RADIUS. The module docstring gives the argument."""
+    r0_max = 2.0 * R0_PER_EDGE * (1.0 + abs(float(edge_amplitude)))
+    return max(LIST_RADIUS, r0_max * (1.0 + F32_SLACK) + 2.0 * REBUILD_MOVE)
 
 #: the 27 cell offsets (dx, dy, dz) of a cell and its neighbours
 _NEIGHBOURS = np.array([(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)], np.int64)
@@ -78,10 +104,10 @@ def grid_pairs(x: np.ndarray, cand: np.ndarray, comp: np.ndarray, radius: float
 class InterContacts:
     """The watched list of contact candidates between different components."""
 
-    def __init__(self, topo, L: float) -> None:
+    def __init__(self, topo, L: float, edge_amplitude: float) -> None:
         self.surface = np.flatnonzero(topo.n_links_of < 6)
         self.comp = topo.design_of
-        self.radius = LIST_RADIUS * L
+        self.radius = list_radius(edge_amplitude) * L
         self.move_r2 = (REBUILD_MOVE * L) ** 2
         self.ref_pos: np.ndarray | None = None
         self.pi = self.pj = np.zeros(0, np.int64)

@@ -21,7 +21,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from pipeline.sim import numba_kernels as K
-from pipeline.sim.collisions import EXCLUDE_HOPS, LIST_RADIUS, REBUILD_MOVE
+from pipeline.sim import contacts
+from pipeline.sim.collisions import EXCLUDE_HOPS
 from pipeline.sim.engine import CHECK_EVERY, Constants, PoissonEffects
 from pipeline.sim.environment import Environment
 from pipeline.sim.topology import Topology
@@ -50,7 +51,8 @@ def pack_params(c: Constants, env: Environment, dt: float) -> np.ndarray:
     prm[K.P_DT], prm[K.P_ZINT], prm[K.P_ZGLOB], prm[K.P_ZCOLL] = dt, env.zeta_internal, env.zeta_global, env.zeta_collision
     prm[K.P_MUS], prm[K.P_MUK], prm[K.P_GRAV] = env.mu_static, env.mu_kinetic, env.gravity
     prm[K.P_FREQ], prm[K.P_AMP], prm[K.P_DRAGC] = env.freq, env.edge_amplitude, env.drag.coefficient
-    prm[K.P_LISTR2], prm[K.P_MOVER2] = (LIST_RADIUS * c.L) ** 2, (REBUILD_MOVE * c.L) ** 2
+    prm[K.P_LISTR2] = (contacts.list_radius(env.edge_amplitude) * c.L) ** 2   # one rule: contacts.py
+    prm[K.P_MOVER2] = (contacts.REBUILD_MOVE * c.L) ** 2
     return prm
 
 

@@ -12,7 +12,8 @@ one step, once per material with that material's parameter vector (a
 component has one material). The pair list is the NumPy engine's
 (:func:`pipeline.sim.contacts.grid_pairs`), rebuilt on the same rule: when
 :func:`inter_contacts` reports that a surface voxel has moved more than
-0.5 L since the last rebuild.
+``REBUILD_MOVE`` L since the last rebuild, with the list radius of
+:func:`pipeline.sim.contacts.list_radius`.
 """
 
 from __future__ import annotations
@@ -23,7 +24,6 @@ import numpy as np
 from numba import njit
 
 from pipeline.sim import numba_kernels as K
-from pipeline.sim.collisions import REBUILD_MOVE
 from pipeline.sim.contacts import InterContacts, grid_pairs
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
@@ -100,10 +100,10 @@ class SceneStepper:
         self.cvox = np.ascontiguousarray(np.broadcast_to(c_vox.c_collision, (N,)), dtype=np.float64)
         self.use_ext0 = ext0 is not None
         self.ext0 = (np.ascontiguousarray(ext0, dtype=np.float64) if ext0 is not None else np.zeros((3, 1)))
-        self.inter = InterContacts(topo, st.env.voxel_size)
+        self.inter = InterContacts(topo, st.env.voxel_size, st.env.edge_amplitude)
         self.surf = self.inter.surface.astype(np.int64)
         self.ref = np.zeros((3, len(self.surf)))
-        self.mr2 = (REBUILD_MOVE * st.env.voxel_size) ** 2
+        self.mr2 = self.inter.move_r2
         self.pi = self.pj = np.zeros(0, np.int64)
         self.built = False
         st.ext = np.zeros((3, N))
