@@ -108,3 +108,11 @@ def test_contacts_at_large_amplitude_do_not_depend_on_list_rebuilds(monkeypatch,
     assert not np.array_equal(normal, fixed)
     assert fixed_gap < gap
 
+
+
+@pytest.mark.skipif(not numba_available(), reason="numba is not installed")
+@pytest.mark.parametrize("run", [_self_collision_run, _scene_run], ids=["self-collision", "scene"])
+def test_backends_agree_at_large_amplitude(run):
+    a, _ = run("numpy")
+    b, _ = run("numba")
+    assert np.abs(a - b).max() <= 1e-9 * _env().voxel_size
