@@ -162,16 +162,20 @@ def test_transfer_reads_a_given_config_file_or_none(tmp_path, capsys):
 def test_the_simulator_backend_reaches_a_stage_in_the_settings_document(capsys):
     """simulator.backend comes in the one document like every setting; the
     --backend flag (a person typing) wins over it; a bad value names the key."""
+    from pipeline.sim import backend as sim_backend
     from stages.cli import main
 
     design = str(ROOT / "examples" / "designs" / "bar422-wave.design.json")
     doc = json.dumps({"environment": "water", "simulator": {"backend": "numpy"}})
     args = ["simulate", design, "--seconds", "0.01", "--settle", "0"]
-    assert main(args + ["--settings", doc]) == 0
-    assert json.loads(capsys.readouterr().out.splitlines()[-1])["backend"] == "numpy"
-    assert main(args + ["--settings", doc, "--backend", "numba"]) == 0
-    assert json.loads(capsys.readouterr().out.splitlines()[-1])["backend"] == "numba"
-    bad = json.dumps({"simulator": {"backend": "gpu"}})
-    assert main(args + ["--settings", bad]) == 1
-    err = capsys.readouterr().err
-    assert "simulator.backend" in err and "gpu" in err
+    try:
+        assert main(args + ["--settings", doc]) == 0
+        assert json.loads(capsys.readouterr().out.splitlines()[-1])["backend"] == "numpy"
+        assert main(args + ["--settings", doc, "--backend", "numba"]) == 0
+        assert json.loads(capsys.readouterr().out.splitlines()[-1])["backend"] == "numba"
+        bad = json.dumps({"simulator": {"backend": "gpu"}})
+        assert main(args + ["--settings", bad]) == 1
+        err = capsys.readouterr().err
+        assert "simulator.backend" in err and "gpu" in err
+    finally:
+        sim_backend.configure(None, None)   # the choice is process-wide: leave the default for other tests

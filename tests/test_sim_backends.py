@@ -313,6 +313,7 @@ def test_cli_backend_flag_reaches_the_simulator(tmp_path, capsys):
             out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
             assert out["backend"] == be and out["stable"]
         assert main(["simulate", str(path), "--threads", "0"]) == 1
-        assert "whole number" in capsys.readouterr().err
+        err = capsys.readouterr().err
+        assert "--threads" in err and ">= 1" in err
     finally:
         sim_backend.configure(None, None)

@@ -20,7 +20,9 @@ def _dry_run(tmp_path, cores, config):
                          cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     text = out.stdout + out.stderr
-    jobs = re.findall(r"xenoloop evolve .*?--backend (\S+) --threads (\d+)", text)
+    # the backend reaches the job in its settings document, its threads as
+    # the job's own allocation (--threads)
+    jobs = re.findall(r'xenoloop evolve .*?"simulator": \{"backend": "(\w+)"\}.*?--threads (\d+)', text)
     assert jobs, text[-2000:]
     return {(b, int(t)) for b, t in jobs}
 
