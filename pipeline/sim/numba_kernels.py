@@ -379,6 +379,26 @@ def _sum_loads(slot, i, loads):
 
 
 @njit(**_JIT)
+def contact_normal(x, s, i, j):
+    """The contact test of voxels i and j (docs/physics.md 2.9), one home for
+    self-collision and contacts between scene components: in contact when
+    r0 - d > 0 with r0 = 0.625 (s_i + s_j), tested in float32 as Voxelyze
+    does; returns (in contact, r0 - d, unit normal from i to j), d in doubles."""
+    r0 = 0.625 * (s[i] + s[j])
+    ox = np.float32(x[0, j] - x[0, i])
+    oy = np.float32(x[1, j] - x[1, i])
+    oz = np.float32(x[2, j] - x[2, i])
+    d32 = np.sqrt(ox * ox + oy * oy + oz * oz)
+    if not (np.float32(r0) - d32 > np.float32(0.0)):
+        return False, 0.0, 0.0, 0.0, 0.0
+    dvx = x[0, j] - x[0, i]
+    dvy = x[1, j] - x[1, i]
+    dvz = x[2, j] - x[2, i]
+    d = math.sqrt(dvx * dvx + dvy * dvy + dvz * dvz)
+    return True, r0 - d, dvx / d, dvy / d, dvz / d
+
+
+@njit(**_JIT)
 def _collisions(b, x, p, s, ci, cj, cand_off, plist, plen, built, ref_pos, surface, voff,
                 prm, accI, accJ):
     """Broad phase refresh and contact forces of one design (Voxelyze CVX_Collision),
@@ -429,23 +449,14 @@ def _collisions(b, x, p, s, ci, cj, cand_off, plist, plen, built, ref_pos, surfa
     for t in range(c0, c0 + plen[b]):
         k = plist[t]
         i, j = ci[k], cj[k]
-        r0 = 0.625 * (s[i] + s[j])
-        ox = np.float32(x[0, j] - x[0, i])
-        oy = np.float32(x[1, j] - x[1, i])
-        oz = np.float32(x[2, j] - x[2, i])
-        d32 = np.sqrt(ox * ox + oy * oy + oz * oz)
-        if not (np.float32(r0) - d32 > np.float32(0.0)):
+        touch, pen, nx, ny, nz = contact_normal(x, s, i, j)
+        if not touch:
             continue
         hit = True
-        dvx = x[0, j] - x[0, i]
-        dvy = x[1, j] - x[1, i]
-        dvz = x[2, j] - x[2, i]
-        d = math.sqrt(dvx * dvx + dvy * dvy + dvz * dvz)
-        nx, ny, nz = dvx / d, dvy / d, dvz / d
         vrx = (p[0, i] - p[0, j]) / m
         vry = (p[1, i] - p[1, j]) / m
         vrz = (p[2, i] - p[2, j]) / m
-        f = kc * (r0 - d) + cc * (vrx * nx + vry * ny + vrz * nz)
+        f = kc * pen + cc * (vrx * nx + vry * ny + vrz * nz)
         fx, fy, fz = f * nx, f * ny, f * nz
         accJ[0, j] += fx
         accJ[1, j] += fy

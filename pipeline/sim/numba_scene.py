@@ -93,25 +93,16 @@ def inter_contacts(k, flg, prm, act, cos_ph, sin_ph, s, x, p, surf, ref, mr2,
             ext[a, i] = ext0[a, i] if use_ext0 else 0.0
     for t in range(pi.shape[0]):
         i, j = pi[t], pj[t]
-        r0 = 0.625 * (s[i] + s[j])
-        ox = np.float32(x[0, j] - x[0, i])
-        oy = np.float32(x[1, j] - x[1, i])
-        oz = np.float32(x[2, j] - x[2, i])
-        d32 = np.sqrt(ox * ox + oy * oy + oz * oz)
-        if not (np.float32(r0) - d32 > np.float32(0.0)):
+        touch, pen, nx, ny, nz = K.contact_normal(x, s, i, j)
+        if not touch:
             continue
-        dvx = x[0, j] - x[0, i]
-        dvy = x[1, j] - x[1, i]
-        dvz = x[2, j] - x[2, i]
-        d = math.sqrt(dvx * dvx + dvy * dvy + dvz * dvz)
-        nx, ny, nz = dvx / d, dvy / d, dvz / d
         vrx = p[0, i] / mvox[i] - p[0, j] / mvox[j]
         vry = p[1, i] / mvox[i] - p[1, j] / mvox[j]
         vrz = p[2, i] / mvox[i] - p[2, j] / mvox[j]
         ki, kj = kvox[i], kvox[j]
         kc = ki if ki == kj else 2.0 * ki * kj / (ki + kj)
         cc = 0.5 * (cvox[i] + cvox[j])
-        f = kc * (r0 - d) + cc * (vrx * nx + vry * ny + vrz * nz)
+        f = kc * pen + cc * (vrx * nx + vry * ny + vrz * nz)
         ext[0, j] += f * nx
         ext[1, j] += f * ny
         ext[2, j] += f * nz
