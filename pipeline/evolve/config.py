@@ -255,7 +255,25 @@ IGNORE = tuple(f"build_filter.{k}" for k in STAGE_KEYS)
 def generator_keys(*names: str) -> tuple[dict[str, Option], tuple[str, ...]]:
     """For a stage that reads a few generator keys (the filters read
     ``task``): those options by dotted key (``generator.task``), to pass as
-    ``shared``, and the section's other keys, to pass as ``ignore``."""
+    ``shared``, and the section's other keys, to pass as ``ignore``.
+
+    Parameters
+    ----------
+    *names : str
+        Generator option names (keys of :data:`OPTIONS`).
+
+    Returns
+    -------
+    shared : dict of str to Option
+        The named options by dotted key.
+    ignore : tuple of str
+        The dotted keys of the section's other options.
+
+    Raises
+    ------
+    KeyError
+        A name that is not a generator option.
+    """
     unknown = set(names) - set(OPTIONS)
     if unknown:
         raise KeyError(f"not generator options: {sorted(unknown)}")

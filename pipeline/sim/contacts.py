@@ -47,7 +47,18 @@ def list_radius(edge_amplitude: float) -> float:
     edge amplitude A (environment ``edge_amplitude``): the largest contact
     distance r0_max = 2 R0_PER_EDGE (1 + |A|), widened by F32_SLACK, plus
     2 REBUILD_MOVE for the motion of both voxels between rebuilds; at least
-    LIST_RADIUS. The module docstring gives the argument."""
+    LIST_RADIUS. The module docstring gives the argument.
+
+    Parameters
+    ----------
+    edge_amplitude : float
+        The environment's linear edge amplitude A (0 <= A < 0.5).
+
+    Returns
+    -------
+    float
+        The list radius in voxel lengths L (2.5 at the default A = 0.1447).
+    """
     r0_max = 2.0 * R0_PER_EDGE * (1.0 + abs(float(edge_amplitude)))
     return max(LIST_RADIUS, r0_max * (1.0 + F32_SLACK) + 2.0 * REBUILD_MOVE)
 
