@@ -102,6 +102,19 @@ def short_env() -> Callable[..., Environment]:
 
 # --------------------------------------------------------------- workflow
 @pytest.fixture
+def simulate_cli(capsys) -> Callable[..., tuple[int, list[dict]]]:
+    """``xenoloop simulate ARGS...`` in this process: (exit code, the JSON
+    lines it printed, one per design / body / object)."""
+    def run(*args) -> tuple[int, list[dict]]:
+        from stages.cli import main
+
+        code = main(["simulate", *map(str, args)])
+        out = capsys.readouterr().out.strip().splitlines()
+        return code, [json.loads(line) for line in out]
+    return run
+
+
+@pytest.fixture
 def snakemake(tmp_path: Path) -> Callable[..., subprocess.CompletedProcess]:
     """Run the repository's workflow with the running interpreter's
     snakemake (none needed on PATH) on a temporary workspace::

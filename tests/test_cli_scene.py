@@ -9,17 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from stages.cli import main
 from pipeline.sim.scene import FORMAT
 
 ROOT = Path(__file__).parents[1]
 BAR = ROOT / "examples/designs/bar422-wave.design.json"
-
-
-def run_cli(capsys, *args):
-    code = main(["simulate", *map(str, args)])
-    out = capsys.readouterr().out.strip().splitlines()
-    return code, [json.loads(line) for line in out]
 
 
 def _scene(tmp_path, **extra):
@@ -33,9 +26,9 @@ def _scene(tmp_path, **extra):
     return p
 
 
-def test_scene_prints_one_line_per_body_and_object(capsys, tmp_path):
+def test_scene_prints_one_line_per_body_and_object(simulate_cli, capsys, tmp_path):
     p = _scene(tmp_path)
-    code, rows = run_cli(capsys, p, "--seconds", "0.3", "--settle", "0.1", "--backend", "numpy")
+    code, rows = simulate_cli(p, "--seconds", "0.3", "--settle", "0.1", "--backend", "numpy")
     assert code == 0
     assert [r["id"] for r in rows] == ["bot", "pill", "field/0", "field/1", "field/2", "field/3"]
     assert [r["kind"] for r in rows] == ["body", "object"] + ["object"] * 4
@@ -51,10 +44,10 @@ def test_scene_prints_one_line_per_body_and_object(capsys, tmp_path):
         assert abs(d - r["displacement"]) < 1e-12
 
 
-def test_scene_trajectory_records_every_component(capsys, tmp_path):
+def test_scene_trajectory_records_every_component(simulate_cli, capsys, tmp_path):
     p = _scene(tmp_path)
     out = tmp_path / "t.npz"
-    code, rows = run_cli(capsys, p, "--seconds", "0.4", "--settle", "0.1", "--backend", "numpy",
+    code, rows = simulate_cli(p, "--seconds", "0.4", "--settle", "0.1", "--backend", "numpy",
                          "--trajectory", out, "--trajectory-rate", "20")
     z = np.load(out)
     T = len(z["t"])
@@ -66,10 +59,10 @@ def test_scene_trajectory_records_every_component(capsys, tmp_path):
     assert all(r["trajectory"] == str(out) for r in rows)
 
 
-def test_bad_scene_reports_file_and_key_and_design_still_runs(capsys, tmp_path):
+def test_bad_scene_reports_file_and_key_and_design_still_runs(simulate_cli, capsys, tmp_path):
     bad = tmp_path / "bad.scene.json"
     bad.write_text(json.dumps({"format": FORMAT, "objects": [{"id": "o", "shape": [2, 2]}]}))
-    code, rows = run_cli(capsys, bad, BAR, "--seconds", "0.2", "--settle", "0.1", "--backend", "numpy")
+    code, rows = simulate_cli(bad, BAR, "--seconds", "0.2", "--settle", "0.1", "--backend", "numpy")
     assert code == 1
     assert rows[0]["stable"] is False and str(bad) in rows[0]["error"]
     assert "objects[0].shape" in rows[0]["error"]

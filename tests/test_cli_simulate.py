@@ -15,14 +15,8 @@ ROOT = Path(__file__).parents[1]
 BAR = ROOT / "examples/designs/bar422-wave.design.json"
 
 
-def run_cli(capsys, *args):
-    code = main(["simulate", *map(str, args)])
-    out = capsys.readouterr().out.strip().splitlines()
-    return code, [json.loads(line) for line in out]
-
-
-def test_simulate_prints_one_json_object(capsys, tmp_path):
-    code, rows = run_cli(capsys, BAR, "--seconds", "0.5", "--settle", "0.2")
+def test_simulate_prints_one_json_object(simulate_cli, capsys, tmp_path):
+    code, rows = simulate_cli(BAR, "--seconds", "0.5", "--settle", "0.2")
     assert code == 0 and len(rows) == 1
     r = rows[0]
     for key in ("displacement", "com_start", "com_end", "contact_fraction", "steps", "dt", "stable"):
@@ -33,26 +27,26 @@ def test_simulate_prints_one_json_object(capsys, tmp_path):
     assert abs(d - r["displacement"]) < 1e-12
 
 
-def test_several_files_are_one_batch_in_input_order(capsys, tmp_path):
+def test_several_files_are_one_batch_in_input_order(simulate_cli, capsys, tmp_path):
     blob = ROOT / "examples/designs/blob-example.design.json"
-    code, rows = run_cli(capsys, blob, BAR, "--seconds", "0.3", "--settle", "0.1")
+    code, rows = simulate_cli(blob, BAR, "--seconds", "0.3", "--settle", "0.1")
     assert [r["id"] for r in rows] == ["blob-example", "bar422-wave"]
-    code1, single = run_cli(capsys, BAR, "--seconds", "0.3", "--settle", "0.1")
+    code1, single = simulate_cli(BAR, "--seconds", "0.3", "--settle", "0.1")
     assert single[0]["displacement"] == rows[1]["displacement"]
 
 
-def test_bad_file_reported_and_others_still_simulated(capsys, tmp_path):
+def test_bad_file_reported_and_others_still_simulated(simulate_cli, capsys, tmp_path):
     bad = tmp_path / "bad.design.json"
     bad.write_text('{"format": "xenoloop.design/1", "id": "x", "body": [[[7]]], "phase": [[[0]]]}')
-    code, rows = run_cli(capsys, bad, BAR, "--seconds", "0.2", "--settle", "0.1")
+    code, rows = simulate_cli(bad, BAR, "--seconds", "0.2", "--settle", "0.1")
     assert code == 1
     assert rows[0]["stable"] is False and "body" in rows[0]["error"] and str(bad) in rows[0]["error"]
     assert rows[1]["stable"] is True
 
 
-def test_trajectory_file(capsys, tmp_path):
+def test_trajectory_file(simulate_cli, capsys, tmp_path):
     out = tmp_path / "t.npz"
-    code, rows = run_cli(capsys, BAR, "--seconds", "0.5", "--settle", "0.1", "--env",
+    code, rows = simulate_cli(BAR, "--seconds", "0.5", "--settle", "0.1", "--env",
                          "land", "--trajectory", out, "--trajectory-rate", "40")
     z = np.load(out)
     T = len(z["t"])
@@ -61,10 +55,10 @@ def test_trajectory_file(capsys, tmp_path):
     np.testing.assert_allclose(z["com"][-1], rows[0]["com_end"], atol=1e-9)
 
 
-def test_env_file_and_bad_env_value(capsys, tmp_path):
+def test_env_file_and_bad_env_value(simulate_cli, capsys, tmp_path):
     env = tmp_path / "env.yaml"
     env.write_text("base: water\nfreq: 3.0\ncollisions: false\n")
-    code, rows = run_cli(capsys, BAR, "--env", env, "--seconds", "0.2", "--settle", "0.1")
+    code, rows = simulate_cli(BAR, "--env", env, "--seconds", "0.2", "--settle", "0.1")
     assert code == 0 and rows[0]["stable"]
     env.write_text("base: water\nfreq: -1\n")
     code = main(["simulate", str(BAR), "--env", str(env)])
@@ -81,13 +75,13 @@ def test_console_script_runs():
     assert json.loads(p.stdout)["id"] == "bar422-wave"
 
 
-def test_unsafe_design_id_writes_nothing_outside_the_trajectory_folder(capsys, tmp_path):
+def test_unsafe_design_id_writes_nothing_outside_the_trajectory_folder(simulate_cli, capsys, tmp_path):
     doc = json.loads(BAR.read_text())
     doc["id"] = "../../escaped"
     bad = tmp_path / "bad.design.json"
     bad.write_text(json.dumps(doc))
     out = tmp_path / "a" / "b" / "traj"
-    code, rows = run_cli(capsys, bad, BAR, "--seconds", "0.1", "--settle", "0.1", "--trajectory", out)
+    code, rows = simulate_cli(bad, BAR, "--seconds", "0.1", "--settle", "0.1", "--trajectory", out)
     assert code == 1 and "'id'" in rows[0]["error"] and "not a safe id" in rows[0]["error"]
     assert sorted(p.name for p in out.iterdir()) == ["bar422-wave.trajectory.npz"]
     assert not list(tmp_path.rglob("escaped*"))
