@@ -367,8 +367,9 @@ def _voxel_strains(v0, v1, slot, strain_prev, count, tension, all_tension, nu, e
 # and -F2 (rows 3-5) enters with one more minus sign.
 @njit(**dict(_JIT, inline="always"))     # one call per voxel otherwise
 def _sum_loads(slot, i, loads):
-    jx, jy, jz = slot[i, 0], slot[i, 1], slot[i, 2]
-    kx, ky, kz = slot[i, 3], slot[i, 4], slot[i, 5]
+    # unsigned: no negative-index wraparound code
+    jx, jy, jz = np.uint64(slot[i, 0]), np.uint64(slot[i, 1]), np.uint64(slot[i, 2])
+    kx, ky, kz = np.uint64(slot[i, 3]), np.uint64(slot[i, 4]), np.uint64(slot[i, 5])
     fx = 0.0 + loads[jx, 0] - loads[jy, 1] - loads[jz, 2] - loads[kx, 3] + loads[ky, 4] + loads[kz, 5]
     fy = 0.0 + loads[jy, 0] + loads[jx, 1] + loads[jz, 1] - loads[ky, 3] - loads[kx, 4] - loads[kz, 4]
     fz = 0.0 + loads[jz, 0] + loads[jx, 2] + loads[jy, 2] - loads[kz, 3] - loads[kx, 5] - loads[ky, 5]
@@ -498,7 +499,7 @@ def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, 
     kr = zg * cI / I
     dt_minv = dt * minv
     dt_iinv = dt * (1.0 / I)
-    for i in range(v0, v1):
+    for i in range(np.uint64(v0), np.uint64(v1)):   # unsigned: no wraparound code
         qw, qx, qy, qz = q[0, i], q[1, i], q[2, i], q[3, i]
         # rotation matrix of the start-of-step orientation
         R = _rotation_matrix(qw, qx, qy, qz)
