@@ -147,9 +147,9 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
     nu = prm[P_NU]
     rescale = (not first) and hD != Dprev
     scale = hD / Dprev if rescale else 1.0
-    for j in range(lo, hi):
-        a = lneg[j]
-        b = lpos[j]
+    for j in range(np.uint64(lo), np.uint64(hi)):   # unsigned: no wraparound code
+        a = np.uint64(lneg[j])
+        b = np.uint64(lpos[j])
         ax = laxis[j]
         # relabelled d = x2 - x1 and orientations (Voxelyze's fixed 90-degree relabelling):
         # Y: (x, y, z) -> (y, -x, z); Z: (x, y, z) -> (z, y, -x)
