@@ -340,12 +340,12 @@ def _poisson_axial(ev, a, b, ax, s_now, L, nu, E_hat):
 def _voxel_strains(v0, v1, slot, strain_prev, count, tension, all_tension, nu, ev):
     """Per-voxel strains of each axis from last step's link strains, with
     the lateral strain of free axes (Voxelyze 0.9.92 volume effects)."""
-    for i in range(v0, v1):
+    for i in range(np.uint64(v0), np.uint64(v1)):
         tsum = 0.0
         for ax in range(3):
             # the link where i is the Pos end comes first; a missing link
             # reads the zero past the last link
-            s = 0.0 + strain_prev[slot[i, 3 + ax]] + strain_prev[slot[i, ax]]
+            s = 0.0 + strain_prev[np.uint64(slot[i, 3 + ax])] + strain_prev[np.uint64(slot[i, ax])]
             e = s / count[ax, i] if count[ax, i] > 0 else 0.0
             ev[ax, i] = e
             tsum += e * (1.0 if tension[ax, i] else 0.0)
@@ -407,7 +407,7 @@ def _collisions(b, x, p, s, ci, cj, cand_off, plist, plen, built, ref_pos, surfa
     the sum where it is i, each in pair order (np.bincount's order)."""
     c0, c1 = cand_off[b], cand_off[b + 1]
     v0, v1 = voff[b], voff[b + 1]
-    for i in range(v0, v1):
+    for i in range(np.uint64(v0), np.uint64(v1)):
         accI[0, i] = 0.0
         accI[1, i] = 0.0
         accI[2, i] = 0.0
@@ -419,7 +419,7 @@ def _collisions(b, x, p, s, ci, cj, cand_off, plist, plen, built, ref_pos, surfa
     need = not built[b]
     if not need:
         mr2 = prm[P_MOVER2]
-        for i in range(v0, v1):
+        for i in range(np.uint64(v0), np.uint64(v1)):
             if surface[i]:
                 ddx = x[0, i] - ref_pos[0, i]
                 ddy = x[1, i] - ref_pos[1, i]
@@ -430,8 +430,8 @@ def _collisions(b, x, p, s, ci, cj, cand_off, plist, plen, built, ref_pos, surfa
     if need:
         lr2 = prm[P_LISTR2]
         n = 0
-        for k in range(c0, c1):
-            i, j = ci[k], cj[k]
+        for k in range(np.uint64(c0), np.uint64(c1)):
+            i, j = np.uint64(ci[k]), np.uint64(cj[k])
             ddx = x[0, j] - x[0, i]
             ddy = x[1, j] - x[1, i]
             ddz = x[2, j] - x[2, i]
@@ -439,7 +439,7 @@ def _collisions(b, x, p, s, ci, cj, cand_off, plist, plen, built, ref_pos, surfa
                 plist[c0 + n] = k
                 n += 1
         plen[b] = n
-        for i in range(v0, v1):
+        for i in range(np.uint64(v0), np.uint64(v1)):
             ref_pos[0, i] = x[0, i]
             ref_pos[1, i] = x[1, i]
             ref_pos[2, i] = x[2, i]
@@ -447,9 +447,9 @@ def _collisions(b, x, p, s, ci, cj, cand_off, plist, plen, built, ref_pos, surfa
     m = prm[P_M]
     kc, cc = prm[P_KCOLL], prm[P_CCOLL]
     hit = False
-    for t in range(c0, c0 + plen[b]):
-        k = plist[t]
-        i, j = ci[k], cj[k]
+    for t in range(np.uint64(c0), np.uint64(c0 + plen[b])):
+        k = np.uint64(plist[t])
+        i, j = np.uint64(ci[k]), np.uint64(cj[k])
         touch, pen, nx, ny, nz = contact_normal(x, s, i, j)
         if not touch:
             continue
@@ -619,7 +619,7 @@ def _check_and_freeze(b, v0, v1, lo, hi, dt, floor, x, p, q, h, pos0, strain, Zp
     lim2 = speed_lim * speed_lim
     m2 = m * m
     why = 0
-    for i in range(v0, v1):
+    for i in range(np.uint64(v0), np.uint64(v1)):
         ok = (np.isfinite(x[0, i]) and np.isfinite(x[1, i]) and np.isfinite(x[2, i])
               and np.isfinite(p[0, i]) and np.isfinite(p[1, i]) and np.isfinite(p[2, i])
               and np.isfinite(q[0, i]) and np.isfinite(q[1, i]) and np.isfinite(q[2, i])
@@ -629,12 +629,12 @@ def _check_and_freeze(b, v0, v1, lo, hi, dt, floor, x, p, q, h, pos0, strain, Zp
             why = R_STATE
             break
     if why == 0 and floor:
-        for i in range(v0, v1):
+        for i in range(np.uint64(v0), np.uint64(v1)):
             if x[2, i] < -1.5 * L:
                 why = R_FLOOR
                 break
     if why == 0:
-        for j in range(lo, hi):
+        for j in range(np.uint64(lo), np.uint64(hi)):
             sj = strain[j]
             if not np.isfinite(sj) or sj > MAX_STRAIN:
                 why = R_STRAIN
@@ -643,10 +643,10 @@ def _check_and_freeze(b, v0, v1, lo, hi, dt, floor, x, p, q, h, pos0, strain, Zp
         return
     unstable[b] = True
     reason[b] = why
-    for i in range(v0, v1):
+    for i in range(np.uint64(v0), np.uint64(v1)):
         hold[i] = True
         _reset_voxel(i, x, p, h, q, pos0)
-    for j in range(lo, hi):
+    for j in range(np.uint64(lo), np.uint64(hi)):
         for r in range(8):
             Zp[j, r] = 0.0
         t1p[j, 0] = 0.0
@@ -684,17 +684,17 @@ def advance(designs, k0, k1, flg, prm, sample_at, voff, loff,
             if act_t0 or k >= n_settle:
                 wt = 2.0 * np.pi * prm[P_FREQ] * t
                 sw, cw = math.sin(wt), math.cos(wt)
-                for i in range(v0, v1):
+                for i in range(np.uint64(v0), np.uint64(v1)):
                     if act[i]:
                         s[i] = L * (1.0 + amp * (sw * cos_ph[i] + cw * sin_ph[i]))
             if sample_at[k] and floor:
-                for i in range(v0, v1):
+                for i in range(np.uint64(v0), np.uint64(v1)):
                     if 0.5 * (s[i] - L) - x[2, i] >= 0.0:
                         hits[b] += 1
                         break
             if unstable[b]:
                 continue            # frozen at rest: nothing else changes
-            for i in range(v0, v1):
+            for i in range(np.uint64(v0), np.uint64(v1)):
                 hs[i] = s[i] * 0.5
             if poisson:
                 _voxel_strains(v0, v1, slot, strain, count, tension, all_tension, prm[P_NU], ev)
