@@ -32,6 +32,13 @@ on), with no fast-math flag but FMA contraction (no reassociation, no
 reciprocal approximations, NaN and inf kept), ``nogil`` so that Python
 threads run designs in parallel, and ``cache=True`` so that a machine
 compiles once.
+
+Loop counters over voxels, links and pairs, and the indices read from the
+index arrays (``lneg``, ``lpos``, ``slot``, ``ci``, ``cj``, ``plist``), are
+cast to unsigned integers (``np.uint64``): for a signed index Numba emits
+negative-index wraparound code (a shift, a mask with the array's length and
+an add per array access), which these kernels never need. The doubles are
+the same; the step is about 10 % faster (bench/RESULTS.md).
 """
 
 from __future__ import annotations
