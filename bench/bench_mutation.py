@@ -131,6 +131,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     ap.add_argument("--population", type=int, default=50)
     ap.add_argument("--configs", nargs="+", default=list(CONFIGS))
+    ap.add_argument("--repeat", type=int, default=1, help="timed asks per seed (the minimum is printed)")
     a = ap.parse_args()
     if a.digest:
         for name in a.configs:
@@ -141,12 +142,22 @@ def main() -> None:
         print(f"run_evolution {evolve_digest()}", flush=True)
     if a.time:
         cfg = replace(GeneratorConfig(), population=a.population)
+        total = 0.0
         for seed in a.seeds:
             enc, params, state = parents_state(cfg, seed)
-            rng = afpo.generation_rng(seed, 1)
-            t = time.perf_counter()
-            afpo.ask(rng, state, params, enc)
-            print(f"ask seed={seed} children={a.population}: {time.perf_counter() - t:.3f} s", flush=True)
+            best = float("inf")
+            for _ in range(a.repeat):
+                # as after a generation's evaluation: the parents were just expressed, nothing else
+                getattr(cppn, "_MEMOS", {}).clear()
+                for p in state.population:
+                    enc.express(p.genotype)
+                rng = afpo.generation_rng(seed, 1)
+                t = time.perf_counter()
+                afpo.ask(rng, state, params, enc)
+                best = min(best, time.perf_counter() - t)
+            total += best
+            print(f"ask seed={seed} children={a.population}: {best:.3f} s (min of {a.repeat})", flush=True)
+        print(f"ask total over seeds {a.seeds}: {total:.3f} s", flush=True)
 
 
 if __name__ == "__main__":

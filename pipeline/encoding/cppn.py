@@ -42,7 +42,7 @@ re-loaded genome expresses the identical phenotype and mutates identically.
 from __future__ import annotations
 
 import heapq
-
+import itertools
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -95,6 +95,113 @@ class GenomeError(InputError):
 
 
 # ---------------------------------------------------------------------------
+# structure cache
+# ---------------------------------------------------------------------------
+_STRUCTURE = "xenoloop.cppn.structure"   # key in a graph's __networkx_cache__
+
+
+def _nx_clears_cache() -> bool:
+    """True if this networkx empties ``G.__networkx_cache__`` in every method
+    that changes vertices or edges (networkx >= 3.3 does); the structure
+    cache relies on it and is switched off otherwise."""
+    g = nx.DiGraph()
+    changes = (lambda: g.add_node(0), lambda: g.add_nodes_from([1, 2]), lambda: g.add_edge(0, 1),
+               lambda: g.add_edges_from([(1, 2)]), lambda: g.add_weighted_edges_from([(0, 2, 1.0)]),
+               lambda: g.remove_edge(0, 1), lambda: g.remove_edges_from([(1, 2)]), lambda: g.clear_edges(),
+               lambda: g.remove_node(2), lambda: g.remove_nodes_from([1]), lambda: g.clear())
+    for change in changes:
+        cache = getattr(g, "__networkx_cache__", None)
+        if not isinstance(cache, dict):
+            return False
+        cache["probe"] = True
+        change()
+        if "probe" in (getattr(g, "__networkx_cache__", None) or {}):
+            return False
+    return True
+
+
+_NX_CACHE_CLEARS = _nx_clears_cache()
+
+
+class _Structure:
+    """Canonical orders of one vertex and edge set (S4.1: every random
+    choice draws from canonically sorted lists). Immutable once computed:
+    a change of vertices or edges drops it (networkx empties the graph's
+    cache) and the next query builds a new one. The lazy parts are pure
+    functions of the vertex and edge sets, and of the vertices' ``kind``,
+    which is fixed when a vertex is added. ``pos`` maps a vertex to its rank
+    in ``verts``, so comparing ranks is comparing ``Genome._key``."""
+
+    __slots__ = ("inputs", "outputs", "verts", "pos", "_edges", "_hidden", "_order", "_preds", "_non_input")
+
+    def __init__(self, genome: "Genome") -> None:
+        node = genome.graph._node
+        self.inputs, self.outputs = genome.inputs, genome.outputs
+        ins = [n for n in genome.inputs if n in node]
+        outs = [n for n in genome.outputs if n in node]
+        verts = ins + sorted((n for n in node if not isinstance(n, str)), key=int) + outs
+        if len(verts) != len(node):      # a vertex that is none of these: the general rule (or its error)
+            verts = sorted(node, key=genome._key)
+        self.verts = verts
+        self.pos = {n: i for i, n in enumerate(verts)}
+        self._edges = self._hidden = self._order = self._preds = self._non_input = None
+
+    def edges(self, g: nx.DiGraph) -> list[tuple[Hashable, Hashable]]:
+        if self._edges is None:
+            succ, rank = g._succ, self.pos.__getitem__
+            out: list[tuple[Hashable, Hashable]] = []
+            for u in self.verts:
+                s = succ[u]
+                if len(s) == 1:
+                    out.append((u, next(iter(s))))
+                elif s:
+                    out.extend((u, v) for v in sorted(s, key=rank))
+            self._edges = out
+        return self._edges
+
+    def hidden(self, g: nx.DiGraph) -> list[Hashable]:
+        if self._hidden is None:
+            self._hidden = sorted(n for n, d in g._node.items() if d.get("kind") == "hidden")
+        return self._hidden
+
+    def non_input(self, g: nx.DiGraph) -> list[Hashable]:
+        if self._non_input is None:
+            node = g._node
+            self._non_input = [n for n in self.verts if node[n]["kind"] != "input"]
+        return self._non_input
+
+    def order(self, g: nx.DiGraph) -> list[Hashable]:
+        """Kahn's algorithm over a heap of ranks: the lexicographically
+        smallest topological order by ``_key``."""
+        if self._order is None:
+            pred, succ, pos, verts = g._pred, g._succ, self.pos, self.verts
+            indeg = [len(pred[n]) for n in verts]
+            heap = [i for i, d in enumerate(indeg) if d == 0]   # ascending: already a heap
+            out = []
+            while heap:
+                n = verts[heapq.heappop(heap)]
+                out.append(n)
+                for m in succ[n]:
+                    j = pos[m]
+                    indeg[j] -= 1
+                    if indeg[j] == 0:
+                        heapq.heappush(heap, j)
+            if len(out) != len(verts):
+                raise nx.NetworkXUnfeasible("graph contains a cycle")
+            self._order = out
+        return self._order
+
+    def preds(self, g: nx.DiGraph) -> dict[Hashable, tuple[Hashable, ...]]:
+        """Every vertex's predecessors sorted by ``_key`` (the summation
+        order of :func:`express`)."""
+        if self._preds is None:
+            pred, rank = g._pred, self.pos.__getitem__
+            self._preds = {n: tuple(sorted(pred[n], key=rank)) if len(pred[n]) > 1 else tuple(pred[n])
+                           for n in self.verts}
+        return self._preds
+
+
+# ---------------------------------------------------------------------------
 # the genome
 # ---------------------------------------------------------------------------
 class Genome:
@@ -133,45 +240,47 @@ class Genome:
             return (2, self.outputs.index(n))
         return (1, int(n))
 
+    def _structure(self) -> "_Structure":
+        """The canonical orders of the current vertex and edge sets, cached
+        in the graph's ``__networkx_cache__`` (which networkx empties on
+        every change of vertices or edges) so the many calls of one
+        mutation try share one computation."""
+        cache = getattr(self.graph, "__networkx_cache__", None) if _NX_CACHE_CLEARS else None
+        s = cache.get(_STRUCTURE) if cache is not None else None
+        if s is None or s.inputs is not self.inputs or s.outputs is not self.outputs:
+            s = _Structure(self)
+            if cache is not None:
+                cache[_STRUCTURE] = s
+        return s
+
     def vertices(self) -> list[Hashable]:
-        return sorted(self.graph.nodes, key=self._key)
+        """Vertices sorted by ``_key``: inputs, hidden ids, outputs."""
+        return list(self._structure().verts)
 
     def hidden(self) -> list[int]:
-        return sorted(n for n, k in self.graph.nodes(data="kind") if k == "hidden")
+        return list(self._structure().hidden(self.graph))
 
     def edges(self) -> list[tuple[Hashable, Hashable]]:
-        return sorted(self.graph.edges, key=lambda e: (self._key(e[0]), self._key(e[1])))
+        """Edges sorted by the ``_key`` of their source, then of their target."""
+        return list(self._structure().edges(self.graph))
 
     def order(self) -> list[Hashable]:
         """Topological order, ties broken canonically (deterministic): the
         lexicographically smallest order by ``_key``, as
-        ``nx.lexicographical_topological_sort`` defines it. Kahn's algorithm
-        over a heap of keys, written out because this runs for every
-        expression of every mutation try (several thousand per generation)
-        and networkx's generic version costs ~4x more on these small graphs."""
-        g = self.graph
-        pred = g._pred
-        indeg = {n: len(pred[n]) for n in g}
-        heap = [(self._key(n), n) for n, d in indeg.items() if d == 0]
-        heapq.heapify(heap)
-        out = []
-        succ = g._succ
-        while heap:
-            _, n = heapq.heappop(heap)
-            out.append(n)
-            for m in succ[n]:
-                indeg[m] -= 1
-                if indeg[m] == 0:
-                    heapq.heappush(heap, (self._key(m), m))
-        if len(out) != len(indeg):
-            raise nx.NetworkXUnfeasible("graph contains a cycle")
-        return out
+        ``nx.lexicographical_topological_sort`` defines it."""
+        return list(self._structure().order(self.graph))
 
     # -- housekeeping -------------------------------------------------------
     def copy(self) -> "Genome":
         g = Genome.__new__(Genome)
         g.inputs, g.outputs, g.style, g.next_id = self.inputs, self.outputs, self.style, self.next_id
         g.graph = self.graph.copy()
+        # same vertices and edges: the copy shares the (immutable) structure cache
+        cache = getattr(self.graph, "__networkx_cache__", None) if _NX_CACHE_CLEARS else None
+        s = cache.get(_STRUCTURE) if cache else None
+        new_cache = getattr(g.graph, "__networkx_cache__", None)
+        if s is not None and isinstance(new_cache, dict):
+            new_cache[_STRUCTURE] = s
         return g
 
     def n_hidden(self) -> int:
@@ -295,32 +404,92 @@ def lattice_inputs(shape: tuple[int, int, int], style: str = "thesis",
     return out
 
 
+class _ValueMemo:
+    """Vertex values already computed on one lattice (one entry of
+    :data:`_MEMOS`). A vertex's value is a pure function of its interaction
+    function and of its predecessors' values and weights in summation
+    order, so it is keyed by ``(fn, predecessor ids, weights)``, where an
+    id names a value (:data:`_VALUE_IDS` never repeats one). A neutral
+    mutation try changes a few vertices; the rest of the network is looked
+    up, not recomputed, and a hit is the very array the same arithmetic
+    gave before (bit-identical). Weights +0.0 and -0.0 share a key: both
+    add a zero term to a sum that starts at +0.0 and so give equal bits."""
+
+    __slots__ = ("inputs", "input_ids", "zero", "table", "cap")
+
+    def __init__(self, inputs: dict[str, np.ndarray]) -> None:
+        self.inputs = inputs
+        self.input_ids = {n: next(_VALUE_IDS) for n in inputs}
+        self.zero = np.zeros_like(inputs["x"])
+        self.zero.setflags(write=False)
+        self.table: dict[tuple, tuple[int, np.ndarray]] = {}
+        self.cap = max(64, MEMO_BYTES // max(1, self.zero.nbytes))
+
+
+MEMO_BYTES = 32 * 2 ** 20      # per lattice: bounds the memo's arrays (~9000 on the 8x8x7 lattice)
+MEMO_LATTICES = 4              # lattices (shape, style, upscale) memoised at once
+_VALUE_IDS = itertools.count()
+_MEMOS: dict[tuple, _ValueMemo] = {}
+
+
+def _memo(shape: tuple[int, int, int], style: str, upscale: int) -> _ValueMemo:
+    key = (shape, style, upscale)
+    m = _MEMOS.get(key)
+    if m is None:
+        if len(_MEMOS) >= MEMO_LATTICES:
+            del _MEMOS[next(iter(_MEMOS))]          # the oldest lattice
+        m = _MEMOS[key] = _ValueMemo(lattice_inputs(shape, style, upscale))
+    elif len(m.table) > m.cap:
+        m.table.clear()                             # only here, before any lookup of this call
+    return m
+
+
 def express(genome: Genome, shape: tuple[int, int, int], upscale: int = 1) -> dict[str, np.ndarray]:
     """Evaluate every output of ``genome`` on the whole lattice at once.
 
-    Returns ``{output_name: float array of shape (k*X, k*Y, k*Z)}``. A vertex
+    Returns ``{output_name: float array of shape (k*X, k*Y, k*Z)}``
+    (read-only: the arrays are shared with the expression memo). A vertex
     without incoming edges receives 0 (then its interaction function)."""
-    inputs = lattice_inputs(tuple(int(s) for s in shape), genome.style, int(upscale))
+    memo = _memo(tuple(int(s) for s in shape), genome.style, int(upscale))
     g = genome.graph
+    node, pred = g._node, g._pred
+    st = genome._structure()
+    preds = st.preds(g)
+    table, zero = memo.table, memo.zero
     state: dict[Hashable, np.ndarray] = {}
-    zero = np.zeros_like(inputs["x"])
-    for n in genome.order():
-        kind = g.nodes[n]["kind"]
-        if kind == "input":
-            state[n] = inputs[n]
+    ids: dict[Hashable, int] = {}
+    for n in st.order(g):
+        nd = node[n]
+        if nd["kind"] == "input":
+            state[n] = memo.inputs[n]
+            ids[n] = memo.input_ids[n]
             continue
-        # sum predecessors in canonical order so floating point is reproducible
-        preds = sorted(g.predecessors(n), key=genome._key)
-        acc = zero
-        for p in preds:
-            acc = acc + g.edges[p, n]["weight"] * state[p]
-        state[n] = ACTIVATIONS[g.nodes[n]["fn"]](acc)
+        ps = preds[n]
+        pn = pred[n]
+        ws = [pn[p]["weight"] for p in ps]
+        key = (nd["fn"], tuple([ids[p] for p in ps]), tuple(ws))
+        hit = table.get(key)
+        if hit is None:
+            # sum predecessors in canonical order so floating point is reproducible
+            acc = zero
+            for p, w in zip(ps, ws):
+                acc = acc + w * state[p]
+            v = ACTIVATIONS[nd["fn"]](acc)
+            v.setflags(write=False)
+            hit = table[key] = (next(_VALUE_IDS), v)
+        ids[n], state[n] = hit
     out = {}
     for name in genome.outputs:
-        v = state[name]
         if genome.style == "code":
-            v = 2.0 / (1.0 + np.exp(-v)) - 1.0
-        out[name] = v
+            key = ("code", ids[name])
+            hit = table.get(key)
+            if hit is None:
+                v = 2.0 / (1.0 + np.exp(-state[name])) - 1.0
+                v.setflags(write=False)
+                hit = table[key] = (next(_VALUE_IDS), v)
+            out[name] = hit[1]
+        else:
+            out[name] = state[name]
     return out
 
 
@@ -352,14 +521,24 @@ def _random_fn(rng: np.random.Generator) -> str:
     return ACTIVATION_NAMES[int(rng.integers(len(ACTIVATION_NAMES)))]
 
 
+def _clip_weight(w: float) -> float:
+    """``float(np.clip(w, -1.0, 1.0))`` for a scalar, without NumPy's
+    per-call overhead (the same value: clipping selects one of the three)."""
+    return -1.0 if w < -1.0 else 1.0 if w > 1.0 else float(w)
+
+
+#: for each interaction function, the others (modify-vertex draws from these)
+_OTHER_FNS: dict[str, list[str]] = {f: [h for h in ACTIVATION_NAMES if h != f] for f in ACTIVATION_NAMES}
+
+
 def add_vertex(genome: Genome, rng: np.random.Generator) -> bool:
     """Split a random edge u -> v into u -> new -> v; u -> new keeps the old
     weight and new -> v gets weight 1, so the change is small."""
-    edges = genome.edges()
+    edges = genome._structure().edges(genome.graph)
     if not edges:
         return False
     u, v = _choice(rng, edges)
-    w = genome.graph.edges[u, v]["weight"]
+    w = genome.graph._succ[u][v]["weight"]
     n = genome.next_id
     genome.next_id += 1
     genome.graph.add_node(n, kind="hidden", fn=_random_fn(rng))
@@ -373,57 +552,129 @@ def remove_vertex(genome: Genome, rng: np.random.Generator) -> bool:
     """Remove a random hidden vertex, bridging each of its inputs to each of
     its outputs with the product of the two weights (added to an existing
     bridge edge, clipped to [-1, 1]) so paths through it stay connected."""
-    hidden = genome.hidden()
+    st = genome._structure()
+    hidden = st.hidden(genome.graph)
     if not hidden:
         return False
     n = _choice(rng, hidden)
     g = genome.graph
-    preds = sorted(g.predecessors(n), key=genome._key)
-    succs = sorted(g.successors(n), key=genome._key)
+    rank = st.pos.__getitem__
+    preds = sorted(g._pred[n], key=rank)
+    succs = sorted(g._succ[n], key=rank)
+    succ = g._succ
     for p in preds:
         for s in succs:
-            w = g.edges[p, n]["weight"] * g.edges[n, s]["weight"]
-            if g.has_edge(p, s):
-                w = g.edges[p, s]["weight"] + w
-            g.add_edge(p, s, weight=float(np.clip(w, -1.0, 1.0)))
+            w = succ[p][n]["weight"] * succ[n][s]["weight"]
+            if s in succ[p]:
+                w = succ[p][s]["weight"] + w
+            g.add_edge(p, s, weight=_clip_weight(w))
     g.remove_node(n)
     return True
 
 
 def modify_vertex(genome: Genome, rng: np.random.Generator) -> bool:
     """Give a random hidden or output vertex a different interaction function."""
-    cand = [n for n in genome.vertices() if genome.graph.nodes[n]["kind"] != "input"]
-    n = _choice(rng, cand)
-    old = genome.graph.nodes[n]["fn"]
-    others = [f for f in ACTIVATION_NAMES if f != old]
-    genome.graph.nodes[n]["fn"] = _choice(rng, others)
+    n = _choice(rng, genome._structure().non_input(genome.graph))
+    attrs = genome.graph._node[n]
+    old = attrs["fn"]
+    others = _OTHER_FNS.get(old) or [f for f in ACTIVATION_NAMES if f != old]
+    attrs["fn"] = _choice(rng, others)
     return True
 
 
 def _edge_ok(genome: Genome, u: Hashable, v: Hashable) -> bool:
+    node, succ = genome.graph._node, genome.graph._succ
+    return (u != v and node[u]["kind"] != "output" and node[v]["kind"] != "input"
+            and v not in succ[u] and u not in succ[v])
+
+
+def _reaches(succ: dict, a: Hashable, b: Hashable) -> bool:
+    """Whether a directed path leads from ``a`` to ``b`` (``nx.has_path``)."""
+    if a == b:
+        return True
+    seen, stack = {a}, [a]
+    while stack:
+        for m in succ[stack.pop()]:
+            if m == b:
+                return True
+            if m not in seen:
+                seen.add(m)
+                stack.append(m)
+    return False
+
+
+EDGE_SINGLE_TRIES = 8   # add-edge attempts drawn one pair at a time before drawing in blocks
+EDGE_BLOCK = 64         # pairs per block after that
+
+
+def _open_pairs(genome: Genome, st: "_Structure") -> set[tuple[int, int]]:
+    """Rank pairs (i, j) for which add-edge accepts ``verts[i] -> verts[j]``:
+    :func:`_edge_ok` and no path back from the target to the source."""
     g = genome.graph
-    return (u != v and g.nodes[u]["kind"] != "output" and g.nodes[v]["kind"] != "input"
-            and not g.has_edge(u, v) and not g.has_edge(v, u))
+    succ, verts = g._succ, st.verts
+    below: dict[Hashable, set] = {}        # descendants, from the sinks up
+    for n in reversed(st.order(g)):
+        d: set = set()
+        for m in succ[n]:
+            d.add(m)
+            d |= below[m]
+        below[n] = d
+    return {(i, j) for i, u in enumerate(verts) for j, v in enumerate(verts)
+            if _edge_ok(genome, u, v) and u not in below[v]}
 
 
 def add_edge(genome: Genome, rng: np.random.Generator, max_tries: int = MAX_EDGE_TRIES) -> bool:
     """Join a random pair of unconnected vertices with weight ~ U(-1, 1);
     a pair whose edge would close a cycle is rejected and redrawn (up to
-    1000 attempts in all, S4.1)."""
-    verts = genome.vertices()
-    for _ in range(max_tries):
+    1000 attempts in all, S4.1).
+
+    Most calls succeed within a few attempts, drawn one pair at a time.
+    Later attempts are judged against the set of acceptable pairs and drawn
+    in blocks: NumPy's ``integers(n, size=k)`` yields the same values and
+    leaves the same generator state as ``k`` calls of ``integers(n)``; the
+    generator is rewound and advanced by exactly the pairs used, and when no
+    pair is acceptable all remaining attempts are drawn at once. So the
+    random stream, and the result, are those of drawing pair by pair."""
+    st = genome._structure()
+    verts = st.verts
+    succ = genome.graph._succ
+    tries = 0
+    single = max_tries if not isinstance(rng, np.random.Generator) else min(max_tries, EDGE_SINGLE_TRIES)
+    while tries < single:
+        tries += 1
         u, v = _choice(rng, verts), _choice(rng, verts)
         if not _edge_ok(genome, u, v):
             continue
-        if nx.has_path(genome.graph, v, u):   # u -> v would close a cycle
+        if _reaches(succ, v, u):   # u -> v would close a cycle
             continue
         genome.graph.add_edge(u, v, weight=float(rng.uniform(-1.0, 1.0)))
         return True
+    left = max_tries - tries
+    if left <= 0:
+        return False
+    accept = _open_pairs(genome, st)
+    n = len(verts)
+    if not accept:
+        rng.integers(n, size=2 * left)      # every remaining attempt fails
+        return False
+    bg = rng.bit_generator
+    while left > 0:
+        k = min(left, EDGE_BLOCK)
+        saved = bg.state
+        d = rng.integers(n, size=2 * k).tolist()
+        for j in range(k):
+            pair = (d[2 * j], d[2 * j + 1])
+            if pair in accept:
+                bg.state = saved
+                rng.integers(n, size=2 * (j + 1))   # exactly the attempts made
+                genome.graph.add_edge(verts[pair[0]], verts[pair[1]], weight=float(rng.uniform(-1.0, 1.0)))
+                return True
+        left -= k
     return False
 
 
 def remove_edge(genome: Genome, rng: np.random.Generator) -> bool:
-    edges = genome.edges()
+    edges = genome._structure().edges(genome.graph)
     if not edges:
         return False
     genome.graph.remove_edge(*_choice(rng, edges))
@@ -432,13 +683,14 @@ def remove_edge(genome: Genome, rng: np.random.Generator) -> bool:
 
 def modify_edge(genome: Genome, rng: np.random.Generator, sigma: float = WEIGHT_SIGMA) -> bool:
     """Add N(0, sigma) to a random edge's weight, clipped to [-1, 1] (S4.1)."""
-    edges = genome.edges()
+    edges = genome._structure().edges(genome.graph)
     if not edges:
         return False
     u, v = _choice(rng, edges)
-    old = genome.graph.edges[u, v]["weight"]
-    new = float(np.clip(old + rng.normal(0.0, sigma), -1.0, 1.0))
-    genome.graph.edges[u, v]["weight"] = new
+    attrs = genome.graph._succ[u][v]
+    old = attrs["weight"]
+    new = _clip_weight(old + rng.normal(0.0, sigma))
+    attrs["weight"] = new
     return new != old
 
 
@@ -467,8 +719,9 @@ def prune(genome: Genome) -> int:
     g = genome.graph
     from_inputs = _reach(g._succ, genome.inputs)       # descendants of the inputs
     to_outputs = _reach(g._pred, genome.outputs)       # ancestors of the outputs
-    dead = [n for n in genome.hidden() if n not in from_inputs or n not in to_outputs]
-    g.remove_nodes_from(dead)
+    dead = [n for n in genome._structure().hidden(g) if n not in from_inputs or n not in to_outputs]
+    if dead:     # (removing nothing would still drop the structure cache)
+        g.remove_nodes_from(dead)
     return len(dead)
 
 
@@ -561,7 +814,7 @@ def random_genome(rng: np.random.Generator, outputs: Iterable[str] = BODY_OUTPUT
     for _ in range(100 if edges else 0):
         u, v = _choice(rng, edges)
         w = g.graph.edges[u, v]["weight"]
-        g.graph.edges[u, v]["weight"] = float(np.clip(w + rng.normal(0.0, WEIGHT_SIGMA), -1.0, 1.0))
+        g.graph.edges[u, v]["weight"] = _clip_weight(w + rng.normal(0.0, WEIGHT_SIGMA))
     cand = [n for n in g.vertices() if g.graph.nodes[n]["kind"] != "input"]
     for _ in range(100):
         g.graph.nodes[_choice(rng, cand)]["fn"] = _random_fn(rng)
