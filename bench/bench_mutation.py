@@ -142,22 +142,25 @@ def main() -> None:
         print(f"run_evolution {evolve_digest()}", flush=True)
     if a.time:
         cfg = replace(GeneratorConfig(), population=a.population)
-        total = 0.0
+        total = total_cpu = 0.0
         for seed in a.seeds:
             enc, params, state = parents_state(cfg, seed)
-            best = float("inf")
+            best = best_cpu = float("inf")
             for _ in range(a.repeat):
                 # as after a generation's evaluation: the parents were just expressed, nothing else
                 getattr(cppn, "_MEMOS", {}).clear()
                 for p in state.population:
                     enc.express(p.genotype)
                 rng = afpo.generation_rng(seed, 1)
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.process_time()
                 afpo.ask(rng, state, params, enc)
                 best = min(best, time.perf_counter() - t)
+                best_cpu = min(best_cpu, time.process_time() - c)
             total += best
-            print(f"ask seed={seed} children={a.population}: {best:.3f} s (min of {a.repeat})", flush=True)
-        print(f"ask total over seeds {a.seeds}: {total:.3f} s", flush=True)
+            total_cpu += best_cpu
+            print(f"ask seed={seed} children={a.population}: {best:.3f} s wall, {best_cpu:.3f} s CPU "
+                  f"(min of {a.repeat})", flush=True)
+        print(f"ask total over seeds {a.seeds}: {total:.3f} s wall, {total_cpu:.3f} s CPU", flush=True)
 
 
 if __name__ == "__main__":

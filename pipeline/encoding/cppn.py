@@ -130,9 +130,14 @@ class _Structure:
     cache) and the next query builds a new one. The lazy parts are pure
     functions of the vertex and edge sets, and of the vertices' ``kind``,
     which is fixed when a vertex is added. ``pos`` maps a vertex to its rank
-    in ``verts``, so comparing ranks is comparing ``Genome._key``."""
+    in ``verts``, so comparing ranks is comparing ``Genome._key``.
+    ``pruned``: known that :func:`prune` has nothing to remove and that
+    every edge leaves an input or a vertex reached from one and enters an
+    output or a vertex that reaches one (set by :func:`prune` and
+    :func:`apply_operators`)."""
 
-    __slots__ = ("inputs", "outputs", "verts", "pos", "_edges", "_hidden", "_order", "_preds", "_non_input")
+    __slots__ = ("inputs", "outputs", "verts", "pos", "pruned", "_edges", "_hidden", "_order", "_preds",
+                 "_non_input")
 
     def __init__(self, genome: "Genome") -> None:
         node = genome.graph._node
@@ -145,6 +150,7 @@ class _Structure:
         self.verts = verts
         self.pos = {n: i for i, n in enumerate(verts)}
         self._edges = self._hidden = self._order = self._preds = self._non_input = None
+        self.pruned = False
 
     def edges(self, g: nx.DiGraph) -> list[tuple[Hashable, Hashable]]:
         if self._edges is None:
@@ -493,15 +499,36 @@ def express(genome: Genome, shape: tuple[int, int, int], upscale: int = 1) -> di
     return out
 
 
+BODY_MEMO_BYTES = 8 * 2 ** 20    # bounds the memo of largest components
+_BODIES: dict[tuple, np.ndarray] = {}
+_SMALL_CODES = (EMPTY, PASSIVE, CONTRACTILE) == (0, 1, 2)
+
+
 def body_from_outputs(outputs: dict[str, np.ndarray], keep_largest: bool = True) -> np.ndarray:
     """Threshold the two structural outputs at 0 (S4.1) and keep the largest
-    face-connected component (S2). int8, 0 empty / 1 passive / 2 contractile."""
+    face-connected component (S2). int8, 0 empty / 1 passive / 2 contractile.
+
+    The largest component is memoised by the thresholded cells (most
+    mutation tries are neutral: they threshold to cells seen before)."""
     material = outputs["material"] > 0
-    body = np.where(material, np.where(outputs["contractile"] > 0, CONTRACTILE, PASSIVE), EMPTY)
-    body = body.astype(np.int8)
-    if keep_largest and material.any():
-        body[~largest_component(material)] = EMPTY
-    return body
+    if _SMALL_CODES:        # the same cells as the np.where below, in fewer passes
+        body = material.astype(np.int8)
+        body += material & (outputs["contractile"] > 0)
+    else:
+        body = np.where(material, np.where(outputs["contractile"] > 0, CONTRACTILE, PASSIVE), EMPTY)
+        body = body.astype(np.int8)
+    if not keep_largest:
+        return body
+    key = (body.shape, body.tobytes())
+    hit = _BODIES.get(key)
+    if hit is None:
+        if material.any():
+            body[~largest_component(material)] = EMPTY
+        if len(_BODIES) * body.nbytes > BODY_MEMO_BYTES:
+            _BODIES.clear()
+        hit = _BODIES[key] = body
+        body.setflags(write=False)
+    return hit.copy()
 
 
 def express_body(genome: Genome, shape: tuple[int, int, int], upscale: int = 1,
@@ -717,12 +744,18 @@ def prune(genome: Genome) -> int:
     """Remove hidden vertices (and their edges) that no longer lie on a path
     from an input to an output (S4.1). Returns the number removed."""
     g = genome.graph
+    st = genome._structure()
+    if st.pruned:
+        return 0
     from_inputs = _reach(g._succ, genome.inputs)       # descendants of the inputs
     to_outputs = _reach(g._pred, genome.outputs)       # ancestors of the outputs
-    dead = [n for n in genome._structure().hidden(g) if n not in from_inputs or n not in to_outputs]
+    dead = [n for n in st.hidden(g) if n not in from_inputs or n not in to_outputs]
     if dead:     # (removing nothing would still drop the structure cache)
         g.remove_nodes_from(dead)
-    return len(dead)
+        return len(dead)
+    ins, outs = set(genome.inputs), set(genome.outputs)
+    st.pruned = all((u in ins or u in from_inputs) and (v in outs or v in to_outputs) for u, v in g.edges)
+    return 0
 
 
 def is_well_formed(genome: Genome) -> bool:
@@ -733,16 +766,28 @@ def is_well_formed(genome: Genome) -> bool:
     return prune(probe) == 0
 
 
+#: operators after which a pruned graph (see ``_Structure``) is still pruned: a
+#: new vertex splits an edge between vertices that are reached from the
+#: inputs and reach the outputs; a removed vertex's paths are bridged; an
+#: added edge joins such vertices (it may not leave an output or enter an
+#: input); weights and functions are not structure. Removing an edge can
+#: strand vertices.
+_KEEP_PRUNED = frozenset({add_vertex, remove_vertex, modify_vertex, add_edge, modify_edge})
+
+
 def apply_operators(genome: Genome, rng: np.random.Generator) -> list[str]:
     """One round of S4.1 variation: each operator fires with probability
     1/6; if none fired, one is chosen at random. Applied in place in the
     fixed order of :data:`OPERATORS`, then pruned. Returns the names fired."""
-    fired = rng.random(len(OPERATORS)) < 1.0 / len(OPERATORS)
-    if not fired.any():
+    fired = (rng.random(len(OPERATORS)) < 1.0 / len(OPERATORS)).tolist()
+    if not any(fired):
         fired[int(rng.integers(len(OPERATORS)))] = True
     names = [op for op, f in zip(OPERATORS, fired) if f]
+    was_pruned = genome._structure().pruned
     for op in names:
         OPERATOR_FUNCS[op](genome, rng)
+    if was_pruned and all(OPERATOR_FUNCS[op] in _KEEP_PRUNED for op in names):
+        genome._structure().pruned = True    # nothing to prune: skip the two graph searches
     prune(genome)
     return names
 

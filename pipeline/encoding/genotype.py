@@ -165,12 +165,18 @@ class CPPNEncoding:
                 pick[int(rng.integers(len(nets)))] = True
             nets = [n for n, p in zip(nets, pick) if p]
         for net in nets:
-            def phen(genome: Genome, _net: str = net) -> tuple[bytes, bool]:
+            seen: dict[tuple[bytes, bytes], tuple[bytes, bool]] = {}   # most tries are neutral
+
+            def phen(genome: Genome, _net: str = net, _seen: dict = seen) -> tuple[bytes, bool]:
                 # (phenotype bytes, valid?): equal keys imply equal validity
                 trial = Genotype(genome if _net == "body" else child.body, child.phase,
                                  genome if _net == "phase_genome" else child.phase_genome)
                 ph = self.express(trial)
-                return ph.key(), self.invalid_reason(ph) is None
+                cells = (ph.body.tobytes(), ph.phase.tobytes())
+                out = _seen.get(cells)
+                if out is None:
+                    out = _seen[cells] = (ph.key(), self.invalid_reason(ph) is None)
+                return out
 
             new, _ = cppn.mutate(getattr(child, net), rng, phenotype=phen,
                                  accept=(lambda k: k[1]) if self.retry_invalid else None,
