@@ -136,7 +136,7 @@ class _Structure:
     output or a vertex that reaches one (set by :func:`prune` and
     :func:`apply_operators`)."""
 
-    __slots__ = ("inputs", "outputs", "verts", "pos", "pruned", "_edges", "_hidden", "_order", "_preds",
+    __slots__ = ("inputs", "outputs", "verts", "pos", "pruned", "_edges", "_hidden", "_order", "_plan",
                  "_non_input")
 
     def __init__(self, genome: "Genome") -> None:
@@ -144,12 +144,14 @@ class _Structure:
         self.inputs, self.outputs = genome.inputs, genome.outputs
         ins = [n for n in genome.inputs if n in node]
         outs = [n for n in genome.outputs if n in node]
-        verts = ins + sorted((n for n in node if not isinstance(n, str)), key=int) + outs
+        hid = [n for n in node if n.__class__ is int]
+        hid.sort()
+        verts = ins + hid + outs
         if len(verts) != len(node):      # a vertex that is none of these: the general rule (or its error)
             verts = sorted(node, key=genome._key)
         self.verts = verts
-        self.pos = {n: i for i, n in enumerate(verts)}
-        self._edges = self._hidden = self._order = self._preds = self._non_input = None
+        self.pos = dict(zip(verts, range(len(verts))))
+        self._edges = self._hidden = self._order = self._plan = self._non_input = None
         self.pruned = False
 
     def edges(self, g: nx.DiGraph) -> list[tuple[Hashable, Hashable]]:
@@ -197,14 +199,21 @@ class _Structure:
             self._order = out
         return self._order
 
-    def preds(self, g: nx.DiGraph) -> dict[Hashable, tuple[Hashable, ...]]:
-        """Every vertex's predecessors sorted by ``_key`` (the summation
-        order of :func:`express`)."""
-        if self._preds is None:
-            pred, rank = g._pred, self.pos.__getitem__
-            self._preds = {n: tuple(sorted(pred[n], key=rank)) if len(pred[n]) > 1 else tuple(pred[n])
-                           for n in self.verts}
-        return self._preds
+    def plan(self, g: nx.DiGraph) -> tuple[list[Hashable], list[tuple[Hashable, tuple[Hashable, ...]]]]:
+        """What :func:`express` walks: the input vertices, then every other
+        vertex in topological order with its predecessors sorted by ``_key``
+        (the summation order)."""
+        if self._plan is None:
+            node, pred, rank = g._node, g._pred, self.pos.__getitem__
+            ins, rest = [], []
+            for n in self.order(g):
+                if node[n]["kind"] == "input":
+                    ins.append(n)
+                    continue
+                pn = pred[n]
+                rest.append((n, tuple(sorted(pn, key=rank)) if len(pn) > 1 else tuple(pn)))
+            self._plan = (ins, rest)
+        return self._plan
 
 
 # ---------------------------------------------------------------------------
@@ -459,28 +468,31 @@ def express(genome: Genome, shape: tuple[int, int, int], upscale: int = 1) -> di
     memo = _memo(tuple(int(s) for s in shape), genome.style, int(upscale))
     g = genome.graph
     node, pred = g._node, g._pred
-    st = genome._structure()
-    preds = st.preds(g)
+    inputs, rest = genome._structure().plan(g)
     table, zero = memo.table, memo.zero
     state: dict[Hashable, np.ndarray] = {}
     ids: dict[Hashable, int] = {}
-    for n in st.order(g):
-        nd = node[n]
-        if nd["kind"] == "input":
-            state[n] = memo.inputs[n]
-            ids[n] = memo.input_ids[n]
-            continue
-        ps = preds[n]
+    for n in inputs:
+        state[n] = memo.inputs[n]
+        ids[n] = memo.input_ids[n]
+    for n, ps in rest:
+        fn = node[n]["fn"]
         pn = pred[n]
-        ws = [pn[p]["weight"] for p in ps]
-        key = (nd["fn"], tuple([ids[p] for p in ps]), tuple(ws))
+        if len(ps) == 1:
+            p = ps[0]
+            w = pn[p]["weight"]
+            key = (fn, ids[p], w)
+            ws: tuple = (w,)
+        else:
+            ws = tuple([pn[p]["weight"] for p in ps])
+            key = (fn, tuple([ids[p] for p in ps]), ws)
         hit = table.get(key)
         if hit is None:
             # sum predecessors in canonical order so floating point is reproducible
             acc = zero
             for p, w in zip(ps, ws):
                 acc = acc + w * state[p]
-            v = ACTIVATIONS[nd["fn"]](acc)
+            v = ACTIVATIONS[fn](acc)
             v.setflags(write=False)
             hit = table[key] = (next(_VALUE_IDS), v)
         ids[n], state[n] = hit
