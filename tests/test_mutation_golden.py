@@ -171,3 +171,36 @@ def test_structure_cache_follows_direct_graph_edits():
 if __name__ == "__main__":
     for k, f in DIGESTS.items():
         print(f'    "{k}": "{f()}",')
+
+
+def _fresh(g: cppn.Genome):
+    return cppn._Structure(g)
+
+
+def test_structure_kept_across_operators_equals_a_fresh_one():
+    """After add-edge, remove-edge and add-vertex the cached orders are
+    updated rather than rebuilt; they must equal a fresh computation (and
+    the expression plan must stay a topological order)."""
+    rng = np.random.default_rng(31)
+    ops = [cppn.add_edge, cppn.remove_edge, cppn.add_vertex, cppn.modify_edge, cppn.remove_vertex]
+    derived = 0
+    for _ in range(12):
+        g = cppn.random_genome(rng)
+        for _ in range(30):
+            st = g._structure()
+            st.edges(g.graph), st.hidden(g.graph), st.plan(g.graph)    # fill the lazy parts
+            ops[int(rng.integers(len(ops)))](g, rng)
+            cur, new = g._structure(), _fresh(g)
+            derived += cur is not st and cur._plan is not None     # updated, not rebuilt
+            assert cur.verts == new.verts and cur.pos == new.pos
+            assert cur.edges(g.graph) == new.edges(g.graph)
+            assert cur.hidden(g.graph) == new.hidden(g.graph)
+            assert cur.non_input(g.graph) == new.non_input(g.graph)
+            assert cur.order(g.graph) == new.order(g.graph)
+            ins, rest, where = cur.plan(g.graph)
+            ins2, rest2, _ = new.plan(g.graph)
+            assert ins == ins2 and dict(rest) == dict(rest2) and len(rest) == len(rest2)
+            assert where == {n: i for i, (n, _) in enumerate(rest)}
+            for i, (n, ps) in enumerate(rest):
+                assert all(p in ins or where[p] < i for p in ps)
+    assert derived > 100

@@ -41,6 +41,7 @@ re-loaded genome expresses the identical phenotype and mutates identically.
 
 from __future__ import annotations
 
+import bisect
 import heapq
 import itertools
 import math
@@ -199,10 +200,13 @@ class _Structure:
             self._order = out
         return self._order
 
-    def plan(self, g: nx.DiGraph) -> tuple[list[Hashable], list[tuple[Hashable, tuple[Hashable, ...]]]]:
-        """What :func:`express` walks: the input vertices, then every other
-        vertex in topological order with its predecessors sorted by ``_key``
-        (the summation order)."""
+    def plan(self, g: nx.DiGraph) -> tuple[list[Hashable], list[tuple[Hashable, tuple[Hashable, ...]]],
+                                           dict[Hashable, int]]:
+        """What :func:`express` walks: the input vertices; every other
+        vertex, in a topological order, with its predecessors sorted by
+        ``_key`` (the summation order); and each such vertex's index in that
+        list. (The order need not be :meth:`order`'s: any topological order
+        gives the same values.)"""
         if self._plan is None:
             node, pred, rank = g._node, g._pred, self.pos.__getitem__
             ins, rest = [], []
@@ -212,8 +216,85 @@ class _Structure:
                     continue
                 pn = pred[n]
                 rest.append((n, tuple(sorted(pn, key=rank)) if len(pn) > 1 else tuple(pn)))
-            self._plan = (ins, rest)
+            self._plan = (ins, rest, {n: i for i, (n, _) in enumerate(rest)})
         return self._plan
+
+    # -- the same structure after one operator's change, without rebuilding it
+    def _successor(self) -> "_Structure":
+        s = _Structure.__new__(_Structure)
+        s.inputs, s.outputs, s.verts, s.pos = self.inputs, self.outputs, self.verts, self.pos
+        s._edges = s._hidden = s._order = s._plan = s._non_input = None
+        s.pruned = False
+        return s
+
+    def _edge_key(self) -> Callable[[tuple], tuple[int, int]]:
+        pos = self.pos
+        return lambda e: (pos[e[0]], pos[e[1]])
+
+    def _new_preds(self, g: nx.DiGraph, rest: list, where: dict, v: Hashable) -> None:
+        """Replace ``v``'s entry of ``rest`` (in place) after its in-edges changed."""
+        pn = g._pred[v]
+        rest[where[v]] = (v, tuple(sorted(pn, key=self.pos.__getitem__)) if len(pn) > 1 else tuple(pn))
+
+    def after_edge_change(self, genome: "Genome", u: Hashable, v: Hashable, added: bool) -> None:
+        """Install the structure of ``genome`` after the edge ``u -> v`` was
+        added (``added``) or removed: the vertices are the same, the edge
+        list gains or loses one entry, and only ``v``'s predecessors change
+        (an added edge keeps the plan's order only if ``u`` comes first)."""
+        g = genome.graph
+        s = self._successor()
+        s._hidden, s._non_input = self._hidden, self._non_input
+        if self._edges is not None:
+            e = self._edges.copy()
+            if added:
+                bisect.insort(e, (u, v), key=self._edge_key())
+            else:
+                e.remove((u, v))
+            s._edges = e
+        if self._plan is not None:
+            ins, rest, where = self._plan
+            if v in where and (not added or where.get(u, -1) < where[v]):
+                rest = rest.copy()
+                s._new_preds(g, rest, where, v)
+                s._plan = (ins, rest, where)
+        _install(genome, s)
+
+    def after_split(self, genome: "Genome", u: Hashable, n: Hashable, v: Hashable) -> None:
+        """Install the structure of ``genome`` after add-vertex replaced the
+        edge ``u -> v`` by ``u -> n -> v`` (``n`` a new hidden vertex)."""
+        g = genome.graph
+        key = genome._key
+        verts = self.verts
+        i = len(verts) - sum(1 for o in genome.outputs if o in self.pos)   # before the outputs
+        kn = key(n)
+        if not ((i == 0 or key(verts[i - 1]) < kn) and (i == len(verts) or kn < key(verts[i]))):
+            return                                   # not the usual layout: rebuilt when next needed
+        s = self._successor()
+        s.verts = verts[:i] + [n] + verts[i:]
+        s.pos = dict(zip(s.verts, range(len(s.verts))))
+        if self._hidden is not None and (not self._hidden or self._hidden[-1] < n):
+            s._hidden = self._hidden + [n]
+        if self._edges is not None:
+            e = self._edges.copy()
+            e.remove((u, v))
+            ek = s._edge_key()
+            bisect.insort(e, (u, n), key=ek)
+            bisect.insort(e, (n, v), key=ek)
+            s._edges = e
+        if self._plan is not None and v in self._plan[2]:
+            ins, rest, where = self._plan
+            k = where[u] + 1 if u in where else 0      # right after u: before v
+            rest = rest[:k] + [(n, (u,))] + rest[k:]
+            where = {m: j for j, (m, _) in enumerate(rest)}
+            s._new_preds(g, rest, where, v)
+            s._plan = (ins, rest, where)
+        _install(genome, s)
+
+
+def _install(genome: "Genome", s: _Structure) -> None:
+    cache = getattr(genome.graph, "__networkx_cache__", None) if _NX_CACHE_CLEARS else None
+    if isinstance(cache, dict):
+        cache[_STRUCTURE] = s
 
 
 # ---------------------------------------------------------------------------
@@ -468,7 +549,7 @@ def express(genome: Genome, shape: tuple[int, int, int], upscale: int = 1) -> di
     memo = _memo(tuple(int(s) for s in shape), genome.style, int(upscale))
     g = genome.graph
     node, pred = g._node, g._pred
-    inputs, rest = genome._structure().plan(g)
+    inputs, rest, _ = genome._structure().plan(g)
     table, zero = memo.table, memo.zero
     state: dict[Hashable, np.ndarray] = {}
     ids: dict[Hashable, int] = {}
@@ -573,7 +654,8 @@ _OTHER_FNS: dict[str, list[str]] = {f: [h for h in ACTIVATION_NAMES if h != f] f
 def add_vertex(genome: Genome, rng: np.random.Generator) -> bool:
     """Split a random edge u -> v into u -> new -> v; u -> new keeps the old
     weight and new -> v gets weight 1, so the change is small."""
-    edges = genome._structure().edges(genome.graph)
+    st = genome._structure()
+    edges = st.edges(genome.graph)
     if not edges:
         return False
     u, v = _choice(rng, edges)
@@ -584,6 +666,7 @@ def add_vertex(genome: Genome, rng: np.random.Generator) -> bool:
     genome.graph.remove_edge(u, v)
     genome.graph.add_edge(u, n, weight=w)
     genome.graph.add_edge(n, v, weight=1.0)
+    st.after_split(genome, u, n, v)
     return True
 
 
@@ -687,6 +770,7 @@ def add_edge(genome: Genome, rng: np.random.Generator, max_tries: int = MAX_EDGE
         if _reaches(succ, v, u):   # u -> v would close a cycle
             continue
         genome.graph.add_edge(u, v, weight=float(rng.uniform(-1.0, 1.0)))
+        st.after_edge_change(genome, u, v, added=True)
         return True
     left = max_tries - tries
     if left <= 0:
@@ -706,17 +790,22 @@ def add_edge(genome: Genome, rng: np.random.Generator, max_tries: int = MAX_EDGE
             if pair in accept:
                 bg.state = saved
                 rng.integers(n, size=2 * (j + 1))   # exactly the attempts made
-                genome.graph.add_edge(verts[pair[0]], verts[pair[1]], weight=float(rng.uniform(-1.0, 1.0)))
+                u, v = verts[pair[0]], verts[pair[1]]
+                genome.graph.add_edge(u, v, weight=float(rng.uniform(-1.0, 1.0)))
+                st.after_edge_change(genome, u, v, added=True)
                 return True
         left -= k
     return False
 
 
 def remove_edge(genome: Genome, rng: np.random.Generator) -> bool:
-    edges = genome._structure().edges(genome.graph)
+    st = genome._structure()
+    edges = st.edges(genome.graph)
     if not edges:
         return False
-    genome.graph.remove_edge(*_choice(rng, edges))
+    u, v = _choice(rng, edges)
+    genome.graph.remove_edge(u, v)
+    st.after_edge_change(genome, u, v, added=False)
     return True
 
 
