@@ -511,10 +511,11 @@ class _ValueMemo:
     gave before (bit-identical). Weights +0.0 and -0.0 share a key: both
     add a zero term to a sum that starts at +0.0 and so give equal bits."""
 
-    __slots__ = ("inputs", "input_ids", "zero", "table", "cap")
+    __slots__ = ("inputs", "names", "input_ids", "zero", "table", "cap")
 
     def __init__(self, inputs: dict[str, np.ndarray]) -> None:
         self.inputs = inputs
+        self.names = frozenset(inputs)
         self.input_ids = {n: next(_VALUE_IDS) for n in inputs}
         self.zero = np.zeros_like(inputs["x"])
         self.zero.setflags(write=False)
@@ -546,16 +547,17 @@ def express(genome: Genome, shape: tuple[int, int, int], upscale: int = 1) -> di
     Returns ``{output_name: float array of shape (k*X, k*Y, k*Z)}``
     (read-only: the arrays are shared with the expression memo). A vertex
     without incoming edges receives 0 (then its interaction function)."""
-    memo = _memo(tuple(int(s) for s in shape), genome.style, int(upscale))
+    memo = _MEMOS.get((shape, genome.style, upscale)) if shape.__class__ is tuple else None
+    if memo is None or len(memo.table) > memo.cap:
+        memo = _memo(tuple(int(s) for s in shape), genome.style, int(upscale))
     g = genome.graph
     node, pred = g._node, g._pred
     inputs, rest, _ = genome._structure().plan(g)
-    table, zero = memo.table, memo.zero
-    state: dict[Hashable, np.ndarray] = {}
-    ids: dict[Hashable, int] = {}
-    for n in inputs:
-        state[n] = memo.inputs[n]
-        ids[n] = memo.input_ids[n]
+    if not memo.names.issuperset(inputs):
+        raise KeyError(f"input vertices {sorted(set(inputs) - memo.names)} have no lattice input")
+    get, zero = memo.table.get, memo.zero
+    state = memo.inputs.copy()
+    ids = memo.input_ids.copy()
     for n, ps in rest:
         fn = node[n]["fn"]
         pn = pred[n]
@@ -567,7 +569,7 @@ def express(genome: Genome, shape: tuple[int, int, int], upscale: int = 1) -> di
         else:
             ws = tuple([pn[p]["weight"] for p in ps])
             key = (fn, tuple([ids[p] for p in ps]), ws)
-        hit = table.get(key)
+        hit = get(key)
         if hit is None:
             # sum predecessors in canonical order so floating point is reproducible
             acc = zero
@@ -575,26 +577,24 @@ def express(genome: Genome, shape: tuple[int, int, int], upscale: int = 1) -> di
                 acc = acc + w * state[p]
             v = ACTIVATIONS[fn](acc)
             v.setflags(write=False)
-            hit = table[key] = (next(_VALUE_IDS), v)
+            hit = memo.table[key] = (next(_VALUE_IDS), v)
         ids[n], state[n] = hit
+    if genome.style != "code":
+        return {name: state[name] for name in genome.outputs}
     out = {}
     for name in genome.outputs:
-        if genome.style == "code":
-            key = ("code", ids[name])
-            hit = table.get(key)
-            if hit is None:
-                v = 2.0 / (1.0 + np.exp(-state[name])) - 1.0
-                v.setflags(write=False)
-                hit = table[key] = (next(_VALUE_IDS), v)
-            out[name] = hit[1]
-        else:
-            out[name] = state[name]
+        key = ("code", ids[name])
+        hit = get(key)
+        if hit is None:
+            v = 2.0 / (1.0 + np.exp(-state[name])) - 1.0
+            v.setflags(write=False)
+            hit = memo.table[key] = (next(_VALUE_IDS), v)
+        out[name] = hit[1]
     return out
 
 
 BODY_MEMO_BYTES = 8 * 2 ** 20    # bounds the memo of largest components
 _BODIES: dict[tuple, np.ndarray] = {}
-_SMALL_CODES = (EMPTY, PASSIVE, CONTRACTILE) == (0, 1, 2)
 
 
 def body_from_outputs(outputs: dict[str, np.ndarray], keep_largest: bool = True) -> np.ndarray:
@@ -604,17 +604,14 @@ def body_from_outputs(outputs: dict[str, np.ndarray], keep_largest: bool = True)
     The largest component is memoised by the thresholded cells (most
     mutation tries are neutral: they threshold to cells seen before)."""
     material = outputs["material"] > 0
-    if _SMALL_CODES:        # the same cells as the np.where below, in fewer passes
-        body = material.astype(np.int8)
-        body += material & (outputs["contractile"] > 0)
-    else:
-        body = np.where(material, np.where(outputs["contractile"] > 0, CONTRACTILE, PASSIVE), EMPTY)
-        body = body.astype(np.int8)
     if not keep_largest:
-        return body
-    key = (body.shape, body.tobytes())
+        body = np.where(material, np.where(outputs["contractile"] > 0, CONTRACTILE, PASSIVE), EMPTY)
+        return body.astype(np.int8)
+    contractile = material & (outputs["contractile"] > 0)
+    key = (material.shape, material.tobytes(), contractile.tobytes())
     hit = _BODIES.get(key)
     if hit is None:
+        body = np.where(material, np.where(contractile, CONTRACTILE, PASSIVE), EMPTY).astype(np.int8)
         if material.any():
             body[~largest_component(material)] = EMPTY
         if len(_BODIES) * body.nbytes > BODY_MEMO_BYTES:

@@ -172,7 +172,8 @@ class CPPNEncoding:
                 trial = Genotype(genome if _net == "body" else child.body, child.phase,
                                  genome if _net == "phase_genome" else child.phase_genome)
                 ph = self.express(trial)
-                cells = (ph.body.tobytes(), ph.phase.tobytes())
+                # random phases: the child's own array, the same on every try
+                cells = (ph.body.tobytes(), b"" if ph.phase is child.phase else ph.phase.tobytes())
                 out = _seen.get(cells)
                 if out is None:
                     out = _seen[cells] = (ph.key(), self.invalid_reason(ph) is None)
