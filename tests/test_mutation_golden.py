@@ -178,7 +178,7 @@ def _fresh(g: cppn.Genome):
 
 
 def test_structure_kept_across_operators_equals_a_fresh_one():
-    """After add-edge, remove-edge and add-vertex the cached orders are
+    """After add-edge, remove-edge, add- and remove-vertex the cached orders are
     updated rather than rebuilt; they must equal a fresh computation (and
     the expression plan must stay a topological order)."""
     rng = np.random.default_rng(31)
@@ -204,3 +204,23 @@ def test_structure_kept_across_operators_equals_a_fresh_one():
             for i, (n, ps) in enumerate(rest):
                 assert all(p in ins or where[p] < i for p in ps)
     assert derived > 100
+
+
+def test_genome_copy_equals_networkx_copy():
+    """The genome's own graph copy: the same vertices, edges, attributes and
+    insertion orders as ``DiGraph.copy``, with independent attribute dicts."""
+    g = cppn.random_genome(np.random.default_rng(4))
+    g.graph.graph["note"] = "kept"
+    ref, c = g.graph.copy(), g.copy().graph
+    assert c._adj is c._succ
+    for a, b in ((ref._node, c._node), (ref._succ, c._succ), (ref._pred, c._pred)):
+        assert list(a) == list(b) and a == b
+        assert all(list(a[k]) == list(b[k]) for k in a)
+    assert c.graph == {"note": "kept"} and list(c.edges(data=True)) == list(ref.edges(data=True))
+    u, v = next(iter(c.edges))
+    c.edges[u, v]["weight"] = 0.123
+    assert c._pred[v][u]["weight"] == 0.123 and g.graph.edges[u, v]["weight"] != 0.123
+    c.nodes["material"]["fn"] = "abs" if g.graph.nodes["material"]["fn"] != "abs" else "sin"
+    assert c.nodes["material"]["fn"] != g.graph.nodes["material"]["fn"]
+    c.add_edge("x", 10 ** 6, weight=0.5)
+    assert 10 ** 6 not in g.graph and c.has_edge("x", 10 ** 6) and c.pred[10 ** 6] == {"x": {"weight": 0.5}}

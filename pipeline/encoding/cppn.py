@@ -290,11 +290,55 @@ class _Structure:
             s._plan = (ins, rest, where)
         _install(genome, s)
 
+    def after_removal(self, genome: "Genome", n: Hashable, preds: list, succs: list) -> None:
+        """Install the structure of ``genome`` after remove-vertex deleted
+        ``n`` and bridged each of ``preds`` to each of ``succs`` (a
+        predecessor precedes ``n``, which precedes a successor, in any
+        topological order, so the plan's order stays valid)."""
+        g = genome.graph
+        s = self._successor()
+        s.verts = [m for m in self.verts if m != n]
+        s.pos = dict(zip(s.verts, range(len(s.verts))))
+        if self._hidden is not None:
+            s._hidden = [m for m in self._hidden if m != n]
+        if self._non_input is not None:
+            s._non_input = [m for m in self._non_input if m != n]
+        if self._plan is not None and n in self._plan[2]:
+            ins, rest, where = self._plan
+            rest = [e for e in rest if e[0] != n]
+            where = {m: j for j, (m, _) in enumerate(rest)}
+            if all(v in where for v in succs):
+                for v in succs:
+                    s._new_preds(g, rest, where, v)
+                s._plan = (ins, rest, where)
+        _install(genome, s)
+
 
 def _install(genome: "Genome", s: _Structure) -> None:
     cache = getattr(genome.graph, "__networkx_cache__", None) if _NX_CACHE_CLEARS else None
     if isinstance(cache, dict):
         cache[_STRUCTURE] = s
+
+
+def _copy_graph(g: nx.DiGraph) -> nx.DiGraph:
+    """``g.copy()`` (independent attribute dicts, the same insertion orders)
+    without networkx's generic per-item bookkeeping: a mutation copies the
+    parent's genome once per child (in restart mode once per try)."""
+    if type(g) is not nx.DiGraph:
+        return g.copy()
+    h = nx.DiGraph()
+    h.graph.update(g.graph)
+    h._node = {n: d.copy() for n, d in g._node.items()}
+    pred: dict = {n: {} for n in g._node}
+    succ: dict = {}
+    for u, nbrs in g._succ.items():
+        out = {}
+        for v, d in nbrs.items():
+            pred[v][u] = out[v] = d.copy()
+        succ[u] = out
+    h._succ = succ      # networkx's setter keeps _adj the same dict
+    h._pred = pred
+    return h
 
 
 # ---------------------------------------------------------------------------
@@ -370,7 +414,7 @@ class Genome:
     def copy(self) -> "Genome":
         g = Genome.__new__(Genome)
         g.inputs, g.outputs, g.style, g.next_id = self.inputs, self.outputs, self.style, self.next_id
-        g.graph = self.graph.copy()
+        g.graph = _copy_graph(self.graph)
         # same vertices and edges: the copy shares the (immutable) structure cache
         cache = getattr(self.graph, "__networkx_cache__", None) if _NX_CACHE_CLEARS else None
         s = cache.get(_STRUCTURE) if cache else None
@@ -688,6 +732,7 @@ def remove_vertex(genome: Genome, rng: np.random.Generator) -> bool:
                 w = succ[p][s]["weight"] + w
             g.add_edge(p, s, weight=_clip_weight(w))
     g.remove_node(n)
+    st.after_removal(genome, n, preds, succs)
     return True
 
 

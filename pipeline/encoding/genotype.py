@@ -157,13 +157,16 @@ class CPPNEncoding:
         """S4.1 mutation with neutral retries. In ``cppn`` phase mode each of
         the two networks is chosen with probability 1/2 (one at random if
         neither was), as the published code chooses networks."""
-        child = g.copy()
         nets = ["body"] if self.phase_mode == "random" else ["body", "phase_genome"]
         if len(nets) > 1:
             pick = rng.random(len(nets)) < 1.0 / len(nets)
             if not pick.any():
                 pick[int(rng.integers(len(nets)))] = True
             nets = [n for n, p in zip(nets, pick) if p]
+        # as g.copy(), but a network about to be replaced by its mutated copy is not copied first
+        child = Genotype(g.body if "body" in nets else g.body.copy(), g.phase,
+                         g.phase_genome if "phase_genome" in nets or g.phase_genome is None
+                         else g.phase_genome.copy())
         for net in nets:
             seen: dict[tuple[bytes, bytes], tuple[bytes, bool]] = {}   # most tries are neutral
 
