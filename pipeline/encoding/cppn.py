@@ -783,8 +783,12 @@ def _open_pairs(genome: Genome, st: "_Structure") -> set[tuple[int, int]]:
             d.add(m)
             d |= below[m]
         below[n] = d
-    return {(i, j) for i, u in enumerate(verts) for j, v in enumerate(verts)
-            if _edge_ok(genome, u, v) and u not in below[v]}
+    # _edge_ok written out over all pairs (u -> v back would be in below[v])
+    node = g._node
+    sources = [(i, u, succ[u]) for i, u in enumerate(verts) if node[u]["kind"] != "output"]
+    targets = [(j, v, below[v]) for j, v in enumerate(verts) if node[v]["kind"] != "input"]
+    return {(i, j) for i, u, su in sources for j, v, bv in targets
+            if i != j and v not in su and u not in bv}
 
 
 def add_edge(genome: Genome, rng: np.random.Generator, max_tries: int = MAX_EDGE_TRIES) -> bool:
