@@ -37,6 +37,18 @@ Euclidean norm, and outputs squashed by 2/(1+e^-x) - 1 before thresholding
 Genomes serialise losslessly to a JSON-able dict (:meth:`Genome.to_dict`,
 format ``xenoloop.cppn/1``); JSON keeps Python floats exactly, so a
 re-loaded genome expresses the identical phenotype and mutates identically.
+
+Speed, with the same results: one generation runs some 2000 mutation
+tries, nearly all neutral. The canonical vertex and edge orders and the
+expression plan are cached per vertex-and-edge set in the graph's
+``__networkx_cache__`` (which networkx empties on every change of vertices
+or edges) and carried across the operators' own changes; vertex values are
+memoised by (function, predecessor values, weights), so a try recomputes
+only what it changed; the largest component is memoised by the thresholded
+cells; add-edge judges late attempts against the acceptable pairs and draws
+them in blocks with the identical random stream. Every random draw, genome
+and output bit is what the plain algorithm gives
+(``tests/test_mutation_golden.py``).
 """
 
 from __future__ import annotations
@@ -564,7 +576,7 @@ class _ValueMemo:
         self.zero = np.zeros_like(inputs["x"])
         self.zero.setflags(write=False)
         self.table: dict[tuple, tuple[int, np.ndarray]] = {}
-        self.cap = max(64, MEMO_BYTES // max(1, self.zero.nbytes))
+        self.cap = max(1, MEMO_BYTES // max(1, self.zero.nbytes))
 
 
 MEMO_BYTES = 32 * 2 ** 20      # per lattice: bounds the memo's arrays (~9000 on the 8x8x7 lattice)
