@@ -224,3 +224,19 @@ def test_genome_copy_equals_networkx_copy():
     assert c.nodes["material"]["fn"] != g.graph.nodes["material"]["fn"]
     c.add_edge("x", 10 ** 6, weight=0.5)
     assert 10 ** 6 not in g.graph and c.has_edge("x", 10 ** 6) and c.pred[10 ** 6] == {"x": {"weight": 0.5}}
+
+
+def test_pruned_flag_is_only_kept_when_prune_would_remove_nothing():
+    """Where the operators let prune skip its graph searches, a full prune
+    of a copy (without the flag) removes nothing either."""
+    rng = np.random.default_rng(41)
+    kept = 0
+    for _ in range(15):
+        g = cppn.random_genome(rng)
+        for _ in range(40):
+            cppn.apply_operators(g, rng)
+            if g._structure().pruned:
+                kept += 1
+                probe = cppn.Genome.from_dict(g.to_dict())       # no cached structure
+                assert cppn.prune(probe) == 0
+    assert kept > 300

@@ -862,8 +862,13 @@ def remove_edge(genome: Genome, rng: np.random.Generator) -> bool:
     if not edges:
         return False
     u, v = _choice(rng, edges)
-    genome.graph.remove_edge(u, v)
+    g = genome.graph
+    g.remove_edge(u, v)
     st.after_edge_change(genome, u, v, added=False)
+    if st.pruned and g._succ[u] and g._pred[v]:
+        # u still reaches the outputs through another successor and v is still reached
+        # through another predecessor (neither path can use u -> v in a DAG): still pruned
+        genome._structure().pruned = True
     return True
 
 
@@ -930,7 +935,7 @@ def is_well_formed(genome: Genome) -> bool:
 #: inputs and reach the outputs; a removed vertex's paths are bridged; an
 #: added edge joins such vertices (it may not leave an output or enter an
 #: input); weights and functions are not structure. Removing an edge can
-#: strand vertices.
+#: strand vertices (:func:`remove_edge` tells when it cannot).
 _KEEP_PRUNED = frozenset({add_vertex, remove_vertex, modify_vertex, add_edge, modify_edge})
 
 
@@ -942,10 +947,15 @@ def apply_operators(genome: Genome, rng: np.random.Generator) -> list[str]:
     if not any(fired):
         fired[int(rng.integers(len(OPERATORS)))] = True
     names = [op for op, f in zip(OPERATORS, fired) if f]
-    was_pruned = genome._structure().pruned
+    pruned = genome._structure().pruned
     for op in names:
-        OPERATOR_FUNCS[op](genome, rng)
-    if was_pruned and all(OPERATOR_FUNCS[op] in _KEEP_PRUNED for op in names):
+        f = OPERATOR_FUNCS[op]
+        f(genome, rng)
+        if f is remove_edge:      # it says itself whether the graph is still pruned
+            pruned = pruned and genome._structure().pruned
+        elif f not in _KEEP_PRUNED:
+            pruned = False
+    if pruned:
         genome._structure().pruned = True    # nothing to prune: skip the two graph searches
     prune(genome)
     return names
