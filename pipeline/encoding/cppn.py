@@ -579,7 +579,7 @@ class _ValueMemo:
         self.cap = max(1, MEMO_BYTES // max(1, self.zero.nbytes))
 
 
-MEMO_BYTES = 32 * 2 ** 20      # per lattice: bounds the memo's arrays (~9000 on the 8x8x7 lattice)
+MEMO_BYTES = 8 * 2 ** 20       # per lattice: bounds the memo's arrays (~2300 on the 8x8x7 lattice)
 MEMO_LATTICES = 4              # lattices (shape, style, upscale) memoised at once
 _VALUE_IDS = itertools.count()
 _MEMOS: dict[tuple, _ValueMemo] = {}
