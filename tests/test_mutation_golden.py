@@ -240,3 +240,15 @@ def test_pruned_flag_is_only_kept_when_prune_would_remove_nothing():
                 probe = cppn.Genome.from_dict(g.to_dict())       # no cached structure
                 assert cppn.prune(probe) == 0
     assert kept > 300
+
+
+def test_results_do_not_depend_on_the_memos(monkeypatch):
+    """With memos so small that they are cleared on almost every call the
+    seeded lineage is the same (the memos only save time)."""
+    monkeypatch.setattr(cppn, "MEMO_BYTES", 1)
+    monkeypatch.setattr(cppn, "BODY_MEMO_BYTES", 1)
+    cppn._MEMOS.clear()
+    try:
+        assert digest_mutate_chain() == GOLDEN["mutate_chain"]
+    finally:
+        cppn._MEMOS.clear()
