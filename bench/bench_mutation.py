@@ -148,7 +148,8 @@ def main() -> None:
             best = best_cpu = float("inf")
             for _ in range(a.repeat):
                 # as after a generation's evaluation: the parents were just expressed, nothing else
-                getattr(cppn, "_MEMOS", {}).clear()
+                getattr(cppn, "_MEMOS", {}).clear()      # (memos of the optimised code; absent before)
+                getattr(cppn, "_BODIES", {}).clear()
                 for p in state.population:
                     enc.express(p.genotype)
                 rng = afpo.generation_rng(seed, 1)
