@@ -37,12 +37,25 @@ Euclidean norm, and outputs squashed by 2/(1+e^-x) - 1 before thresholding
 Genomes serialise losslessly to a JSON-able dict (:meth:`Genome.to_dict`,
 format ``xenoloop.cppn/1``); JSON keeps Python floats exactly, so a
 re-loaded genome expresses the identical phenotype and mutates identically.
+
+Speed, with the same results: one generation runs some 2000 mutation
+tries, nearly all neutral. The canonical vertex and edge orders and the
+expression plan are cached per vertex-and-edge set in the graph's
+``__networkx_cache__`` (which networkx empties on every change of vertices
+or edges) and carried across the operators' own changes; vertex values are
+memoised by (function, predecessor values, weights), so a try recomputes
+only what it changed; the largest component is memoised by the thresholded
+cells; add-edge judges late attempts against the acceptable pairs and draws
+them in blocks with the identical random stream. Every random draw, genome
+and output bit is what the plain algorithm gives
+(``tests/test_mutation_golden.py``).
 """
 
 from __future__ import annotations
 
+import bisect
 import heapq
-
+import itertools
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -95,6 +108,252 @@ class GenomeError(InputError):
 
 
 # ---------------------------------------------------------------------------
+# structure cache
+# ---------------------------------------------------------------------------
+_STRUCTURE = "xenoloop.cppn.structure"   # key in a graph's __networkx_cache__
+
+
+def _nx_clears_cache() -> bool:
+    """True if this networkx empties ``G.__networkx_cache__`` in every method
+    that changes vertices or edges (networkx >= 3.3 does); the structure
+    cache relies on it and is switched off otherwise."""
+    g = nx.DiGraph()
+    changes = (lambda: g.add_node(0), lambda: g.add_nodes_from([1, 2]), lambda: g.add_edge(0, 1),
+               lambda: g.add_edges_from([(1, 2)]), lambda: g.add_weighted_edges_from([(0, 2, 1.0)]),
+               lambda: g.remove_edge(0, 1), lambda: g.remove_edges_from([(1, 2)]), lambda: g.clear_edges(),
+               lambda: g.remove_node(2), lambda: g.remove_nodes_from([1]), lambda: g.clear())
+    for change in changes:
+        cache = getattr(g, "__networkx_cache__", None)
+        if not isinstance(cache, dict):
+            return False
+        cache["probe"] = True
+        change()
+        if "probe" in (getattr(g, "__networkx_cache__", None) or {}):
+            return False
+    return True
+
+
+_NX_CACHE_CLEARS = _nx_clears_cache()
+
+
+class _Structure:
+    """Canonical orders of one vertex and edge set (S4.1: every random
+    choice draws from canonically sorted lists). Immutable once computed:
+    a change of vertices or edges drops it (networkx empties the graph's
+    cache) and the next query builds a new one. The lazy parts are pure
+    functions of the vertex and edge sets, and of the vertices' ``kind``,
+    which is fixed when a vertex is added. ``pos`` maps a vertex to its rank
+    in ``verts``, so comparing ranks is comparing ``Genome._key``.
+    ``pruned``: known that :func:`prune` has nothing to remove and that
+    every edge leaves an input or a vertex reached from one and enters an
+    output or a vertex that reaches one (set by :func:`prune` and
+    :func:`apply_operators`)."""
+
+    __slots__ = ("inputs", "outputs", "verts", "pos", "pruned", "_edges", "_hidden", "_order", "_plan",
+                 "_non_input")
+
+    def __init__(self, genome: "Genome") -> None:
+        node = genome.graph._node
+        self.inputs, self.outputs = genome.inputs, genome.outputs
+        ins = [n for n in genome.inputs if n in node]
+        outs = [n for n in genome.outputs if n in node]
+        hid = [n for n in node if n.__class__ is int]
+        hid.sort()
+        verts = ins + hid + outs
+        if len(verts) != len(node):      # a vertex that is none of these: the general rule (or its error)
+            verts = sorted(node, key=genome._key)
+        self.verts = verts
+        self.pos = dict(zip(verts, range(len(verts))))
+        self._edges = self._hidden = self._order = self._plan = self._non_input = None
+        self.pruned = False
+
+    def edges(self, g: nx.DiGraph) -> list[tuple[Hashable, Hashable]]:
+        if self._edges is None:
+            succ, rank = g._succ, self.pos.__getitem__
+            out: list[tuple[Hashable, Hashable]] = []
+            for u in self.verts:
+                s = succ[u]
+                if len(s) == 1:
+                    out.append((u, next(iter(s))))
+                elif s:
+                    out.extend((u, v) for v in sorted(s, key=rank))
+            self._edges = out
+        return self._edges
+
+    def hidden(self, g: nx.DiGraph) -> list[Hashable]:
+        if self._hidden is None:
+            self._hidden = sorted(n for n, d in g._node.items() if d.get("kind") == "hidden")
+        return self._hidden
+
+    def non_input(self, g: nx.DiGraph) -> list[Hashable]:
+        if self._non_input is None:
+            node = g._node
+            self._non_input = [n for n in self.verts if node[n]["kind"] != "input"]
+        return self._non_input
+
+    def order(self, g: nx.DiGraph) -> list[Hashable]:
+        """Kahn's algorithm over a heap of ranks: the lexicographically
+        smallest topological order by ``_key``."""
+        if self._order is None:
+            pred, succ, pos, verts = g._pred, g._succ, self.pos, self.verts
+            indeg = [len(pred[n]) for n in verts]
+            heap = [i for i, d in enumerate(indeg) if d == 0]   # ascending: already a heap
+            out = []
+            while heap:
+                n = verts[heapq.heappop(heap)]
+                out.append(n)
+                for m in succ[n]:
+                    j = pos[m]
+                    indeg[j] -= 1
+                    if indeg[j] == 0:
+                        heapq.heappush(heap, j)
+            if len(out) != len(verts):
+                raise nx.NetworkXUnfeasible("graph contains a cycle")
+            self._order = out
+        return self._order
+
+    def plan(self, g: nx.DiGraph) -> tuple[list[Hashable], list[tuple[Hashable, tuple[Hashable, ...]]],
+                                           dict[Hashable, int]]:
+        """What :func:`express` walks: the input vertices; every other
+        vertex, in a topological order, with its predecessors sorted by
+        ``_key`` (the summation order); and each such vertex's index in that
+        list. (The order need not be :meth:`order`'s: any topological order
+        gives the same values.)"""
+        if self._plan is None:
+            node, pred, rank = g._node, g._pred, self.pos.__getitem__
+            ins, rest = [], []
+            for n in self.order(g):
+                if node[n]["kind"] == "input":
+                    ins.append(n)
+                    continue
+                pn = pred[n]
+                rest.append((n, tuple(sorted(pn, key=rank)) if len(pn) > 1 else tuple(pn)))
+            self._plan = (ins, rest, {n: i for i, (n, _) in enumerate(rest)})
+        return self._plan
+
+    # -- the same structure after one operator's change, without rebuilding it
+    def _successor(self) -> "_Structure":
+        s = _Structure.__new__(_Structure)
+        s.inputs, s.outputs, s.verts, s.pos = self.inputs, self.outputs, self.verts, self.pos
+        s._edges = s._hidden = s._order = s._plan = s._non_input = None
+        s.pruned = False
+        return s
+
+    def _edge_key(self) -> Callable[[tuple], tuple[int, int]]:
+        pos = self.pos
+        return lambda e: (pos[e[0]], pos[e[1]])
+
+    def _new_preds(self, g: nx.DiGraph, rest: list, where: dict, v: Hashable) -> None:
+        """Replace ``v``'s entry of ``rest`` (in place) after its in-edges changed."""
+        pn = g._pred[v]
+        rest[where[v]] = (v, tuple(sorted(pn, key=self.pos.__getitem__)) if len(pn) > 1 else tuple(pn))
+
+    def after_edge_change(self, genome: "Genome", u: Hashable, v: Hashable, added: bool) -> None:
+        """Install the structure of ``genome`` after the edge ``u -> v`` was
+        added (``added``) or removed: the vertices are the same, the edge
+        list gains or loses one entry, and only ``v``'s predecessors change
+        (an added edge keeps the plan's order only if ``u`` comes first)."""
+        g = genome.graph
+        s = self._successor()
+        s._hidden, s._non_input = self._hidden, self._non_input
+        if self._edges is not None:
+            e = self._edges.copy()
+            if added:
+                bisect.insort(e, (u, v), key=self._edge_key())
+            else:
+                e.remove((u, v))
+            s._edges = e
+        if self._plan is not None:
+            ins, rest, where = self._plan
+            if v in where and (not added or where.get(u, -1) < where[v]):
+                rest = rest.copy()
+                s._new_preds(g, rest, where, v)
+                s._plan = (ins, rest, where)
+        _install(genome, s)
+
+    def after_split(self, genome: "Genome", u: Hashable, n: Hashable, v: Hashable) -> None:
+        """Install the structure of ``genome`` after add-vertex replaced the
+        edge ``u -> v`` by ``u -> n -> v`` (``n`` a new hidden vertex)."""
+        g = genome.graph
+        key = genome._key
+        verts = self.verts
+        i = len(verts) - sum(1 for o in genome.outputs if o in self.pos)   # before the outputs
+        kn = key(n)
+        if not ((i == 0 or key(verts[i - 1]) < kn) and (i == len(verts) or kn < key(verts[i]))):
+            return                                   # not the usual layout: rebuilt when next needed
+        s = self._successor()
+        s.verts = verts[:i] + [n] + verts[i:]
+        s.pos = dict(zip(s.verts, range(len(s.verts))))
+        if self._hidden is not None and (not self._hidden or self._hidden[-1] < n):
+            s._hidden = self._hidden + [n]
+        if self._edges is not None:
+            e = self._edges.copy()
+            e.remove((u, v))
+            ek = s._edge_key()
+            bisect.insort(e, (u, n), key=ek)
+            bisect.insort(e, (n, v), key=ek)
+            s._edges = e
+        if self._plan is not None and v in self._plan[2]:
+            ins, rest, where = self._plan
+            k = where[u] + 1 if u in where else 0      # right after u: before v
+            rest = rest[:k] + [(n, (u,))] + rest[k:]
+            where = {m: j for j, (m, _) in enumerate(rest)}
+            s._new_preds(g, rest, where, v)
+            s._plan = (ins, rest, where)
+        _install(genome, s)
+
+    def after_removal(self, genome: "Genome", n: Hashable, preds: list, succs: list) -> None:
+        """Install the structure of ``genome`` after remove-vertex deleted
+        ``n`` and bridged each of ``preds`` to each of ``succs`` (a
+        predecessor precedes ``n``, which precedes a successor, in any
+        topological order, so the plan's order stays valid)."""
+        g = genome.graph
+        s = self._successor()
+        s.verts = [m for m in self.verts if m != n]
+        s.pos = dict(zip(s.verts, range(len(s.verts))))
+        if self._hidden is not None:
+            s._hidden = [m for m in self._hidden if m != n]
+        if self._non_input is not None:
+            s._non_input = [m for m in self._non_input if m != n]
+        if self._plan is not None and n in self._plan[2]:
+            ins, rest, where = self._plan
+            rest = [e for e in rest if e[0] != n]
+            where = {m: j for j, (m, _) in enumerate(rest)}
+            if all(v in where for v in succs):
+                for v in succs:
+                    s._new_preds(g, rest, where, v)
+                s._plan = (ins, rest, where)
+        _install(genome, s)
+
+
+def _install(genome: "Genome", s: _Structure) -> None:
+    cache = getattr(genome.graph, "__networkx_cache__", None) if _NX_CACHE_CLEARS else None
+    if isinstance(cache, dict):
+        cache[_STRUCTURE] = s
+
+
+def _copy_graph(g: nx.DiGraph) -> nx.DiGraph:
+    """``g.copy()`` (independent attribute dicts, the same insertion orders)
+    without networkx's generic per-item bookkeeping: a mutation copies the
+    parent's genome once per child (in restart mode once per try)."""
+    if type(g) is not nx.DiGraph:
+        return g.copy()
+    h = nx.DiGraph()
+    h.graph.update(g.graph)
+    h._node = {n: d.copy() for n, d in g._node.items()}
+    pred: dict = {n: {} for n in g._node}
+    succ: dict = {}
+    for u, nbrs in g._succ.items():
+        out = {}
+        for v, d in nbrs.items():
+            pred[v][u] = out[v] = d.copy()
+        succ[u] = out
+    h._succ = succ      # networkx's setter keeps _adj the same dict
+    h._pred = pred
+    return h
+
+
+# ---------------------------------------------------------------------------
 # the genome
 # ---------------------------------------------------------------------------
 class Genome:
@@ -133,45 +392,47 @@ class Genome:
             return (2, self.outputs.index(n))
         return (1, int(n))
 
+    def _structure(self) -> "_Structure":
+        """The canonical orders of the current vertex and edge sets, cached
+        in the graph's ``__networkx_cache__`` (which networkx empties on
+        every change of vertices or edges) so the many calls of one
+        mutation try share one computation."""
+        cache = getattr(self.graph, "__networkx_cache__", None) if _NX_CACHE_CLEARS else None
+        s = cache.get(_STRUCTURE) if cache is not None else None
+        if s is None or s.inputs is not self.inputs or s.outputs is not self.outputs:
+            s = _Structure(self)
+            if cache is not None:
+                cache[_STRUCTURE] = s
+        return s
+
     def vertices(self) -> list[Hashable]:
-        return sorted(self.graph.nodes, key=self._key)
+        """Vertices sorted by ``_key``: inputs, hidden ids, outputs."""
+        return list(self._structure().verts)
 
     def hidden(self) -> list[int]:
-        return sorted(n for n, k in self.graph.nodes(data="kind") if k == "hidden")
+        return list(self._structure().hidden(self.graph))
 
     def edges(self) -> list[tuple[Hashable, Hashable]]:
-        return sorted(self.graph.edges, key=lambda e: (self._key(e[0]), self._key(e[1])))
+        """Edges sorted by the ``_key`` of their source, then of their target."""
+        return list(self._structure().edges(self.graph))
 
     def order(self) -> list[Hashable]:
         """Topological order, ties broken canonically (deterministic): the
         lexicographically smallest order by ``_key``, as
-        ``nx.lexicographical_topological_sort`` defines it. Kahn's algorithm
-        over a heap of keys, written out because this runs for every
-        expression of every mutation try (several thousand per generation)
-        and networkx's generic version costs ~4x more on these small graphs."""
-        g = self.graph
-        pred = g._pred
-        indeg = {n: len(pred[n]) for n in g}
-        heap = [(self._key(n), n) for n, d in indeg.items() if d == 0]
-        heapq.heapify(heap)
-        out = []
-        succ = g._succ
-        while heap:
-            _, n = heapq.heappop(heap)
-            out.append(n)
-            for m in succ[n]:
-                indeg[m] -= 1
-                if indeg[m] == 0:
-                    heapq.heappush(heap, (self._key(m), m))
-        if len(out) != len(indeg):
-            raise nx.NetworkXUnfeasible("graph contains a cycle")
-        return out
+        ``nx.lexicographical_topological_sort`` defines it."""
+        return list(self._structure().order(self.graph))
 
     # -- housekeeping -------------------------------------------------------
     def copy(self) -> "Genome":
         g = Genome.__new__(Genome)
         g.inputs, g.outputs, g.style, g.next_id = self.inputs, self.outputs, self.style, self.next_id
-        g.graph = self.graph.copy()
+        g.graph = _copy_graph(self.graph)
+        # same vertices and edges: the copy shares the (immutable) structure cache
+        cache = getattr(self.graph, "__networkx_cache__", None) if _NX_CACHE_CLEARS else None
+        s = cache.get(_STRUCTURE) if cache else None
+        new_cache = getattr(g.graph, "__networkx_cache__", None)
+        if s is not None and isinstance(new_cache, dict):
+            new_cache[_STRUCTURE] = s
         return g
 
     def n_hidden(self) -> int:
@@ -295,44 +556,125 @@ def lattice_inputs(shape: tuple[int, int, int], style: str = "thesis",
     return out
 
 
+class _ValueMemo:
+    """Vertex values already computed on one lattice (one entry of
+    :data:`_MEMOS`). A vertex's value is a pure function of its interaction
+    function and of its predecessors' values and weights in summation
+    order, so it is keyed by ``(fn, predecessor ids, weights)``, where an
+    id names a value (:data:`_VALUE_IDS` never repeats one). A neutral
+    mutation try changes a few vertices; the rest of the network is looked
+    up, not recomputed, and a hit is the very array the same arithmetic
+    gave before (bit-identical). Weights +0.0 and -0.0 share a key: both
+    add a zero term to a sum that starts at +0.0 and so give equal bits."""
+
+    __slots__ = ("inputs", "names", "input_ids", "zero", "table", "cap")
+
+    def __init__(self, inputs: dict[str, np.ndarray]) -> None:
+        self.inputs = inputs
+        self.names = frozenset(inputs)
+        self.input_ids = {n: next(_VALUE_IDS) for n in inputs}
+        self.zero = np.zeros_like(inputs["x"])
+        self.zero.setflags(write=False)
+        self.table: dict[tuple, tuple[int, np.ndarray]] = {}
+        self.cap = max(1, MEMO_BYTES // max(1, self.zero.nbytes))
+
+
+MEMO_BYTES = 8 * 2 ** 20       # per lattice: bounds the memo's arrays (~2300 on the 8x8x7 lattice)
+MEMO_LATTICES = 4              # lattices (shape, style, upscale) memoised at once
+_VALUE_IDS = itertools.count()
+_MEMOS: dict[tuple, _ValueMemo] = {}
+
+
+def _memo(shape: tuple[int, int, int], style: str, upscale: int) -> _ValueMemo:
+    key = (shape, style, upscale)
+    m = _MEMOS.get(key)
+    if m is None:
+        if len(_MEMOS) >= MEMO_LATTICES:
+            del _MEMOS[next(iter(_MEMOS))]          # the oldest lattice
+        m = _MEMOS[key] = _ValueMemo(lattice_inputs(shape, style, upscale))
+    elif len(m.table) > m.cap:
+        m.table.clear()                             # only here, before any lookup of this call
+    return m
+
+
 def express(genome: Genome, shape: tuple[int, int, int], upscale: int = 1) -> dict[str, np.ndarray]:
     """Evaluate every output of ``genome`` on the whole lattice at once.
 
-    Returns ``{output_name: float array of shape (k*X, k*Y, k*Z)}``. A vertex
+    Returns ``{output_name: float array of shape (k*X, k*Y, k*Z)}``
+    (read-only: the arrays are shared with the expression memo). A vertex
     without incoming edges receives 0 (then its interaction function)."""
-    inputs = lattice_inputs(tuple(int(s) for s in shape), genome.style, int(upscale))
+    memo = _MEMOS.get((shape, genome.style, upscale)) if shape.__class__ is tuple else None
+    if memo is None or len(memo.table) > memo.cap:
+        memo = _memo(tuple(int(s) for s in shape), genome.style, int(upscale))
     g = genome.graph
-    state: dict[Hashable, np.ndarray] = {}
-    zero = np.zeros_like(inputs["x"])
-    for n in genome.order():
-        kind = g.nodes[n]["kind"]
-        if kind == "input":
-            state[n] = inputs[n]
-            continue
-        # sum predecessors in canonical order so floating point is reproducible
-        preds = sorted(g.predecessors(n), key=genome._key)
-        acc = zero
-        for p in preds:
-            acc = acc + g.edges[p, n]["weight"] * state[p]
-        state[n] = ACTIVATIONS[g.nodes[n]["fn"]](acc)
+    node, pred = g._node, g._pred
+    inputs, rest, _ = genome._structure().plan(g)
+    if not memo.names.issuperset(inputs):
+        raise KeyError(f"input vertices {sorted(set(inputs) - memo.names)} have no lattice input")
+    get, zero = memo.table.get, memo.zero
+    state = memo.inputs.copy()
+    ids = memo.input_ids.copy()
+    for n, ps in rest:
+        fn = node[n]["fn"]
+        pn = pred[n]
+        if len(ps) == 1:
+            p = ps[0]
+            w = pn[p]["weight"]
+            key = (fn, ids[p], w)
+            ws: tuple = (w,)
+        else:
+            ws = tuple([pn[p]["weight"] for p in ps])
+            key = (fn, tuple([ids[p] for p in ps]), ws)
+        hit = get(key)
+        if hit is None:
+            # sum predecessors in canonical order so floating point is reproducible
+            acc = zero
+            for p, w in zip(ps, ws):
+                acc = acc + w * state[p]
+            v = ACTIVATIONS[fn](acc)
+            v.setflags(write=False)
+            hit = memo.table[key] = (next(_VALUE_IDS), v)
+        ids[n], state[n] = hit
+    if genome.style != "code":
+        return {name: state[name] for name in genome.outputs}
     out = {}
     for name in genome.outputs:
-        v = state[name]
-        if genome.style == "code":
-            v = 2.0 / (1.0 + np.exp(-v)) - 1.0
-        out[name] = v
+        key = ("code", ids[name])
+        hit = get(key)
+        if hit is None:
+            v = 2.0 / (1.0 + np.exp(-state[name])) - 1.0
+            v.setflags(write=False)
+            hit = memo.table[key] = (next(_VALUE_IDS), v)
+        out[name] = hit[1]
     return out
+
+
+BODY_MEMO_BYTES = 8 * 2 ** 20    # bounds the memo of largest components
+_BODIES: dict[tuple, np.ndarray] = {}
 
 
 def body_from_outputs(outputs: dict[str, np.ndarray], keep_largest: bool = True) -> np.ndarray:
     """Threshold the two structural outputs at 0 (S4.1) and keep the largest
-    face-connected component (S2). int8, 0 empty / 1 passive / 2 contractile."""
+    face-connected component (S2). int8, 0 empty / 1 passive / 2 contractile.
+
+    The largest component is memoised by the thresholded cells (most
+    mutation tries are neutral: they threshold to cells seen before)."""
     material = outputs["material"] > 0
-    body = np.where(material, np.where(outputs["contractile"] > 0, CONTRACTILE, PASSIVE), EMPTY)
-    body = body.astype(np.int8)
-    if keep_largest and material.any():
-        body[~largest_component(material)] = EMPTY
-    return body
+    if not keep_largest:
+        body = np.where(material, np.where(outputs["contractile"] > 0, CONTRACTILE, PASSIVE), EMPTY)
+        return body.astype(np.int8)
+    contractile = material & (outputs["contractile"] > 0)
+    key = (material.shape, material.tobytes(), contractile.tobytes())
+    hit = _BODIES.get(key)
+    if hit is None:
+        body = np.where(material, np.where(contractile, CONTRACTILE, PASSIVE), EMPTY).astype(np.int8)
+        if material.any():
+            body[~largest_component(material)] = EMPTY
+        if len(_BODIES) * body.nbytes > BODY_MEMO_BYTES:
+            _BODIES.clear()
+        hit = _BODIES[key] = body
+        body.setflags(write=False)
+    return hit.copy()
 
 
 def express_body(genome: Genome, shape: tuple[int, int, int], upscale: int = 1,
@@ -352,20 +694,32 @@ def _random_fn(rng: np.random.Generator) -> str:
     return ACTIVATION_NAMES[int(rng.integers(len(ACTIVATION_NAMES)))]
 
 
+def _clip_weight(w: float) -> float:
+    """``float(np.clip(w, -1.0, 1.0))`` for a scalar, without NumPy's
+    per-call overhead (the same value: clipping selects one of the three)."""
+    return -1.0 if w < -1.0 else 1.0 if w > 1.0 else float(w)
+
+
+#: for each interaction function, the others (modify-vertex draws from these)
+_OTHER_FNS: dict[str, list[str]] = {f: [h for h in ACTIVATION_NAMES if h != f] for f in ACTIVATION_NAMES}
+
+
 def add_vertex(genome: Genome, rng: np.random.Generator) -> bool:
     """Split a random edge u -> v into u -> new -> v; u -> new keeps the old
     weight and new -> v gets weight 1, so the change is small."""
-    edges = genome.edges()
+    st = genome._structure()
+    edges = st.edges(genome.graph)
     if not edges:
         return False
     u, v = _choice(rng, edges)
-    w = genome.graph.edges[u, v]["weight"]
+    w = genome.graph._succ[u][v]["weight"]
     n = genome.next_id
     genome.next_id += 1
     genome.graph.add_node(n, kind="hidden", fn=_random_fn(rng))
     genome.graph.remove_edge(u, v)
     genome.graph.add_edge(u, n, weight=w)
     genome.graph.add_edge(n, v, weight=1.0)
+    st.after_split(genome, u, n, v)
     return True
 
 
@@ -373,72 +727,161 @@ def remove_vertex(genome: Genome, rng: np.random.Generator) -> bool:
     """Remove a random hidden vertex, bridging each of its inputs to each of
     its outputs with the product of the two weights (added to an existing
     bridge edge, clipped to [-1, 1]) so paths through it stay connected."""
-    hidden = genome.hidden()
+    st = genome._structure()
+    hidden = st.hidden(genome.graph)
     if not hidden:
         return False
     n = _choice(rng, hidden)
     g = genome.graph
-    preds = sorted(g.predecessors(n), key=genome._key)
-    succs = sorted(g.successors(n), key=genome._key)
+    rank = st.pos.__getitem__
+    preds = sorted(g._pred[n], key=rank)
+    succs = sorted(g._succ[n], key=rank)
+    succ = g._succ
     for p in preds:
         for s in succs:
-            w = g.edges[p, n]["weight"] * g.edges[n, s]["weight"]
-            if g.has_edge(p, s):
-                w = g.edges[p, s]["weight"] + w
-            g.add_edge(p, s, weight=float(np.clip(w, -1.0, 1.0)))
+            w = succ[p][n]["weight"] * succ[n][s]["weight"]
+            if s in succ[p]:
+                w = succ[p][s]["weight"] + w
+            g.add_edge(p, s, weight=_clip_weight(w))
     g.remove_node(n)
+    st.after_removal(genome, n, preds, succs)
     return True
 
 
 def modify_vertex(genome: Genome, rng: np.random.Generator) -> bool:
     """Give a random hidden or output vertex a different interaction function."""
-    cand = [n for n in genome.vertices() if genome.graph.nodes[n]["kind"] != "input"]
-    n = _choice(rng, cand)
-    old = genome.graph.nodes[n]["fn"]
-    others = [f for f in ACTIVATION_NAMES if f != old]
-    genome.graph.nodes[n]["fn"] = _choice(rng, others)
+    n = _choice(rng, genome._structure().non_input(genome.graph))
+    attrs = genome.graph._node[n]
+    old = attrs["fn"]
+    others = _OTHER_FNS.get(old) or [f for f in ACTIVATION_NAMES if f != old]
+    attrs["fn"] = _choice(rng, others)
     return True
 
 
 def _edge_ok(genome: Genome, u: Hashable, v: Hashable) -> bool:
+    node, succ = genome.graph._node, genome.graph._succ
+    return (u != v and node[u]["kind"] != "output" and node[v]["kind"] != "input"
+            and v not in succ[u] and u not in succ[v])
+
+
+def _reaches(succ: dict, a: Hashable, b: Hashable) -> bool:
+    """Whether a directed path leads from ``a`` to ``b`` (``nx.has_path``)."""
+    if a == b:
+        return True
+    seen, stack = {a}, [a]
+    while stack:
+        for m in succ[stack.pop()]:
+            if m == b:
+                return True
+            if m not in seen:
+                seen.add(m)
+                stack.append(m)
+    return False
+
+
+EDGE_SINGLE_TRIES = 8   # add-edge attempts drawn one pair at a time before drawing in blocks
+EDGE_BLOCK = 64         # pairs per block after that
+
+
+def _open_pairs(genome: Genome, st: "_Structure") -> set[tuple[int, int]]:
+    """Rank pairs (i, j) for which add-edge accepts ``verts[i] -> verts[j]``:
+    :func:`_edge_ok` and no path back from the target to the source."""
     g = genome.graph
-    return (u != v and g.nodes[u]["kind"] != "output" and g.nodes[v]["kind"] != "input"
-            and not g.has_edge(u, v) and not g.has_edge(v, u))
+    succ, verts = g._succ, st.verts
+    below: dict[Hashable, set] = {}        # descendants, from the sinks up
+    for n in reversed(st.order(g)):
+        d: set = set()
+        for m in succ[n]:
+            d.add(m)
+            d |= below[m]
+        below[n] = d
+    # _edge_ok written out over all pairs (u -> v back would be in below[v])
+    node = g._node
+    sources = [(i, u, succ[u]) for i, u in enumerate(verts) if node[u]["kind"] != "output"]
+    targets = [(j, v, below[v]) for j, v in enumerate(verts) if node[v]["kind"] != "input"]
+    return {(i, j) for i, u, su in sources for j, v, bv in targets
+            if i != j and v not in su and u not in bv}
 
 
 def add_edge(genome: Genome, rng: np.random.Generator, max_tries: int = MAX_EDGE_TRIES) -> bool:
     """Join a random pair of unconnected vertices with weight ~ U(-1, 1);
     a pair whose edge would close a cycle is rejected and redrawn (up to
-    1000 attempts in all, S4.1)."""
-    verts = genome.vertices()
-    for _ in range(max_tries):
+    1000 attempts in all, S4.1).
+
+    Most calls succeed within a few attempts, drawn one pair at a time.
+    Later attempts are judged against the set of acceptable pairs and drawn
+    in blocks: NumPy's ``integers(n, size=k)`` yields the same values and
+    leaves the same generator state as ``k`` calls of ``integers(n)``; the
+    generator is rewound and advanced by exactly the pairs used, and when no
+    pair is acceptable all remaining attempts are drawn at once. So the
+    random stream, and the result, are those of drawing pair by pair."""
+    st = genome._structure()
+    verts = st.verts
+    succ = genome.graph._succ
+    tries = 0
+    single = max_tries if not isinstance(rng, np.random.Generator) else min(max_tries, EDGE_SINGLE_TRIES)
+    while tries < single:
+        tries += 1
         u, v = _choice(rng, verts), _choice(rng, verts)
         if not _edge_ok(genome, u, v):
             continue
-        if nx.has_path(genome.graph, v, u):   # u -> v would close a cycle
+        if _reaches(succ, v, u):   # u -> v would close a cycle
             continue
         genome.graph.add_edge(u, v, weight=float(rng.uniform(-1.0, 1.0)))
+        st.after_edge_change(genome, u, v, added=True)
         return True
+    left = max_tries - tries
+    if left <= 0:
+        return False
+    accept = _open_pairs(genome, st)
+    n = len(verts)
+    if not accept:
+        rng.integers(n, size=2 * left)      # every remaining attempt fails
+        return False
+    bg = rng.bit_generator
+    while left > 0:
+        k = min(left, EDGE_BLOCK)
+        saved = bg.state
+        d = rng.integers(n, size=2 * k).tolist()
+        for j in range(k):
+            pair = (d[2 * j], d[2 * j + 1])
+            if pair in accept:
+                bg.state = saved
+                rng.integers(n, size=2 * (j + 1))   # exactly the attempts made
+                u, v = verts[pair[0]], verts[pair[1]]
+                genome.graph.add_edge(u, v, weight=float(rng.uniform(-1.0, 1.0)))
+                st.after_edge_change(genome, u, v, added=True)
+                return True
+        left -= k
     return False
 
 
 def remove_edge(genome: Genome, rng: np.random.Generator) -> bool:
-    edges = genome.edges()
+    st = genome._structure()
+    edges = st.edges(genome.graph)
     if not edges:
         return False
-    genome.graph.remove_edge(*_choice(rng, edges))
+    u, v = _choice(rng, edges)
+    g = genome.graph
+    g.remove_edge(u, v)
+    st.after_edge_change(genome, u, v, added=False)
+    if st.pruned and g._succ[u] and g._pred[v]:
+        # u still reaches the outputs through another successor and v is still reached
+        # through another predecessor (neither path can use u -> v in a DAG): still pruned
+        genome._structure().pruned = True
     return True
 
 
 def modify_edge(genome: Genome, rng: np.random.Generator, sigma: float = WEIGHT_SIGMA) -> bool:
     """Add N(0, sigma) to a random edge's weight, clipped to [-1, 1] (S4.1)."""
-    edges = genome.edges()
+    edges = genome._structure().edges(genome.graph)
     if not edges:
         return False
     u, v = _choice(rng, edges)
-    old = genome.graph.edges[u, v]["weight"]
-    new = float(np.clip(old + rng.normal(0.0, sigma), -1.0, 1.0))
-    genome.graph.edges[u, v]["weight"] = new
+    attrs = genome.graph._succ[u][v]
+    old = attrs["weight"]
+    new = _clip_weight(old + rng.normal(0.0, sigma))
+    attrs["weight"] = new
     return new != old
 
 
@@ -465,11 +908,18 @@ def prune(genome: Genome) -> int:
     """Remove hidden vertices (and their edges) that no longer lie on a path
     from an input to an output (S4.1). Returns the number removed."""
     g = genome.graph
+    st = genome._structure()
+    if st.pruned:
+        return 0
     from_inputs = _reach(g._succ, genome.inputs)       # descendants of the inputs
     to_outputs = _reach(g._pred, genome.outputs)       # ancestors of the outputs
-    dead = [n for n in genome.hidden() if n not in from_inputs or n not in to_outputs]
-    g.remove_nodes_from(dead)
-    return len(dead)
+    dead = [n for n in st.hidden(g) if n not in from_inputs or n not in to_outputs]
+    if dead:     # (removing nothing would still drop the structure cache)
+        g.remove_nodes_from(dead)
+        return len(dead)
+    ins, outs = set(genome.inputs), set(genome.outputs)
+    st.pruned = all((u in ins or u in from_inputs) and (v in outs or v in to_outputs) for u, v in g.edges)
+    return 0
 
 
 def is_well_formed(genome: Genome) -> bool:
@@ -480,16 +930,33 @@ def is_well_formed(genome: Genome) -> bool:
     return prune(probe) == 0
 
 
+#: operators after which a pruned graph (see ``_Structure``) is still pruned: a
+#: new vertex splits an edge between vertices that are reached from the
+#: inputs and reach the outputs; a removed vertex's paths are bridged; an
+#: added edge joins such vertices (it may not leave an output or enter an
+#: input); weights and functions are not structure. Removing an edge can
+#: strand vertices (:func:`remove_edge` tells when it cannot).
+_KEEP_PRUNED = frozenset({add_vertex, remove_vertex, modify_vertex, add_edge, modify_edge})
+
+
 def apply_operators(genome: Genome, rng: np.random.Generator) -> list[str]:
     """One round of S4.1 variation: each operator fires with probability
     1/6; if none fired, one is chosen at random. Applied in place in the
     fixed order of :data:`OPERATORS`, then pruned. Returns the names fired."""
-    fired = rng.random(len(OPERATORS)) < 1.0 / len(OPERATORS)
-    if not fired.any():
+    fired = (rng.random(len(OPERATORS)) < 1.0 / len(OPERATORS)).tolist()
+    if not any(fired):
         fired[int(rng.integers(len(OPERATORS)))] = True
     names = [op for op, f in zip(OPERATORS, fired) if f]
+    pruned = genome._structure().pruned
     for op in names:
-        OPERATOR_FUNCS[op](genome, rng)
+        f = OPERATOR_FUNCS[op]
+        f(genome, rng)
+        if f is remove_edge:      # it says itself whether the graph is still pruned
+            pruned = pruned and genome._structure().pruned
+        elif f not in _KEEP_PRUNED:
+            pruned = False
+    if pruned:
+        genome._structure().pruned = True    # nothing to prune: skip the two graph searches
     prune(genome)
     return names
 
@@ -561,7 +1028,7 @@ def random_genome(rng: np.random.Generator, outputs: Iterable[str] = BODY_OUTPUT
     for _ in range(100 if edges else 0):
         u, v = _choice(rng, edges)
         w = g.graph.edges[u, v]["weight"]
-        g.graph.edges[u, v]["weight"] = float(np.clip(w + rng.normal(0.0, WEIGHT_SIGMA), -1.0, 1.0))
+        g.graph.edges[u, v]["weight"] = _clip_weight(w + rng.normal(0.0, WEIGHT_SIGMA))
     cand = [n for n in g.vertices() if g.graph.nodes[n]["kind"] != "input"]
     for _ in range(100):
         g.graph.nodes[_choice(rng, cand)]["fn"] = _random_fn(rng)

@@ -157,20 +157,30 @@ class CPPNEncoding:
         """S4.1 mutation with neutral retries. In ``cppn`` phase mode each of
         the two networks is chosen with probability 1/2 (one at random if
         neither was), as the published code chooses networks."""
-        child = g.copy()
         nets = ["body"] if self.phase_mode == "random" else ["body", "phase_genome"]
         if len(nets) > 1:
             pick = rng.random(len(nets)) < 1.0 / len(nets)
             if not pick.any():
                 pick[int(rng.integers(len(nets)))] = True
             nets = [n for n, p in zip(nets, pick) if p]
+        # as g.copy(), but a network about to be replaced by its mutated copy is not copied first
+        child = Genotype(g.body if "body" in nets else g.body.copy(), g.phase,
+                         g.phase_genome if "phase_genome" in nets or g.phase_genome is None
+                         else g.phase_genome.copy())
         for net in nets:
-            def phen(genome: Genome, _net: str = net) -> tuple[bytes, bool]:
+            seen: dict[tuple[bytes, bytes], tuple[bytes, bool]] = {}   # most tries are neutral
+
+            def phen(genome: Genome, _net: str = net, _seen: dict = seen) -> tuple[bytes, bool]:
                 # (phenotype bytes, valid?): equal keys imply equal validity
                 trial = Genotype(genome if _net == "body" else child.body, child.phase,
                                  genome if _net == "phase_genome" else child.phase_genome)
                 ph = self.express(trial)
-                return ph.key(), self.invalid_reason(ph) is None
+                # random phases: the child's own array, the same on every try
+                cells = (ph.body.tobytes(), b"" if ph.phase is child.phase else ph.phase.tobytes())
+                out = _seen.get(cells)
+                if out is None:
+                    out = _seen[cells] = (ph.key(), self.invalid_reason(ph) is None)
+                return out
 
             new, _ = cppn.mutate(getattr(child, net), rng, phenotype=phen,
                                  accept=(lambda k: k[1]) if self.retry_invalid else None,
