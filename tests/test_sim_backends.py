@@ -110,7 +110,7 @@ def _copy_reference_state(ref, new):
         getattr(new, name)[...] = getattr(ref, name)
     new.static[:] = ref.static
     new.large[:] = ref.large_mask
-    new.Zp[:] = ref.Zp.T            # this step's bond-damping terms, per link
+    new.Zp[:] = ref.Zp              # this step's bond-damping terms, (8, links) in both
     new.t1p[:] = ref.t1_prev.T
     new.first[0] = ref.first
     new.Dprev[0] = ref.D_prev
@@ -317,3 +317,36 @@ def test_cli_backend_flag_reaches_the_simulator(tmp_path, capsys):
         assert "--threads" in err and ">= 1" in err
     finally:
         sim_backend.configure(None, None)
+
+
+def test_vector_link_loop_gives_a_link_the_same_doubles_in_any_lane():
+    # The compiled link pass computes most links in an auto-vectorised loop
+    # (8 links per instruction, a scalar remainder) and redoes the rest with the
+    # scalar pass: a link's result must not depend on which lane or remainder
+    # position it falls in. Splitting a design's links at every offset 1..8 moves
+    # each link to another lane; every output stays bit-identical.
+    import math
+    from pipeline.sim import numba_kernels as K
+    from pipeline.sim.numba_engine import NumbaState
+    from pipeline.sim.topology import build_topology
+    env = load_environment("water").with_(settle_time=0.0, eval_time=0.5, actuation_from_t0=True)
+    st = NumbaState(build_topology(blobs(1, seed=5)), env)
+    st.advance(0, 120)                          # moving, with large-angle links
+    assert 0 < st.large.sum() < len(st.large)
+    hD = math.sqrt(st.prm[K.P_M]) * st.prm[K.P_ZINT] / st.dt
+    names = ("large", "t1p", "Zp", "strain", "loads")
+    start = {k: getattr(st, k).copy() for k in names}
+    redo = np.zeros(len(st.lneg), np.int64)
+
+    def run(cuts):
+        for k, v in start.items():
+            getattr(st, k)[...] = v
+        for lo, hi in zip(cuts[:-1], cuts[1:]):
+            K._link_pass_split(lo, hi, False, hD, hD, st.x, st.q, st.hs, st.lneg, st.lpos, st.laxis,
+                               st.large, st.t1p, st.Zp, st.strain, st.loads, st.prm, False, st.ev, redo)
+        return [getattr(st, k).tobytes() for k in names]
+
+    n = len(st.lneg)
+    whole = run([0, n])
+    for off in range(1, 9):
+        assert run([0, off, n]) == whole, off

@@ -5,7 +5,9 @@ layout as :class:`pipeline.sim.engine.BatchState` (``x``, ``p``, ``q``,
 ``h``, ``s``, ``static`` as (3|4, N) / (N,) float arrays, ``c``, ``topo``),
 so observers and the driver read and write either the same way. Links are
 re-ordered so that each design's links are contiguous; link state
-(``Zp``, ``t1p``, ``large``, ``strain``) is per link, row-major.
+``t1p``, ``large``, ``strain`` is per link, row-major, while ``Zp`` (8,
+links) and ``loads`` (12, links + 1) are one row per field, as the vector
+link loop of :mod:`pipeline.sim.numba_kernels` stores them.
 
 Designs are independent, so :meth:`NumbaState.advance` splits them into
 ``threads`` groups of about equal voxel count and steps each group in its
@@ -179,14 +181,14 @@ class NumbaState:
         Lk = len(order)
         self.loff = np.searchsorted(topo.link_design[order], np.arange(B + 1)).astype(np.int64)
         self.voff = np.asarray(topo.offsets, np.int64)
-        self.slot = np.full((N, 6), Lk, np.int64)     # Lk: the all-zero load row
+        self.slot = np.full((N, 6), Lk, np.int64)     # Lk: the all-zero load column
         self.slot[self.lneg, self.laxis] = np.arange(Lk)
         self.slot[self.lpos, 3 + self.laxis] = np.arange(Lk)
         self.large = np.zeros(Lk, np.bool_)
         self.t1p = np.zeros((Lk, 2))
-        self.Zp = np.zeros((Lk, 8))
+        self.Zp = np.zeros((8, Lk))
         self.strain = np.zeros(Lk + 1)                # [Lk] stays 0 (missing links)
-        self.loads = np.zeros((Lk + 1, 12))
+        self.loads = np.zeros((12, Lk + 1))             # [:, Lk] stays 0 (missing links)
         # per design
         self.first = np.ones(B, np.bool_)
         self.Dprev = np.zeros(B)

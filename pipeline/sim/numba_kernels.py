@@ -18,18 +18,42 @@ design and step the order is the engine's:
    semi-implicit Euler update,
 5. stability checks every ``CHECK_EVERY`` steps.
 
+The link pass (step 2) runs in two parts (_link_pass_split). A branch-free
+loop over all of a design's links (_small_links), which LLVM vectorises
+with AVX-512 (8 links per instruction, gathers of the link ends' positions,
+orientations and sizes), computes the small-angle path of every link and
+flags the links that need more: large-angle mode now or last step, a mode
+switch, or the acos or zero branch of ToRotationVector (about 18 % of
+links, most of them large-angle). The scalar pass (_link_pass) then redoes
+the flagged links, so the large-angle path and the rare branches are the
+scalar code's. The first step, a rescale of the damping terms and Poisson
+effects take the scalar pass for the whole design. What vectorisation
+needs, and why the code looks as it does: no calls in the loop (the matrix
+helpers written out, np.sqrt), every load unconditional and every store
+unconditional (a select keeps a flagged link's Zp), unsigned 32-bit link
+counters (no negative-index wrap-around, provably non-wrapping addresses),
+``noalias`` array arguments (:class:`_NoAliasCompiler`; LLVM cannot bound
+gathered addresses for a run-time overlap check), and the (field, link)
+layout of ``Zp`` and ``loads`` with each row passed as its own array
+(contiguous vector stores; the voxel pass reads ``loads`` one element at a
+time either way). The vector loop is compiled without FMA contraction, so
+each lane and the scalar remainder round alike in any compile (with
+contraction, a fresh compile and a cached load gave different last bits);
+a link's doubles depend only on its own data and on which of the two paths
+takes it, never on its lane, its design's other links or the batch.
+
 Every expression keeps the engine's operation order, and the link loads are
 summed per voxel in the order of the engine's CSR product. The two differ
 only in rounding: NumPy uses its own SIMD arccos where this backend calls
 the C library's acos (they differ in the last bit on ~9 % of arguments), and
-this backend lets the compiler fuse a * b + c into one FMA (one rounding
+the scalar code lets the compiler fuse a * b + c into one FMA (one rounding
 instead of two; 10-15 % faster). tests/test_sim_backends.py bounds the
 difference at 1e-9 (observed <= 2e-11 L).
 
 All functions are compiled with ``error_model="numpy"`` (a division by zero
 gives inf/nan as in NumPy, which the mode test and the stability check rely
-on), with no fast-math flag but FMA contraction (no reassociation, no
-reciprocal approximations, NaN and inf kept), ``nogil`` so that Python
+on), with no fast-math flag but FMA contraction (none in the vector link loop;
+no reassociation, no reciprocal approximations, NaN and inf kept), ``nogil`` so that Python
 threads run designs in parallel, and ``cache=True`` so that a machine
 compiles once.
 """
@@ -40,6 +64,7 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.core.compiler import Compiler
 
 from pipeline.sim.quaternion import (DBL_EPSILONx24, DISCARD_ANGLE_RAD, PI, SLTHRESH_ACOS2SQRT,
                                      SMALL_ANGLE_RAD)
@@ -135,10 +160,11 @@ def _angle_to_pos_x(vx, vy, vz):
 
 @njit(**_JIT)
 def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
-               strain, loads, prm, poisson, ev):
-    """Beam forces (Voxelyze CVX_Link) for links lo..hi of one design: loads of each link end
-    in its voxel's body frame, 12 per link (F1, -F2, M1, M2 in the link's
-    canonical frame), and the link state for the next step."""
+               strain, loads, prm, poisson, ev, sel=None):
+    """Beam forces (Voxelyze CVX_Link) for links lo..hi of one design (or, with
+    ``sel``, for links sel[lo..hi]): loads of each link end in its voxel's body
+    frame, 12 per link (F1, -F2, M1, M2 in the link's canonical frame), and
+    the link state for the next step."""
     L = prm[P_L]
     b1, b2, b3, a2c = prm[P_B1], prm[P_B2], prm[P_B3], prm[P_A2]
     kA1, kB1, kB2 = hD * prm[P_SA1], hD * prm[P_SB1], hD * prm[P_SB2]
@@ -147,7 +173,10 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
     nu = prm[P_NU]
     rescale = (not first) and hD != Dprev
     scale = hD / Dprev if rescale else 1.0
-    for j in range(lo, hi):
+    for t in range(lo, hi):
+        j = t
+        if sel is not None:
+            j = sel[t]
         a = lneg[j]
         b = lpos[j]
         ax = laxis[j]
@@ -245,8 +274,8 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
         if first or switched:     # no damping on a first or mode-switch step
             p0, p1, p2, p3, p4, p5, p6, p7 = z0, z1, z2, z3, z4, z5, z6, z7
         else:
-            p0, p1, p2, p3 = Zp[j, 0], Zp[j, 1], Zp[j, 2], Zp[j, 3]
-            p4, p5, p6, p7 = Zp[j, 4], Zp[j, 5], Zp[j, 6], Zp[j, 7]
+            p0, p1, p2, p3 = Zp[0, j], Zp[1, j], Zp[2, j], Zp[3, j]
+            p4, p5, p6, p7 = Zp[4, j], Zp[5, j], Zp[6, j], Zp[7, j]
             if rescale:
                 p0 *= scale
                 p1 *= scale
@@ -256,8 +285,8 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
                 p5 *= scale
                 p6 *= scale
                 p7 *= scale
-        Zp[j, 0], Zp[j, 1], Zp[j, 2], Zp[j, 3] = z0, z1, z2, z3
-        Zp[j, 4], Zp[j, 5], Zp[j, 6], Zp[j, 7] = z4, z5, z6, z7
+        Zp[0, j], Zp[1, j], Zp[2, j], Zp[3, j] = z0, z1, z2, z3
+        Zp[4, j], Zp[5, j], Zp[6, j], Zp[7, j] = z4, z5, z6, z7
         if poisson:
             f1x = _poisson_axial(ev, a, b, ax, s_now, L, nu, prm[P_EHAT])
         else:
@@ -301,10 +330,10 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
         # back to each voxel's body frame: -F2 = R2^T F1, M2 = R2^T (-M1x, M2y, M2z)
         R2 = _rotation_matrix(aw, axq, ayq, azq)
         r0, r1, r2, r3, r4, r5, r6, r7, r8 = R2
-        loads[j, 3], loads[j, 4], loads[j, 5] = _mat_t_vec(R2, f1x, f1y, f1z)
-        loads[j, 9] = r3 * m2y + r6 * m2z - r0 * m1x
-        loads[j, 10] = r4 * m2y + r7 * m2z - r1 * m1x
-        loads[j, 11] = r5 * m2y + r8 * m2z - r2 * m1x
+        loads[3, j], loads[4, j], loads[5, j] = _mat_t_vec(R2, f1x, f1y, f1z)
+        loads[9, j] = r3 * m2y + r6 * m2z - r0 * m1x
+        loads[10, j] = r4 * m2y + r7 * m2z - r1 * m1x
+        loads[11, j] = r5 * m2y + r8 * m2z - r2 * m1x
         if lm:
             # F1, M1 of a large link by qa^-1 (rotation_matrix_x0 transposed)
             ww, yy, zz = qaw * qaw, qay * qay, qaz * qaz
@@ -316,12 +345,189 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
             Ra = (r0, r1, r2, r3, r4, r5, r6, r7, r8)
             f1x, f1y, f1z = _mat_t_vec(Ra, f1x, f1y, f1z)
             m1x, m1y, m1z = _mat_t_vec(Ra, m1x, m1y, m1z)
-        loads[j, 0] = f1x
-        loads[j, 1] = f1y
-        loads[j, 2] = f1z
-        loads[j, 6] = m1x
-        loads[j, 7] = m1y
-        loads[j, 8] = m1z
+        loads[0, j] = f1x
+        loads[1, j] = f1y
+        loads[2, j] = f1z
+        loads[6, j] = m1x
+        loads[7, j] = m1y
+        loads[8, j] = m1z
+
+
+class _NoAliasCompiler(Compiler):
+    """Numba's pipeline with every array argument marked ``noalias`` (LLVM's
+    restrict): the vector link loop reads voxel state through link indices
+    (gathers), whose addresses LLVM cannot bound for a run-time overlap
+    check, so without this it keeps the loop scalar. Valid because every
+    array passed to a function compiled this way is its own allocation."""
+
+    def __init__(self, typingctx, targetctx, library, args, return_type, flags, locals):
+        flags.noalias = True
+        super().__init__(typingctx, targetctx, library, args, return_type, flags, locals)
+
+
+@njit(pipeline_class=_NoAliasCompiler, **dict(_JIT, fastmath=False))
+def _small_links(n, hD, x, q, hs, lneg, lpos, laxis, large, Z0, Z1, Z2, Z3, Z4, Z5, Z6, Z7, strain,
+                 F0, F1, F2, F3, F4, F5, F6, F7, F8, F9, F10, F11, prm, redo):
+    """_link_pass for the n links of one design (arrays sliced to them) as one
+    branch-free loop that LLVM vectorises (gathers of the link ends' state,
+    8 links per AVX-512 instruction): the formulas of _link_pass's
+    small-angle path for a link that was and stays small with a small
+    relative rotation, on a step that is neither the first nor a rescale and
+    without Poisson effects (the caller checks those three). Every link gets
+    loads and a strain; ``redo[j] = 1`` flags the links this does not cover
+    (large now or last step, a mode switch, the acos or zero branch of
+    _to_rotation_vector_factor), whose Zp it leaves as it was, so that
+    _link_pass redoes them exactly. Each row of Zp and loads comes as its own
+    array: LLVM then needs no run-time overlap checks between them (its
+    limit is a handful of pointer pairs). Compiled without FMA contraction:
+    each vector lane and the scalar remainder then round every operation
+    alike, whatever code LLVM emits for the loop in a given compile (with
+    contraction, a fresh compile and a cached load gave different last bits).
+    """
+    L = prm[P_L]
+    b1, b2, b3, a2c = prm[P_B1], prm[P_B2], prm[P_B3], prm[P_A2]
+    kA1, kB1, kB2 = hD * prm[P_SA1], hD * prm[P_SB1], hD * prm[P_SB2]
+    kA2, kB2m, kB3 = 0.5 * hD * prm[P_SA2], 0.5 * hD * prm[P_SB2], 0.5 * hD * prm[P_SB3]
+    EL2 = prm[P_E] * L * L
+    # unsigned indices from 0: no negative-index wrap-around selects; a 32-bit
+    # counter: LLVM can prove that no address computation wraps
+    for j32 in range(np.uint32(n)):
+        j = np.uint64(j32)
+        a = np.uint64(lneg[j])
+        b = np.uint64(lpos[j])
+        ax = laxis[j]
+        # every load unconditional (the relabelling below becomes selects)
+        x0a, x1a, x2a = x[0, a], x[1, a], x[2, a]
+        x0b, x1b, x2b = x[0, b], x[1, b], x[2, b]
+        qaw, qa1, qa2, qa3 = q[0, a], q[1, a], q[2, a], q[3, a]
+        qbw, qb1, qb2, qb3 = q[0, b], q[1, b], q[2, b], q[3, b]
+        l0 = hs[a] + hs[b]
+        was = large[j]
+        p0, p1, p2, p3 = Z0[j], Z1[j], Z2[j], Z3[j]
+        p4, p5, p6, p7 = Z4[j], Z5[j], Z6[j], Z7[j]
+        # the relabelling of _link_pass
+        if ax == 0:
+            dx = x0b - x0a
+            dy = x1b - x1a
+            dz = x2b - x2a
+            q1x, q1y, q1z = qa1, qa2, qa3
+            q2x, q2y, q2z = qb1, qb2, qb3
+        elif ax == 1:
+            dx = x1b - x1a
+            dy = (-x0b) - (-x0a)
+            dz = x2b - x2a
+            q1x, q1y, q1z = qa2, -qa1, qa3
+            q2x, q2y, q2z = qb2, -qb1, qb3
+        else:
+            dx = x2b - x2a
+            dy = x1b - x1a
+            dz = (-x0b) - (-x0a)
+            q1x, q1y, q1z = qa3, qa2, -qa1
+            q2x, q2y, q2z = qb3, qb2, -qb1
+        q1w, q2w = qaw, qbw
+        tw = q1x * dx + q1y * dy + q1z * dz
+        tx = q1w * dx - q1y * dz + q1z * dy
+        ty = q1w * dy + q1x * dz - q1z * dx
+        tz = q1w * dz - q1x * dy + q1y * dx
+        px = tw * q1x + tx * q1w + ty * q1z - tz * q1y
+        py = tw * q1y - tx * q1z + ty * q1w + tz * q1x
+        pz = tw * q1z + tx * q1y - ty * q1x + tz * q1w
+        aw = q1w * q2w + q1x * q2x + q1y * q2y + q1z * q2z
+        axq = q1w * q2x - q1x * q2w - q1y * q2z + q1z * q2y
+        ayq = q1w * q2y + q1x * q2z - q1y * q2w - q1z * q2x
+        azq = q1w * q2z - q1x * q2y + q1y * q2x - q1z * q2w
+        turn = (abs(pz) + abs(py)) / px
+        stretch = abs(px / l0 - 1.0)
+        lm = (turn > _BEND_HI) | (stretch > _EXT_HI)
+        S = 1.0 - aw * aw
+        ok = (not was) & (not lm) & (S > 0.0) & (S < SLTHRESH_ACOS2SQRT)
+        redo[j] = 0 if ok else 1
+        f = np.sqrt((1.0 - aw) * 8.0 / S)      # np.sqrt vectorises (llvm.sqrt); the same double
+        ux = px - l0
+        uy = py
+        uz = pz
+        t2x = axq * f
+        t2y = ayq * f
+        t2z = azq * f
+        s_now = ux / l0
+        strain[j] = s_now
+        Bz = kB2m * uz
+        By = kB2m * uy
+        z0 = ux * kA1
+        z1 = uy * kB1 - kB2 * t2z
+        z2 = uz * kB1 + kB2 * t2y
+        z3 = t2x * kA2
+        z4 = t2y * (-kB3) - Bz
+        z5 = t2z * (-kB3) + By
+        z6 = t2y * (-2.0 * kB3) - Bz
+        z7 = t2z * (-2.0 * kB3) + By
+        Z0[j] = z0 if ok else p0
+        Z1[j] = z1 if ok else p1
+        Z2[j] = z2 if ok else p2
+        Z3[j] = z3 if ok else p3
+        Z4[j] = z4 if ok else p4
+        Z5[j] = z5 if ok else p5
+        Z6[j] = z6 if ok else p6
+        Z7[j] = z7 if ok else p7
+        f1x = s_now * EL2
+        f1x = f1x + z0 - p0
+        f1y = uy * (b1 + kB1) - (b2 + kB2) * t2z - p1
+        f1z = uz * (b1 + kB1) + (b2 + kB2) * t2y - p2
+        m1x = t2x * (a2c + kA2) - p3
+        Az = (-(b2 + kB2m)) * uz
+        Ay = (b2 + kB2m) * uy
+        m1y = t2y * (-(b3 + kB3)) + Az - p4
+        m1z = t2z * (-(b3 + kB3)) + Ay - p5
+        m2y = (-2.0 * (b3 + kB3)) * t2y + Az - p6
+        m2z = (-2.0 * (b3 + kB3)) * t2z + Ay - p7
+        # _rotation_matrix and _mat_t_vec written out (calls keep LLVM from vectorising)
+        ww, xx, yy, zz = aw * aw, axq * axq, ayq * ayq, azq * azq
+        x2, y2, z2 = axq + axq, ayq + ayq, azq + azq
+        xy, xz, yz = axq * y2, axq * z2, ayq * z2
+        wx, wy, wz = aw * x2, aw * y2, aw * z2
+        r0, r1, r2 = ww + xx - yy - zz, xy - wz, xz + wy
+        r3, r4, r5 = xy + wz, ww - xx + yy - zz, yz - wx
+        r6, r7, r8 = xz - wy, yz + wx, ww - xx - yy + zz
+        F3[j] = r0 * f1x + r3 * f1y + r6 * f1z
+        F4[j] = r1 * f1x + r4 * f1y + r7 * f1z
+        F5[j] = r2 * f1x + r5 * f1y + r8 * f1z
+        F9[j] = r3 * m2y + r6 * m2z - r0 * m1x
+        F10[j] = r4 * m2y + r7 * m2z - r1 * m1x
+        F11[j] = r5 * m2y + r8 * m2z - r2 * m1x
+        F0[j] = f1x
+        F1[j] = f1y
+        F2[j] = f1z
+        F6[j] = m1x
+        F7[j] = m1y
+        F8[j] = m1z
+
+
+@njit(**_JIT)
+def _link_pass_split(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
+                     strain, loads, prm, poisson, ev, redo):
+    """_link_pass for links lo..hi of one design: the vector loop _small_links
+    for all links, then _link_pass for the links that it flags (in one call,
+    over their indices; ``redo`` is scratch of at least hi - lo entries). The
+    first step, a rescale of the damping terms and Poisson effects take
+    _link_pass for the whole design."""
+    if first or poisson or hD != Dprev:
+        _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
+                   strain, loads, prm, poisson, ev)
+        return
+    _small_links(hi - lo, hD, x, q, hs, lneg[lo:hi], lpos[lo:hi], laxis[lo:hi], large[lo:hi],
+                 Zp[0, lo:hi], Zp[1, lo:hi], Zp[2, lo:hi], Zp[3, lo:hi],
+                 Zp[4, lo:hi], Zp[5, lo:hi], Zp[6, lo:hi], Zp[7, lo:hi], strain[lo:hi],
+                 loads[0, lo:hi], loads[1, lo:hi], loads[2, lo:hi], loads[3, lo:hi],
+                 loads[4, lo:hi], loads[5, lo:hi], loads[6, lo:hi], loads[7, lo:hi],
+                 loads[8, lo:hi], loads[9, lo:hi], loads[10, lo:hi], loads[11, lo:hi], prm, redo)
+    # the flagged links' indices, in order (in place: entry m <= i is read before it is written)
+    m = 0
+    for i in range(hi - lo):
+        f = redo[i]
+        redo[m] = lo + i
+        m += f
+    _link_pass(0, m, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp, strain, loads,
+               prm, poisson, ev, redo)
 
 
 @njit(**_JIT)
@@ -357,7 +563,7 @@ def _voxel_strains(v0, v1, slot, strain_prev, count, tension, all_tension, nu, e
 
 
 # per-voxel link slots: 0-2 = links where the voxel is the Neg end (X, Y, Z),
-# 3-5 = the Pos end; a missing link points at the all-zero load row past the
+# 3-5 = the Pos end; a missing link points at the all-zero load column past the
 # last link, so the sums need no branches (adding +-0.0 changes no value).
 # The engine's CSR product sums, per output component, the Neg terms then
 # the Pos terms, each in this (slot axis, input component, sign) order:
@@ -369,12 +575,12 @@ def _voxel_strains(v0, v1, slot, strain_prev, count, tension, all_tension, nu, e
 def _sum_loads(slot, i, loads):
     jx, jy, jz = slot[i, 0], slot[i, 1], slot[i, 2]
     kx, ky, kz = slot[i, 3], slot[i, 4], slot[i, 5]
-    fx = 0.0 + loads[jx, 0] - loads[jy, 1] - loads[jz, 2] - loads[kx, 3] + loads[ky, 4] + loads[kz, 5]
-    fy = 0.0 + loads[jy, 0] + loads[jx, 1] + loads[jz, 1] - loads[ky, 3] - loads[kx, 4] - loads[kz, 4]
-    fz = 0.0 + loads[jz, 0] + loads[jx, 2] + loads[jy, 2] - loads[kz, 3] - loads[kx, 5] - loads[ky, 5]
-    mx = 0.0 + loads[jx, 6] - loads[jy, 7] - loads[jz, 8] + loads[kx, 9] - loads[ky, 10] - loads[kz, 11]
-    my = 0.0 + loads[jy, 6] + loads[jx, 7] + loads[jz, 7] + loads[ky, 9] + loads[kx, 10] + loads[kz, 10]
-    mz = 0.0 + loads[jz, 6] + loads[jx, 8] + loads[jy, 8] + loads[kz, 9] + loads[kx, 11] + loads[ky, 11]
+    fx = 0.0 + loads[0, jx] - loads[1, jy] - loads[2, jz] - loads[3, kx] + loads[4, ky] + loads[5, kz]
+    fy = 0.0 + loads[0, jy] + loads[1, jx] + loads[1, jz] - loads[3, ky] - loads[4, kx] - loads[4, kz]
+    fz = 0.0 + loads[0, jz] + loads[2, jx] + loads[2, jy] - loads[3, kz] - loads[5, kx] - loads[5, ky]
+    mx = 0.0 + loads[6, jx] - loads[7, jy] - loads[8, jz] + loads[9, kx] - loads[10, ky] - loads[11, kz]
+    my = 0.0 + loads[6, jy] + loads[7, jx] + loads[7, jz] + loads[9, ky] + loads[10, kx] + loads[10, kz]
+    mz = 0.0 + loads[6, jz] + loads[8, jx] + loads[8, jy] + loads[9, kz] + loads[11, kx] + loads[11, ky]
     return fx, fy, fz, mx, my, mz
 
 
@@ -647,7 +853,7 @@ def _check_and_freeze(b, v0, v1, lo, hi, dt, floor, x, p, q, h, pos0, strain, Zp
         _reset_voxel(i, x, p, h, q, pos0)
     for j in range(lo, hi):
         for r in range(8):
-            Zp[j, r] = 0.0
+            Zp[r, j] = 0.0
         t1p[j, 0] = 0.0
         t1p[j, 1] = 0.0
         large[j] = False
@@ -673,6 +879,11 @@ def advance(designs, k0, k1, flg, prm, sample_at, voff, loff,
     amp = prm[P_AMP]
     # D = 2 sqrt(m) zeta / dt_prev, times the halves of the increments (Voxelyze CVX_Link)
     hD = math.sqrt(prm[P_M]) * prm[P_ZINT] / dt
+    # the link pass's flags of links to redo, per design (see _link_pass_split)
+    nmax = 0
+    for bi in range(designs.shape[0]):
+        nmax = max(nmax, loff[designs[bi] + 1] - loff[designs[bi]])
+    redo = np.empty(nmax, np.int64)
     for bi in range(designs.shape[0]):
         b = designs[bi]
         v0, v1 = voff[b], voff[b + 1]
@@ -697,8 +908,8 @@ def advance(designs, k0, k1, flg, prm, sample_at, voff, loff,
                 hs[i] = s[i] * 0.5
             if poisson:
                 _voxel_strains(v0, v1, slot, strain, count, tension, all_tension, prm[P_NU], ev)
-            _link_pass(lo, hi, first[b], hD, Dprev[b], x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
-                       strain, loads, prm, poisson, ev)
+            _link_pass_split(lo, hi, first[b], hD, Dprev[b], x, q, hs, lneg, lpos, laxis, large, t1p,
+                             Zp, strain, loads, prm, poisson, ev, redo)
             first[b] = False
             Dprev[b] = hD
             hit = False
