@@ -23,10 +23,10 @@ loop over all of a design's links (_small_links), which LLVM vectorises
 with AVX-512 (8 links per instruction, gathers of the link ends' positions,
 orientations and sizes), computes the small-angle path of every link and
 flags the links that need more: large-angle mode now or last step, a mode
-switch, or the acos or zero branch of ToRotationVector (about 18 % of
-links, most of them large-angle). The scalar pass (_link_pass) then redoes
-the flagged links, so the large-angle path and the rare branches are the
-scalar code's. The first step, a rescale of the damping terms and Poisson
+switch, or the acos or zero branch of ToRotationVector (15 % of the bench
+designs' links in water, 31 % on land, most of them large-angle). The
+scalar pass (_link_pass) then redoes the flagged links, so the large-angle
+path and the rare branches are the scalar code's. The first step, a rescale of the damping terms and Poisson
 effects take the scalar pass for the whole design. What vectorisation
 needs, and why the code looks as it does: no calls in the loop (the matrix
 helpers written out, np.sqrt), every load unconditional and every store
