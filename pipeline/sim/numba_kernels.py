@@ -364,8 +364,9 @@ class _NoAliasCompiler(Compiler):
     """Numba's pipeline with every array argument marked ``noalias`` (LLVM's
     restrict): the vector link loop reads voxel state through link indices
     (gathers), whose addresses LLVM cannot bound for a run-time overlap
-    check, so without this it keeps the loop scalar. Valid because every
-    array passed to a function compiled this way is its own allocation."""
+    check, so without this it keeps the loop scalar. Valid because no two
+    arrays passed to a function compiled this way overlap in memory (each is
+    its own allocation, or a different row of ``Zp`` or ``loads``)."""
 
     def __init__(self, typingctx, targetctx, library, args, return_type, flags, locals):
         flags.noalias = True
