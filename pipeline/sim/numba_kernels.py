@@ -165,6 +165,26 @@ def _angle_to_pos_x(vx, vy, vz):
     return math.cos(a), nz * axis_inv * s, -ny * axis_inv * s
 
 
+@njit(**dict(_JIT, inline="always"))     # inlined as IR: compiled with each caller's flags
+def _relative_pose(dx, dy, dz, q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z):
+    """A link's end 2 seen from end 1 (Voxelyze CVX_Link::updateForces):
+    the offset d rotated into end 1's frame, conj(q1) d q1 (RotateVec3DInv),
+    and the relative orientation conj(q1) q2; written once for the scalar
+    and the vector link loops."""
+    tw = q1x * dx + q1y * dy + q1z * dz
+    tx = q1w * dx - q1y * dz + q1z * dy
+    ty = q1w * dy + q1x * dz - q1z * dx
+    tz = q1w * dz - q1x * dy + q1y * dx
+    px = tw * q1x + tx * q1w + ty * q1z - tz * q1y
+    py = tw * q1y - tx * q1z + ty * q1w + tz * q1x
+    pz = tw * q1z + tx * q1y - ty * q1x + tz * q1w
+    aw = q1w * q2w + q1x * q2x + q1y * q2y + q1z * q2z
+    axq = q1w * q2x - q1x * q2w - q1y * q2z + q1z * q2y
+    ayq = q1w * q2y + q1x * q2z - q1y * q2w - q1z * q2x
+    azq = q1w * q2z - q1x * q2y + q1y * q2x - q1z * q2w
+    return px, py, pz, aw, axq, ayq, azq
+
+
 @njit(**_JIT)
 def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
                strain, loads, prm, poisson, ev, sel=None):
@@ -207,19 +227,7 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
             dz = (-x[0, b]) - (-x[0, a])
             q1w, q1x, q1y, q1z = q[0, a], q[3, a], q[2, a], -q[1, a]
             q2w, q2x, q2y, q2z = q[0, b], q[3, b], q[2, b], -q[1, b]
-        # conj(q1) d q1 (RotateVec3DInv)
-        tw = q1x * dx + q1y * dy + q1z * dz
-        tx = q1w * dx - q1y * dz + q1z * dy
-        ty = q1w * dy + q1x * dz - q1z * dx
-        tz = q1w * dz - q1x * dy + q1y * dx
-        px = tw * q1x + tx * q1w + ty * q1z - tz * q1y
-        py = tw * q1y - tx * q1z + ty * q1w + tz * q1x
-        pz = tw * q1z + tx * q1y - ty * q1x + tz * q1w
-        # conj(q1) q2
-        aw = q1w * q2w + q1x * q2x + q1y * q2y + q1z * q2z
-        axq = q1w * q2x - q1x * q2w - q1y * q2z + q1z * q2y
-        ayq = q1w * q2y + q1x * q2z - q1y * q2w - q1z * q2x
-        azq = q1w * q2z - q1x * q2y + q1y * q2x - q1z * q2w
+        px, py, pz, aw, axq, ayq, azq = _relative_pose(dx, dy, dz, q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z)
         l0 = hs[a] + hs[b]
         turn = (abs(pz) + abs(py)) / px
         stretch = abs(px / l0 - 1.0)
@@ -433,17 +441,7 @@ def _small_links(n, hD, x, q, hs, lneg, lpos, laxis, large, Z0, Z1, Z2, Z3, Z4, 
             q1x, q1y, q1z = qa3, qa2, -qa1
             q2x, q2y, q2z = qb3, qb2, -qb1
         q1w, q2w = qaw, qbw
-        tw = q1x * dx + q1y * dy + q1z * dz
-        tx = q1w * dx - q1y * dz + q1z * dy
-        ty = q1w * dy + q1x * dz - q1z * dx
-        tz = q1w * dz - q1x * dy + q1y * dx
-        px = tw * q1x + tx * q1w + ty * q1z - tz * q1y
-        py = tw * q1y - tx * q1z + ty * q1w + tz * q1x
-        pz = tw * q1z + tx * q1y - ty * q1x + tz * q1w
-        aw = q1w * q2w + q1x * q2x + q1y * q2y + q1z * q2z
-        axq = q1w * q2x - q1x * q2w - q1y * q2z + q1z * q2y
-        ayq = q1w * q2y + q1x * q2z - q1y * q2w - q1z * q2x
-        azq = q1w * q2z - q1x * q2y + q1y * q2x - q1z * q2w
+        px, py, pz, aw, axq, ayq, azq = _relative_pose(dx, dy, dz, q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z)
         turn = (abs(pz) + abs(py)) / px
         stretch = abs(px / l0 - 1.0)
         lm = (turn > _BEND_HI) | (stretch > _EXT_HI)
