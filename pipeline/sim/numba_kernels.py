@@ -697,9 +697,10 @@ def _reset_voxel(i, x, p, h, q, pos0):
 
 @njit(**_JIT)
 def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A, drag_B,
-                ext, use_ext, coll_hit, accI, accJ, floor, drag, prm):
-    """Voxel update (Voxelyze CVX_Voxel) for voxels v0..v1 in Voxelyze's order (timeStep of
-    0.9.92), as engine._drag_force and engine._voxel_update."""
+                ext, use_ext, coll_hit, accI, accJ, floor, drag, prm, sel=None):
+    """Voxel update (Voxelyze CVX_Voxel) for voxels v0..v1 (or, with ``sel``, for
+    voxels sel[v0..v1]) in Voxelyze's order (timeStep of 0.9.92), as
+    engine._drag_force and engine._voxel_update."""
     m, minv, I = prm[P_M], prm[P_MINV], prm[P_I]
     cM, cI = prm[P_CM], prm[P_CI]
     zg = prm[P_ZGLOB]
@@ -713,7 +714,10 @@ def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, 
     kr = zg * cI / I
     dt_minv = dt * minv
     dt_iinv = dt * (1.0 / I)
-    for i in range(np.uint64(v0), np.uint64(v1)):   # unsigned: no wraparound code
+    for t in range(np.uint64(v0), np.uint64(v1)):   # unsigned: no wraparound code
+        i = t
+        if sel is not None:
+            i = np.uint64(sel[t])
         qw, qx, qy, qz = q[0, i], q[1, i], q[2, i], q[3, i]
         # rotation matrix of the start-of-step orientation
         R = _rotation_matrix(qw, qx, qy, qz)
@@ -823,6 +827,184 @@ def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, 
         q[3, i] = dw * qz + dqx * qy - dqy * qx + dqz * qw
 
 
+@njit(pipeline_class=_NoAliasCompiler, **dict(_JIT, fastmath=False))
+def _voxels_vec(n, dt, x0, x1, x2, p0, p1, p2, q0, q1, q2, q3, h0, h1, h2, s, hs, static, hold,
+                S0, S1, S2, S3, S4, S5, dA0, dA1, dA2, dB0, dB1, dB2, floor, drag, prm, redo):
+    """_voxel_pass for the n voxels of one design (arrays sliced to them;
+    ``slot`` indexes the whole ``loads``) as one branch-free loop that LLVM
+    vectorises (gathers of the link loads through ``slot``), without external
+    or self-collision forces (the caller checks those). Every voxel's new
+    state is computed; ``redo[i] = 1`` flags the voxels this does not cover
+    (held voxels, and the cos/sin branch of the quaternion integration, a
+    half rotation of at least 0.0158 rad in one step), whose state it
+    writes back unchanged, so that _voxel_pass redoes them from their
+    start-of-step state. Compiled without FMA contraction, as _small_links."""
+    m, minv, I = prm[P_M], prm[P_MINV], prm[P_I]
+    cM, cI = prm[P_CM], prm[P_CI]
+    zg = prm[P_ZGLOB]
+    zc = prm[P_ZCOLL]
+    k_floor = prm[P_KFLOOR]
+    mu_s, mu_k = prm[P_MUS], prm[P_MUK]
+    grav = prm[P_GRAV]
+    L = prm[P_L]
+    dragc = prm[P_DRAGC]
+    kz = zg * cM
+    kr = zg * cI / I
+    dt_minv = dt * minv
+    dt_iinv = dt * (1.0 / I)
+    use_zg = zg != 0.0
+    mg = m * grav
+    zccM = zc * cM
+    for i32 in range(np.uint32(n)):
+        i = np.uint64(i32)
+        qw, qx, qy, qz = q0[i], q1[i], q2[i], q3[i]
+        px0, py0, pz0 = p0[i], p1[i], p2[i]
+        xx0, xy0, xz0 = x0[i], x1[i], x2[i]
+        hx0, hy0, hz0 = h0[i], h1[i], h2[i]
+        st0 = static[i]
+        # _rotation_matrix written out
+        ww, xx, yy, zz = qw * qw, qx * qx, qy * qy, qz * qz
+        X2, Y2, Z2 = qx + qx, qy + qy, qz + qz
+        xy, xz, yz = qx * Y2, qx * Z2, qy * Z2
+        wx, wy, wz = qw * X2, qw * Y2, qw * Z2
+        r0, r1, r2 = ww + xx - yy - zz, xy - wz, xz + wy
+        r3, r4, r5 = xy + wz, ww - xx + yy - zz, yz - wx
+        r6, r7, r8 = xz - wy, yz + wx, ww - xx - yy + zz
+        vx = px0 * minv
+        vy = py0 * minv
+        vz = pz0 * minv
+        lfx, lfy, lfz, lmx, lmy, lmz = S0[i], S1[i], S2[i], S3[i], S4[i], S5[i]
+        ex, ey, ez = 0.0, 0.0, 0.0
+        if drag:
+            vnx = r0 * vx + r3 * vy + r6 * vz
+            vny = r1 * vx + r4 * vy + r7 * vz
+            vnz = r2 * vx + r5 * vy + r8 * vz
+            CA = s[i] * s[i] * dragc
+            sx = 1.0 if vnx > 0.0 else (-1.0 if vnx < 0.0 else vnx)
+            sy = 1.0 if vny > 0.0 else (-1.0 if vny < 0.0 else vny)
+            sz = 1.0 if vnz > 0.0 else (-1.0 if vnz < 0.0 else vnz)
+            mx = (sx * dB0[i] + dA0[i]) * CA * vnx * vnx
+            my = (sy * dB1[i] + dA1[i]) * CA * vny * vny
+            mz = (sz * dB2[i] + dA2[i]) * CA * vnz * vnz
+            ex += r0 * mx + r1 * my + r2 * mz
+            ey += r3 * mx + r4 * my + r5 * mz
+            ez += r6 * mx + r7 * my + r8 * mz
+        Fx = r0 * lfx + r1 * lfy + r2 * lfz
+        Fy = r3 * lfx + r4 * lfy + r5 * lfz
+        Fz = r6 * lfx + r7 * lfy + r8 * lfz
+        Mx = r0 * lmx + r1 * lmy + r2 * lmz
+        My = r3 * lmx + r4 * lmy + r5 * lmz
+        Mz = r6 * lmx + r7 * lmy + r8 * lmz
+        Fx = Fx - kz * vx if use_zg else Fx
+        Fy = Fy - kz * vy if use_zg else Fy
+        Fz = Fz - kz * vz if use_zg else Fz
+        Mx = Mx - kr * hx0 if use_zg else Mx
+        My = My - kr * hy0 if use_zg else My
+        Mz = Mz - kr * hz0 if use_zg else Mz
+        Fz += mg
+        Fx += ex
+        Fy += ey
+        Fz += ez
+        # floor contact and friction as selects
+        pen = hs[i] - 0.5 * L
+        pen -= xz0
+        contact = floor & (pen >= 0.0)
+        sc = contact & st0
+        Nf = k_floor * pen
+        Fzc = Fz + (Nf - zccM * vz)
+        mu_s_N = mu_s * Nf
+        breakout = sc & (Fx * Fx + Fy * Fy > mu_s_N * mu_s_N)
+        vh = np.sqrt(vx * vx + vy * vy)
+        kin = (not sc) & (vh > 0.0)
+        fk = mu_k * Nf / (vh if kin else 1.0)
+        fk = fk if kin else 0.0
+        ffx = -fk * vx
+        ffy = -fk * vy
+        Fz = Fzc if contact else Fz
+        Fx = Fx + ffx if contact else Fx
+        Fy = Fy + ffy if contact else Fy
+        ffx = ffx if contact else 0.0
+        ffy = ffy if contact else 0.0
+        sc = sc & (not breakout)
+        px_ = px0 + Fx * dt
+        py_ = py0 + Fy * dt
+        pz_ = pz0 + Fz * dt
+        dx = px_ * dt_minv
+        dy = py_ * dt_minv
+        dz = pz_ * dt_minv
+        # work-energy stop test with the friction force only
+        sc = contact & (sc | (0.5 * minv * (px_ * px_ + py_ * py_) + ffx * dx + ffy * dy <= 0.0))
+        px_ = 0.0 if sc else px_
+        py_ = 0.0 if sc else py_
+        dx = 0.0 if sc else dx
+        dy = 0.0 if sc else dy
+        hx = hx0 + Mx * dt
+        hy = hy0 + My * dt
+        hz = hz0 + Mz * dt
+        tx = hx * dt_iinv * 0.5
+        ty = hy * dt_iinv * 0.5
+        tz = hz * dt_iinv * 0.5
+        m2 = tx * tx + ty * ty + tz * tz
+        tiny = m2 * m2 < DBL_EPSILONx24
+        dw = (1.0 - 0.5 * m2) if tiny else (1.0 + m2 * (-0.5 + m2 * (1.0 / 24.0 + m2 * (-1.0 / 720.0))))
+        ds = (1.0 - m2 * (1.0 / 6.0)) if tiny else (
+            1.0 + m2 * (-1.0 / 6.0 + m2 * (1.0 / 120.0 + m2 * (-1.0 / 5040.0))))
+        dqx, dqy, dqz = tx * ds, ty * ds, tz * ds
+        nqw = dw * qw - dqx * qx - dqy * qy - dqz * qz
+        nqx = dw * qx + dqx * qw + dqy * qz - dqz * qy
+        nqy = dw * qy - dqx * qz + dqy * qw + dqz * qx
+        nqz = dw * qz + dqx * qy - dqy * qx + dqz * qw
+        ok = (not hold[i]) & (not (m2 >= 2.5e-4))
+        redo[i] = 0 if ok else 1
+        static[i] = sc if ok else st0
+        p0[i] = px_ if ok else px0
+        p1[i] = py_ if ok else py0
+        p2[i] = pz_ if ok else pz0
+        x0[i] = xx0 + dx if ok else xx0
+        x1[i] = xy0 + dy if ok else xy0
+        x2[i] = xz0 + dz if ok else xz0
+        h0[i] = hx if ok else hx0
+        h1[i] = hy if ok else hy0
+        h2[i] = hz if ok else hz0
+        q0[i] = nqw if ok else qw
+        q1[i] = nqx if ok else qx
+        q2[i] = nqy if ok else qy
+        q3[i] = nqz if ok else qz
+
+
+@njit(**_JIT)
+def _voxel_pass_split(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A,
+                      drag_B, ext, use_ext, coll_hit, accI, accJ, floor, drag, prm, redo, lsum):
+    """_voxel_pass for voxels v0..v1 of one design: the vector loop _voxels_vec
+    for all voxels, then _voxel_pass for the voxels that it flags (``redo`` is
+    scratch of at least v1 - v0 entries). Steps with external or
+    self-collision forces take _voxel_pass for the whole design."""
+    if use_ext or coll_hit:
+        _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A, drag_B,
+                    ext, use_ext, coll_hit, accI, accJ, floor, drag, prm)
+        return
+    # the link loads of each voxel, summed in a scalar loop (36 gathered loads
+    # per voxel are slower as AVX-512 gathers than as scalar loads)
+    for t in range(np.uint64(v1 - v0)):
+        i = np.uint64(v0) + t
+        f0, f1, f2, m0, m1, m2 = _sum_loads(slot, i, loads)
+        lsum[0, t], lsum[1, t], lsum[2, t] = f0, f1, f2
+        lsum[3, t], lsum[4, t], lsum[5, t] = m0, m1, m2
+    _voxels_vec(v1 - v0, dt, x[0, v0:v1], x[1, v0:v1], x[2, v0:v1], p[0, v0:v1], p[1, v0:v1],
+                p[2, v0:v1], q[0, v0:v1], q[1, v0:v1], q[2, v0:v1], q[3, v0:v1], h[0, v0:v1],
+                h[1, v0:v1], h[2, v0:v1], s[v0:v1], hs[v0:v1], static[v0:v1], hold[v0:v1],
+                lsum[0], lsum[1], lsum[2], lsum[3], lsum[4], lsum[5], drag_A[0, v0:v1], drag_A[1, v0:v1], drag_A[2, v0:v1],
+                drag_B[0, v0:v1], drag_B[1, v0:v1], drag_B[2, v0:v1], floor, drag, prm, redo)
+    m = 0
+    for i in range(v1 - v0):
+        f = redo[i]
+        redo[m] = v0 + i
+        m += f
+    if m:
+        _voxel_pass(0, m, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A, drag_B,
+                    ext, use_ext, coll_hit, accI, accJ, floor, drag, prm, redo)
+
+
 @njit(**_JIT)
 def _check_and_freeze(b, v0, v1, lo, hi, dt, floor, x, p, q, h, pos0, strain, Zp, t1p, large,
                       hold, unstable, reason, prm):
@@ -893,6 +1075,11 @@ def advance(designs, k0, k1, flg, prm, sample_at, voff, loff,
     for bi in range(designs.shape[0]):
         nmax = max(nmax, loff[designs[bi] + 1] - loff[designs[bi]])
     redo = np.empty(nmax, np.int64)
+    nvmax = 0
+    for bi in range(designs.shape[0]):
+        nvmax = max(nvmax, voff[designs[bi] + 1] - voff[designs[bi]])
+    vredo = np.empty(nvmax, np.int64)
+    lsum = np.empty((6, nvmax))
     for bi in range(designs.shape[0]):
         b = designs[bi]
         v0, v1 = voff[b], voff[b + 1]
@@ -925,8 +1112,8 @@ def advance(designs, k0, k1, flg, prm, sample_at, voff, loff,
             if coll:
                 hit = _collisions(b, x, p, s, ci, cj, cand_off, plist, plen, built, ref_pos, surface,
                                   voff, prm, accI, accJ)
-            _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A, drag_B,
-                        ext, use_ext, hit, accI, accJ, floor, drag, prm)
+            _voxel_pass_split(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A,
+                              drag_B, ext, use_ext, hit, accI, accJ, floor, drag, prm, vredo, lsum)
             if k % check_every == check_every - 1 or k == total - 1:
                 _check_and_freeze(b, v0, v1, lo, hi, dt, floor, x, p, q, h, pos0, strain, Zp, t1p,
                                   large, hold, unstable, reason, prm)
