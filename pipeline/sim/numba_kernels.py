@@ -42,6 +42,16 @@ contraction, a fresh compile and a cached load gave different last bits);
 a link's doubles depend only on its own data and on which of the two paths
 takes it, never on its lane, its design's other links or the batch.
 
+The voxel pass (step 4) is split the same way (_voxel_pass_split): a
+scalar loop sums each voxel's link loads into six scratch rows (gathering
+them inside the vector loop, 36 gathers per 8 voxels, was slower than the
+scalar pass), then the branch-free loop _voxels_vec (the same noalias
+pipeline, no FMA contraction) updates every voxel and flags the ones it
+does not cover (held, or the cos/sin branch of the quaternion
+integration), whose state it writes back unchanged for _voxel_pass to
+redo. External forces and self-collision contacts take _voxel_pass for the
+whole design.
+
 Every expression keeps the engine's operation order, and the link loads are
 summed per voxel in the order of the engine's CSR product. The two differ
 only in rounding: NumPy uses its own SIMD arccos where this backend calls
