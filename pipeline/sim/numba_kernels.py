@@ -49,8 +49,8 @@ scalar pass), then the branch-free loop _voxels_vec (the same noalias
 pipeline, no FMA contraction) updates every voxel and flags the ones it
 does not cover (held, or the cos/sin branch of the quaternion
 integration), whose state it writes back unchanged for _voxel_pass to
-redo. External forces and self-collision contacts take _voxel_pass for the
-whole design.
+redo. Self-collision forces enter the vector loop; external forces (scenes)
+take _voxel_pass for the whole design.
 
 Every expression keeps the engine's operation order, and the link loads are
 summed per voxel in the order of the engine's CSR product. The two differ
@@ -839,16 +839,17 @@ def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, 
 
 @njit(pipeline_class=_NoAliasCompiler, **dict(_JIT, fastmath=False))
 def _voxels_vec(n, dt, x0, x1, x2, p0, p1, p2, q0, q1, q2, q3, h0, h1, h2, s, hs, static, hold,
-                S0, S1, S2, S3, S4, S5, dA0, dA1, dA2, dB0, dB1, dB2, floor, drag, prm, redo):
+                S0, S1, S2, S3, S4, S5, dA0, dA1, dA2, dB0, dB1, dB2, cI0, cI1, cI2, cJ0, cJ1, cJ2,
+                coll_hit, floor, drag, prm, redo):
     """_voxel_pass for the n voxels of one design (arrays sliced to them;
-    ``slot`` indexes the whole ``loads``) as one branch-free loop that LLVM
-    vectorises (gathers of the link loads through ``slot``), without external
-    or self-collision forces (the caller checks those). Every voxel's new
-    state is computed; ``redo[i] = 1`` flags the voxels this does not cover
-    (held voxels, and the cos/sin branch of the quaternion integration, a
-    half rotation of at least 0.0158 rad in one step), whose state it
-    writes back unchanged, so that _voxel_pass redoes them from their
-    start-of-step state. Compiled without FMA contraction, as _small_links."""
+    S0..S5 their link loads, summed by the caller) as one branch-free loop
+    that LLVM vectorises (8 voxels per AVX-512 instruction), without external
+    forces (the caller checks that). Every voxel's new state is computed;
+    ``redo[i] = 1`` flags the voxels this does not cover (held voxels, and
+    the cos/sin branch of the quaternion integration, a half rotation of at
+    least 0.0158 rad in one step), whose state it writes back unchanged, so
+    that _voxel_pass redoes them from their start-of-step state. Compiled
+    without FMA contraction, as _small_links."""
     m, minv, I = prm[P_M], prm[P_MINV], prm[P_I]
     cM, cI = prm[P_CM], prm[P_CI]
     zg = prm[P_ZGLOB]
@@ -885,6 +886,10 @@ def _voxels_vec(n, dt, x0, x1, x2, p0, p1, p2, q0, q1, q2, q3, h0, h1, h2, s, hs
         vz = pz0 * minv
         lfx, lfy, lfz, lmx, lmy, lmz = S0[i], S1[i], S2[i], S3[i], S4[i], S5[i]
         ex, ey, ez = 0.0, 0.0, 0.0
+        if coll_hit:
+            ex += cJ0[i] - cI0[i]
+            ey += cJ1[i] - cI1[i]
+            ez += cJ2[i] - cI2[i]
         if drag:
             vnx = r0 * vx + r3 * vy + r6 * vz
             vny = r1 * vx + r4 * vy + r7 * vz
@@ -987,9 +992,9 @@ def _voxel_pass_split(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, l
                       drag_B, ext, use_ext, coll_hit, accI, accJ, floor, drag, prm, redo, lsum):
     """_voxel_pass for voxels v0..v1 of one design: the vector loop _voxels_vec
     for all voxels, then _voxel_pass for the voxels that it flags (``redo`` is
-    scratch of at least v1 - v0 entries). Steps with external or
-    self-collision forces take _voxel_pass for the whole design."""
-    if use_ext or coll_hit:
+    scratch of at least v1 - v0 entries, ``lsum`` of (6, v1 - v0)). Steps
+    with external forces take _voxel_pass for the whole design."""
+    if use_ext:
         _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A, drag_B,
                     ext, use_ext, coll_hit, accI, accJ, floor, drag, prm)
         return
@@ -1003,8 +1008,10 @@ def _voxel_pass_split(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, l
     _voxels_vec(v1 - v0, dt, x[0, v0:v1], x[1, v0:v1], x[2, v0:v1], p[0, v0:v1], p[1, v0:v1],
                 p[2, v0:v1], q[0, v0:v1], q[1, v0:v1], q[2, v0:v1], q[3, v0:v1], h[0, v0:v1],
                 h[1, v0:v1], h[2, v0:v1], s[v0:v1], hs[v0:v1], static[v0:v1], hold[v0:v1],
-                lsum[0], lsum[1], lsum[2], lsum[3], lsum[4], lsum[5], drag_A[0, v0:v1], drag_A[1, v0:v1], drag_A[2, v0:v1],
-                drag_B[0, v0:v1], drag_B[1, v0:v1], drag_B[2, v0:v1], floor, drag, prm, redo)
+                lsum[0], lsum[1], lsum[2], lsum[3], lsum[4], lsum[5], drag_A[0, v0:v1],
+                drag_A[1, v0:v1], drag_A[2, v0:v1], drag_B[0, v0:v1], drag_B[1, v0:v1], drag_B[2, v0:v1], accI[0, v0:v1], accI[1, v0:v1],
+                accI[2, v0:v1], accJ[0, v0:v1], accJ[1, v0:v1], accJ[2, v0:v1], coll_hit, floor, drag,
+                prm, redo)
     m = 0
     for i in range(v1 - v0):
         f = redo[i]
