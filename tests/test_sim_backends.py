@@ -350,3 +350,36 @@ def test_vector_link_loop_gives_a_link_the_same_doubles_in_any_lane():
     whole = run([0, n])
     for off in range(1, 9):
         assert run([0, off, n]) == whole, off
+
+
+def test_vector_voxel_loop_gives_a_voxel_the_same_doubles_in_any_lane():
+    # The same for the voxel pass (_voxel_pass_split: the vectorised loop, then
+    # the scalar pass for the flagged voxels), with drag, floor contact and a
+    # held voxel (which the vector loop flags): splitting the voxels at every
+    # offset 1..8 moves each voxel to another lane; every output stays the same.
+    from pipeline.sim import numba_kernels as K
+    from pipeline.sim.numba_engine import NumbaState
+    from pipeline.sim.topology import build_topology
+    env = load_environment("water").with_(settle_time=0.0, eval_time=0.5, actuation_from_t0=True)
+    st = NumbaState(build_topology(blobs(1, seed=5)), env)
+    st.advance(0, 120)
+    st.hold[3] = True
+    names = ("x", "p", "q", "h", "static")
+    start = {k: getattr(st, k).copy() for k in names}
+    n = st.x.shape[1]
+    redo = np.zeros(n, np.int64)
+    lsum = np.zeros((6, n))
+
+    def run(cuts):
+        for k, v in start.items():
+            getattr(st, k)[...] = v
+        for v0, v1 in zip(cuts[:-1], cuts[1:]):
+            K._voxel_pass_split(v0, v1, st.dt, st.x, st.p, st.q, st.h, st.s, st.hs, st.static,
+                                st.hold, st.pos0, st.slot, st.loads, st.drag_A, st.drag_B, st.ext,
+                                False, False, st.accI, st.accJ, True, True, st.prm, redo, lsum)
+        return [getattr(st, k).tobytes() for k in names]
+
+    whole = run([0, n])
+    assert np.array_equal(st.x[:, 3], st.pos0[:, 3])          # the held voxel, redone by the scalar pass
+    for off in range(1, 9):
+        assert run([0, off, n]) == whole, off
