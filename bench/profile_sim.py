@@ -58,10 +58,15 @@ def _links(n, st_loff, hD, x, q, hs, lneg, lpos, laxis, large, t1p, Zp, strain, 
 @njit(cache=False)
 def _voxels(n, voff, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A, drag_B, ext,
             accI, accJ, prm):
+    nv = max(1, int(np.max(np.diff(voff))))
+    redo = np.empty(nv, np.int64)
+    lsum = np.empty((6, nv))
     for b in range(voff.shape[0] - 1):
         for _ in range(n):
-            K._voxel_pass(voff[b], voff[b + 1], dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads,
-                          drag_A, drag_B, ext, False, False, accI, accJ, True, True, prm)
+            # as advance runs it: link loads summed, the vector loop, the scalar redo of flagged voxels
+            K._voxel_pass_split(voff[b], voff[b + 1], dt, x, p, q, h, s, hs, static, hold, pos0, slot,
+                                loads, drag_A, drag_B, ext, False, False, accI, accJ, True, True, prm,
+                                redo, lsum)
 
 
 @njit(cache=False)
