@@ -6,8 +6,8 @@ Brings the bench population (bench_sim.population: 51 blobs of ~250 voxels,
 water) into motion with the real kernel, then times each phase of the step
 on its own over the same state, design by design as the kernel runs them:
 
-- links: the link pass (the vector loop over every link, then the scalar
-  redo of the flagged large-angle and rare links),
+- links: the link pass (the vector loop over every link, the vector loop
+  over the links that stay large-angle, then the scalar redo of the rest),
 - voxels: the voxel pass (load sums, drag, damping, floor, update),
 - collisions: the broad-phase check and contact forces,
 - full: the whole kernel (``advance``), one thread.
@@ -47,12 +47,14 @@ from pipeline.sim.topology import build_topology  # noqa: E402
 
 @njit(cache=False)
 def _links(n, st_loff, hD, x, q, hs, lneg, lpos, laxis, large, t1p, Zp, strain, loads, prm, ev):
-    redo = np.empty(max(1, int(np.max(np.diff(st_loff)))), np.int64)
+    nmax = max(1, int(np.max(np.diff(st_loff))))
+    redo = np.empty((3, nmax), np.int64)
+    lbuf = np.empty((23, nmax))
     for b in range(st_loff.shape[0] - 1):
         for _ in range(n):
-            # as advance runs it: the vector loop, then the scalar redo of the flagged links
+            # as advance runs it: the vector loops, then the scalar redo of the rest
             K._link_pass_split(st_loff[b], st_loff[b + 1], False, hD, hD, x, q, hs, lneg, lpos, laxis,
-                               large, t1p, Zp, strain, loads, prm, False, ev, redo)
+                               large, t1p, Zp, strain, loads, prm, False, ev, redo, lbuf)
 
 
 @njit(cache=False)

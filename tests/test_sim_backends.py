@@ -319,12 +319,8 @@ def test_cli_backend_flag_reaches_the_simulator(tmp_path, capsys):
         sim_backend.configure(None, None)
 
 
-def test_vector_link_loop_gives_a_link_the_same_doubles_in_any_lane():
-    # The compiled link pass computes most links in an auto-vectorised loop
-    # (8 links per instruction, a scalar remainder) and redoes the rest with the
-    # scalar pass: a link's result must not depend on which lane or remainder
-    # position it falls in. Splitting a design's links at every offset 1..8 moves
-    # each link to another lane; every output stays bit-identical.
+def _moving_link_state():
+    """A blob in motion in water, with large-angle links, and its link-pass constants."""
     import math
     from pipeline.sim import numba_kernels as K
     from pipeline.sim.numba_engine import NumbaState
@@ -334,22 +330,67 @@ def test_vector_link_loop_gives_a_link_the_same_doubles_in_any_lane():
     st.advance(0, 120)                          # moving, with large-angle links
     assert 0 < st.large.sum() < len(st.large)
     hD = math.sqrt(st.prm[K.P_M]) * st.prm[K.P_ZINT] / st.dt
-    names = ("large", "t1p", "Zp", "strain", "loads")
-    start = {k: getattr(st, k).copy() for k in names}
-    redo = np.zeros(len(st.lneg), np.int64)
+    return K, st, hD
+
+
+LINK_STATE = ("large", "t1p", "Zp", "strain", "loads")
+
+
+def test_vector_link_loops_give_a_link_the_same_doubles_in_any_lane():
+    # The compiled link pass computes most links in an auto-vectorised loop
+    # (8 links per instruction, a scalar remainder), most of the links that were
+    # large-angle last step in a second one over their indices, and redoes the
+    # rest with the scalar pass: a link's result must not depend on which lane or
+    # remainder position it falls in. Splitting a design's links at every offset
+    # 1..8 moves each link to another lane of both loops; every output stays
+    # bit-identical.
+    K, st, hD = _moving_link_state()
+    start = {k: getattr(st, k).copy() for k in LINK_STATE}
+    n = len(st.lneg)
+    redo = np.zeros((3, n), np.int64)
+    lbuf = np.zeros((23, n))
 
     def run(cuts):
         for k, v in start.items():
             getattr(st, k)[...] = v
         for lo, hi in zip(cuts[:-1], cuts[1:]):
             K._link_pass_split(lo, hi, False, hD, hD, st.x, st.q, st.hs, st.lneg, st.lpos, st.laxis,
-                               st.large, st.t1p, st.Zp, st.strain, st.loads, st.prm, False, st.ev, redo)
-        return [getattr(st, k).tobytes() for k in names]
+                               st.large, st.t1p, st.Zp, st.strain, st.loads, st.prm, False, st.ev, redo, lbuf)
+        return [getattr(st, k).tobytes() for k in LINK_STATE]
 
-    n = len(st.lneg)
     whole = run([0, n])
     for off in range(1, 9):
         assert run([0, off, n]) == whole, off
+
+
+def test_large_angle_vector_loop_covers_most_large_links_and_gives_the_scalar_pass_loads():
+    # _large_links takes the large-angle path of _link_pass for links that stay
+    # large; it is compiled without FMA contraction and the scalar pass with it,
+    # so the two agree to rounding, not bit for bit. Every link's loads, damping
+    # terms, theta1 and strain from the split pass are the scalar pass's to 1e-12
+    # of each field's scale, and the vector loop covers most large links.
+    K, st, hD = _moving_link_state()
+    start = {k: getattr(st, k).copy() for k in LINK_STATE}
+    n = len(st.lneg)
+    cand = np.flatnonzero(st.large).astype(np.int64)
+    lbuf = np.zeros((23, n))
+    ok = np.zeros(n, np.int64)
+    K._large_links(len(cand), cand, hD, st.x, st.q, st.hs, st.lneg, st.lpos, st.laxis,
+                   *[st.Zp[r] for r in range(8)], st.t1p, st.prm, *[lbuf[r] for r in range(23)], ok)
+    assert ok[:len(cand)].mean() > 0.5, ok[:len(cand)].mean()
+    K._link_pass(0, n, False, hD, hD, st.x, st.q, st.hs, st.lneg, st.lpos, st.laxis, st.large, st.t1p,
+                 st.Zp, st.strain, st.loads, st.prm, False, st.ev)
+    scalar = {k: getattr(st, k).copy() for k in LINK_STATE}
+    for k, v in start.items():
+        getattr(st, k)[...] = v
+    K._link_pass_split(0, n, False, hD, hD, st.x, st.q, st.hs, st.lneg, st.lpos, st.laxis, st.large,
+                       st.t1p, st.Zp, st.strain, st.loads, st.prm, False, st.ev,
+                       np.zeros((3, n), np.int64), lbuf)
+    assert np.array_equal(st.large, scalar["large"])
+    for k in ("t1p", "Zp", "strain", "loads"):
+        a, b = scalar[k], getattr(st, k)
+        scale = np.abs(a).max(axis=-1, keepdims=True) if a.ndim == 2 and k != "t1p" else np.abs(a).max()
+        assert np.all(np.abs(a - b) <= 1e-12 * scale), k
 
 
 def test_vector_voxel_loop_gives_a_voxel_the_same_doubles_in_any_lane():

@@ -195,6 +195,65 @@ def _relative_pose(dx, dy, dz, q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z):
     return px, py, pz, aw, axq, ayq, azq
 
 
+@njit(**dict(_JIT, inline="always"))     # inlined as IR: compiled with each caller's flags
+def _relabel(ax, x0a, x1a, x2a, x0b, x1b, x2b, qa1, qa2, qa3, qb1, qb2, qb3):
+    """A link's offset d = x2 - x1 and its ends' quaternion vector parts in
+    the link's canonical frame (Voxelyze's fixed 90-degree relabelling:
+    Y: (x, y, z) -> (y, -x, z); Z: (x, y, z) -> (z, y, -x)), from values
+    already loaded: in the vector loops every load is unconditional and the
+    relabelling becomes selects."""
+    if ax == 0:
+        return x0b - x0a, x1b - x1a, x2b - x2a, qa1, qa2, qa3, qb1, qb2, qb3
+    if ax == 1:
+        return x1b - x1a, (-x0b) - (-x0a), x2b - x2a, qa2, -qa1, qa3, qb2, -qb1, qb3
+    return x2b - x2a, x1b - x1a, (-x0b) - (-x0a), qa3, qa2, -qa1, qb3, qb2, -qb1
+
+
+@njit(**dict(_JIT, inline="always"))
+def _damping_terms(ux, uy, uz, t2x, t2y, t2z, kA1, kB1, kB2, kA2, kB2m, kB3):
+    """The bond damping terms P(u, theta2) of this step (Voxelyze CVX_Link),
+    the eight kept as Zp for the next step's increments."""
+    Bz = kB2m * uz
+    By = kB2m * uy
+    return (ux * kA1, uy * kB1 - kB2 * t2z, uz * kB1 + kB2 * t2y, t2x * kA2,
+            t2y * (-kB3) - Bz, t2z * (-kB3) + By, t2y * (-2.0 * kB3) - Bz, t2z * (-2.0 * kB3) + By)
+
+
+@njit(**dict(_JIT, inline="always"))
+def _end_loads(f_el, z0, uy, uz, t2x, t2y, t2z, p0, p1, p2, p3, p4, p5, p6, p7,
+               b1, b2, b3, a2c, kB1, kB2, kA2, kB2m, kB3):
+    """Force on end 1 and moments on both ends in the link's frame (Voxelyze
+    CVX_Link::updateForces): the elastic beam terms, the axial force
+    ``f_el``, and damping as this step's terms (z) minus last step's (p)."""
+    f1x = f_el + z0 - p0
+    f1y = uy * (b1 + kB1) - (b2 + kB2) * t2z - p1
+    f1z = uz * (b1 + kB1) + (b2 + kB2) * t2y - p2
+    m1x = t2x * (a2c + kA2) - p3
+    Az = (-(b2 + kB2m)) * uz
+    Ay = (b2 + kB2m) * uy
+    m1y = t2y * (-(b3 + kB3)) + Az - p4
+    m1z = t2z * (-(b3 + kB3)) + Ay - p5
+    m2y = (-2.0 * (b3 + kB3)) * t2y + Az - p6
+    m2z = (-2.0 * (b3 + kB3)) * t2z + Ay - p7
+    return f1x, f1y, f1z, m1x, m1y, m1z, m2y, m2z
+
+
+@njit(**dict(_JIT, inline="always"))
+def _end2_loads(aw, axq, ayq, azq, f1x, f1y, f1z, m1x, m2y, m2z):
+    """-F2 = R2^T F1 and M2 = R2^T (-M1x, M2y, M2z) in end 2's body frame, R2
+    the relative rotation (_rotation_matrix and _mat_t_vec written out, for
+    the vector loops: calls would keep LLVM from vectorising)."""
+    ww, xx, yy, zz = aw * aw, axq * axq, ayq * ayq, azq * azq
+    x2, y2, z2 = axq + axq, ayq + ayq, azq + azq
+    xy, xz, yz = axq * y2, axq * z2, ayq * z2
+    wx, wy, wz = aw * x2, aw * y2, aw * z2
+    r0, r1, r2 = ww + xx - yy - zz, xy - wz, xz + wy
+    r3, r4, r5 = xy + wz, ww - xx + yy - zz, yz - wx
+    r6, r7, r8 = xz - wy, yz + wx, ww - xx - yy + zz
+    return (r0 * f1x + r3 * f1y + r6 * f1z, r1 * f1x + r4 * f1y + r7 * f1z, r2 * f1x + r5 * f1y + r8 * f1z,
+            r3 * m2y + r6 * m2z - r0 * m1x, r4 * m2y + r7 * m2z - r1 * m1x, r5 * m2y + r8 * m2z - r2 * m1x)
+
+
 @njit(**_JIT)
 def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
                strain, loads, prm, poisson, ev, sel=None):
@@ -286,16 +345,8 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
         s_now = ux / l0
         strain[j] = s_now      # last step's strains were read by _voxel_strains
         # bond damping terms P(u, theta2) of this step (Voxelyze CVX_Link)
-        Bz = kB2m * uz
-        By = kB2m * uy
-        z0 = ux * kA1
-        z1 = uy * kB1 - kB2 * t2z
-        z2 = uz * kB1 + kB2 * t2y
-        z3 = t2x * kA2
-        z4 = t2y * (-kB3) - Bz
-        z5 = t2z * (-kB3) + By
-        z6 = t2y * (-2.0 * kB3) - Bz
-        z7 = t2z * (-2.0 * kB3) + By
+        z0, z1, z2, z3, z4, z5, z6, z7 = _damping_terms(ux, uy, uz, t2x, t2y, t2z,
+                                                        kA1, kB1, kB2, kA2, kB2m, kB3)
         if first or switched:     # no damping on a first or mode-switch step
             p0, p1, p2, p3, p4, p5, p6, p7 = z0, z1, z2, z3, z4, z5, z6, z7
         else:
@@ -316,16 +367,9 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
             f1x = _poisson_axial(ev, a, b, ax, s_now, L, nu, prm[P_EHAT])
         else:
             f1x = s_now * EL2
-        f1x = f1x + z0 - p0
-        f1y = uy * (b1 + kB1) - (b2 + kB2) * t2z - p1
-        f1z = uz * (b1 + kB1) + (b2 + kB2) * t2y - p2
-        m1x = t2x * (a2c + kA2) - p3
-        Az = (-(b2 + kB2m)) * uz
-        Ay = (b2 + kB2m) * uy
-        m1y = t2y * (-(b3 + kB3)) + Az - p4
-        m1z = t2z * (-(b3 + kB3)) + Ay - p5
-        m2y = (-2.0 * (b3 + kB3)) * t2y + Az - p6
-        m2z = (-2.0 * (b3 + kB3)) * t2z + Ay - p7
+        f1x, f1y, f1z, m1x, m1y, m1z, m2y, m2z = _end_loads(f1x, z0, uy, uz, t2x, t2y, t2z,
+                                                            p0, p1, p2, p3, p4, p5, p6, p7,
+                                                            b1, b2, b3, a2c, kB1, kB2, kA2, kB2m, kB3)
         if lm or was:
             # theta1 terms of links large now (elastic, damping) or last step (damping)
             cy = b2 * gz
@@ -431,27 +475,9 @@ def _small_links(n, hD, x, q, hs, lneg, lpos, laxis, large, Z0, Z1, Z2, Z3, Z4, 
         was = large[j]
         p0, p1, p2, p3 = Z0[j], Z1[j], Z2[j], Z3[j]
         p4, p5, p6, p7 = Z4[j], Z5[j], Z6[j], Z7[j]
-        # the relabelling of _link_pass
-        if ax == 0:
-            dx = x0b - x0a
-            dy = x1b - x1a
-            dz = x2b - x2a
-            q1x, q1y, q1z = qa1, qa2, qa3
-            q2x, q2y, q2z = qb1, qb2, qb3
-        elif ax == 1:
-            dx = x1b - x1a
-            dy = (-x0b) - (-x0a)
-            dz = x2b - x2a
-            q1x, q1y, q1z = qa2, -qa1, qa3
-            q2x, q2y, q2z = qb2, -qb1, qb3
-        else:
-            dx = x2b - x2a
-            dy = x1b - x1a
-            dz = (-x0b) - (-x0a)
-            q1x, q1y, q1z = qa3, qa2, -qa1
-            q2x, q2y, q2z = qb3, qb2, -qb1
-        q1w, q2w = qaw, qbw
-        px, py, pz, aw, axq, ayq, azq = _relative_pose(dx, dy, dz, q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z)
+        dx, dy, dz, q1x, q1y, q1z, q2x, q2y, q2z = _relabel(ax, x0a, x1a, x2a, x0b, x1b, x2b,
+                                                            qa1, qa2, qa3, qb1, qb2, qb3)
+        px, py, pz, aw, axq, ayq, azq = _relative_pose(dx, dy, dz, qaw, q1x, q1y, q1z, qbw, q2x, q2y, q2z)
         turn = (abs(pz) + abs(py)) / px
         stretch = abs(px / l0 - 1.0)
         lm = (turn > _BEND_HI) | (stretch > _EXT_HI)
@@ -467,16 +493,8 @@ def _small_links(n, hD, x, q, hs, lneg, lpos, laxis, large, Z0, Z1, Z2, Z3, Z4, 
         t2z = azq * f
         s_now = ux / l0
         strain[j] = s_now
-        Bz = kB2m * uz
-        By = kB2m * uy
-        z0 = ux * kA1
-        z1 = uy * kB1 - kB2 * t2z
-        z2 = uz * kB1 + kB2 * t2y
-        z3 = t2x * kA2
-        z4 = t2y * (-kB3) - Bz
-        z5 = t2z * (-kB3) + By
-        z6 = t2y * (-2.0 * kB3) - Bz
-        z7 = t2z * (-2.0 * kB3) + By
+        z0, z1, z2, z3, z4, z5, z6, z7 = _damping_terms(ux, uy, uz, t2x, t2y, t2z,
+                                                        kA1, kB1, kB2, kA2, kB2m, kB3)
         Z0[j] = z0 if ok else p0
         Z1[j] = z1 if ok else p1
         Z2[j] = z2 if ok else p2
@@ -485,31 +503,11 @@ def _small_links(n, hD, x, q, hs, lneg, lpos, laxis, large, Z0, Z1, Z2, Z3, Z4, 
         Z5[j] = z5 if ok else p5
         Z6[j] = z6 if ok else p6
         Z7[j] = z7 if ok else p7
-        f1x = s_now * EL2
-        f1x = f1x + z0 - p0
-        f1y = uy * (b1 + kB1) - (b2 + kB2) * t2z - p1
-        f1z = uz * (b1 + kB1) + (b2 + kB2) * t2y - p2
-        m1x = t2x * (a2c + kA2) - p3
-        Az = (-(b2 + kB2m)) * uz
-        Ay = (b2 + kB2m) * uy
-        m1y = t2y * (-(b3 + kB3)) + Az - p4
-        m1z = t2z * (-(b3 + kB3)) + Ay - p5
-        m2y = (-2.0 * (b3 + kB3)) * t2y + Az - p6
-        m2z = (-2.0 * (b3 + kB3)) * t2z + Ay - p7
-        # _rotation_matrix and _mat_t_vec written out (calls keep LLVM from vectorising)
-        ww, xx, yy, zz = aw * aw, axq * axq, ayq * ayq, azq * azq
-        x2, y2, z2 = axq + axq, ayq + ayq, azq + azq
-        xy, xz, yz = axq * y2, axq * z2, ayq * z2
-        wx, wy, wz = aw * x2, aw * y2, aw * z2
-        r0, r1, r2 = ww + xx - yy - zz, xy - wz, xz + wy
-        r3, r4, r5 = xy + wz, ww - xx + yy - zz, yz - wx
-        r6, r7, r8 = xz - wy, yz + wx, ww - xx - yy + zz
-        F3[j] = r0 * f1x + r3 * f1y + r6 * f1z
-        F4[j] = r1 * f1x + r4 * f1y + r7 * f1z
-        F5[j] = r2 * f1x + r5 * f1y + r8 * f1z
-        F9[j] = r3 * m2y + r6 * m2z - r0 * m1x
-        F10[j] = r4 * m2y + r7 * m2z - r1 * m1x
-        F11[j] = r5 * m2y + r8 * m2z - r2 * m1x
+        f1x, f1y, f1z, m1x, m1y, m1z, m2y, m2z = _end_loads(s_now * EL2, z0, uy, uz, t2x, t2y, t2z,
+                                                            p0, p1, p2, p3, p4, p5, p6, p7,
+                                                            b1, b2, b3, a2c, kB1, kB2, kA2, kB2m, kB3)
+        F3[j], F4[j], F5[j], F9[j], F10[j], F11[j] = _end2_loads(aw, axq, ayq, azq, f1x, f1y, f1z,
+                                                                    m1x, m2y, m2z)
         F0[j] = f1x
         F1[j] = f1y
         F2[j] = f1z
@@ -518,32 +516,178 @@ def _small_links(n, hD, x, q, hs, lneg, lpos, laxis, large, Z0, Z1, Z2, Z3, Z4, 
         F8[j] = m1z
 
 
+@njit(pipeline_class=_NoAliasCompiler, **dict(_JIT, fastmath=False))
+def _large_links(n, sel, hD, x, q, hs, lneg, lpos, laxis, Z0, Z1, Z2, Z3, Z4, Z5, Z6, Z7, t1p, prm,
+                 W0, W1, W2, W3, W4, W5, W6, W7, Ws, Wt0, Wt1,
+                 F0, F1, F2, F3, F4, F5, F6, F7, F8, F9, F10, F11, ok_out):
+    """_link_pass's large-angle path for the n links sel[0..n], links that
+    were large-angle last step (Voxelyze CVX_Link with the hysteresis of
+    SA_BOND_BEND_RAD), as one branch-free loop that LLVM vectorises like
+    _small_links: it reads the links' state through ``sel`` (gathers) and
+    writes each link's new state to position t of the W (Zp, strain, theta1)
+    and F (loads) rows, which the caller copies back (stores through ``sel``
+    would keep LLVM from vectorising). It covers a link that stays large,
+    whose rotation onto +X takes the short formula (not FromAngleToPosX) and
+    whose two rotation vectors take the square-root branch of
+    ToRotationVector, on a step that is neither the first nor a rescale,
+    without Poisson effects (the caller checks those three); ``ok_out[t] = 0``
+    flags the others, for _link_pass. Compiled without FMA contraction, as
+    _small_links."""
+    L = prm[P_L]
+    b1, b2, b3, a2c = prm[P_B1], prm[P_B2], prm[P_B3], prm[P_A2]
+    kA1, kB1, kB2 = hD * prm[P_SA1], hD * prm[P_SB1], hD * prm[P_SB2]
+    kA2, kB2m, kB3 = 0.5 * hD * prm[P_SA2], 0.5 * hD * prm[P_SB2], 0.5 * hD * prm[P_SB3]
+    EL2 = prm[P_E] * L * L
+    for t32 in range(np.uint32(n)):
+        t = np.uint64(t32)
+        j = np.uint64(sel[t])
+        a = np.uint64(lneg[j])
+        b = np.uint64(lpos[j])
+        ax = laxis[j]
+        x0a, x1a, x2a = x[0, a], x[1, a], x[2, a]
+        x0b, x1b, x2b = x[0, b], x[1, b], x[2, b]
+        qaw0, qa1, qa2, qa3 = q[0, a], q[1, a], q[2, a], q[3, a]
+        qbw, qb1, qb2, qb3 = q[0, b], q[1, b], q[2, b], q[3, b]
+        l0 = hs[a] + hs[b]
+        p0, p1, p2, p3 = Z0[j], Z1[j], Z2[j], Z3[j]
+        p4, p5, p6, p7 = Z4[j], Z5[j], Z6[j], Z7[j]
+        t1y, t1z = t1p[j, 0], t1p[j, 1]
+        dx, dy, dz, q1x, q1y, q1z, q2x, q2y, q2z = _relabel(ax, x0a, x1a, x2a, x0b, x1b, x2b,
+                                                            qa1, qa2, qa3, qb1, qb2, qb3)
+        px, py, pz, aw, axq, ayq, azq = _relative_pose(dx, dy, dz, qaw0, q1x, q1y, q1z, qbw, q2x, q2y, q2z)
+        turn = (abs(pz) + abs(py)) / px
+        stretch = abs(px / l0 - 1.0)
+        lm = not ((turn < SA_BOND_BEND_RAD) & (stretch < SA_BOND_EXT_PERC))
+        # align d with +X (qa), folded into angle2
+        nrm = np.sqrt(px * px + py * py + pz * pz)
+        inv = 1.0 / nrm
+        nx, ny, nz = px * inv, py * inv, pz * inv
+        short = (nx > -0.9) & (not (ny * ny + nz * nz < 1e-3))
+        qaw = np.sqrt(0.5 + 0.5 * nx)
+        hh = 0.5 / qaw
+        qay = nz * hh
+        qaz = -ny * hh
+        Sa = 1.0 - qaw * qaw
+        fr = np.sqrt((1.0 - qaw) * 8.0 / Sa)
+        gy = qay * fr
+        gz = qaz * fr
+        nw = qaw * aw - qay * ayq - qaz * azq
+        nxq = qaw * axq + qay * azq - qaz * ayq
+        nyq = qaw * ayq + qay * aw + qaz * axq
+        nzq = qaw * azq - qay * axq + qaz * aw
+        aw, axq, ayq, azq = nw, nxq, nyq, nzq
+        ux = nrm - l0
+        uy = 0.0
+        uz = 0.0
+        S = 1.0 - aw * aw
+        ok = lm & short & (Sa > 0.0) & (Sa < SLTHRESH_ACOS2SQRT) & (S > 0.0) & (S < SLTHRESH_ACOS2SQRT)
+        ok_out[t] = 1 if ok else 0
+        f = np.sqrt((1.0 - aw) * 8.0 / S)
+        t2x = axq * f
+        t2y = ayq * f
+        t2z = azq * f
+        s_now = ux / l0
+        Ws[t] = s_now
+        z0, z1, z2, z3, z4, z5, z6, z7 = _damping_terms(ux, uy, uz, t2x, t2y, t2z,
+                                                        kA1, kB1, kB2, kA2, kB2m, kB3)
+        W0[t], W1[t], W2[t], W3[t] = z0, z1, z2, z3
+        W4[t], W5[t], W6[t], W7[t] = z4, z5, z6, z7
+        f1x, f1y, f1z, m1x, m1y, m1z, m2y, m2z = _end_loads(s_now * EL2, z0, uy, uz, t2x, t2y, t2z,
+                                                            p0, p1, p2, p3, p4, p5, p6, p7,
+                                                            b1, b2, b3, a2c, kB1, kB2, kA2, kB2m, kB3)
+        # theta1 terms (elastic, and damping from last step's theta1)
+        cy = b2 * gz
+        cz = b2 * gy
+        my1, mz1 = (2.0 * b3) * gy, (2.0 * b3) * gz
+        my2, mz2 = b3 * gy, b3 * gz
+        ey = gy - t1y
+        ez = gz - t1z
+        cy += kB2 * ez
+        cz += kB2 * ey
+        my1 += (2.0 * kB3) * ey
+        mz1 += (2.0 * kB3) * ez
+        my2 += kB3 * ey
+        mz2 += kB3 * ez
+        f1y -= cy
+        f1z += cz
+        m1y -= my1
+        m1z -= mz1
+        m2y -= my2
+        m2z -= mz2
+        Wt0[t] = gy
+        Wt1[t] = gz
+        # back to each voxel's body frame
+        F3[t], F4[t], F5[t], F9[t], F10[t], F11[t] = _end2_loads(aw, axq, ayq, azq, f1x, f1y, f1z,
+                                                                    m1x, m2y, m2z)
+        # F1, M1 by qa^-1
+        ww, yy, zz = qaw * qaw, qay * qay, qaz * qaz
+        y2, z2_ = qay + qay, qaz + qaz
+        yz, wy, wz = qay * z2_, qaw * y2, qaw * z2_
+        r0, r1, r2 = ww - yy - zz, -wz, wy
+        r3, r4, r5 = wz, ww + yy - zz, yz
+        r6, r7, r8 = -wy, yz, ww - yy + zz
+        F0[t] = r0 * f1x + r3 * f1y + r6 * f1z
+        F1[t] = r1 * f1x + r4 * f1y + r7 * f1z
+        F2[t] = r2 * f1x + r5 * f1y + r8 * f1z
+        F6[t] = r0 * m1x + r3 * m1y + r6 * m1z
+        F7[t] = r1 * m1x + r4 * m1y + r7 * m1z
+        F8[t] = r2 * m1x + r5 * m1y + r8 * m1z
+
+
 @njit(**_JIT)
 def _link_pass_split(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
-                     strain, loads, prm, poisson, ev, redo):
+                     strain, loads, prm, poisson, ev, redo, lbuf):
     """_link_pass for links lo..hi of one design: the vector loop _small_links
-    for all links, then _link_pass for the links that it flags (in one call,
-    over their indices; ``redo`` is scratch of at least hi - lo entries). The
+    for all links, the vector loop _large_links for the flagged links that
+    were large-angle last step, then _link_pass for the links that neither
+    covers (in one call, over their indices). ``redo`` is int64 scratch of
+    (3, >= hi - lo), ``lbuf`` float64 scratch of (23, >= hi - lo). The
     first step, a rescale of the damping terms and Poisson effects take
     _link_pass for the whole design."""
     if first or poisson or hD != Dprev:
         _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
                    strain, loads, prm, poisson, ev)
         return
+    flag, cand, rest = redo[0], redo[1], redo[2]
     _small_links(hi - lo, hD, x, q, hs, lneg[lo:hi], lpos[lo:hi], laxis[lo:hi], large[lo:hi],
                  Zp[0, lo:hi], Zp[1, lo:hi], Zp[2, lo:hi], Zp[3, lo:hi],
                  Zp[4, lo:hi], Zp[5, lo:hi], Zp[6, lo:hi], Zp[7, lo:hi], strain[lo:hi],
                  loads[0, lo:hi], loads[1, lo:hi], loads[2, lo:hi], loads[3, lo:hi],
                  loads[4, lo:hi], loads[5, lo:hi], loads[6, lo:hi], loads[7, lo:hi],
-                 loads[8, lo:hi], loads[9, lo:hi], loads[10, lo:hi], loads[11, lo:hi], prm, redo)
-    # the flagged links' indices, in order (in place: entry m <= i is read before it is written)
-    m = 0
+                 loads[8, lo:hi], loads[9, lo:hi], loads[10, lo:hi], loads[11, lo:hi], prm, flag)
+    # the flagged links' indices, in order: large last step (for _large_links), or not
+    # (branch-free: each index is written to both lists, and counted in at most one)
+    nc = 0
+    nr = 0
     for i in range(hi - lo):
-        f = redo[i]
-        redo[m] = lo + i
-        m += f
-    _link_pass(0, m, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp, strain, loads,
-               prm, poisson, ev, redo)
+        j = lo + i
+        f = flag[i]
+        w = f & large[j]
+        cand[nc] = j
+        rest[nr] = j
+        nc += w
+        nr += f - w
+    if nc:
+        _large_links(nc, cand, hD, x, q, hs, lneg, lpos, laxis, Zp[0], Zp[1], Zp[2], Zp[3], Zp[4], Zp[5],
+                     Zp[6], Zp[7], t1p, prm, lbuf[0], lbuf[1], lbuf[2], lbuf[3], lbuf[4], lbuf[5],
+                     lbuf[6], lbuf[7], lbuf[8], lbuf[9], lbuf[10], lbuf[11], lbuf[12], lbuf[13],
+                     lbuf[14], lbuf[15], lbuf[16], lbuf[17], lbuf[18], lbuf[19], lbuf[20], lbuf[21],
+                     lbuf[22], flag)
+        for t in range(nc):
+            j = np.uint64(cand[t])
+            if flag[t]:
+                for r in range(8):
+                    Zp[r, j] = lbuf[r, t]
+                strain[j] = lbuf[8, t]
+                t1p[j, 0] = lbuf[9, t]
+                t1p[j, 1] = lbuf[10, t]
+                for r in range(12):
+                    loads[r, j] = lbuf[11 + r, t]
+            else:
+                rest[nr] = j
+                nr += 1
+    _link_pass(0, nr, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp, strain, loads,
+               prm, poisson, ev, rest)
 
 
 @njit(**_JIT)
@@ -1089,7 +1233,8 @@ def advance(designs, k0, k1, flg, prm, sample_at, voff, loff,
     nmax = 0
     for bi in range(designs.shape[0]):
         nmax = max(nmax, loff[designs[bi] + 1] - loff[designs[bi]])
-    redo = np.empty(nmax, np.int64)
+    redo = np.empty((3, nmax), np.int64)
+    lbuf = np.empty((23, nmax))
     nvmax = 0
     for bi in range(designs.shape[0]):
         nvmax = max(nvmax, voff[designs[bi] + 1] - voff[designs[bi]])
@@ -1120,7 +1265,7 @@ def advance(designs, k0, k1, flg, prm, sample_at, voff, loff,
             if poisson:
                 _voxel_strains(v0, v1, slot, strain, count, tension, all_tension, prm[P_NU], ev)
             _link_pass_split(lo, hi, first[b], hD, Dprev[b], x, q, hs, lneg, lpos, laxis, large, t1p,
-                             Zp, strain, loads, prm, poisson, ev, redo)
+                             Zp, strain, loads, prm, poisson, ev, redo, lbuf)
             first[b] = False
             Dprev[b] = hD
             hit = False
