@@ -28,9 +28,9 @@ designs' links in water, 31 % on land, most of them large-angle). The
 scalar pass (_link_pass) then redoes the flagged links, so the large-angle
 path and the rare branches are the scalar code's. The first step, a rescale of the damping terms and Poisson
 effects take the scalar pass for the whole design. What vectorisation
-needs, and why the code looks as it does: no calls in the loop (the matrix
-helpers written out, np.sqrt), every load unconditional and every store
-unconditional (a select keeps a flagged link's Zp), unsigned 32-bit link
+needs, and why the code looks as it does: no calls in the loop (helpers
+inlined as Numba IR, or written out; np.sqrt), every load unconditional
+and every store unconditional (a select keeps a flagged link's Zp), unsigned 32-bit link
 counters (no negative-index wrap-around, provably non-wrapping addresses),
 ``noalias`` array arguments (:class:`_NoAliasCompiler`; LLVM cannot bound
 gathered addresses for a run-time overlap check), and the (field, link)
@@ -49,8 +49,12 @@ scalar pass), then the branch-free loop _voxels_vec (the same noalias
 pipeline, no FMA contraction) updates every voxel and flags the ones it
 does not cover (held, or the cos/sin branch of the quaternion
 integration), whose state it writes back unchanged for _voxel_pass to
-redo. Self-collision forces enter the vector loop; external forces (scenes)
-take _voxel_pass for the whole design.
+redo. Both loops take their formulas from the same small helpers
+(_voxel_constants, _drag_force, _floor_normal, ...), inlined as Numba IR so
+that each keeps its own FMA contraction; only the branches of _voxel_pass
+and the selects of _voxels_vec are written twice. Self-collision forces
+enter the vector loop; external forces (scenes) take _voxel_pass for the
+whole design.
 
 Every expression keeps the engine's operation order, and the link loads are
 summed per voxel in the order of the engine's CSR product. The two differ
@@ -87,6 +91,10 @@ from pipeline.sim.quaternion import (DBL_EPSILONx24, DISCARD_ANGLE_RAD, PI, SLTH
                                      SMALL_ANGLE_RAD)
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+# small helpers inlined as Numba IR: compiled with each caller's flags (FMA
+# contraction or none), so the scalar and vector loops share one text of a
+# formula and keep their doubles, and the vector loops contain no calls
+_INLINE = dict(_JIT, inline="always")
 
 # indices into the float parameter vector (see numba_engine.pack_params)
 P_L, P_M, P_MINV, P_I, P_IINV, P_CM, P_CI = 0, 1, 2, 3, 4, 5, 6
@@ -123,7 +131,7 @@ def _to_rotation_vector_factor(w):
     return math.sqrt((1.0 - w) * 8.0 / S)
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _rotation_matrix(w, x, y, z):
     """Row-major matrix of v -> q v q* as Voxelyze's RotateVec3D expands it,
     without dividing by |q|^2 (quaternion.rotation_matrix, the same doubles)."""
@@ -136,7 +144,7 @@ def _rotation_matrix(w, x, y, z):
             xz - wy, yz + wx, ww - xx - yy + zz)
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _mat_vec(R, x, y, z):
     """R v for a row-major 3x3 tuple (quaternion.mat_vec)."""
     return (R[0] * x + R[1] * y + R[2] * z,
@@ -144,7 +152,7 @@ def _mat_vec(R, x, y, z):
             R[6] * x + R[7] * y + R[8] * z)
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _mat_t_vec(R, x, y, z):
     """R^T v, the inverse rotation (quaternion.mat_t_vec)."""
     return (R[0] * x + R[3] * y + R[6] * z,
@@ -175,7 +183,7 @@ def _angle_to_pos_x(vx, vy, vz):
     return math.cos(a), nz * axis_inv * s, -ny * axis_inv * s
 
 
-@njit(**dict(_JIT, inline="always"))     # inlined as IR: compiled with each caller's flags
+@njit(**_INLINE)
 def _relative_pose(dx, dy, dz, q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z):
     """A link's end 2 seen from end 1 (Voxelyze CVX_Link::updateForces):
     the offset d rotated into end 1's frame, conj(q1) d q1 (RotateVec3DInv),
@@ -703,25 +711,106 @@ def _reset_voxel(i, x, p, h, q, pos0):
     q[0, i], q[1, i], q[2, i], q[3, i] = 1.0, 0.0, 0.0, 0.0
 
 
+@njit(**_INLINE)
+def _voxel_constants(prm, dt):
+    """The constants of the voxel update (Voxelyze CVX_Voxel::timeStep) from
+    the parameter vector: m, 1/m, cM, zeta_global, zeta_collision, the floor
+    stiffness, mu_s, mu_k, gravity, L, the drag coefficient, the global
+    damping factors of p and h (kz, kr), dt/m and dt/I."""
+    m, minv, I = prm[P_M], prm[P_MINV], prm[P_I]
+    cM, cI = prm[P_CM], prm[P_CI]
+    zg = prm[P_ZGLOB]
+    kz = zg * cM
+    kr = zg * cI / I
+    return (m, minv, cM, zg, prm[P_ZCOLL], prm[P_KFLOOR], prm[P_MUS], prm[P_MUK], prm[P_GRAV],
+            prm[P_L], prm[P_DRAGC], kz, kr, dt * minv, dt * (1.0 / I))
+
+
+@njit(**_INLINE)
+def _drag_force(R, vnx, vny, vnz, sx, sy, sz, s, dragc, ax, ay, az, bx, by, bz):
+    """A voxel's fluid drag in the world frame (engine._drag_force): per body
+    axis (sign(vn) B + A) C s^2 vn^2 for the body-frame velocity ``vn``, its
+    signs ``sx, sy, sz`` (np.sign in the scalar loop, selects in the vector
+    loop) and the voxel's drag terms A, B, rotated by ``R``."""
+    CA = s * s * dragc
+    mx = (sx * bx + ax) * CA * vnx * vnx
+    my = (sy * by + ay) * CA * vny * vny
+    mz = (sz * bz + az) * CA * vnz * vnz
+    return _mat_vec(R, mx, my, mz)
+
+
+@njit(**_INLINE)
+def _floor_normal(hs, L, z, vz, k_floor, zc, cM, mu_s):
+    """Floor contact of a voxel (Voxelyze CVX_Voxel::floorForce): the
+    penetration of its lower face below z = 0, the spring force k pen, the
+    normal force with collision damping and the static friction limit
+    mu_s N; the voxel touches the floor when pen >= 0."""
+    pen = hs - 0.5 * L
+    pen -= z
+    Nf = k_floor * pen
+    return pen, Nf, Nf - zc * cM * vz, mu_s * Nf
+
+
+@njit(**_INLINE)
+def _euler_step(a, b, c, fa, fb, fc, dt):
+    """Semi-implicit Euler update of a momentum (a, b, c) by the force or
+    moment (fa, fb, fc) over dt (CVX_Voxel::timeStep)."""
+    return a + fa * dt, b + fb * dt, c + fc * dt
+
+
+@njit(**_INLINE)
+def _stops(minv, px, py, ffx, ffy, dx, dy):
+    """CVX_Voxel's work-energy stop test for a sliding voxel: the kinetic
+    energy of its horizontal momentum plus the friction force's work over
+    the step is not positive, so friction brings it to rest."""
+    return 0.5 * minv * (px * px + py * py) + ffx * dx + ffy * dy <= 0.0
+
+
+@njit(**_INLINE)
+def _half_rotation(hx, hy, hz, dt_iinv):
+    """Half the rotation vector h dt / I of one step and its squared norm,
+    the argument of quaternion.from_rotation_vector."""
+    tx = hx * dt_iinv * 0.5
+    ty = hy * dt_iinv * 0.5
+    tz = hz * dt_iinv * 0.5
+    return tx, ty, tz, tx * tx + ty * ty + tz * tz
+
+
+@njit(**_INLINE)
+def _dwds_tiny(m2):
+    """cos|t| and sin|t|/|t| of a half rotation t with m2 = |t|^2, m2^2 below
+    24 DBL_EPSILON: the Taylor series to first order in m2
+    (quaternion.from_rotation_vector)."""
+    return 1.0 - 0.5 * m2, 1.0 - m2 * (1.0 / 6.0)
+
+
+@njit(**_INLINE)
+def _dwds_series(m2):
+    """cos|t| and sin|t|/|t| for m2 = |t|^2 below 2.5e-4: the Taylor series to
+    fourth order in m2, as quaternion.from_rotation_vector."""
+    return (1.0 + m2 * (-0.5 + m2 * (1.0 / 24.0 + m2 * (-1.0 / 720.0))),
+            1.0 + m2 * (-1.0 / 6.0 + m2 * (1.0 / 120.0 + m2 * (-1.0 / 5040.0))))
+
+
+@njit(**_INLINE)
+def _rotate_by(dw, ds, tx, ty, tz, qw, qx, qy, qz):
+    """The orientation after one step, dq q with dq = (dw, t ds), the
+    quaternion product of CVX_Voxel::timeStep."""
+    dqx, dqy, dqz = tx * ds, ty * ds, tz * ds
+    return (dw * qw - dqx * qx - dqy * qy - dqz * qz,
+            dw * qx + dqx * qw + dqy * qz - dqz * qy,
+            dw * qy - dqx * qz + dqy * qw + dqz * qx,
+            dw * qz + dqx * qy - dqy * qx + dqz * qw)
+
+
 @njit(**_JIT)
 def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A, drag_B,
                 ext, use_ext, coll_hit, accI, accJ, floor, drag, prm, sel=None):
     """Voxel update (Voxelyze CVX_Voxel) for voxels v0..v1 (or, with ``sel``, for
     voxels sel[v0..v1]) in Voxelyze's order (timeStep of 0.9.92), as
     engine._drag_force and engine._voxel_update."""
-    m, minv, I = prm[P_M], prm[P_MINV], prm[P_I]
-    cM, cI = prm[P_CM], prm[P_CI]
-    zg = prm[P_ZGLOB]
-    zc = prm[P_ZCOLL]
-    k_floor = prm[P_KFLOOR]
-    mu_s, mu_k = prm[P_MUS], prm[P_MUK]
-    grav = prm[P_GRAV]
-    L = prm[P_L]
-    dragc = prm[P_DRAGC]
-    kz = zg * cM
-    kr = zg * cI / I
-    dt_minv = dt * minv
-    dt_iinv = dt * (1.0 / I)
+    (m, minv, cM, zg, zc, k_floor, mu_s, mu_k, grav, L, dragc, kz, kr, dt_minv,
+     dt_iinv) = _voxel_constants(prm, dt)
     for t in range(np.uint64(v0), np.uint64(v1)):   # unsigned: no wraparound code
         i = t
         if sel is not None:
@@ -745,11 +834,9 @@ def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, 
             ez += accJ[2, i] - accI[2, i]
         if drag:
             vnx, vny, vnz = _mat_t_vec(R, vx, vy, vz)
-            CA = s[i] * s[i] * dragc
-            mx = (np.sign(vnx) * drag_B[0, i] + drag_A[0, i]) * CA * vnx * vnx
-            my = (np.sign(vny) * drag_B[1, i] + drag_A[1, i]) * CA * vny * vny
-            mz = (np.sign(vnz) * drag_B[2, i] + drag_A[2, i]) * CA * vnz * vnz
-            gx, gy, gz = _mat_vec(R, mx, my, mz)
+            gx, gy, gz = _drag_force(R, vnx, vny, vnz, np.sign(vnx), np.sign(vny), np.sign(vnz),
+                                     s[i], dragc, drag_A[0, i], drag_A[1, i], drag_A[2, i],
+                                     drag_B[0, i], drag_B[1, i], drag_B[2, i])
             ex += gx
             ey += gy
             ez += gz
@@ -771,14 +858,11 @@ def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, 
         ffx = 0.0
         ffy = 0.0
         if floor:
-            pen = hs[i] - 0.5 * L
-            pen -= x[2, i]
+            pen, Nf, Fn, mu_s_N = _floor_normal(hs[i], L, x[2, i], vz, k_floor, zc, cM, mu_s)
             if pen >= 0.0:
                 contact = True
                 sc = static[i]
-                Nf = k_floor * pen
-                Fz += Nf - zc * cM * vz
-                mu_s_N = mu_s * Nf
+                Fz += Fn
                 breakout = sc and (Fx * Fx + Fy * Fy > mu_s_N * mu_s_N)
                 vh = math.sqrt(vx * vx + vy * vy)
                 fk = mu_k * Nf / vh if ((not sc) and vh > 0) else 0.0
@@ -787,24 +871,19 @@ def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, 
                 Fx = Fx + ffx
                 Fy = Fy + ffy
                 sc = sc and not breakout
-        px_ = p[0, i] + Fx * dt
-        py_ = p[1, i] + Fy * dt
-        pz_ = p[2, i] + Fz * dt
+        px_, py_, pz_ = _euler_step(p[0, i], p[1, i], p[2, i], Fx, Fy, Fz, dt)
         dx = px_ * dt_minv
         dy = py_ * dt_minv
         dz = pz_ * dt_minv
         if contact:
-            # work-energy stop test with the friction force only
-            sc = sc or (0.5 * minv * (px_ * px_ + py_ * py_) + ffx * dx + ffy * dy <= 0.0)
+            sc = sc or _stops(minv, px_, py_, ffx, ffy, dx, dy)
             if sc:
                 px_ = 0.0
                 py_ = 0.0
                 dx = 0.0
                 dy = 0.0
         static[i] = sc
-        hx = h[0, i] + Mx * dt
-        hy = h[1, i] + My * dt
-        hz = h[2, i] + Mz * dt
+        hx, hy, hz = _euler_step(h[0, i], h[1, i], h[2, i], Mx, My, Mz, dt)
         if hold[i]:
             _reset_voxel(i, x, p, h, q, pos0)
             continue
@@ -814,25 +893,16 @@ def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, 
         x[2, i] += dz
         h[0, i], h[1, i], h[2, i] = hx, hy, hz
         # quaternion.from_rotation_vector of r = h dt / I, then dq * q
-        tx = hx * dt_iinv * 0.5
-        ty = hy * dt_iinv * 0.5
-        tz = hz * dt_iinv * 0.5
-        m2 = tx * tx + ty * ty + tz * tz
+        tx, ty, tz, m2 = _half_rotation(hx, hy, hz, dt_iinv)
         if m2 >= 2.5e-4:
             mm = math.sqrt(m2)
             dw = math.cos(mm)
             ds = math.sin(mm) / mm
         elif m2 * m2 < DBL_EPSILONx24:
-            dw = 1.0 - 0.5 * m2
-            ds = 1.0 - m2 * (1.0 / 6.0)
+            dw, ds = _dwds_tiny(m2)
         else:
-            dw = 1.0 + m2 * (-0.5 + m2 * (1.0 / 24.0 + m2 * (-1.0 / 720.0)))
-            ds = 1.0 + m2 * (-1.0 / 6.0 + m2 * (1.0 / 120.0 + m2 * (-1.0 / 5040.0)))
-        dqx, dqy, dqz = tx * ds, ty * ds, tz * ds
-        q[0, i] = dw * qw - dqx * qx - dqy * qy - dqz * qz
-        q[1, i] = dw * qx + dqx * qw + dqy * qz - dqz * qy
-        q[2, i] = dw * qy - dqx * qz + dqy * qw + dqz * qx
-        q[3, i] = dw * qz + dqx * qy - dqy * qx + dqz * qw
+            dw, ds = _dwds_series(m2)
+        q[0, i], q[1, i], q[2, i], q[3, i] = _rotate_by(dw, ds, tx, ty, tz, qw, qx, qy, qz)
 
 
 @njit(pipeline_class=_NoAliasCompiler, **dict(_JIT, fastmath=False))
@@ -847,23 +917,12 @@ def _voxels_vec(n, dt, x0, x1, x2, p0, p1, p2, q0, q1, q2, q3, h0, h1, h2, s, hs
     the cos/sin branch of the quaternion integration, a half rotation of at
     least 0.0158 rad in one step), whose state it writes back unchanged, so
     that _voxel_pass redoes them from their start-of-step state. Compiled
-    without FMA contraction, as _small_links."""
-    m, minv, I = prm[P_M], prm[P_MINV], prm[P_I]
-    cM, cI = prm[P_CM], prm[P_CI]
-    zg = prm[P_ZGLOB]
-    zc = prm[P_ZCOLL]
-    k_floor = prm[P_KFLOOR]
-    mu_s, mu_k = prm[P_MUS], prm[P_MUK]
-    grav = prm[P_GRAV]
-    L = prm[P_L]
-    dragc = prm[P_DRAGC]
-    kz = zg * cM
-    kr = zg * cI / I
-    dt_minv = dt * minv
-    dt_iinv = dt * (1.0 / I)
+    without FMA contraction, as _small_links; the formulas are _voxel_pass's
+    inlined helpers, its branches written as selects."""
+    (m, minv, cM, zg, zc, k_floor, mu_s, mu_k, grav, L, dragc, kz, kr, dt_minv,
+     dt_iinv) = _voxel_constants(prm, dt)
     use_zg = zg != 0.0
     mg = m * grav
-    zccM = zc * cM
     for i32 in range(np.uint32(n)):
         i = np.uint64(i32)
         qw, qx, qy, qz = q0[i], q1[i], q2[i], q3[i]
@@ -871,14 +930,7 @@ def _voxels_vec(n, dt, x0, x1, x2, p0, p1, p2, q0, q1, q2, q3, h0, h1, h2, s, hs
         xx0, xy0, xz0 = x0[i], x1[i], x2[i]
         hx0, hy0, hz0 = h0[i], h1[i], h2[i]
         st0 = static[i]
-        # _rotation_matrix written out
-        ww, xx, yy, zz = qw * qw, qx * qx, qy * qy, qz * qz
-        X2, Y2, Z2 = qx + qx, qy + qy, qz + qz
-        xy, xz, yz = qx * Y2, qx * Z2, qy * Z2
-        wx, wy, wz = qw * X2, qw * Y2, qw * Z2
-        r0, r1, r2 = ww + xx - yy - zz, xy - wz, xz + wy
-        r3, r4, r5 = xy + wz, ww - xx + yy - zz, yz - wx
-        r6, r7, r8 = xz - wy, yz + wx, ww - xx - yy + zz
+        R = _rotation_matrix(qw, qx, qy, qz)
         vx = px0 * minv
         vy = py0 * minv
         vz = pz0 * minv
@@ -889,25 +941,18 @@ def _voxels_vec(n, dt, x0, x1, x2, p0, p1, p2, q0, q1, q2, q3, h0, h1, h2, s, hs
             ey += cJ1[i] - cI1[i]
             ez += cJ2[i] - cI2[i]
         if drag:
-            vnx = r0 * vx + r3 * vy + r6 * vz
-            vny = r1 * vx + r4 * vy + r7 * vz
-            vnz = r2 * vx + r5 * vy + r8 * vz
-            CA = s[i] * s[i] * dragc
+            vnx, vny, vnz = _mat_t_vec(R, vx, vy, vz)
+            # np.sign as selects
             sx = 1.0 if vnx > 0.0 else (-1.0 if vnx < 0.0 else vnx)
             sy = 1.0 if vny > 0.0 else (-1.0 if vny < 0.0 else vny)
             sz = 1.0 if vnz > 0.0 else (-1.0 if vnz < 0.0 else vnz)
-            mx = (sx * dB0[i] + dA0[i]) * CA * vnx * vnx
-            my = (sy * dB1[i] + dA1[i]) * CA * vny * vny
-            mz = (sz * dB2[i] + dA2[i]) * CA * vnz * vnz
-            ex += r0 * mx + r1 * my + r2 * mz
-            ey += r3 * mx + r4 * my + r5 * mz
-            ez += r6 * mx + r7 * my + r8 * mz
-        Fx = r0 * lfx + r1 * lfy + r2 * lfz
-        Fy = r3 * lfx + r4 * lfy + r5 * lfz
-        Fz = r6 * lfx + r7 * lfy + r8 * lfz
-        Mx = r0 * lmx + r1 * lmy + r2 * lmz
-        My = r3 * lmx + r4 * lmy + r5 * lmz
-        Mz = r6 * lmx + r7 * lmy + r8 * lmz
+            gx, gy, gz = _drag_force(R, vnx, vny, vnz, sx, sy, sz, s[i], dragc,
+                                     dA0[i], dA1[i], dA2[i], dB0[i], dB1[i], dB2[i])
+            ex += gx
+            ey += gy
+            ez += gz
+        Fx, Fy, Fz = _mat_vec(R, lfx, lfy, lfz)
+        Mx, My, Mz = _mat_vec(R, lmx, lmy, lmz)
         Fx = Fx - kz * vx if use_zg else Fx
         Fy = Fy - kz * vy if use_zg else Fy
         Fz = Fz - kz * vz if use_zg else Fz
@@ -919,13 +964,10 @@ def _voxels_vec(n, dt, x0, x1, x2, p0, p1, p2, q0, q1, q2, q3, h0, h1, h2, s, hs
         Fy += ey
         Fz += ez
         # floor contact and friction as selects
-        pen = hs[i] - 0.5 * L
-        pen -= xz0
+        pen, Nf, Fn, mu_s_N = _floor_normal(hs[i], L, xz0, vz, k_floor, zc, cM, mu_s)
         contact = floor & (pen >= 0.0)
         sc = contact & st0
-        Nf = k_floor * pen
-        Fzc = Fz + (Nf - zccM * vz)
-        mu_s_N = mu_s * Nf
+        Fzc = Fz + Fn
         breakout = sc & (Fx * Fx + Fy * Fy > mu_s_N * mu_s_N)
         vh = np.sqrt(vx * vx + vy * vy)
         kin = (not sc) & (vh > 0.0)
@@ -939,34 +981,23 @@ def _voxels_vec(n, dt, x0, x1, x2, p0, p1, p2, q0, q1, q2, q3, h0, h1, h2, s, hs
         ffx = ffx if contact else 0.0
         ffy = ffy if contact else 0.0
         sc = sc & (not breakout)
-        px_ = px0 + Fx * dt
-        py_ = py0 + Fy * dt
-        pz_ = pz0 + Fz * dt
+        px_, py_, pz_ = _euler_step(px0, py0, pz0, Fx, Fy, Fz, dt)
         dx = px_ * dt_minv
         dy = py_ * dt_minv
         dz = pz_ * dt_minv
-        # work-energy stop test with the friction force only
-        sc = contact & (sc | (0.5 * minv * (px_ * px_ + py_ * py_) + ffx * dx + ffy * dy <= 0.0))
+        sc = contact & (sc | _stops(minv, px_, py_, ffx, ffy, dx, dy))
         px_ = 0.0 if sc else px_
         py_ = 0.0 if sc else py_
         dx = 0.0 if sc else dx
         dy = 0.0 if sc else dy
-        hx = hx0 + Mx * dt
-        hy = hy0 + My * dt
-        hz = hz0 + Mz * dt
-        tx = hx * dt_iinv * 0.5
-        ty = hy * dt_iinv * 0.5
-        tz = hz * dt_iinv * 0.5
-        m2 = tx * tx + ty * ty + tz * tz
+        hx, hy, hz = _euler_step(hx0, hy0, hz0, Mx, My, Mz, dt)
+        tx, ty, tz, m2 = _half_rotation(hx, hy, hz, dt_iinv)
         tiny = m2 * m2 < DBL_EPSILONx24
-        dw = (1.0 - 0.5 * m2) if tiny else (1.0 + m2 * (-0.5 + m2 * (1.0 / 24.0 + m2 * (-1.0 / 720.0))))
-        ds = (1.0 - m2 * (1.0 / 6.0)) if tiny else (
-            1.0 + m2 * (-1.0 / 6.0 + m2 * (1.0 / 120.0 + m2 * (-1.0 / 5040.0))))
-        dqx, dqy, dqz = tx * ds, ty * ds, tz * ds
-        nqw = dw * qw - dqx * qx - dqy * qy - dqz * qz
-        nqx = dw * qx + dqx * qw + dqy * qz - dqz * qy
-        nqy = dw * qy - dqx * qz + dqy * qw + dqz * qx
-        nqz = dw * qz + dqx * qy - dqy * qx + dqz * qw
+        dw1, ds1 = _dwds_tiny(m2)
+        dw2, ds2 = _dwds_series(m2)
+        dw = dw1 if tiny else dw2
+        ds = ds1 if tiny else ds2
+        nqw, nqx, nqy, nqz = _rotate_by(dw, ds, tx, ty, tz, qw, qx, qy, qz)
         ok = (not hold[i]) & (not (m2 >= 2.5e-4))
         redo[i] = 0 if ok else 1
         static[i] = sc if ok else st0
