@@ -4,15 +4,14 @@ numba vs numpy on the Voxelyze reference cases and on random batches (land
 and water, collisions on and off, a clamped cantilever, a floor bounce, a
 push against static friction, Poisson): every voxel position of every
 recorded frame within 1e-9 L, and displacements within 1e-9 relative. The
-two are not bit-identical (NumPy's own SIMD arccos differs from libm's in
-the last bit on ~9 % of arguments on AVX-512 machines, and the compiled
-kernel fuses a * b + c into FMA instructions); observed differences are
-1e-16 .. 2e-11 L. One land case amplifies these differences: a bar whose
-floor voxels chatter in the settle phase. It is held to the bound that its
-own rounding sensitivity allows, and every single step of it is checked
-from the reference's state (docs/simulator.md, "Agreement"). Within the
-compiled backend, results are bit-identical for any thread count and batch
-composition.
+two are not bit-identical: NumPy's own SIMD arccos differs from libm's acos,
+which the compiled kernel calls, in the last bit on ~9 % of arguments on
+AVX-512 machines. Nothing else differs (the compiled kernel fuses no
+multiply-adds), so observed differences are 1e-16 .. 3e-13 L, also on a
+land case whose floor chatter amplifies any rounding difference (docs/
+simulator.md, "Agreement"). Within the compiled backend, results are
+bit-identical for any thread count and batch composition, and a link or a
+voxel gets the same doubles from the scalar pass as from the vector loops.
 """
 
 from __future__ import annotations
@@ -97,10 +96,10 @@ def test_random_land_batch_with_default_settle_agrees():
 # x = 2, 3 break static friction (N = 0 there, and 0.03 - 0.02 != 0.01 leaves 1.7e-13 N
 # of link force), then slide with a horizontal velocity that reverses every step (a
 # cycle that the work-energy stop test does not end), and the y-antisymmetric part
-# of that motion grows x1.33 per step from rounding noise in either backend. The two backends' per-step rounding (FMA, acos) seeds it slightly
-# differently, so their positions part by up to ~2e-6 L in the settle phase although
-# every single step agrees to rounding (the first test below). docs/simulator.md,
-# "Agreement", has the numbers.
+# of that motion grows x1.33 per step from rounding noise in either backend. Any
+# difference in per-step rounding between the backends is amplified; with no FMA
+# in the compiled kernel only acos differs, and the two stay within ~1e-14 L.
+# docs/simulator.md, "Agreement", has the numbers.
 BAR = Path(__file__).resolve().parents[1] / "examples" / "designs" / "bar422-wave.design.json"
 
 
@@ -142,20 +141,20 @@ def test_land_bar_every_step_agrees_from_the_reference_state():
 
 
 @pytest.mark.parametrize("preset,seconds", [("land", 1.0), ("water", 3.0)])
-def test_bar_agrees_to_the_amplified_rounding_bound(preset, seconds):
-    # Observed: land 2.3e-6 L in the settle phase, 1e-7 L in the evaluation, displacement
-    # 8e-11 relative; water 1.5e-8 L, 1.0e-9 relative. The bound cannot be derived: a
-    # one-ulp nudge of one voxel's y moves the land run by 0.27 L and its displacement by
-    # 2 % (checked below on the compiled backend), so 1e-9 is out of reach for anything
-    # but bit equality; 1e-4 L and 1e-6 relative are 40x / 1000x the observed values.
+def test_bar_agrees_although_the_model_amplifies_rounding(preset, seconds):
+    # Observed: 6.5e-15 L on land (1 s), 1.3e-14 L in water (3 s); with FMA contraction
+    # in the compiled kernel (an earlier release) the land run parted by 2.1e-6 L. The
+    # model itself amplifies rounding here: a one-ulp nudge of one voxel's y moves the
+    # land run by 0.27 L and its displacement by 2 % (checked below), so agreement to
+    # 1e-9 says that the backends round alike, step after step.
     env = load_environment(preset).with_(eval_time=seconds)
     d = load_design(BAR)
     ref, new = both([d], env, rate=200.0)
     a, b = ref[0], new[0]
     assert a.stable and b.stable
     dpos = np.abs(a.trajectory.pos - b.trajectory.pos).max(axis=(1, 2)) / env.voxel_size
-    assert dpos.max() <= 1e-4, dpos.max()    # (bit-equal, as without FMA, passes too)
-    assert abs(a.displacement - b.displacement) <= 1e-6 * a.displacement
+    assert dpos.max() <= TOL, dpos.max()
+    assert abs(a.displacement - b.displacement) <= TOL * a.displacement
     assert a.contact_fraction == b.contact_fraction
 
     def nudge(k, st):                # one ulp (1.7e-18 m) on voxel (0, 1, 0)'s y at t = 0
@@ -163,7 +162,7 @@ def test_bar_agrees_to_the_amplified_rounding_bound(preset, seconds):
             st.x[1, 2] = np.nextafter(st.x[1, 2], 1.0)
     nudged = run_batch([d], env, record=200.0, backend="numba", observer=nudge)[0]
     self_sens = np.abs(nudged.trajectory.pos - b.trajectory.pos).max() / env.voxel_size
-    assert self_sens > 100 * dpos.max(), self_sens
+    assert self_sens > 1e6 * max(dpos.max(), 1e-15), self_sens
 
 
 def test_soft_body_with_large_angle_links_agrees():
@@ -363,12 +362,11 @@ def test_vector_link_loops_give_a_link_the_same_doubles_in_any_lane():
         assert run([0, off, n]) == whole, off
 
 
-def test_large_angle_vector_loop_covers_most_large_links_and_gives_the_scalar_pass_loads():
-    # _large_links takes the large-angle path of _link_pass for links that stay
-    # large; it is compiled without FMA contraction and the scalar pass with it,
-    # so the two agree to rounding, not bit for bit. Every link's loads, damping
-    # terms, theta1 and strain from the split pass are the scalar pass's to 1e-12
-    # of each field's scale, and the vector loop covers most large links.
+def test_vector_link_loops_cover_most_links_and_give_the_scalar_pass_doubles():
+    # _small_links and _large_links take the scalar _link_pass's formulas, rounded
+    # alike (no FMA anywhere): the split pass gives every link's loads, damping
+    # terms, theta1, strain and mode exactly as the scalar pass over all links, and
+    # the large-angle vector loop covers most of the links that stay large.
     K, st, hD = _moving_link_state()
     start = {k: getattr(st, k).copy() for k in LINK_STATE}
     n = len(st.lneg)
@@ -380,17 +378,13 @@ def test_large_angle_vector_loop_covers_most_large_links_and_gives_the_scalar_pa
     assert ok[:len(cand)].mean() > 0.5, ok[:len(cand)].mean()
     K._link_pass(0, n, False, hD, hD, st.x, st.q, st.hs, st.lneg, st.lpos, st.laxis, st.large, st.t1p,
                  st.Zp, st.strain, st.loads, st.prm, False, st.ev)
-    scalar = {k: getattr(st, k).copy() for k in LINK_STATE}
+    scalar = [getattr(st, k).tobytes() for k in LINK_STATE]
     for k, v in start.items():
         getattr(st, k)[...] = v
     K._link_pass_split(0, n, False, hD, hD, st.x, st.q, st.hs, st.lneg, st.lpos, st.laxis, st.large,
                        st.t1p, st.Zp, st.strain, st.loads, st.prm, False, st.ev,
                        np.zeros((3, n), np.int64), lbuf)
-    assert np.array_equal(st.large, scalar["large"])
-    for k in ("t1p", "Zp", "strain", "loads"):
-        a, b = scalar[k], getattr(st, k)
-        scale = np.abs(a).max(axis=-1, keepdims=True) if a.ndim == 2 and k != "t1p" else np.abs(a).max()
-        assert np.all(np.abs(a - b) <= 1e-12 * scale), k
+    assert [getattr(st, k).tobytes() for k in LINK_STATE] == scalar
 
 
 def test_vector_voxel_loop_gives_a_voxel_the_same_doubles_in_any_lane():
@@ -424,3 +418,9 @@ def test_vector_voxel_loop_gives_a_voxel_the_same_doubles_in_any_lane():
     assert np.array_equal(st.x[:, 3], st.pos0[:, 3])          # the held voxel, redone by the scalar pass
     for off in range(1, 9):
         assert run([0, off, n]) == whole, off
+    # and the scalar pass over every voxel gives the same doubles (no FMA anywhere)
+    for k, v in start.items():
+        getattr(st, k)[...] = v
+    K._voxel_pass(0, n, st.dt, st.x, st.p, st.q, st.h, st.s, st.hs, st.static, st.hold, st.pos0, st.slot,
+                  st.loads, st.drag_A, st.drag_B, st.ext, False, False, st.accI, st.accJ, True, True, st.prm)
+    assert [getattr(st, k).tobytes() for k in names] == whole

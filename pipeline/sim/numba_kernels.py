@@ -18,56 +18,61 @@ design and step the order is the engine's:
    semi-implicit Euler update,
 5. stability checks every ``CHECK_EVERY`` steps.
 
-The link pass (step 2) runs in two parts (_link_pass_split). A branch-free
-loop over all of a design's links (_small_links), which LLVM vectorises
-with AVX-512 (8 links per instruction, gathers of the link ends' positions,
-orientations and sizes), computes the small-angle path of every link and
-flags the links that need more: large-angle mode now or last step, a mode
-switch, or the acos or zero branch of ToRotationVector (15 % of the bench
-designs' links in water, 31 % on land, most of them large-angle). The
-scalar pass (_link_pass) then redoes the flagged links, so the large-angle
-path and the rare branches are the scalar code's. The first step, a rescale of the damping terms and Poisson
-effects take the scalar pass for the whole design. What vectorisation
-needs, and why the code looks as it does: no calls in the loop (helpers
-inlined as Numba IR, or written out; np.sqrt), every load unconditional
-and every store unconditional (a select keeps a flagged link's Zp), unsigned 32-bit link
-counters (no negative-index wrap-around, provably non-wrapping addresses),
-``noalias`` array arguments (:class:`_NoAliasCompiler`; LLVM cannot bound
-gathered addresses for a run-time overlap check), and the (field, link)
-layout of ``Zp`` and ``loads`` with each row passed as its own array
-(contiguous vector stores; the voxel pass reads ``loads`` one element at a
-time either way). The vector loop is compiled without FMA contraction, so
-each lane and the scalar remainder round alike in any compile (with
-contraction, a fresh compile and a cached load gave different last bits);
-a link's doubles depend only on its own data and on which of the two paths
-takes it, never on its lane, its design's other links or the batch.
+The link pass (step 2) runs in three parts (_link_pass_split). A
+branch-free loop over all of a design's links (_small_links), which LLVM
+vectorises with AVX-512 (8 links per instruction, gathers of the link ends'
+positions, orientations and sizes), computes the small-angle path of every
+link and flags the links that need more: large-angle mode now or last
+step, a mode switch, or the acos or zero branch of ToRotationVector (15 %
+of the bench designs' links in water, 31 % on land, most of them
+large-angle). A second branch-free loop (_large_links) computes the
+large-angle path of the flagged links that were large last step, through
+their indices, and flags those that switch mode or need acos or
+FromAngleToPosX. The scalar pass (_link_pass) redoes what is left, about
+4 % of the links in water. The first step, a rescale of the damping terms
+and Poisson effects take the scalar pass for the whole design. What
+vectorisation needs, and why the code looks as it does: no calls in the
+loop (helpers inlined as Numba IR; np.sqrt), every load unconditional and
+every store unconditional (a select keeps a flagged link's Zp), unsigned
+32-bit link counters (no negative-index wrap-around, provably non-wrapping
+addresses), ``noalias`` array arguments (:class:`_NoAliasCompiler`; LLVM
+cannot bound gathered addresses for a run-time overlap check), and the
+(field, link) layout of ``Zp`` and ``loads`` with each row passed as its
+own array (contiguous vector stores; the voxel pass reads ``loads`` one
+element at a time either way).
 
 The voxel pass (step 4) is split the same way (_voxel_pass_split): a
 scalar loop sums each voxel's link loads into six scratch rows (gathering
 them inside the vector loop, 36 gathers per 8 voxels, was slower than the
 scalar pass), then the branch-free loop _voxels_vec (the same noalias
-pipeline, no FMA contraction) updates every voxel and flags the ones it
-does not cover (held, or the cos/sin branch of the quaternion
-integration), whose state it writes back unchanged for _voxel_pass to
-redo. Both loops take their formulas from the same small helpers
-(_voxel_constants, _drag_force, _floor_normal, ...), inlined as Numba IR so
-that each keeps its own FMA contraction; only the branches of _voxel_pass
-and the selects of _voxels_vec are written twice. Self-collision forces
-enter the vector loop; external forces (scenes) take _voxel_pass for the
-whole design.
+pipeline) updates every voxel and flags the ones it does not cover (held,
+or the cos/sin branch of the quaternion integration), whose state it
+writes back unchanged for _voxel_pass to redo. Self-collision forces enter
+the vector loop; external forces (scenes) take _voxel_pass for the whole
+design.
+
+The scalar and vector loops take their formulas from the same small
+helpers (_link_pose, _damping_terms, _end_loads, _voxel_constants,
+_drag_force, _floor_normal, ...), inlined as Numba IR; only the branches
+of the scalar passes and the selects of the vector loops are written
+twice. Nothing is compiled with FMA contraction: every operation rounds as
+written, so a link or voxel gets the same doubles whichever loop computes
+it, in any lane (tests/test_sim_backends.py checks both), and a fresh
+compile gives a cached one's doubles (with contraction, which code LLVM
+emitted for a vector loop and its scalar remainder differed between
+compiles, and with it the last bits).
 
 Every expression keeps the engine's operation order, and the link loads are
 summed per voxel in the order of the engine's CSR product. The two differ
 only in rounding: NumPy uses its own SIMD arccos where this backend calls
-the C library's acos (they differ in the last bit on ~9 % of arguments), and
-the scalar code lets the compiler fuse a * b + c into one FMA (one rounding
-instead of two; 10-15 % faster). tests/test_sim_backends.py bounds the
-difference at 1e-9 (observed <= 2e-11 L).
+the C library's acos (they differ in the last bit on ~9 % of arguments).
+tests/test_sim_backends.py bounds the difference at 1e-9 (observed
+<= 2e-11 L).
 
 All functions are compiled with ``error_model="numpy"`` (a division by zero
 gives inf/nan as in NumPy, which the mode test and the stability check rely
-on), with no fast-math flag but FMA contraction (none in the vector link loop;
-no reassociation, no reciprocal approximations, NaN and inf kept), ``nogil`` so that Python
+on), with no fast-math flag at all (no FMA contraction, no reassociation, no
+reciprocal approximations, NaN and inf kept), ``nogil`` so that Python
 threads run designs in parallel, and ``cache=True`` so that a machine
 compiles once.
 
@@ -90,10 +95,13 @@ from numba.core.compiler import Compiler
 from pipeline.sim.quaternion import (DBL_EPSILONx24, DISCARD_ANGLE_RAD, PI, SLTHRESH_ACOS2SQRT,
                                      SMALL_ANGLE_RAD)
 
-_JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-# small helpers inlined as Numba IR: compiled with each caller's flags (FMA
-# contraction or none), so the scalar and vector loops share one text of a
-# formula and keep their doubles, and the vector loops contain no calls
+# No FMA contraction anywhere: every operation rounds as written, as in the
+# NumPy engine, so a link or voxel gets the same doubles whichever loop
+# computes it (scalar pass, vector loop, any lane of it), and LLVM's choice
+# of where to fuse cannot differ between a fresh compile and a cached one.
+_JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath=False)
+# small helpers inlined as Numba IR: the scalar and vector loops share one
+# text of a formula, and the vector loops contain no calls
 _INLINE = dict(_JIT, inline="always")
 
 # indices into the float parameter vector (see numba_engine.pack_params)
@@ -119,7 +127,7 @@ _EXT_HI = HYSTERESIS_FACTOR * SA_BOND_EXT_PERC
 R_STATE, R_FLOOR, R_STRAIN = 1, 2, 3
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _to_rotation_vector_factor(w):
     """Quat3D::ToRotationVector's scale f (rotation vector = (x, y, z) f),
     as quaternion.to_rotation_vector computes it."""
@@ -160,7 +168,7 @@ def _mat_t_vec(R, x, y, z):
             R[2] * x + R[5] * y + R[8] * z)
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _angle_to_pos_x(vx, vy, vz):
     """Quat3D::FromAngleToPosX as quaternion.angle_to_pos_x: (w, y, z)."""
     n = math.sqrt(vx * vx + vy * vy + vz * vz)
@@ -203,21 +211,44 @@ def _relative_pose(dx, dy, dz, q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z):
     return px, py, pz, aw, axq, ayq, azq
 
 
-@njit(**dict(_JIT, inline="always"))     # inlined as IR: compiled with each caller's flags
-def _relabel(ax, x0a, x1a, x2a, x0b, x1b, x2b, qa1, qa2, qa3, qb1, qb2, qb3):
-    """A link's offset d = x2 - x1 and its ends' quaternion vector parts in
-    the link's canonical frame (Voxelyze's fixed 90-degree relabelling:
-    Y: (x, y, z) -> (y, -x, z); Z: (x, y, z) -> (z, y, -x)), from values
-    already loaded: in the vector loops every load is unconditional and the
-    relabelling becomes selects."""
+@njit(**_INLINE)
+def _link_constants(prm, hD):
+    """A link pass's constants: L, the beam stiffnesses b1, b2, b3, a2 and
+    the bond damping factors kA1, kB1, kB2, kA2, kB2m, kB3 (the stiffnesses
+    times D = 2 sqrt(m) zeta / dt and Voxelyze's halves), and E L^2."""
+    L = prm[P_L]
+    return (L, prm[P_B1], prm[P_B2], prm[P_B3], prm[P_A2],
+            hD * prm[P_SA1], hD * prm[P_SB1], hD * prm[P_SB2],
+            0.5 * hD * prm[P_SA2], 0.5 * hD * prm[P_SB2], 0.5 * hD * prm[P_SB3], prm[P_E] * L * L)
+
+
+@njit(**_INLINE)
+def _link_pose(x, q, hs, a, b, ax):
+    """A link's end 2 seen from end 1 in the link's canonical frame, and its
+    rest length l0 = s_a / 2 + s_b / 2: the offset d = x_b - x_a and the
+    ends' orientations relabelled by the link's axis (Voxelyze's fixed
+    90-degree relabelling: Y: (x, y, z) -> (y, -x, z); Z: (x, y, z) ->
+    (z, y, -x)), then _relative_pose. Every load is unconditional, so that in
+    the vector loops the relabelling becomes selects."""
+    x0a, x1a, x2a = x[0, a], x[1, a], x[2, a]
+    x0b, x1b, x2b = x[0, b], x[1, b], x[2, b]
+    qaw, qa1, qa2, qa3 = q[0, a], q[1, a], q[2, a], q[3, a]
+    qbw, qb1, qb2, qb3 = q[0, b], q[1, b], q[2, b], q[3, b]
+    l0 = hs[a] + hs[b]
     if ax == 0:
-        return x0b - x0a, x1b - x1a, x2b - x2a, qa1, qa2, qa3, qb1, qb2, qb3
-    if ax == 1:
-        return x1b - x1a, (-x0b) - (-x0a), x2b - x2a, qa2, -qa1, qa3, qb2, -qb1, qb3
-    return x2b - x2a, x1b - x1a, (-x0b) - (-x0a), qa3, qa2, -qa1, qb3, qb2, -qb1
+        dx, dy, dz = x0b - x0a, x1b - x1a, x2b - x2a
+        q1x, q1y, q1z, q2x, q2y, q2z = qa1, qa2, qa3, qb1, qb2, qb3
+    elif ax == 1:
+        dx, dy, dz = x1b - x1a, (-x0b) - (-x0a), x2b - x2a
+        q1x, q1y, q1z, q2x, q2y, q2z = qa2, -qa1, qa3, qb2, -qb1, qb3
+    else:
+        dx, dy, dz = x2b - x2a, x1b - x1a, (-x0b) - (-x0a)
+        q1x, q1y, q1z, q2x, q2y, q2z = qa3, qa2, -qa1, qb3, qb2, -qb1
+    px, py, pz, aw, axq, ayq, azq = _relative_pose(dx, dy, dz, qaw, q1x, q1y, q1z, qbw, q2x, q2y, q2z)
+    return px, py, pz, aw, axq, ayq, azq, l0
 
 
-@njit(**dict(_JIT, inline="always"))
+@njit(**_INLINE)
 def _damping_terms(ux, uy, uz, t2x, t2y, t2z, kA1, kB1, kB2, kA2, kB2m, kB3):
     """The bond damping terms P(u, theta2) of this step (Voxelyze CVX_Link),
     the eight kept as Zp for the next step's increments."""
@@ -227,7 +258,7 @@ def _damping_terms(ux, uy, uz, t2x, t2y, t2z, kA1, kB1, kB2, kA2, kB2m, kB3):
             t2y * (-kB3) - Bz, t2z * (-kB3) + By, t2y * (-2.0 * kB3) - Bz, t2z * (-2.0 * kB3) + By)
 
 
-@njit(**dict(_JIT, inline="always"))
+@njit(**_INLINE)
 def _end_loads(f_el, z0, uy, uz, t2x, t2y, t2z, p0, p1, p2, p3, p4, p5, p6, p7,
                b1, b2, b3, a2c, kB1, kB2, kA2, kB2m, kB3):
     """Force on end 1 and moments on both ends in the link's frame (Voxelyze
@@ -246,20 +277,34 @@ def _end_loads(f_el, z0, uy, uz, t2x, t2y, t2z, p0, p1, p2, p3, p4, p5, p6, p7,
     return f1x, f1y, f1z, m1x, m1y, m1z, m2y, m2z
 
 
-@njit(**dict(_JIT, inline="always"))
+@njit(**_INLINE)
 def _end2_loads(aw, axq, ayq, azq, f1x, f1y, f1z, m1x, m2y, m2z):
     """-F2 = R2^T F1 and M2 = R2^T (-M1x, M2y, M2z) in end 2's body frame, R2
-    the relative rotation (_rotation_matrix and _mat_t_vec written out, for
-    the vector loops: calls would keep LLVM from vectorising)."""
-    ww, xx, yy, zz = aw * aw, axq * axq, ayq * ayq, azq * azq
-    x2, y2, z2 = axq + axq, ayq + ayq, azq + azq
-    xy, xz, yz = axq * y2, axq * z2, ayq * z2
-    wx, wy, wz = aw * x2, aw * y2, aw * z2
-    r0, r1, r2 = ww + xx - yy - zz, xy - wz, xz + wy
-    r3, r4, r5 = xy + wz, ww - xx + yy - zz, yz - wx
-    r6, r7, r8 = xz - wy, yz + wx, ww - xx - yy + zz
-    return (r0 * f1x + r3 * f1y + r6 * f1z, r1 * f1x + r4 * f1y + r7 * f1z, r2 * f1x + r5 * f1y + r8 * f1z,
-            r3 * m2y + r6 * m2z - r0 * m1x, r4 * m2y + r7 * m2z - r1 * m1x, r5 * m2y + r8 * m2z - r2 * m1x)
+    the relative rotation."""
+    R = _rotation_matrix(aw, axq, ayq, azq)
+    g0, g1, g2 = _mat_t_vec(R, f1x, f1y, f1z)
+    return (g0, g1, g2, R[3] * m2y + R[6] * m2z - R[0] * m1x, R[4] * m2y + R[7] * m2z - R[1] * m1x,
+            R[5] * m2y + R[8] * m2z - R[2] * m1x)
+
+
+@njit(**_INLINE)
+def _fold_qa(qaw, qay, qaz, aw, axq, ayq, azq):
+    """qa * (aw, axq, ayq, azq): the relative orientation with qa, the
+    rotation of a large-angle link's offset onto +X, folded in (Voxelyze
+    CVX_Link's large-angle branch)."""
+    return (qaw * aw - qay * ayq - qaz * azq, qaw * axq + qay * azq - qaz * ayq,
+            qaw * ayq + qay * aw + qaz * axq, qaw * azq - qay * axq + qaz * aw)
+
+
+@njit(**_INLINE)
+def _qa_matrix(qaw, qay, qaz):
+    """Row-major rotation matrix of qa = (qaw, 0, qay, qaz) (quaternion.
+    rotation_matrix_x0); its transpose takes a large link's F1 and M1 from
+    the +X-aligned frame back to end 1's."""
+    ww, yy, zz = qaw * qaw, qay * qay, qaz * qaz
+    y2, z2_ = qay + qay, qaz + qaz
+    yz, wy, wz = qay * z2_, qaw * y2, qaw * z2_
+    return (ww - yy - zz, -wz, wy, wz, ww + yy - zz, yz, -wy, yz, ww - yy + zz)
 
 
 @njit(**_JIT)
@@ -269,11 +314,7 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
     ``sel``, for links sel[lo..hi]): loads of each link end in its voxel's body
     frame, 12 per link (F1, -F2, M1, M2 in the link's canonical frame), and
     the link state for the next step."""
-    L = prm[P_L]
-    b1, b2, b3, a2c = prm[P_B1], prm[P_B2], prm[P_B3], prm[P_A2]
-    kA1, kB1, kB2 = hD * prm[P_SA1], hD * prm[P_SB1], hD * prm[P_SB2]
-    kA2, kB2m, kB3 = 0.5 * hD * prm[P_SA2], 0.5 * hD * prm[P_SB2], 0.5 * hD * prm[P_SB3]
-    EL2 = prm[P_E] * L * L
+    L, b1, b2, b3, a2c, kA1, kB1, kB2, kA2, kB2m, kB3, EL2 = _link_constants(prm, hD)
     nu = prm[P_NU]
     rescale = (not first) and hD != Dprev
     scale = hD / Dprev if rescale else 1.0
@@ -284,28 +325,7 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
         a = np.uint64(lneg[j])
         b = np.uint64(lpos[j])
         ax = laxis[j]
-        # relabelled d = x2 - x1 and orientations (Voxelyze's fixed 90-degree relabelling):
-        # Y: (x, y, z) -> (y, -x, z); Z: (x, y, z) -> (z, y, -x)
-        if ax == 0:
-            dx = x[0, b] - x[0, a]
-            dy = x[1, b] - x[1, a]
-            dz = x[2, b] - x[2, a]
-            q1w, q1x, q1y, q1z = q[0, a], q[1, a], q[2, a], q[3, a]
-            q2w, q2x, q2y, q2z = q[0, b], q[1, b], q[2, b], q[3, b]
-        elif ax == 1:
-            dx = x[1, b] - x[1, a]
-            dy = (-x[0, b]) - (-x[0, a])
-            dz = x[2, b] - x[2, a]
-            q1w, q1x, q1y, q1z = q[0, a], q[2, a], -q[1, a], q[3, a]
-            q2w, q2x, q2y, q2z = q[0, b], q[2, b], -q[1, b], q[3, b]
-        else:
-            dx = x[2, b] - x[2, a]
-            dy = x[1, b] - x[1, a]
-            dz = (-x[0, b]) - (-x[0, a])
-            q1w, q1x, q1y, q1z = q[0, a], q[3, a], q[2, a], -q[1, a]
-            q2w, q2x, q2y, q2z = q[0, b], q[3, b], q[2, b], -q[1, b]
-        px, py, pz, aw, axq, ayq, azq = _relative_pose(dx, dy, dz, q1w, q1x, q1y, q1z, q2w, q2x, q2y, q2z)
-        l0 = hs[a] + hs[b]
+        px, py, pz, aw, axq, ayq, azq, l0 = _link_pose(x, q, hs, a, b, ax)
         turn = (abs(pz) + abs(py)) / px
         stretch = abs(px / l0 - 1.0)
         was = large[j]
@@ -338,11 +358,7 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
             fr = _to_rotation_vector_factor(qaw)
             gy = qay * fr
             gz = qaz * fr
-            nw = qaw * aw - qay * ayq - qaz * azq
-            nxq = qaw * axq + qay * azq - qaz * ayq
-            nyq = qaw * ayq + qay * aw + qaz * axq
-            nzq = qaw * azq - qay * axq + qaz * aw
-            aw, axq, ayq, azq = nw, nxq, nyq, nzq
+            aw, axq, ayq, azq = _fold_qa(qaw, qay, qaz, aw, axq, ayq, azq)
             ux = n - l0
             uy = 0.0
             uz = 0.0
@@ -413,13 +429,7 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
         loads[11, j] = r5 * m2y + r8 * m2z - r2 * m1x
         if lm:
             # F1, M1 of a large link by qa^-1 (rotation_matrix_x0 transposed)
-            ww, yy, zz = qaw * qaw, qay * qay, qaz * qaz
-            y2, z2_ = qay + qay, qaz + qaz
-            yz, wy, wz = qay * z2_, qaw * y2, qaw * z2_
-            r0, r1, r2 = ww - yy - zz, -wz, wy
-            r3, r4, r5 = wz, ww + yy - zz, yz
-            r6, r7, r8 = -wy, yz, ww - yy + zz
-            Ra = (r0, r1, r2, r3, r4, r5, r6, r7, r8)
+            Ra = _qa_matrix(qaw, qay, qaz)
             f1x, f1y, f1z = _mat_t_vec(Ra, f1x, f1y, f1z)
             m1x, m1y, m1z = _mat_t_vec(Ra, m1x, m1y, m1z)
         loads[0, j] = f1x
@@ -443,7 +453,7 @@ class _NoAliasCompiler(Compiler):
         super().__init__(typingctx, targetctx, library, args, return_type, flags, locals)
 
 
-@njit(pipeline_class=_NoAliasCompiler, **dict(_JIT, fastmath=False))
+@njit(pipeline_class=_NoAliasCompiler, **_JIT)
 def _small_links(n, hD, x, q, hs, lneg, lpos, laxis, large, Z0, Z1, Z2, Z3, Z4, Z5, Z6, Z7, strain,
                  F0, F1, F2, F3, F4, F5, F6, F7, F8, F9, F10, F11, prm, redo):
     """_link_pass for the n links of one design (arrays sliced to them) as one
@@ -457,16 +467,11 @@ def _small_links(n, hD, x, q, hs, lneg, lpos, laxis, large, Z0, Z1, Z2, Z3, Z4, 
     _to_rotation_vector_factor), whose Zp it leaves as it was, so that
     _link_pass redoes them exactly. Each row of Zp and loads comes as its own
     array: LLVM then needs no run-time overlap checks between them (its
-    limit is a handful of pointer pairs). Compiled without FMA contraction:
-    each vector lane and the scalar remainder then round every operation
-    alike, whatever code LLVM emits for the loop in a given compile (with
-    contraction, a fresh compile and a cached load gave different last bits).
+    limit is a handful of pointer pairs). Without FMA contraction (as
+    everything here) each vector lane and the scalar remainder round every
+    operation alike, whatever code LLVM emits for the loop in a given compile.
     """
-    L = prm[P_L]
-    b1, b2, b3, a2c = prm[P_B1], prm[P_B2], prm[P_B3], prm[P_A2]
-    kA1, kB1, kB2 = hD * prm[P_SA1], hD * prm[P_SB1], hD * prm[P_SB2]
-    kA2, kB2m, kB3 = 0.5 * hD * prm[P_SA2], 0.5 * hD * prm[P_SB2], 0.5 * hD * prm[P_SB3]
-    EL2 = prm[P_E] * L * L
+    L, b1, b2, b3, a2c, kA1, kB1, kB2, kA2, kB2m, kB3, EL2 = _link_constants(prm, hD)
     # unsigned indices from 0: no negative-index wrap-around selects; a 32-bit
     # counter: LLVM can prove that no address computation wraps
     for j32 in range(np.uint32(n)):
@@ -474,18 +479,10 @@ def _small_links(n, hD, x, q, hs, lneg, lpos, laxis, large, Z0, Z1, Z2, Z3, Z4, 
         a = np.uint64(lneg[j])
         b = np.uint64(lpos[j])
         ax = laxis[j]
-        # every load unconditional (the relabelling below becomes selects)
-        x0a, x1a, x2a = x[0, a], x[1, a], x[2, a]
-        x0b, x1b, x2b = x[0, b], x[1, b], x[2, b]
-        qaw, qa1, qa2, qa3 = q[0, a], q[1, a], q[2, a], q[3, a]
-        qbw, qb1, qb2, qb3 = q[0, b], q[1, b], q[2, b], q[3, b]
-        l0 = hs[a] + hs[b]
         was = large[j]
         p0, p1, p2, p3 = Z0[j], Z1[j], Z2[j], Z3[j]
         p4, p5, p6, p7 = Z4[j], Z5[j], Z6[j], Z7[j]
-        dx, dy, dz, q1x, q1y, q1z, q2x, q2y, q2z = _relabel(ax, x0a, x1a, x2a, x0b, x1b, x2b,
-                                                            qa1, qa2, qa3, qb1, qb2, qb3)
-        px, py, pz, aw, axq, ayq, azq = _relative_pose(dx, dy, dz, qaw, q1x, q1y, q1z, qbw, q2x, q2y, q2z)
+        px, py, pz, aw, axq, ayq, azq, l0 = _link_pose(x, q, hs, a, b, ax)
         turn = (abs(pz) + abs(py)) / px
         stretch = abs(px / l0 - 1.0)
         lm = (turn > _BEND_HI) | (stretch > _EXT_HI)
@@ -524,7 +521,7 @@ def _small_links(n, hD, x, q, hs, lneg, lpos, laxis, large, Z0, Z1, Z2, Z3, Z4, 
         F8[j] = m1z
 
 
-@njit(pipeline_class=_NoAliasCompiler, **dict(_JIT, fastmath=False))
+@njit(pipeline_class=_NoAliasCompiler, **_JIT)
 def _large_links(n, sel, hD, x, q, hs, lneg, lpos, laxis, Z0, Z1, Z2, Z3, Z4, Z5, Z6, Z7, t1p, prm,
                  W0, W1, W2, W3, W4, W5, W6, W7, Ws, Wt0, Wt1,
                  F0, F1, F2, F3, F4, F5, F6, F7, F8, F9, F10, F11, ok_out):
@@ -539,30 +536,18 @@ def _large_links(n, sel, hD, x, q, hs, lneg, lpos, laxis, Z0, Z1, Z2, Z3, Z4, Z5
     whose two rotation vectors take the square-root branch of
     ToRotationVector, on a step that is neither the first nor a rescale,
     without Poisson effects (the caller checks those three); ``ok_out[t] = 0``
-    flags the others, for _link_pass. Compiled without FMA contraction, as
-    _small_links."""
-    L = prm[P_L]
-    b1, b2, b3, a2c = prm[P_B1], prm[P_B2], prm[P_B3], prm[P_A2]
-    kA1, kB1, kB2 = hD * prm[P_SA1], hD * prm[P_SB1], hD * prm[P_SB2]
-    kA2, kB2m, kB3 = 0.5 * hD * prm[P_SA2], 0.5 * hD * prm[P_SB2], 0.5 * hD * prm[P_SB3]
-    EL2 = prm[P_E] * L * L
+    flags the others, for _link_pass."""
+    L, b1, b2, b3, a2c, kA1, kB1, kB2, kA2, kB2m, kB3, EL2 = _link_constants(prm, hD)
     for t32 in range(np.uint32(n)):
         t = np.uint64(t32)
         j = np.uint64(sel[t])
         a = np.uint64(lneg[j])
         b = np.uint64(lpos[j])
         ax = laxis[j]
-        x0a, x1a, x2a = x[0, a], x[1, a], x[2, a]
-        x0b, x1b, x2b = x[0, b], x[1, b], x[2, b]
-        qaw0, qa1, qa2, qa3 = q[0, a], q[1, a], q[2, a], q[3, a]
-        qbw, qb1, qb2, qb3 = q[0, b], q[1, b], q[2, b], q[3, b]
-        l0 = hs[a] + hs[b]
         p0, p1, p2, p3 = Z0[j], Z1[j], Z2[j], Z3[j]
         p4, p5, p6, p7 = Z4[j], Z5[j], Z6[j], Z7[j]
         t1y, t1z = t1p[j, 0], t1p[j, 1]
-        dx, dy, dz, q1x, q1y, q1z, q2x, q2y, q2z = _relabel(ax, x0a, x1a, x2a, x0b, x1b, x2b,
-                                                            qa1, qa2, qa3, qb1, qb2, qb3)
-        px, py, pz, aw, axq, ayq, azq = _relative_pose(dx, dy, dz, qaw0, q1x, q1y, q1z, qbw, q2x, q2y, q2z)
+        px, py, pz, aw, axq, ayq, azq, l0 = _link_pose(x, q, hs, a, b, ax)
         turn = (abs(pz) + abs(py)) / px
         stretch = abs(px / l0 - 1.0)
         lm = not ((turn < SA_BOND_BEND_RAD) & (stretch < SA_BOND_EXT_PERC))
@@ -579,11 +564,7 @@ def _large_links(n, sel, hD, x, q, hs, lneg, lpos, laxis, Z0, Z1, Z2, Z3, Z4, Z5
         fr = np.sqrt((1.0 - qaw) * 8.0 / Sa)
         gy = qay * fr
         gz = qaz * fr
-        nw = qaw * aw - qay * ayq - qaz * azq
-        nxq = qaw * axq + qay * azq - qaz * ayq
-        nyq = qaw * ayq + qay * aw + qaz * axq
-        nzq = qaw * azq - qay * axq + qaz * aw
-        aw, axq, ayq, azq = nw, nxq, nyq, nzq
+        aw, axq, ayq, azq = _fold_qa(qaw, qay, qaz, aw, axq, ayq, azq)
         ux = nrm - l0
         uy = 0.0
         uz = 0.0
@@ -628,18 +609,9 @@ def _large_links(n, sel, hD, x, q, hs, lneg, lpos, laxis, Z0, Z1, Z2, Z3, Z4, Z5
         F3[t], F4[t], F5[t], F9[t], F10[t], F11[t] = _end2_loads(aw, axq, ayq, azq, f1x, f1y, f1z,
                                                                     m1x, m2y, m2z)
         # F1, M1 by qa^-1
-        ww, yy, zz = qaw * qaw, qay * qay, qaz * qaz
-        y2, z2_ = qay + qay, qaz + qaz
-        yz, wy, wz = qay * z2_, qaw * y2, qaw * z2_
-        r0, r1, r2 = ww - yy - zz, -wz, wy
-        r3, r4, r5 = wz, ww + yy - zz, yz
-        r6, r7, r8 = -wy, yz, ww - yy + zz
-        F0[t] = r0 * f1x + r3 * f1y + r6 * f1z
-        F1[t] = r1 * f1x + r4 * f1y + r7 * f1z
-        F2[t] = r2 * f1x + r5 * f1y + r8 * f1z
-        F6[t] = r0 * m1x + r3 * m1y + r6 * m1z
-        F7[t] = r1 * m1x + r4 * m1y + r7 * m1z
-        F8[t] = r2 * m1x + r5 * m1y + r8 * m1z
+        Ra = _qa_matrix(qaw, qay, qaz)
+        F0[t], F1[t], F2[t] = _mat_t_vec(Ra, f1x, f1y, f1z)
+        F6[t], F7[t], F8[t] = _mat_t_vec(Ra, m1x, m1y, m1z)
 
 
 @njit(**_JIT)
@@ -739,7 +711,7 @@ def _voxel_strains(v0, v1, slot, strain_prev, count, tension, all_tension, nu, e
 #   Fy/My: (Y, 0, +) (X, 1, +) (Z, 1, +)
 #   Fz/Mz: (Z, 0, +) (X, 2, +) (Y, 2, +)
 # and -F2 (rows 3-5) enters with one more minus sign.
-@njit(**dict(_JIT, inline="always"))     # one call per voxel otherwise
+@njit(**_INLINE)     # one call per voxel otherwise
 def _sum_loads(slot, i, loads):
     # unsigned: no negative-index wraparound code
     jx, jy, jz = np.uint64(slot[i, 0]), np.uint64(slot[i, 1]), np.uint64(slot[i, 2])
@@ -1049,7 +1021,7 @@ def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, 
         q[0, i], q[1, i], q[2, i], q[3, i] = _rotate_by(dw, ds, tx, ty, tz, qw, qx, qy, qz)
 
 
-@njit(pipeline_class=_NoAliasCompiler, **dict(_JIT, fastmath=False))
+@njit(pipeline_class=_NoAliasCompiler, **_JIT)
 def _voxels_vec(n, dt, x0, x1, x2, p0, p1, p2, q0, q1, q2, q3, h0, h1, h2, s, hs, static, hold,
                 S0, S1, S2, S3, S4, S5, dA0, dA1, dA2, dB0, dB1, dB2, cI0, cI1, cI2, cJ0, cJ1, cJ2,
                 coll_hit, floor, drag, prm, redo):
@@ -1060,9 +1032,9 @@ def _voxels_vec(n, dt, x0, x1, x2, p0, p1, p2, q0, q1, q2, q3, h0, h1, h2, s, hs
     ``redo[i] = 1`` flags the voxels this does not cover (held voxels, and
     the cos/sin branch of the quaternion integration, a half rotation of at
     least 0.0158 rad in one step), whose state it writes back unchanged, so
-    that _voxel_pass redoes them from their start-of-step state. Compiled
-    without FMA contraction, as _small_links; the formulas are _voxel_pass's
-    inlined helpers, its branches written as selects."""
+    that _voxel_pass redoes them from their start-of-step state. The
+    formulas are _voxel_pass's inlined helpers, its branches written as
+    selects."""
     (m, minv, cM, zg, zc, k_floor, mu_s, mu_k, grav, L, dragc, kz, kr, dt_minv,
      dt_iinv) = _voxel_constants(prm, dt)
     use_zg = zg != 0.0

@@ -26,7 +26,7 @@ from numba import njit
 from pipeline.sim import numba_kernels as K
 from pipeline.sim.contacts import InterContacts, grid_pairs
 
-_JIT = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+_JIT = K._JIT      # the kernels' compile settings (no FMA contraction: see there)
 
 
 @njit(**_JIT)
