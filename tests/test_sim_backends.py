@@ -260,15 +260,30 @@ def test_compiled_candidate_pairs_are_the_sparse_products_pairs(monkeypatch):
             np.testing.assert_array_equal(a, b)
 
 
-def test_balanced_groups_cover_every_design_once():
-    from pipeline.sim.numba_engine import balanced_groups
+def test_threads_take_every_design_once_largest_first():
+    import threading
+    import time
+    from pipeline.sim.numba_engine import run_largest_first
     sizes = np.array([300, 20, 250, 250, 10, 90, 5])
     for n in (1, 2, 3, 7, 20):
-        groups = balanced_groups(sizes, n)
-        assert sorted(np.concatenate(groups).tolist()) == list(range(len(sizes)))
-        assert len(groups) == min(n, len(sizes))
-    loads = [sizes[g].sum() for g in balanced_groups(sizes, 2)]
-    assert max(loads) - min(loads) <= sizes.max()
+        seen, threads = [], set()
+
+        def work(b):
+            seen.append(b)
+            threads.add(threading.get_ident())
+            time.sleep(0.002 * (b % 3))    # uneven work: threads finish designs out of step
+
+        run_largest_first(sizes, n, work)
+        assert sorted(seen) == list(range(len(sizes)))
+        assert len(threads) <= min(n, len(sizes))
+        if n == 1:
+            assert seen == [0, 2, 3, 5, 1, 4, 6]          # largest first, ties in index order
+
+    def fail(b):
+        if b == 5:
+            raise ValueError("design 5")
+    with pytest.raises(ValueError, match="design 5"):
+        run_largest_first(sizes, 2, fail)
 
 
 # --- choosing a backend -------------------------------------------------------

@@ -9,10 +9,13 @@ re-ordered so that each design's links are contiguous; link state
 links) and ``loads`` (12, links + 1) are one row per field, as the vector
 link loop of :mod:`pipeline.sim.numba_kernels` stores them.
 
-Designs are independent, so :meth:`NumbaState.advance` splits them into
-``threads`` groups of about equal voxel count and steps each group in its
-own Python thread through the GIL-free kernel. A design's doubles do not
-depend on which group or thread ran it, nor on what else is in the batch.
+Designs are independent, so :meth:`NumbaState.advance` steps them on
+``threads`` Python threads through the GIL-free kernel, each thread taking
+the next design (largest first) when it has finished one
+(:func:`run_largest_first`): the cost of a design per voxel varies by 3x
+(large-angle links, contacts, designs frozen as unstable), so groups fixed
+by voxel count left one thread waiting. A design's doubles do not depend on
+which thread ran it, nor on what else is in the batch.
 """
 
 from __future__ import annotations
@@ -111,30 +114,42 @@ def candidate_pairs(topo: Topology, hops: int = EXCLUDE_HOPS) -> tuple[np.ndarra
     return ci, cj, cd
 
 
-def balanced_groups(sizes: np.ndarray, n: int) -> list[np.ndarray]:
-    """Split design indices into at most n groups of about equal total size
-    (largest first onto the lightest group); each group in index order.
+def run_largest_first(sizes: np.ndarray, n_threads: int, work) -> None:
+    """Call ``work(b)`` once for every design b, on ``n_threads`` threads of
+    a shared pool, largest ``sizes`` first; each thread takes the next
+    design when it has finished one (dynamic scheduling).
 
     Parameters
     ----------
     sizes : ndarray
-        Work per design (voxel counts).
-    n : int
-        Number of groups wanted (threads); clipped to 1..len(sizes).
-
-    Returns
-    -------
-    list of ndarray of int64
-        The non-empty groups; together they cover every design exactly once.
+        Work estimate per design (voxel counts): only the order uses it.
+    n_threads : int
+        Threads wanted; clipped to 1..len(sizes). One thread runs in the
+        calling thread.
+    work : callable
+        Called with a design index; an exception is raised here after the
+        other threads have finished their current designs.
     """
-    n = max(1, min(n, len(sizes)))
-    loads = np.zeros(n)
-    groups: list[list[int]] = [[] for _ in range(n)]
-    for b in np.argsort(-np.asarray(sizes), kind="stable"):
-        g = int(np.argmin(loads))
-        groups[g].append(int(b))
-        loads[g] += sizes[b]
-    return [np.array(sorted(g), np.int64) for g in groups if g]
+    order = [int(b) for b in np.argsort(-np.asarray(sizes), kind="stable")]
+    n = max(1, min(n_threads, len(order)))
+    if n == 1:
+        for b in order:
+            work(b)
+        return
+    queue = iter(order)
+    lock = threading.Lock()
+
+    def worker() -> None:
+        while True:
+            with lock:
+                b = next(queue, None)
+            if b is None:
+                return
+            work(b)
+
+    futs = [_pool(n).submit(worker) for _ in range(n)]
+    for f in futs:
+        f.result()
 
 
 class NumbaState:
@@ -231,7 +246,10 @@ class NumbaState:
         self.flg[K.F_ACT_T0] = env.actuation_from_t0
         self.flg[K.F_NSETTLE], self.flg[K.F_TOTAL], self.flg[K.F_CHECK] = env.settle_steps, self.total, CHECK_EVERY
         self.sample_at = np.zeros(max(self.total, 1), np.bool_)
-        self.groups = balanced_groups(np.diff(topo.offsets), threads)
+        self.threads = threads
+        self._sizes = np.diff(topo.offsets)
+        self._all = np.arange(B, dtype=np.int64)
+        self._one = [self._all[b:b + 1] for b in range(B)]
         self.scene = self._scene_stepper(topo, env, dt, external_force)
 
     def _scene_stepper(self, topo: Topology, env: Environment, dt: float, external_force):
@@ -280,12 +298,10 @@ class NumbaState:
         if self.scene is not None:     # components interact: one thread, step by step
             self.scene.advance(k0, k1)
             return
-        if len(self.groups) == 1:
-            self._run(self.groups[0], k0, k1)
+        if self.threads <= 1 or len(self._one) == 1:
+            self._run(self._all, k0, k1)
             return
-        futs = [_pool(len(self.groups)).submit(self._run, g, k0, k1) for g in self.groups]
-        for f in futs:
-            f.result()
+        run_largest_first(self._sizes, self.threads, lambda b: self._run(self._one[b], k0, k1))
 
     run_designs = _run
 
@@ -320,4 +336,4 @@ def warm_up() -> float:
     return time.perf_counter() - t0
 
 
-__all__ = ["NumbaState", "balanced_groups", "candidate_pairs", "pack_params", "warm_up"]
+__all__ = ["NumbaState", "candidate_pairs", "pack_params", "run_largest_first", "warm_up"]

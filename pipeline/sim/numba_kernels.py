@@ -1032,13 +1032,14 @@ def _voxels_vec(n, dt, x0, x1, x2, p0, p1, p2, q0, q1, q2, q3, h0, h1, h2, s, hs
     ``redo[i] = 1`` flags the voxels this does not cover (held voxels, and
     the cos/sin branch of the quaternion integration, a half rotation of at
     least 0.0158 rad in one step), whose state it writes back unchanged, so
-    that _voxel_pass redoes them from their start-of-step state. The
-    formulas are _voxel_pass's inlined helpers, its branches written as
-    selects."""
+    that _voxel_pass redoes them from their start-of-step state; returns how
+    many it flagged. The formulas are _voxel_pass's inlined helpers, its
+    branches written as selects."""
     (m, minv, cM, zg, zc, k_floor, mu_s, mu_k, grav, L, dragc, kz, kr, dt_minv,
      dt_iinv) = _voxel_constants(prm, dt)
     use_zg = zg != 0.0
     mg = m * grav
+    flagged = 0
     for i32 in range(np.uint32(n)):
         i = np.uint64(i32)
         qw, qx, qy, qz = q0[i], q1[i], q2[i], q3[i]
@@ -1116,6 +1117,7 @@ def _voxels_vec(n, dt, x0, x1, x2, p0, p1, p2, q0, q1, q2, q3, h0, h1, h2, s, hs
         nqw, nqx, nqy, nqz = _rotate_by(dw, ds, tx, ty, tz, qw, qx, qy, qz)
         ok = (not hold[i]) & (not (m2 >= 2.5e-4))
         redo[i] = 0 if ok else 1
+        flagged += 0 if ok else 1
         static[i] = sc if ok else st0
         p0[i] = px_ if ok else px0
         p1[i] = py_ if ok else py0
@@ -1130,6 +1132,7 @@ def _voxels_vec(n, dt, x0, x1, x2, p0, p1, p2, q0, q1, q2, q3, h0, h1, h2, s, hs
         q1[i] = nqx if ok else qx
         q2[i] = nqy if ok else qy
         q3[i] = nqz if ok else qz
+    return flagged
 
 
 @njit(**_JIT)
@@ -1150,13 +1153,15 @@ def _voxel_pass_split(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, l
         f0, f1, f2, m0, m1, m2 = _sum_loads(slot, i, loads)
         lsum[0, t], lsum[1, t], lsum[2, t] = f0, f1, f2
         lsum[3, t], lsum[4, t], lsum[5, t] = m0, m1, m2
-    _voxels_vec(v1 - v0, dt, x[0, v0:v1], x[1, v0:v1], x[2, v0:v1], p[0, v0:v1], p[1, v0:v1],
+    flagged = _voxels_vec(v1 - v0, dt, x[0, v0:v1], x[1, v0:v1], x[2, v0:v1], p[0, v0:v1], p[1, v0:v1],
                 p[2, v0:v1], q[0, v0:v1], q[1, v0:v1], q[2, v0:v1], q[3, v0:v1], h[0, v0:v1],
                 h[1, v0:v1], h[2, v0:v1], s[v0:v1], hs[v0:v1], static[v0:v1], hold[v0:v1],
                 lsum[0], lsum[1], lsum[2], lsum[3], lsum[4], lsum[5], drag_A[0, v0:v1],
                 drag_A[1, v0:v1], drag_A[2, v0:v1], drag_B[0, v0:v1], drag_B[1, v0:v1], drag_B[2, v0:v1], accI[0, v0:v1], accI[1, v0:v1],
                 accI[2, v0:v1], accJ[0, v0:v1], accJ[1, v0:v1], accJ[2, v0:v1], coll_hit, floor, drag,
                 prm, redo)
+    if flagged == 0:             # the common case: nothing to redo
+        return
     m = 0
     for i in range(v1 - v0):
         f = redo[i]
