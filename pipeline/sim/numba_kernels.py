@@ -278,6 +278,30 @@ def _end_loads(f_el, z0, uy, uz, t2x, t2y, t2z, p0, p1, p2, p3, p4, p5, p6, p7,
 
 
 @njit(**_INLINE)
+def _theta1_terms(gy, gz, b2, b3):
+    """The elastic loads of a large-angle link's theta1 = (0, gy, gz), the
+    rotation of its offset onto +X (Voxelyze CVX_Link): (cy, cz) on F1 and
+    the moments' (y, z) parts on end 1 and end 2."""
+    return b2 * gz, b2 * gy, (2.0 * b3) * gy, (2.0 * b3) * gz, b3 * gy, b3 * gz
+
+
+@njit(**_INLINE)
+def _theta1_damping(th, ey, ez, kB2, kB3):
+    """The theta1 terms with bond damping of theta1's increment (ey, ez)
+    since last step added."""
+    cy, cz, my1, mz1, my2, mz2 = th
+    return (cy + kB2 * ez, cz + kB2 * ey, my1 + (2.0 * kB3) * ey, mz1 + (2.0 * kB3) * ez,
+            my2 + kB3 * ey, mz2 + kB3 * ez)
+
+
+@njit(**_INLINE)
+def _less_theta1(f1y, f1z, m1y, m1z, m2y, m2z, th):
+    """End loads with the theta1 terms ``th`` taken off (F1y - cy, F1z + cz, ...)."""
+    cy, cz, my1, mz1, my2, mz2 = th
+    return f1y - cy, f1z + cz, m1y - my1, m1z - mz1, m2y - my2, m2z - mz2
+
+
+@njit(**_INLINE)
 def _end2_loads(aw, axq, ayq, azq, f1x, f1y, f1z, m1x, m2y, m2z):
     """-F2 = R2^T F1 and M2 = R2^T (-M1x, M2y, M2z) in end 2's body frame, R2
     the relative rotation."""
@@ -396,28 +420,15 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
                                                             b1, b2, b3, a2c, kB1, kB2, kA2, kB2m, kB3)
         if lm or was:
             # theta1 terms of links large now (elastic, damping) or last step (damping)
-            cy = b2 * gz
-            cz = b2 * gy
-            my1, mz1 = (2.0 * b3) * gy, (2.0 * b3) * gz
-            my2, mz2 = b3 * gy, b3 * gz
+            th = _theta1_terms(gy, gz, b2, b3)
             if not first:
                 ey = gy - t1p[j, 0]
                 ez = gz - t1p[j, 1]
                 if switched:
                     ey = ey * 0.0
                     ez = ez * 0.0
-                cy += kB2 * ez
-                cz += kB2 * ey
-                my1 += (2.0 * kB3) * ey
-                mz1 += (2.0 * kB3) * ez
-                my2 += kB3 * ey
-                mz2 += kB3 * ez
-            f1y -= cy
-            f1z += cz
-            m1y -= my1
-            m1z -= mz1
-            m2y -= my2
-            m2z -= mz2
+                th = _theta1_damping(th, ey, ez, kB2, kB3)
+            f1y, f1z, m1y, m1z, m2y, m2z = _less_theta1(f1y, f1z, m1y, m1z, m2y, m2z, th)
             t1p[j, 0] = gy          # 0 unless large now
             t1p[j, 1] = gz
         # back to each voxel's body frame: -F2 = R2^T F1, M2 = R2^T (-M1x, M2y, M2z)
@@ -585,24 +596,8 @@ def _large_links(n, sel, hD, x, q, hs, lneg, lpos, laxis, Z0, Z1, Z2, Z3, Z4, Z5
                                                             p0, p1, p2, p3, p4, p5, p6, p7,
                                                             b1, b2, b3, a2c, kB1, kB2, kA2, kB2m, kB3)
         # theta1 terms (elastic, and damping from last step's theta1)
-        cy = b2 * gz
-        cz = b2 * gy
-        my1, mz1 = (2.0 * b3) * gy, (2.0 * b3) * gz
-        my2, mz2 = b3 * gy, b3 * gz
-        ey = gy - t1y
-        ez = gz - t1z
-        cy += kB2 * ez
-        cz += kB2 * ey
-        my1 += (2.0 * kB3) * ey
-        mz1 += (2.0 * kB3) * ez
-        my2 += kB3 * ey
-        mz2 += kB3 * ez
-        f1y -= cy
-        f1z += cz
-        m1y -= my1
-        m1z -= mz1
-        m2y -= my2
-        m2z -= mz2
+        th = _theta1_damping(_theta1_terms(gy, gz, b2, b3), gy - t1y, gz - t1z, kB2, kB3)
+        f1y, f1z, m1y, m1z, m2y, m2z = _less_theta1(f1y, f1z, m1y, m1z, m2y, m2z, th)
         Wt0[t] = gy
         Wt1[t] = gz
         # back to each voxel's body frame
