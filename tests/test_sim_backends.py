@@ -392,7 +392,7 @@ def test_vector_link_loops_cover_most_links_and_give_the_scalar_pass_doubles():
                    *[st.Zp[r] for r in range(8)], st.t1p, st.prm, *[lbuf[r] for r in range(23)], ok)
     assert ok[:len(cand)].mean() > 0.5, ok[:len(cand)].mean()
     K._link_pass(0, n, False, hD, hD, st.x, st.q, st.hs, st.lneg, st.lpos, st.laxis, st.large, st.t1p,
-                 st.Zp, st.strain, st.loads, st.prm, False, st.ev)
+                 st.Zp, st.strain, st.loads, st.prm, False, st.ev, np.arange(n, dtype=np.int64))
     scalar = [getattr(st, k).tobytes() for k in LINK_STATE]
     for k, v in start.items():
         getattr(st, k)[...] = v
@@ -437,5 +437,6 @@ def test_vector_voxel_loop_gives_a_voxel_the_same_doubles_in_any_lane():
     for k, v in start.items():
         getattr(st, k)[...] = v
     K._voxel_pass(0, n, st.dt, st.x, st.p, st.q, st.h, st.s, st.hs, st.static, st.hold, st.pos0, st.slot,
-                  st.loads, st.drag_A, st.drag_B, st.ext, False, False, st.accI, st.accJ, True, True, st.prm)
+                  st.loads, st.drag_A, st.drag_B, st.ext, False, False, st.accI, st.accJ, True, True, st.prm,
+                  np.arange(n, dtype=np.int64))
     assert [getattr(st, k).tobytes() for k in names] == whole

@@ -619,11 +619,14 @@ def _link_pass_split(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, larg
     (3, >= hi - lo), ``lbuf`` float64 scratch of (23, >= hi - lo). The
     first step, a rescale of the damping terms and Poisson effects take
     _link_pass for the whole design."""
-    if first or poisson or hD != Dprev:
-        _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
-                   strain, loads, prm, poisson, ev)
-        return
     flag, cand, rest = redo[0], redo[1], redo[2]
+    if first or poisson or hD != Dprev:
+        # through an index list as below: one compiled _link_pass, not two
+        for i in range(hi - lo):
+            rest[i] = lo + i
+        _link_pass(0, hi - lo, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
+                   strain, loads, prm, poisson, ev, rest)
+        return
     _small_links(hi - lo, hD, x, q, hs, lneg[lo:hi], lpos[lo:hi], laxis[lo:hi], large[lo:hi],
                  Zp[0, lo:hi], Zp[1, lo:hi], Zp[2, lo:hi], Zp[3, lo:hi],
                  Zp[4, lo:hi], Zp[5, lo:hi], Zp[6, lo:hi], Zp[7, lo:hi], strain[lo:hi],
@@ -632,8 +635,10 @@ def _link_pass_split(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, larg
                  loads[8, lo:hi], loads[9, lo:hi], loads[10, lo:hi], loads[11, lo:hi], prm, flag)
     # the flagged links' indices, in order: large last step (for _large_links), or not
     # (branch-free: each index is written to both lists, and counted in at most one)
-    nc = 0
-    nr = 0
+    # typed counters: a literal 0 here makes Numba compile the callees below
+    # once more for Literal[int](0) while it infers the loop's types
+    nc = np.int64(0)
+    nr = np.int64(0)
     for i in range(hi - lo):
         j = lo + i
         f = flag[i]
@@ -1138,8 +1143,11 @@ def _voxel_pass_split(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, l
     scratch of at least v1 - v0 entries, ``lsum`` of (6, v1 - v0)). Steps
     with external forces take _voxel_pass for the whole design."""
     if use_ext:
-        _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A, drag_B,
-                    ext, use_ext, coll_hit, accI, accJ, floor, drag, prm)
+        # through an index list as below: one compiled _voxel_pass, not two
+        for i in range(v1 - v0):
+            redo[i] = v0 + i
+        _voxel_pass(0, v1 - v0, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A, drag_B,
+                    ext, use_ext, coll_hit, accI, accJ, floor, drag, prm, redo)
         return
     # the link loads of each voxel, summed in a scalar loop (36 gathered loads
     # per voxel are slower as AVX-512 gathers than as scalar loads)
@@ -1157,7 +1165,7 @@ def _voxel_pass_split(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, l
                 prm, redo)
     if flagged == 0:             # the common case: nothing to redo
         return
-    m = 0
+    m = np.int64(0)      # typed: see _link_pass_split
     for i in range(v1 - v0):
         f = redo[i]
         redo[m] = v0 + i
