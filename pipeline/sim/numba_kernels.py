@@ -69,6 +69,12 @@ the C library's acos (they differ in the last bit on ~9 % of arguments).
 tests/test_sim_backends.py bounds the difference at 1e-9 (observed
 <= 2e-11 L).
 
+The step loop (_advance_designs) and everything it calls per step run
+without Numba's reference counting (``_nrt=False``): with it, each call
+and each array slice of the split passes counted references with atomic
+instructions, about 10 % of a step. They allocate nothing; advance
+allocates their scratch arrays.
+
 All functions are compiled with ``error_model="numpy"`` (a division by zero
 gives inf/nan as in NumPy, which the mode test and the stability check rely
 on), with no fast-math flag at all (no FMA contraction, no reassociation, no
@@ -609,7 +615,7 @@ def _large_links(n, sel, hD, x, q, hs, lneg, lpos, laxis, Z0, Z1, Z2, Z3, Z4, Z5
         F6[t], F7[t], F8[t] = _mat_t_vec(Ra, m1x, m1y, m1z)
 
 
-@njit(**_JIT)
+@njit(_nrt=False, **_JIT)     # no allocation; see _advance_designs
 def _link_pass_split(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
                      strain, loads, prm, poisson, ev, redo, lbuf):
     """_link_pass for links lo..hi of one design: the vector loop _small_links
@@ -745,7 +751,7 @@ def contact_normal(x, s, i, j):
     return True, r0 - d, dvx / d, dvy / d, dvz / d
 
 
-@njit(**_JIT)
+@njit(_nrt=False, **_JIT)     # no allocation; see _advance_designs
 def _collisions(b, x, p, s, ci, cj, cand_off, plist, plen, built, ref_pos, surface, voff,
                 prm, accI, accJ):
     """Broad phase refresh and contact forces of one design (Voxelyze CVX_Collision),
@@ -1135,7 +1141,7 @@ def _voxels_vec(n, dt, x0, x1, x2, p0, p1, p2, q0, q1, q2, q3, h0, h1, h2, s, hs
     return flagged
 
 
-@njit(**_JIT)
+@njit(_nrt=False, **_JIT)     # no allocation; see _advance_designs
 def _voxel_pass_split(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A,
                       drag_B, ext, use_ext, coll_hit, accI, accJ, floor, drag, prm, redo, lsum):
     """_voxel_pass for voxels v0..v1 of one design: the vector loop _voxels_vec
@@ -1175,7 +1181,7 @@ def _voxel_pass_split(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, l
                     ext, use_ext, coll_hit, accI, accJ, floor, drag, prm, redo)
 
 
-@njit(**_JIT)
+@njit(_nrt=False, **_JIT)     # no allocation; see _advance_designs
 def _check_and_freeze(b, v0, v1, lo, hi, dt, floor, x, p, q, h, pos0, strain, Zp, t1p, large,
                       hold, unstable, reason, prm):
     """engine._check_stability for one design: mark it unstable (NaN,
@@ -1228,6 +1234,41 @@ def advance(designs, k0, k1, flg, prm, sample_at, voff, loff,
             ci, cj, cand_off, plist, plen, built, ref_pos, surface, accI, accJ,
             count, tension, all_tension, ev):
     """Advance each design in ``designs`` from step k0 to k1 (exclusive)."""
+    # the link pass's flags of links to redo, per design (see _link_pass_split)
+    nmax = 0
+    for bi in range(designs.shape[0]):
+        nmax = max(nmax, loff[designs[bi] + 1] - loff[designs[bi]])
+    redo = np.empty((3, nmax), np.int64)
+    lbuf = np.empty((23, nmax))
+    nvmax = 0
+    for bi in range(designs.shape[0]):
+        nvmax = max(nvmax, voff[designs[bi] + 1] - voff[designs[bi]])
+    vredo = np.empty(nvmax, np.int64)
+    lsum = np.empty((6, nvmax))
+    _advance_designs(designs, k0, k1, flg, prm, sample_at, voff, loff,
+                     x, p, q, h, s, hs, static, hold, pos0, act, cos_ph, sin_ph, drag_A, drag_B, ext,
+                     slot, lneg, lpos, laxis, large, t1p, Zp, strain, loads,
+                     first, Dprev, unstable, reason, hits,
+                     ci, cj, cand_off, plist, plen, built, ref_pos, surface, accI, accJ,
+                     count, tension, all_tension, ev,
+                     redo, lbuf, vredo, lsum)
+
+
+# Without Numba's reference counting (_nrt=False): with it, every call in the
+# step loop (and every array slice the split passes take) increments and
+# decrements the arrays' reference counts with atomic instructions, about
+# 10 % of a step. Nothing here allocates; the arrays are the caller's.
+@njit(_nrt=False, **_JIT)
+def _advance_designs(designs, k0, k1, flg, prm, sample_at, voff, loff,
+            x, p, q, h, s, hs, static, hold, pos0, act, cos_ph, sin_ph, drag_A, drag_B, ext,
+            slot, lneg, lpos, laxis, large, t1p, Zp, strain, loads,
+            first, Dprev, unstable, reason, hits,
+            ci, cj, cand_off, plist, plen, built, ref_pos, surface, accI, accJ,
+            count, tension, all_tension, ev,
+                     redo, lbuf, vredo, lsum):
+    """advance's step loop, with its scratch arrays: ``redo`` (3, >= links of
+    any design) and ``lbuf`` (23, ...) for the link pass, ``vredo`` (>= voxels
+    of any design) and ``lsum`` (6, ...) for the voxel pass."""
     floor = flg[F_FLOOR] != 0
     drag = flg[F_DRAG] != 0
     coll = flg[F_COLL] != 0
@@ -1240,17 +1281,6 @@ def advance(designs, k0, k1, flg, prm, sample_at, voff, loff,
     amp = prm[P_AMP]
     # D = 2 sqrt(m) zeta / dt_prev, times the halves of the increments (Voxelyze CVX_Link)
     hD = math.sqrt(prm[P_M]) * prm[P_ZINT] / dt
-    # the link pass's flags of links to redo, per design (see _link_pass_split)
-    nmax = 0
-    for bi in range(designs.shape[0]):
-        nmax = max(nmax, loff[designs[bi] + 1] - loff[designs[bi]])
-    redo = np.empty((3, nmax), np.int64)
-    lbuf = np.empty((23, nmax))
-    nvmax = 0
-    for bi in range(designs.shape[0]):
-        nvmax = max(nvmax, voff[designs[bi] + 1] - voff[designs[bi]])
-    vredo = np.empty(nvmax, np.int64)
-    lsum = np.empty((6, nvmax))
     for bi in range(designs.shape[0]):
         b = designs[bi]
         v0, v1 = voff[b], voff[b + 1]
