@@ -255,6 +255,16 @@ def _link_pose(x, q, hs, a, b, ax):
 
 
 @njit(**_INLINE)
+def _rotation_vector_short(aw, axq, ayq, azq, S):
+    """ToRotationVector of a unit quaternion whose S = 1 - w^2 lies in
+    (0, SLTHRESH_ACOS2SQRT): its square-root branch, the branch the vector
+    loops cover (np.sqrt vectorises as llvm.sqrt; the same double as
+    math.sqrt)."""
+    f = np.sqrt((1.0 - aw) * 8.0 / S)
+    return axq * f, ayq * f, azq * f
+
+
+@njit(**_INLINE)
 def _damping_terms(ux, uy, uz, t2x, t2y, t2z, kA1, kB1, kB2, kA2, kB2m, kB3):
     """The bond damping terms P(u, theta2) of this step (Voxelyze CVX_Link),
     the eight kept as Zp for the next step's increments."""
@@ -506,13 +516,10 @@ def _small_links(n, hD, x, q, hs, lneg, lpos, laxis, large, Z0, Z1, Z2, Z3, Z4, 
         S = 1.0 - aw * aw
         ok = (not was) & (not lm) & (S > 0.0) & (S < SLTHRESH_ACOS2SQRT)
         redo[j] = 0 if ok else 1
-        f = np.sqrt((1.0 - aw) * 8.0 / S)      # np.sqrt vectorises (llvm.sqrt); the same double
+        t2x, t2y, t2z = _rotation_vector_short(aw, axq, ayq, azq, S)
         ux = px - l0
         uy = py
         uz = pz
-        t2x = axq * f
-        t2y = ayq * f
-        t2z = azq * f
         s_now = ux / l0
         strain[j] = s_now
         z0, z1, z2, z3, z4, z5, z6, z7 = _damping_terms(ux, uy, uz, t2x, t2y, t2z,
@@ -588,10 +595,7 @@ def _large_links(n, sel, hD, x, q, hs, lneg, lpos, laxis, Z0, Z1, Z2, Z3, Z4, Z5
         S = 1.0 - aw * aw
         ok = lm & short & (Sa > 0.0) & (Sa < SLTHRESH_ACOS2SQRT) & (S > 0.0) & (S < SLTHRESH_ACOS2SQRT)
         ok_out[t] = 1 if ok else 0
-        f = np.sqrt((1.0 - aw) * 8.0 / S)
-        t2x = axq * f
-        t2y = ayq * f
-        t2z = azq * f
+        t2x, t2y, t2z = _rotation_vector_short(aw, axq, ayq, azq, S)
         s_now = ux / l0
         Ws[t] = s_now
         z0, z1, z2, z3, z4, z5, z6, z7 = _damping_terms(ux, uy, uz, t2x, t2y, t2z,
