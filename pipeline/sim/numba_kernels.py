@@ -349,9 +349,9 @@ def _qa_matrix(qaw, qay, qaz):
 
 @njit(**_JIT)
 def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p, Zp,
-               strain, loads, prm, poisson, ev, sel=None):
-    """Beam forces (Voxelyze CVX_Link) for links lo..hi of one design (or, with
-    ``sel``, for links sel[lo..hi]): loads of each link end in its voxel's body
+               strain, loads, prm, poisson, ev, sel):
+    """Beam forces (Voxelyze CVX_Link) for links sel[lo..hi] (the whole design's
+    or the flagged ones, see _link_pass_split): loads of each link end in its voxel's body
     frame, 12 per link (F1, -F2, M1, M2 in the link's canonical frame), and
     the link state for the next step."""
     L, b1, b2, b3, a2c, kA1, kB1, kB2, kA2, kB2m, kB3, EL2 = _link_constants(prm, hD)
@@ -359,9 +359,7 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
     rescale = (not first) and hD != Dprev
     scale = hD / Dprev if rescale else 1.0
     for t in range(np.uint64(lo), np.uint64(hi)):   # unsigned: no wraparound code
-        j = t
-        if sel is not None:
-            j = np.uint64(sel[t])
+        j = np.uint64(sel[t])
         a = np.uint64(lneg[j])
         b = np.uint64(lpos[j])
         ax = laxis[j]
@@ -448,12 +446,8 @@ def _link_pass(lo, hi, first, hD, Dprev, x, q, hs, lneg, lpos, laxis, large, t1p
             t1p[j, 0] = gy          # 0 unless large now
             t1p[j, 1] = gz
         # back to each voxel's body frame: -F2 = R2^T F1, M2 = R2^T (-M1x, M2y, M2z)
-        R2 = _rotation_matrix(aw, axq, ayq, azq)
-        r0, r1, r2, r3, r4, r5, r6, r7, r8 = R2
-        loads[3, j], loads[4, j], loads[5, j] = _mat_t_vec(R2, f1x, f1y, f1z)
-        loads[9, j] = r3 * m2y + r6 * m2z - r0 * m1x
-        loads[10, j] = r4 * m2y + r7 * m2z - r1 * m1x
-        loads[11, j] = r5 * m2y + r8 * m2z - r2 * m1x
+        (loads[3, j], loads[4, j], loads[5, j],
+         loads[9, j], loads[10, j], loads[11, j]) = _end2_loads(aw, axq, ayq, azq, f1x, f1y, f1z, m1x, m2y, m2z)
         if lm:
             # F1, M1 of a large link by qa^-1 (rotation_matrix_x0 transposed)
             Ra = _qa_matrix(qaw, qay, qaz)
@@ -585,9 +579,7 @@ def _large_links(n, sel, hD, x, q, hs, lneg, lpos, laxis, Z0, Z1, Z2, Z3, Z4, Z5
         qay = nz * hh
         qaz = -ny * hh
         Sa = 1.0 - qaw * qaw
-        fr = np.sqrt((1.0 - qaw) * 8.0 / Sa)
-        gy = qay * fr
-        gz = qaz * fr
+        _, gy, gz = _rotation_vector_short(qaw, 0.0, qay, qaz, Sa)
         aw, axq, ayq, azq = _fold_qa(qaw, qay, qaz, aw, axq, ayq, azq)
         ux = nrm - l0
         uy = 0.0
@@ -931,16 +923,14 @@ def _rotate_by(dw, ds, tx, ty, tz, qw, qx, qy, qz):
 
 @njit(**_JIT)
 def _voxel_pass(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A, drag_B,
-                ext, use_ext, coll_hit, accI, accJ, floor, drag, prm, sel=None):
-    """Voxel update (Voxelyze CVX_Voxel) for voxels v0..v1 (or, with ``sel``, for
-    voxels sel[v0..v1]) in Voxelyze's order (timeStep of 0.9.92), as
+                ext, use_ext, coll_hit, accI, accJ, floor, drag, prm, sel):
+    """Voxel update (Voxelyze CVX_Voxel) for voxels sel[v0..v1] (the whole
+    design's or the flagged ones, see _voxel_pass_split) in Voxelyze's order (timeStep of 0.9.92), as
     engine._drag_force and engine._voxel_update."""
     (m, minv, cM, zg, zc, k_floor, mu_s, mu_k, grav, L, dragc, kz, kr, dt_minv,
      dt_iinv) = _voxel_constants(prm, dt)
     for t in range(np.uint64(v0), np.uint64(v1)):   # unsigned: no wraparound code
-        i = t
-        if sel is not None:
-            i = np.uint64(sel[t])
+        i = np.uint64(sel[t])
         qw, qx, qy, qz = q[0, i], q[1, i], q[2, i], q[3, i]
         # rotation matrix of the start-of-step orientation
         R = _rotation_matrix(qw, qx, qy, qz)
@@ -1180,9 +1170,8 @@ def _voxel_pass_split(v0, v1, dt, x, p, q, h, s, hs, static, hold, pos0, slot, l
         f = redo[i]
         redo[m] = v0 + i
         m += f
-    if m:
-        _voxel_pass(0, m, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A, drag_B,
-                    ext, use_ext, coll_hit, accI, accJ, floor, drag, prm, redo)
+    _voxel_pass(0, m, dt, x, p, q, h, s, hs, static, hold, pos0, slot, loads, drag_A, drag_B,
+                ext, use_ext, coll_hit, accI, accJ, floor, drag, prm, redo)
 
 
 @njit(_nrt=False, **_JIT)     # no allocation; see _advance_designs
